@@ -1,0 +1,3 @@
+from membrane_cli.cli import main
+
+main()

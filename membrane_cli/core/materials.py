@@ -1,0 +1,118 @@
+"""Strain-energy functions of an isotropic membrane, w(lam, mu), nondimensional (G = 1).
+
+Symbols (thesis numbering):
+
+=========  ==================================================================
+lam, mu    principal stretches, meridional and hoop (2.36, 2.39)
+J          areal dilation lam * mu (2.45)
+J0         Varga parameter, J0 > 1 (2.111); also the local-failure dilation (2.7)
+w          strain energy per unit reference area (2.79, 2.117)
+w_l, w_m   partial derivatives: the Piola (reference-length) tensions (2.118, 2.119)
+w_ll ...   second and third partial derivatives (2.120-2.122)
+=========  ==================================================================
+
+A material is a small frozen object with vectorised methods.  ``second(lam, mu)`` gives the
+tensions and the second derivatives in one pass, because the ODE right-hand side needs all five
+at every node; ``third`` gives what the analytic Jacobian of (2.173) needs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class Material:
+    """Interface: every method accepts numpy arrays of equal shape (or scalars)."""
+
+    name: str = "material"
+    #: dilation at which the material stops being locally convex (None: never)
+    J_limit: float | None = None
+
+    def w(self, lam, mu):  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def second(self, lam, mu):  # pragma: no cover - interface
+        """Return ``(w_l, w_m, w_ll, w_lm, w_mm)``."""
+        raise NotImplementedError
+
+    def third(self, lam, mu):  # pragma: no cover - interface
+        """Return ``(w_lll, w_llm, w_lmm, w_mmm)``."""
+        raise NotImplementedError
+
+    def tensions(self, lam, mu):
+        """Return ``(w_l, w_m)``, the Piola tensions."""
+        w_l, w_m, *_ = self.second(lam, mu)
+        return w_l, w_m
+
+    def inflation_pressure(self, r0):
+        """Pressure p R / G holding the sphere inflated to r0/R (tau' = 1 in 2.174 with lam = mu)."""
+        w_l, _ = self.tensions(np.asarray(r0, float), np.asarray(r0, float))
+        return 2.0 * w_l / np.asarray(r0, float) ** 2
+
+
+@dataclass(frozen=True)
+class Varga(Material):
+    """The two-dimensional Varga energy (2.117) with the natural width (2.111)."""
+
+    J0: float
+    name: str = "varga"
+
+    @property
+    def J_limit(self) -> float:  # type: ignore[override]
+        return self.J0
+
+    def w(self, lam, mu):
+        b = self.J0 - 1.0
+        J = lam * mu
+        return 2.0 * (lam + mu + (1.0 + J - 2.0 * self.J0 - self.J0 * np.log(J)) / b)
+
+    def second(self, lam, mu):
+        J0 = self.J0
+        c = 2.0 / (J0 - 1.0)
+        w_l = 2.0 + c * (mu - J0 / lam)
+        w_m = 2.0 + c * (lam - J0 / mu)
+        w_ll = c * J0 / lam**2
+        w_mm = c * J0 / mu**2
+        w_lm = c + 0.0 * lam
+        return w_l, w_m, w_ll, w_lm, w_mm
+
+    def third(self, lam, mu):
+        c = 2.0 / (self.J0 - 1.0)
+        zero = 0.0 * lam
+        return -2.0 * c * self.J0 / lam**3, zero, zero, -2.0 * c * self.J0 / mu**3
+
+
+@dataclass(frozen=True)
+class NeoHookean(Material):
+    """Incompressible neo-Hookean membrane, w = (lam^2 + mu^2 + lam^-2 mu^-2 - 3) / 2."""
+
+    name: str = "neo-hookean"
+
+    def w(self, lam, mu):
+        return 0.5 * (lam**2 + mu**2 + 1.0 / (lam * mu) ** 2 - 3.0)
+
+    def second(self, lam, mu):
+        il, im = 1.0 / lam, 1.0 / mu
+        w_l = lam - il**3 * im**2
+        w_m = mu - il**2 * im**3
+        w_ll = 1.0 + 3.0 * il**4 * im**2
+        w_mm = 1.0 + 3.0 * il**2 * im**4
+        w_lm = 2.0 * il**3 * im**3
+        return w_l, w_m, w_ll, w_lm, w_mm
+
+    def third(self, lam, mu):
+        il, im = 1.0 / lam, 1.0 / mu
+        return (-12.0 * il**5 * im**2, -6.0 * il**4 * im**3, -6.0 * il**3 * im**4, -12.0 * il**2 * im**5)
+
+
+def make_material(name: str, J0: float | None = None) -> Material:
+    """Material by its CLI name (``varga`` needs ``J0``)."""
+    if name == "varga":
+        if J0 is None:
+            raise ValueError("the Varga material needs J0")
+        return Varga(float(J0))
+    if name in ("neo-hookean", "neohookean"):
+        return NeoHookean()
+    raise ValueError(f"unknown material {name!r}")
