@@ -1,0 +1,133 @@
+"""Result records of the core: plain dataclasses and dicts, no pandas, no files.
+
+Column names are part of the stable output contract (README, "Stable outputs"): scripts depend
+on them.  Scaled variables follow the thesis (4.1-4.7, 4.11-4.13).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+#: Thesis outputs per converged state, in table order.
+STATE_COLUMNS: tuple[str, ...] = (
+    "d_bar",  # d / (2 r0), indenter displacement (Fig. 4.1)
+    "phi_c1_bar",  # phi_c1 / pi (4.2)
+    "phi_c2_bar",  # phi_c2 / pi (4.3)
+    "area_c1_pct",  # reference area on the indenter, % (4.11)
+    "area_c2_pct",  # reference area on the support, % (4.12)
+    "lambda_0_bar",  # lam(0) / r0 (4.4)
+    "lambda_pi_bar",  # lam(pi) / r0 (4.5)
+    "p_bar",  # p / p0 (4.6)
+    "F_bar",  # F / (G r0) (4.7, 4.13)
+    "u_c2_over_rho",  # u(phi_c2) / rho (Fig. 4.10)
+    "E_over_AG",  # stored energy / (4 pi R^2 G)
+    "E_over_Ep",  # E / E_p, corrected penetration energy (default)
+    "E_over_Ep_thesis",  # E / E_p, printed closed form 2.227
+    "J_max_over_J0",  # max over phi of lam*mu, / J0 (Fig. 4.12)
+    "phi_J_max_bar",  # where that maximum is, / pi
+    "V_over_V0",  # enclosed volume / initial volume (Fig. 4.13)
+)
+
+#: Diagnostics per converged state, after the outputs.
+DIAGNOSTIC_COLUMNS: tuple[str, ...] = (
+    "lambda_0",  # unscaled pole stretches and pressure (handy for scripts)
+    "lambda_pi",
+    "p",
+    "h_d",  # indenter tip height / R
+    "tau_c1",  # tangent angle at the indenter contact edge (shank contact at -pi/2)
+    "min_tension",  # min over phi of min(w_lam, w_mu) (wrinkling at 0)
+    "min_contact_pressure",  # min of the contact pressure over both contact regions
+    "min_gap",  # min clearance of the free membrane to indenter and support
+    "first_integral_spread",  # (max - min) / F of pi p u^2 - 2 pi w_lam sin(phi) sin(tau)
+    "volume_error",  # |V - V0| / V0 (volume-controlled), else 0
+    "bc_residual",  # max |boundary-condition residual|
+    "rms_residual",  # max relative collocation residual reported by solve_bvp
+    "mesh_nodes",
+    "solve_time_s",
+    "continuation",  # which parameter was prescribed: "d" or "lambda_0"
+    "event",  # name of the event located at this row, "" otherwise
+)
+
+ALL_COLUMNS: tuple[str, ...] = STATE_COLUMNS + DIAGNOSTIC_COLUMNS
+
+#: Terminal stop reasons (the ``stop.reason`` of a case).
+STOP_REASONS: tuple[str, ...] = (
+    "local_failure",
+    "energy_failure",
+    "wrinkling",
+    "contact_loss",
+    "shank_contact",
+    "bottomed_out",
+    "end_reached",
+    "solver_failure",
+)
+
+#: Event kinds recorded along a path.
+EVENT_KINDS: tuple[str, ...] = (
+    "local_failure",
+    "energy_failure",
+    "wrinkling",
+    "contact_loss",
+    "shank_contact",
+    "bottomed_out",
+)
+
+
+@dataclass(frozen=True)
+class Event:
+    """An event located on the path by root finding.
+
+    ``formula`` is ``"corrected"`` or ``"thesis"`` for energy failures, ``None`` otherwise.
+    ``before_indentation`` marks an event already met by the inflated sphere (d = 0).
+    """
+
+    kind: str
+    d_bar: float
+    formula: str | None = None
+    terminal: bool = False
+    before_indentation: bool = False
+    row: dict[str, Any] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "formula": self.formula,
+            "d_bar": self.d_bar,
+            "terminal": self.terminal,
+            "before_indentation": self.before_indentation,
+        }
+
+
+@dataclass(frozen=True)
+class Stop:
+    """Why a case ended, where, and (for solver failures) what the solver said."""
+
+    reason: str
+    d_bar: float
+    message: str = ""
+    row: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class IndentResult:
+    """Everything one indentation case produced.
+
+    rows      one dict per converged state, keys :data:`ALL_COLUMNS`, in path order
+    events    located events, in path order
+    stop      the terminal stop
+    profiles  ``{d_bar: {"phi": array, "u": ..., "h": ..., "lam": ..., "mu": ..., "J": ...,
+              "T1": ..., "T2": ..., "p_c": ..., "region": ...}}`` at requested displacements
+    E_p, E_p_thesis   penetration energies / (A G), corrected and printed (None: not defined)
+    """
+
+    params: dict[str, Any]
+    rows: list[dict[str, Any]]
+    events: list[Event]
+    stop: Stop
+    profiles: dict[float, dict[str, Any]]
+    E_p: float | None
+    E_p_thesis: float | None
+    p0: float
+    warnings: list[str] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)
