@@ -1,0 +1,466 @@
+"""Continuation from the inflated sphere to a located stop.
+
+The path is followed with a *local parametrisation*: each step prescribes whichever of the
+indenter displacement d and the pole stretch lam(0) changes faster along the path (scaled as
+d / (2 r0) and lam(0) / r0).  Near local failure lam(0) rises almost vertically against d and the
+path may fold back in d (thesis Figs. 4.6, 4.12); there lam(0) is prescribed and the tip height
+becomes an unknown parameter, so the run reaches the failure itself.
+
+Each step has a secant predictor (the last two states extrapolated in arclength on the newer
+mesh) and a step size set from the predictor error.  After each converged state every event
+function is evaluated; an event whose function changes sign within a step is located by Brent's
+method on the step's control parameter, each trial a BVP solve, so events are exact states and
+not "the last step before".
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+from scipy.optimize import brentq
+
+from . import penetration
+from .bvp import SolveFailure, State, measure, profile, solve_state
+from .materials import Material
+from .model import E1, E2, E3, H2, LAM1, LAM2, LAM3, MU1, MU2, MU3, N_STATES, PI, TAU1, TAU2, V1, V2, Problem
+from .results import ALL_COLUMNS, Event, IndentResult, Stop
+
+#: event kinds that end a run (energy failure only when asked)
+TERMINAL = ("local_failure", "wrinkling", "contact_loss", "shank_contact", "bottomed_out")
+
+
+@dataclass
+class _Point:
+    """A converged state on the path with its row and path coordinates."""
+
+    state: State
+    row: dict
+    d_bar: float
+    l_bar: float  # lam(0) / r0
+
+
+class _Path:
+    def __init__(self, material: Material, r0: float, rho: float, pressure: str, tol: float,
+                 max_nodes: int):
+        self.material, self.r0, self.rho, self.pressure = material, r0, rho, pressure
+        self.tol, self.max_nodes = tol, max_nodes
+        self.p0 = float(material.inflation_pressure(r0))
+        J0 = material.J_limit
+        if J0 is not None:
+            self.E_p = float(penetration.penetration_energy(J0, rho, formula="corrected"))
+            self.E_p_thesis = float(penetration.penetration_energy(J0, rho, formula="thesis"))
+        else:
+            self.E_p = self.E_p_thesis = None
+        self.n_solves = 0
+        self.solve_time = 0.0
+
+    # --- problems and solves ------------------------------------------------------------------
+    def problem(self, control: str, value: float) -> Problem:
+        r0 = self.r0
+        kw = dict(material=self.material, r0=r0, rho=self.rho, pressure=self.pressure,
+                  control=control, p_fixed=self.p0)
+        if control == "d":
+            kw["h_d"] = 2.0 * r0 * (1.0 - value)
+        else:
+            kw["lam0"] = value * r0
+        return Problem(**kw)
+
+    def solve(self, control: str, value: float, x, y, params, tol: float | None = None) -> _Point:
+        pr = self.problem(control, value)
+        params = _convert_params(params, pr)
+        t0 = time.perf_counter()
+        try:
+            st = solve_state(pr, x, y, params, tol=self.tol if tol is None else tol,
+                             max_nodes=self.max_nodes)
+        finally:
+            self.n_solves += 1
+            self.solve_time += time.perf_counter() - t0
+        d_bar = 1.0 - st.h_d / (2.0 * self.r0)
+        row = measure(st, E_p=self.E_p, E_p_thesis=self.E_p_thesis, p0=self.p0, d_bar=d_bar)
+        return _Point(st, row, d_bar, st.lam0 / self.r0)
+
+    # --- the inflated sphere --------------------------------------------------------------
+    def sphere_row(self) -> dict:
+        """Exact row of the inflated sphere (d = 0): lam = mu = r0, p = p0 (3.28-3.31)."""
+        mat, r0 = self.material, self.r0
+        E = float(mat.w(r0, r0))
+        w_l, w_m = mat.tensions(r0, r0)
+        J0 = mat.J_limit
+        row = {k: 0.0 for k in ALL_COLUMNS}
+        row.update(
+            d_bar=0.0, phi_c1_bar=0.0, phi_c2_bar=1.0, area_c1_pct=0.0, area_c2_pct=0.0,
+            lambda_0_bar=1.0, lambda_pi_bar=1.0, p_bar=1.0, F_bar=0.0,
+            u_c2_over_rho=0.0, E_over_AG=E,
+            E_over_Ep=E / self.E_p if self.E_p else (math.inf if self.E_p == 0.0 else math.nan),
+            E_over_Ep_thesis=E / self.E_p_thesis if self.E_p_thesis else math.nan,
+            J_max_over_J0=r0**2 / J0 if J0 else math.nan, phi_J_max_bar=0.0, V_over_V0=1.0,
+            lambda_0=r0, lambda_pi=r0, p=self.p0, h_d=2.0 * r0, tau_c1=0.0,
+            min_tension=float(min(w_l, w_m)), min_contact_pressure=self.p0,
+            min_gap=0.0, first_integral_spread=0.0, volume_error=0.0, bc_residual=0.0,
+            rms_residual=0.0, mesh_nodes=0, solve_time_s=0.0, continuation="exact", event="",
+        )
+        return row
+
+    def first_contact(self, d_bar: float) -> _Point:
+        """First state after contact, from the sphere with contact angles ~ sqrt(d)."""
+        r0, rho = self.r0, self.rho
+        d = 2.0 * r0 * d_bar
+        a = math.sqrt(d) / r0
+        b = PI - math.sqrt(d) / r0
+        h_d = 2.0 * r0 - d
+        x, y = sphere_guess(self.material, r0, rho, a, b, h_d)
+        pr = self.problem("d", d_bar)
+        return self.solve("d", d_bar, x, y, pr.pack(a, b, self.p0, h_d))
+
+    # --- event functions (> 0 before the event, <= 0 at and after it) -----------------------
+    def event_functions(self, row: dict, until: float | None, profiles: Sequence[float]):
+        g = {}
+        if self.material.J_limit is not None:
+            g["local_failure"] = 1.0 - row["J_max_over_J0"]
+            g["energy_failure:corrected"] = 1.0 - row["E_over_Ep"]
+            g["energy_failure:thesis"] = 1.0 - row["E_over_Ep_thesis"]
+        T0 = float(self.material.tensions(self.r0, self.r0)[0])
+        g["wrinkling"] = row["min_tension"] / T0
+        g["contact_loss"] = row["min_contact_pressure"] / self.p0
+        g["shank_contact"] = row["tau_c1"] + PI / 2.0
+        g["bottomed_out"] = min(row["h_d"], row["min_gap"]) / self.r0
+        if until is not None:
+            g["end_reached"] = until - row["d_bar"]
+        for i, dp in enumerate(profiles):
+            g[f"profile:{i}"] = dp - row["d_bar"]
+        return g
+
+
+def sphere_guess(material: Material, r0: float, rho: float, a: float, b: float, h_d: float,
+                 m: int = 41):
+    """Initial guess from the inflated sphere with contact edges a, b and tip height h_d."""
+    s = np.linspace(0.0, 1.0, m)
+    y = np.zeros((N_STATES, m))
+    w0 = float(material.w(r0, r0))
+
+    def vol(phi):  # V(phi)/V0 of the sphere cut at phi
+        return 0.75 * (2.0 / 3.0 - np.cos(phi) + np.cos(phi) ** 3 / 3.0)
+
+    def energy(phi):  # E(phi)/(A G)
+        return 0.5 * w0 * (1.0 - np.cos(phi))
+
+    phi1 = s * a
+    y[LAM1] = y[MU1] = r0
+    y[TAU1] = -r0 * phi1 / rho
+    y[E1] = energy(phi1)
+    t1 = -r0 * a / rho
+    phi2 = a + s * (b - a)
+    y[LAM2] = y[MU2] = r0
+    y[TAU2] = phi2 + (1.0 - s) * (t1 - a) + s * (PI - b)
+    h0 = h_d + rho * (1.0 - math.cos(t1))
+    y[H2] = r0 * (1.0 + np.cos(phi2)) + (1.0 - s) * (h0 - r0 * (1.0 + math.cos(a))) \
+        - s * r0 * (1.0 + math.cos(b))
+    y[V2] = vol(phi2)
+    y[E2] = energy(phi2)
+    phi3 = PI - s * (PI - b)
+    y[LAM3] = y[MU3] = r0
+    y[E3] = 0.5 * w0 * (1.0 + np.cos(phi3))
+    return s, y
+
+
+def _convert_params(params, pr: Problem) -> np.ndarray:
+    """Accept either a packed vector for ``pr`` or a full (phi_c1, phi_c2, p, h_d) tuple."""
+    params = np.asarray(params, dtype=float)
+    if params.size == 4 and pr.n_params != 4:
+        return pr.pack(*params)
+    return params
+
+
+def _full_params(pt: _Point) -> np.ndarray:
+    a, b, p, h_d = pt.state.problem.unpack(pt.state.params)
+    return np.array([a, b, p, h_d], dtype=float)
+
+
+def _blend(p_old: _Point, p_new: _Point, t: float):
+    """Guess (x, y, params) at ``new + t (new - old)`` on the newer mesh (t < 0 interpolates)."""
+    x = p_new.state.x
+    y_new = p_new.state.y
+    y_old = p_old.state.sol(x)
+    y = y_new + t * (y_new - y_old)
+    prm = _full_params(p_new) + t * (_full_params(p_new) - _full_params(p_old))
+    return x, y, prm
+
+
+def run_indentation(material: Material, *, r0: float, rho: float, pressure: str = "volume",
+                    until: float | None = None, stop_on_energy: bool = False,
+                    profiles_at: Sequence[float] = (), tol: float = 1e-6,
+                    method: str = "collocation", on_state: Callable[[dict], None] | None = None,
+                    path_tol: float | None = None, dense: bool = True, max_nodes: int = 20000,
+                    first_d_bar: float = 1e-4, max_steps: int = 2000) -> IndentResult:
+    """Indent one case from the inflated sphere to its first terminal stop.
+
+    Parameters
+    ----------
+    material : Material
+        ``Varga(J0)`` or ``NeoHookean()``.
+    r0, rho : float
+        Inflation r0/R > 1 and indenter radius rho/R (trusted: validated at the edge).
+    pressure : {"volume", "constant"}
+        Volume-controlled (V = V0) or permeable membrane (p = p0, thesis 4.0.3).
+    until : float, optional
+        End at this d / (2 r0) (stop reason ``end_reached``).
+    stop_on_energy : bool
+        End at energy failure (under the corrected E_p) as the thesis does.
+    profiles_at : sequence of float
+        Displacements d / (2 r0) at which a state is computed exactly and its profile kept.
+    tol : float
+        Collocation tolerance of every reported state and of event location.
+    path_tol : float, optional
+        Tolerance for the continuation steps between events (default ``tol``); with
+        ``dense=False`` only event rows are reported, so a loose path costs no accuracy.
+    on_state : callable, optional
+        Called with each row as it is computed (arrival order).
+    """
+    if method == "shooting":
+        from .shooting_adapter import run_indentation_shooting
+
+        return run_indentation_shooting(material, r0=r0, rho=rho, pressure=pressure, until=until,
+                                        stop_on_energy=stop_on_energy, profiles_at=profiles_at,
+                                        on_state=on_state)
+    t_start = time.perf_counter()
+    path_tol = tol if path_tol is None else path_tol
+    P = _Path(material, r0, rho, pressure, path_tol, max_nodes)
+    profiles_at = [float(v) for v in profiles_at]
+    rows: list[dict] = []
+    events: list[Event] = []
+    profiles: dict[float, dict] = {}
+    warnings: list[str] = []
+    done_profiles: set[int] = set()
+    recorded_energy: set[str] = set()
+
+    def emit(row: dict):
+        rows.append(row)
+        if on_state is not None:
+            on_state(row)
+
+    def result(stop: Stop) -> IndentResult:
+        for i, dp in enumerate(profiles_at):
+            if i not in done_profiles:
+                warnings.append(f"--profiles-at {dp:g} lies beyond the end of the run "
+                                f"(stop '{stop.reason}' at d/(2 r0) = {stop.d_bar:.6g}); no profile")
+        return IndentResult(
+            params=dict(J0=material.J_limit, rho=rho, r0=r0, pressure=pressure,
+                        material=material.name, tol=tol, path_tol=path_tol),
+            rows=rows, events=events, stop=stop, profiles=profiles, E_p=P.E_p,
+            E_p_thesis=P.E_p_thesis, p0=P.p0, warnings=warnings,
+            timings=dict(total_s=time.perf_counter() - t_start, solve_s=P.solve_time,
+                         n_solves=P.n_solves, n_rows=len(rows)),
+        )
+
+    # --- d = 0: the inflated sphere, and events it already meets ------------------------------
+    row0 = P.sphere_row()
+    g0 = P.event_functions(row0, None, ())
+    pre = []
+    if "local_failure" in g0 and g0["local_failure"] <= 0.0:
+        pre.append(("local_failure", None))
+    for key in ("energy_failure:corrected", "energy_failure:thesis"):
+        if key in g0 and g0[key] <= 0.0:
+            pre.append(("energy_failure", key.split(":")[1]))
+            recorded_energy.add(key)
+    terminal0 = None
+    for kind, formula in pre:
+        term = kind == "local_failure" or (stop_on_energy and formula == "corrected")
+        events.append(Event(kind, 0.0, formula, term, True, dict(row0)))
+        if term and terminal0 is None:
+            terminal0 = kind
+    if pre:
+        row0["event"] = ";".join(k if f is None else f"{k}:{f}" for k, f in pre)
+    emit(row0)
+    if terminal0 is not None:
+        return result(Stop(terminal0, 0.0, "already met by the inflated sphere, before indentation",
+                           dict(row0)))
+
+    # --- first contact ------------------------------------------------------------------------
+    try:
+        cur = P.first_contact(min(first_d_bar, until) if until else first_d_bar)
+    except SolveFailure as exc:
+        return result(Stop("solver_failure", 0.0, f"first contact: {exc.message}"))
+    prev: _Point | None = None
+    ds = None  # arclength of the last step in (d_bar, l_bar)
+    h = cur.d_bar  # next step length (arclength)
+    rec_solve = [cur]
+
+    def g_of(pt: _Point):
+        return P.event_functions(pt.row, until, profiles_at)
+
+    g_cur = g_of(cur)
+    # events already crossed at the first state are located between the sphere and it
+    emit_first = True
+    step = 0
+    while True:
+        step += 1
+        if emit_first:
+            emit_first = False
+            crossed = [k for k, v in g_cur.items() if v <= 0.0 and k not in recorded_energy]
+            if crossed:
+                # extremely early events: record at the first state's displacement
+                stop = _record_crossings(P, None, cur, crossed, g_cur, events, profiles,
+                                         done_profiles, recorded_energy, stop_on_energy, until,
+                                         profiles_at, emit, dense, tol)
+                if stop is not None:
+                    return result(stop)
+            if dense:
+                emit(cur.row)
+        if step > max_steps:
+            return result(Stop("solver_failure", cur.d_bar, f"step limit {max_steps} reached",
+                               dict(cur.row)))
+        # choose control and predictor
+        if prev is None:
+            control, direction = "d", 1.0
+            target = cur.d_bar * 3.0
+            guess = (cur.state.x, cur.state.y, _full_params(cur))
+        else:
+            dd, dl = cur.d_bar - prev.d_bar, cur.l_bar - prev.l_bar
+            control = "lambda_0" if abs(dl) > abs(dd) else "d"
+            delta = dl if control == "lambda_0" else dd
+            direction = 1.0 if delta > 0 else -1.0
+            t = h / ds
+            base = cur.l_bar if control == "lambda_0" else cur.d_bar
+            target = base + t * delta
+            guess = _blend(prev, cur, t)
+        if control == "d" and until is not None and target > until and cur.d_bar < until:
+            target = until  # land exactly on the requested end
+        try:
+            new = P.solve(control, target, *guess)
+        except SolveFailure as exc:
+            h *= 0.3
+            if h < 1e-9:
+                return result(Stop("solver_failure", cur.d_bar,
+                                   f"continuation step failed at d/(2 r0) = {cur.d_bar:.6g}: "
+                                   f"{exc.message}", dict(cur.row)))
+            continue
+        # step size from the predictor error
+        err = _predictor_error(guess, new)
+        new_ds = math.hypot(new.d_bar - cur.d_bar, new.l_bar - cur.l_bar)
+        g_new = g_of(new)
+        crossed = [k for k, v in g_new.items() if v <= 0.0 < g_cur.get(k, 1.0)
+                   and k not in recorded_energy]
+        if crossed:
+            stop = _record_crossings(P, cur, new, crossed, g_cur, events, profiles, done_profiles,
+                                     recorded_energy, stop_on_energy, until, profiles_at, emit,
+                                     dense, tol, control=control)
+            if stop is not None:
+                return result(stop)
+        if dense:
+            emit(new.row)
+        prev, cur, g_cur = cur, new, g_new
+        ds = new_ds if new_ds > 0 else (ds or 1e-6)
+        fac = 0.9 * math.sqrt(2e-2 / max(err, 1e-12))
+        h = new_ds * min(3.0, max(0.25, fac))
+
+
+def _predictor_error(guess, pt: _Point) -> float:
+    """Relative error of the predicted unknown parameters and pole stretches."""
+    _, y, prm = guess
+    got = _full_params(pt)
+    e = np.abs(np.asarray(prm) - got) / (np.abs(got) + 1e-3)
+    e2 = abs(y[LAM1, 0] - pt.state.y[LAM1, 0]) / pt.state.y[LAM1, 0]
+    e3 = abs(y[LAM3, 0] - pt.state.y[LAM3, 0]) / pt.state.y[LAM3, 0]
+    return float(max(e.max(), e2, e3))
+
+
+def _locate(P: _Path, a: _Point, b: _Point, key: str, control: str, until, profiles_at, tol):
+    """Locate the zero of event function ``key`` between path points a and b (Brent)."""
+    if control == "lambda_0":
+        sa, sb = a.l_bar, b.l_bar
+    else:
+        sa, sb = a.d_bar, b.d_bar
+    cache: dict[float, _Point] = {}
+
+    def f(sig):
+        t = (sig - sb) / (sb - sa)  # relative to b, in units of the step
+        guess = _blend(a, b, t)
+        pt = P.solve(control, sig, *guess, tol=tol)
+        cache[sig] = pt
+        return P.event_functions(pt.row, until, profiles_at)[key]
+
+    ga = P.event_functions(a.row, until, profiles_at)[key]
+    gb = P.event_functions(b.row, until, profiles_at)[key]
+    if key == "end_reached" or key.startswith("profile:"):
+        # linear in d_bar: land on it directly when the control is d
+        if control == "d":
+            sig = (until if key == "end_reached" else profiles_at[int(key.split(":")[1])])
+            f(sig)
+            return cache[sig]
+    if P.tol != tol:
+        # re-measure the bracket at the location tolerance so the sign change is genuine
+        ga = f(sa)
+        gb = f(sb)
+        if ga * gb > 0:
+            # the event moved outside the bracket at the tighter tolerance: take the nearer end
+            return cache[sb] if abs(gb) < abs(ga) else cache[sa]
+    scale = max(abs(sa), abs(sb), 1e-3)
+    sig = brentq(f, sa, sb, xtol=1e-13 * scale, rtol=4 * np.finfo(float).eps, maxiter=60)
+    if sig not in cache:
+        f(sig)
+    return cache[sig]
+
+
+def _record_crossings(P: _Path, a: _Point | None, b: _Point, crossed, g_a, events, profiles,
+                      done_profiles, recorded_energy, stop_on_energy, until, profiles_at, emit,
+                      dense, tol, control: str = "d"):
+    """Locate every event crossed between a and b, emit their rows in path order.
+
+    Returns the terminal :class:`Stop` if one of them ends the run, else None.
+    """
+    located = []
+    for key in crossed:
+        if a is None:
+            pt = b  # crossed before the first contact state: record there
+        else:
+            try:
+                pt = _locate(P, a, b, key, control, until, profiles_at, tol)
+            except (SolveFailure, ValueError) as exc:
+                return Stop("solver_failure", a.d_bar, f"locating {key}: {exc}", dict(a.row))
+        located.append((pt.l_bar if control == "lambda_0" else pt.d_bar, key, pt))
+    sgn = 1.0 if a is None or _dir(a, b, control) > 0 else -1.0
+    located.sort(key=lambda t: sgn * t[0])  # in the direction of travel
+    for _, key, pt in located:
+        kind, _, sub = key.partition(":")
+        row = dict(pt.row)
+        if kind == "profile":
+            i = int(sub)
+            done_profiles.add(i)
+            profiles[profiles_at[i]] = profile(pt.state)
+            row["event"] = "profile"
+            emit(row)
+            continue
+        if kind == "end_reached":
+            row["event"] = "end_reached"
+            emit(row)
+            return Stop("end_reached", pt.d_bar, "requested end displacement", row)
+        formula = sub or None
+        if kind == "energy_failure":
+            recorded_energy.add(key)
+            terminal = stop_on_energy and formula == "corrected"
+        else:
+            terminal = kind in TERMINAL
+        row["event"] = kind if formula is None else f"{kind}:{formula}"
+        events.append(Event(kind, pt.d_bar, formula, terminal, False, row))
+        emit(row)
+        if terminal:
+            return Stop(kind, pt.d_bar, _STOP_TEXT.get(kind, kind), row)
+    return None
+
+
+def _dir(a: _Point, b: _Point, control: str) -> float:
+    return (b.l_bar - a.l_bar) if control == "lambda_0" else (b.d_bar - a.d_bar)
+
+
+_STOP_TEXT = {
+    "local_failure": "max J reached J0: local loss of convexity (2.96)",
+    "energy_failure": "stored energy reached the penetration energy",
+    "wrinkling": "a principal tension reached zero: wrinkling (not modelled)",
+    "contact_loss": "the contact pressure reached zero inside a contact region",
+    "shank_contact": "the contact edge reached the cap's equator: the cylinder would touch",
+    "bottomed_out": "the indenter reached the support, or the free membrane touched a rigid body",
+}
