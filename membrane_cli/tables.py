@@ -1,0 +1,111 @@
+"""CSV tables: the source of truth of every run (figures are drawn from them).
+
+Numbers are written at full precision (Python's shortest round-trip repr), missing values as an
+empty field, so ``pandas.read_csv`` gives back exactly the floats the solver produced.
+
+Two ways of writing a case table:
+
+* :class:`StreamingTable` appends one row per converged state *as the solver produces it* and
+  flushes, so an interrupted run leaves a valid partial table (arrival order);
+* :func:`write_table` rewrites a finished table from the result (path order) with pandas, through
+  a temporary file and an atomic rename.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from membrane_cli.errors import OutputError
+
+#: columns of a profile table (deformed shape at one displacement)
+PROFILE_COLUMNS: tuple[str, ...] = ("phi", "u", "h", "lam", "mu", "J", "T1", "T2", "p_c", "region")
+
+
+def _cell(v: Any) -> Any:
+    """A value as the csv module should write it: NaN/None empty, numpy scalars as Python."""
+    if v is None:
+        return ""
+    if hasattr(v, "item") and not isinstance(v, (str, bytes)):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return "" if math.isnan(v) else repr(v)
+    return v
+
+
+class StreamingTable:
+    """Append rows to a CSV as they arrive; every row is flushed so the file is always valid.
+
+    A write failure (disk full, folder removed) is kept in :attr:`error` as well as raised, so a
+    caller whose callback exceptions may be swallowed can still tell (:meth:`check`).
+    """
+
+    def __init__(self, path: Path, columns: Sequence[str]):
+        self.path = Path(path)
+        self.columns = tuple(columns)
+        self.error: OutputError | None = None
+        self.n_rows = 0
+        try:
+            self._fh = open(self.path, "w", newline="", encoding="utf-8")
+            self._writer = csv.DictWriter(self._fh, fieldnames=self.columns, extrasaction="ignore")
+            self._writer.writeheader()
+            self._fh.flush()
+        except OSError as exc:
+            raise OutputError(f"cannot write {str(self.path)!r}: {exc}") from exc
+
+    def append(self, row: Mapping[str, Any]) -> None:
+        if self.error is not None:
+            raise self.error
+        try:
+            self._writer.writerow({k: _cell(row.get(k)) for k in self.columns})
+            self._fh.flush()
+            self.n_rows += 1
+        except OSError as exc:
+            self.error = OutputError(f"cannot write {str(self.path)!r}: {exc}")
+            raise self.error from exc
+
+    def check(self) -> None:
+        """Raise the write error met during streaming, if any."""
+        if self.error is not None:
+            raise self.error
+
+    def close(self) -> None:
+        try:
+            self._fh.close()
+        except OSError as exc:
+            if self.error is None:
+                self.error = OutputError(f"cannot write {str(self.path)!r}: {exc}")
+
+
+def frame(rows: Sequence[Mapping[str, Any]] | Mapping[str, Sequence[Any]], columns: Sequence[str] | None = None):
+    """A pandas DataFrame from row dicts or a column dict, columns in the given order."""
+    import pandas as pd
+
+    df = pd.DataFrame(list(rows) if not isinstance(rows, Mapping) else dict(rows))
+    if columns is not None:
+        df = df.reindex(columns=list(columns))
+    return df
+
+
+def write_table(path: Path, rows, columns: Sequence[str] | None = None) -> Path:
+    """Write a table (row dicts or a column dict) as CSV, atomically; returns the path."""
+    path = Path(path)
+    df = frame(rows, columns)
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        df.to_csv(tmp, index=False, na_rep="", float_format=None)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise OutputError(f"cannot write {str(path)!r}: {exc}") from exc
+    return path
+
+
+def read_table(path: Path):
+    """Read a table written here (empty fields become NaN; text columns stay text)."""
+    import pandas as pd
+
+    return pd.read_csv(path, keep_default_na=False, na_values=[""])
