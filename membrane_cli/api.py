@@ -1,0 +1,225 @@
+"""The Python API: one function per job, each mirrored by a CLI command.
+
+=======================  ======================================  ==========================
+function                 returns                                 CLI
+=======================  ======================================  ==========================
+:func:`indent`           ``list[IndentResult]``, one per case    ``membrane indent``
+:func:`penetration_energy`  ``{"formula", "table", "skipped"}``   ``membrane penetration-energy``
+:func:`critical_inflation`  ``{"formula", "crossover_J0", "table",  ``membrane critical-inflation``
+                         "pressure_table", "warnings"}``
+=======================  ======================================  ==========================
+
+Each takes a spec (a model from :mod:`membrane_cli.specs`, or a dict of its fields) and/or the
+same options as keywords, validated by the same rules as the CLI flags::
+
+    from membrane_cli import api
+    results = api.indent(J0=15, rho=[0.1, 0.5], until=0.3)
+    table = api.penetration_energy(J0=[2, 5], rho="0:1:0.1")["table"]   # columns -> lists
+
+Nothing here writes files; run folders are :mod:`membrane_cli.jobs`.  The numerical core is
+imported lazily, so importing this module stays cheap.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from membrane_cli.specs import (
+    CriticalInflationSpec,
+    IndentSpec,
+    PenetrationEnergySpec,
+    RunSpec,
+    case_name,
+    validate,
+)
+
+#: columns of the penetration-energy table
+PENETRATION_COLUMNS = ("J0", "rho", "E_p_over_AG", "E_p_thesis_over_AG")
+#: columns of the critical-inflation table (r0_pmax, p_max: the inflation-pressure maximum)
+CRITICAL_COLUMNS = ("J0", "rho", "r0_crit", "mode", "r0_local", "r0_energy", "r0_pmax", "p_max")
+#: columns of the inflation-pressure table (p R / G of 3.12)
+PRESSURE_COLUMNS = ("J0", "r0", "p", "beyond_max")
+
+
+def _as_spec(model: type[RunSpec], spec: RunSpec | Mapping[str, Any] | None, options: Mapping[str, Any]):
+    if isinstance(spec, model) and not options:
+        return spec
+    data = spec.model_dump() if isinstance(spec, RunSpec) else dict(spec or {})
+    data.update(options)
+    data.setdefault("command", model.model_fields["command"].default)
+    return validate(model, data)
+
+
+# --------------------------------------------------------------------------------------------
+# indent
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Case:
+    """One indentation case: a combination of the spec's J0, rho and r0 lists."""
+
+    J0: float
+    rho: float
+    r0: float
+    material: str = "varga"
+
+    @property
+    def id(self) -> str:
+        return case_name(self.J0, self.rho, self.r0, self.material)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"id": self.id, "J0": self.J0 if self.material == "varga" else None, "rho": self.rho,
+                "r0": self.r0}
+
+
+def cases(spec: IndentSpec) -> list[Case]:
+    """The spec's cases, every combination, J0 slowest."""
+    return [Case(J0, rho, r0, spec.material) for J0, rho, r0 in spec.cases()]
+
+
+def _run_indentation(material, **kwargs):
+    """The core's continuation (looked up here so tests can substitute a fake)."""
+    from membrane_cli.core.continuation import run_indentation
+
+    return run_indentation(material, **kwargs)
+
+
+def indent_case(spec: IndentSpec, case: Case, *, on_state: Callable[[dict], None] | None = None):
+    """Run one case of ``spec``; ``on_state(row)`` sees every converged state as it arrives."""
+    from membrane_cli.core.materials import make_material
+
+    material = make_material(spec.material, case.J0)
+    return _run_indentation(
+        material,
+        r0=case.r0,
+        rho=case.rho,
+        pressure=spec.pressure,
+        until=spec.until,
+        stop_on_energy=spec.stop_on_energy,
+        profiles_at=tuple(spec.profiles_at),
+        tol=spec.tol,
+        method=spec.method,
+        on_state=on_state,
+    )
+
+
+def indent(spec: IndentSpec | Mapping[str, Any] | None = None, /, *,
+           on_state: Callable[[Case, dict], None] | None = None, **options):
+    """Indent every case of the spec from first contact to its first terminal stop.
+
+    Parameters
+    ----------
+    spec : IndentSpec or dict, optional
+        The run spec; keyword ``options`` (the fields of :class:`~membrane_cli.specs.IndentSpec`:
+        ``J0``, ``rho``, ``r0``, ``pressure``, ``until``, ...) override it.
+    on_state : callable, optional
+        ``on_state(case, row)`` for every converged state, in arrival order.
+
+    Returns
+    -------
+    list of IndentResult
+        One per case, in the order of :func:`cases`.
+    """
+    spec = _as_spec(IndentSpec, spec, options)
+    out = []
+    for case in cases(spec):
+        hook = None if on_state is None else (lambda row, c=case: on_state(c, row))
+        out.append(indent_case(spec, case, on_state=hook))
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# penetration energy and critical inflation (closed forms; no BVP)
+# --------------------------------------------------------------------------------------------
+
+
+def penetration_energy(spec: PenetrationEnergySpec | Mapping[str, Any] | None = None, /, **options) -> dict:
+    """E_p/(A G) of 2.212 for every admissible (J0, rho) pair, under both closed forms.
+
+    Returns ``{"formula", "table", "skipped"}``: ``table`` maps column name to list
+    (:data:`PENETRATION_COLUMNS`, plus ``E_p_quadrature_over_AG`` when the formula is
+    ``quadrature``); ``skipped`` lists the (J0, rho) pairs outside the domain 2.232.
+    """
+    import numpy as np
+
+    from membrane_cli.core import penetration as pen
+
+    spec = _as_spec(PenetrationEnergySpec, spec, options)
+    pairs = spec.pairs()
+    J0 = np.array([p[0] for p in pairs], float)
+    rho = np.array([p[1] for p in pairs], float)
+    table: dict[str, list] = {"J0": J0.tolist(), "rho": rho.tolist()}
+    table["E_p_over_AG"] = _energy_column(pen, J0, rho, "corrected")
+    table["E_p_thesis_over_AG"] = _energy_column(pen, J0, rho, "thesis")
+    if spec.formula == "quadrature":
+        table["E_p_quadrature_over_AG"] = _energy_column(pen, J0, rho, "quadrature")
+    kept = set(pairs)
+    skipped = [(a, b) for a in spec.J0 for b in spec.rho if (a, b) not in kept]
+    return {"formula": spec.formula, "table": table, "skipped": skipped}
+
+
+def _energy_column(pen, J0, rho, formula: str) -> list[float]:
+    """E_p for each pair; J0 varies along the column, so evaluate per distinct J0 (vectorised in rho)."""
+    import numpy as np
+
+    out = np.empty_like(rho)
+    for j in np.unique(J0):
+        sel = J0 == j
+        out[sel] = np.asarray(pen.penetration_energy(float(j), rho[sel], formula=formula), float)
+    return out.tolist()
+
+
+def formula_column(formula: str) -> str:
+    """Name of the penetration-energy column that holds ``formula``'s value."""
+    return {"corrected": "E_p_over_AG", "thesis": "E_p_thesis_over_AG",
+            "quadrature": "E_p_quadrature_over_AG"}[formula]
+
+
+def critical_inflation(spec: CriticalInflationSpec | Mapping[str, Any] | None = None, /, **options) -> dict:
+    """Critical inflation r0/R of immediate failure for each (J0, rho) (section 4.0.4, Fig. 4.16).
+
+    Returns ``{"formula", "crossover_J0", "table", "pressure_table", "warnings"}``:
+
+    table           :data:`CRITICAL_COLUMNS`; ``mode`` is ``local`` (r0/R = sqrt(J0)) or
+                    ``energy`` (inflated energy = E_p), whichever comes first
+    crossover_J0    ``{rho: J0 or None}``, where the governing mode changes (None: it never does)
+    pressure_table  :data:`PRESSURE_COLUMNS`, p R/G (3.12) over the r0 grid for ``pressure_J0``
+    warnings        requested r0 beyond the pressure maximum (unstable under pressure control)
+    """
+    import numpy as np
+
+    from membrane_cli.core import critical as crit
+
+    spec = _as_spec(CriticalInflationSpec, spec, options)
+    rows = []
+    pmax_cache: dict[float, tuple[float, float]] = {}
+    for J0, rho in spec.pairs():
+        r = dict(crit.critical_inflation(J0, rho, formula=spec.formula))
+        if J0 not in pmax_cache:
+            pmax_cache[J0] = tuple(float(v) for v in crit.pressure_maximum(J0))
+        r["r0_pmax"], r["p_max"] = pmax_cache[J0]
+        rows.append({k: r.get(k) for k in CRITICAL_COLUMNS})
+    table = {k: [r[k] for r in rows] for k in CRITICAL_COLUMNS}
+    crossover = {rho: crit.crossover_J0(rho=rho, formula=spec.formula) for rho in spec.rho}
+
+    r0_grid = np.asarray(spec.r0_grid(), float)
+    ptab: dict[str, list] = {k: [] for k in PRESSURE_COLUMNS}
+    warnings = []
+    for J0 in spec.pressure_J0:
+        r0_at_max, p_max = (float(v) for v in crit.pressure_maximum(J0))
+        p = np.asarray(crit.inflation_pressure(J0, r0_grid), float)
+        beyond = r0_grid > r0_at_max
+        ptab["J0"] += [J0] * len(r0_grid)
+        ptab["r0"] += r0_grid.tolist()
+        ptab["p"] += p.tolist()
+        ptab["beyond_max"] += beyond.tolist()
+        if spec.r0 is not None and beyond.any():
+            warnings.append(
+                f"J0 = {J0:g}: r0 = {', '.join(f'{v:g}' for v in r0_grid[beyond])} beyond the inflation-pressure "
+                f"maximum p R/G = {p_max:.6g} at r0/R = {r0_at_max:.6g} (unstable under pressure control)"
+            )
+    return {"formula": spec.formula, "crossover_J0": crossover, "table": table,
+            "pressure_table": ptab, "warnings": warnings}

@@ -1,0 +1,292 @@
+"""The ``membrane`` command line: thin typer commands over :mod:`membrane_cli.jobs`.
+
+Each command collects the flags the user gave (``None`` means "not given": the spec file's value,
+then the model's default, applies), builds the spec with :func:`build_spec` and hands it to
+:func:`membrane_cli.jobs.run_job`.  Nothing heavy is imported at module level: ``membrane --help``
+and ``membrane --version`` must not import scipy, pandas or matplotlib (a test checks).
+
+Adding a command: a spec model (``specs.register``), a job (``jobs.job(name)``), and here a
+function taking the shared option types below and calling :func:`_run`.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated, Any, Optional
+
+import typer
+
+from membrane_cli import __version__
+
+app = typer.Typer(
+    name="membrane",
+    help="Indentation and failure of a fluid-filled spherical elastic membrane (Varga material).",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+# --------------------------------------------------------------------------------------------
+# shared options (numbers are taken as text and parsed by the spec, so lists, ranges, NaN and
+# typos all get the same one-line message naming the parameter)
+# --------------------------------------------------------------------------------------------
+
+
+def _opt(flag: str, help: str, metavar: str | None = None, **kw) -> Any:
+    return typer.Option(flag, help=help, metavar=metavar, show_default=False, **kw)
+
+
+LIST = "LIST"  # "0.1,0.2" or "start:stop:step" (inclusive), or both mixed
+OutOpt = Annotated[Optional[str], _opt("--out", "Parent folder of the run folder [default: runs].", "DIR")]
+FiguresOpt = Annotated[Optional[bool], _opt("--figures/--no-figures", "Draw figures from the tables [default: on].")]
+FormatOpt = Annotated[Optional[str], _opt("--format", "Figure format: png, pdf or svg [default: png].", "FMT")]
+JsonOpt = Annotated[bool, _opt("--json", "Print one JSON object on stdout and nothing else there.")]
+QuietOpt = Annotated[bool, _opt("--quiet", "No progress, messages or summary (errors still on stderr).")]
+SpecOpt = Annotated[
+    Optional[Path], _opt("--spec", "Read options from a TOML/JSON/YAML spec file; flags given override it.", "FILE")
+]
+
+
+def _output_flags(out, figures, fmt) -> dict[str, Any]:
+    return {"out": out, "figures": figures, "format": fmt}
+
+
+def build_spec(command: str, spec_file: Path | None, flags: dict[str, Any]):
+    """The validated spec: model defaults < spec file < flags given on the command line."""
+    from membrane_cli.specs import SPECS, spec_from_file, validate
+
+    given = {k: v for k, v in flags.items() if v is not None}
+    if spec_file is not None:
+        return spec_from_file(spec_file, command, given)
+    return validate(SPECS[command], {"command": command, **given})
+
+
+def _fail(msg: str, code: int = 2):
+    from membrane_cli.jobs import error
+
+    error(msg)
+    raise typer.Exit(code)
+
+
+def _run(command: str, spec_file: Path | None, flags: dict[str, Any], *, json_out: bool, quiet: bool) -> None:
+    """Validate (exit 2 on bad input, before anything is written), run, exit with the job's code."""
+    from membrane_cli.errors import SpecError
+
+    try:
+        spec = build_spec(command, spec_file, flags)
+    except SpecError as exc:
+        _fail(str(exc))
+    from membrane_cli.jobs import run_job
+
+    code, _ = run_job(spec, argv=list(sys.argv), json_out=json_out, quiet=quiet)
+    raise typer.Exit(code)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"membrane {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool, typer.Option("--version", help="Print the version and exit.", callback=_version, is_eager=True)
+    ] = False,
+) -> None:
+    """Indentation and failure of a fluid-filled spherical elastic membrane (Varga material).
+
+    Every command writes a new run folder under runs/ (spec.json, manifest.json, tables/,
+    figures/, run.log). Exit codes: 0 done, 2 bad input, 3 solver failure in a case, 4 output
+    unwritable, 130 interrupted.
+    """
+
+
+# --------------------------------------------------------------------------------------------
+# membrane indent
+# --------------------------------------------------------------------------------------------
+
+
+@app.command("indent")
+def indent(
+    J0: Annotated[Optional[str], _opt("--J0", "Varga parameter(s) J0 > 1 [default: 15].", LIST)] = None,
+    rho: Annotated[
+        Optional[str], _opt("--rho", "Indenter radius rho/R, 0 < rho <= min(J0 - 1, 1) [default: 0.5].", LIST)
+    ] = None,
+    r0: Annotated[Optional[str], _opt("--r0", "Inflation r0/R > 1 [default: 1.5].", LIST)] = None,
+    pressure: Annotated[
+        Optional[str], _opt("--pressure", "volume (V = V0) or constant (permeable, p = p0) [default: volume].")
+    ] = None,
+    material: Annotated[Optional[str], _opt("--material", "varga or neo-hookean [default: varga].")] = None,
+    until: Annotated[
+        Optional[str], _opt("--until", "End at this d/(2 r0) in (0, 1) [default: the first terminal stop].", "D")
+    ] = None,
+    stop_on_energy: Annotated[
+        Optional[bool], _opt("--stop-on-energy/--no-stop-on-energy", "End at energy failure, as the thesis does.")
+    ] = None,
+    energy_formula: Annotated[
+        Optional[str],
+        _opt("--energy-formula", "E_p for figures and summary: corrected or thesis [default: corrected]."),
+    ] = None,
+    profiles_at: Annotated[
+        Optional[str], _opt("--profiles-at", "d/(2 r0) values where states are computed and profiles written.", LIST)
+    ] = None,
+    tol: Annotated[Optional[str], _opt("--tol", "Solver tolerance in (0, 0.1] [default: 1e-6].", "TOL")] = None,
+    method: Annotated[
+        Optional[str], _opt("--method", "collocation or shooting (baseline) [default: collocation].")
+    ] = None,
+    out: OutOpt = None,
+    figures: FiguresOpt = None,
+    fmt: FormatOpt = None,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+    spec: SpecOpt = None,
+) -> None:
+    """Indent the inflated membrane from first contact to its first terminal stop.
+
+    Every combination of the --J0, --rho and --r0 lists is a case; all cases go into one run
+    folder, one table each (tables/<case>.csv), overlaid in the figures.
+    """
+    flags = dict(J0=J0, rho=rho, r0=r0, pressure=pressure, material=material, until=until,
+                 stop_on_energy=stop_on_energy, energy_formula=energy_formula, profiles_at=profiles_at,
+                 tol=tol, method=method, **_output_flags(out, figures, fmt))
+    _run("indent", spec, flags, json_out=json_out, quiet=quiet)
+
+
+# --------------------------------------------------------------------------------------------
+# membrane penetration-energy, membrane critical-inflation
+# --------------------------------------------------------------------------------------------
+
+
+@app.command("penetration-energy")
+def penetration_energy(
+    J0: Annotated[Optional[str], _opt("--J0", "Varga parameter(s) J0 > 1 [default: 2,5,10,15].", LIST)] = None,
+    rho: Annotated[
+        Optional[str],
+        _opt("--rho", "rho/R >= 0 (0: the limit); kept where <= min(J0 - 1, 1) [default: 0:1:0.01].", LIST),
+    ] = None,
+    formula: Annotated[
+        Optional[str], _opt("--formula", "corrected, thesis (printed 2.227) or quadrature [default: corrected].")
+    ] = None,
+    out: OutOpt = None,
+    figures: FiguresOpt = None,
+    fmt: FormatOpt = None,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+    spec: SpecOpt = None,
+) -> None:
+    """Tabulate the penetration energy E_p/(A G) against rho/R and J0 (thesis 2.6, Fig. 2.8)."""
+    flags = dict(J0=J0, rho=rho, formula=formula, **_output_flags(out, figures, fmt))
+    _run("penetration-energy", spec, flags, json_out=json_out, quiet=quiet)
+
+
+@app.command("critical-inflation")
+def critical_inflation(
+    J0: Annotated[Optional[str], _opt("--J0", "Varga parameter(s) J0 > 1 [default: 1.1:20:0.01].", LIST)] = None,
+    rho: Annotated[
+        Optional[str], _opt("--rho", "rho/R >= 0; 0 is the limit rho -> 0 of section 4.0.4 [default: 0].", LIST)
+    ] = None,
+    formula: Annotated[
+        Optional[str], _opt("--formula", "E_p formula: corrected or thesis [default: corrected].")
+    ] = None,
+    r0: Annotated[
+        Optional[str],
+        _opt("--r0", "r0/R values of the inflation-pressure table; warns beyond its maximum [default: 1:3:0.01].", LIST),
+    ] = None,
+    pressure_J0: Annotated[
+        Optional[str], _opt("--pressure-J0", "J0 values of the inflation-pressure table [default: 2,5,10,15].", LIST)
+    ] = None,
+    out: OutOpt = None,
+    figures: FiguresOpt = None,
+    fmt: FormatOpt = None,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+    spec: SpecOpt = None,
+) -> None:
+    """Critical inflation r0/R of immediate failure, and its mode, against J0 (4.0.4, Fig. 4.16).
+
+    Also tabulates the inflation pressure p R/G (3.12) against r0/R with its maximum.
+    """
+    flags = dict(J0=J0, rho=rho, formula=formula, r0=r0, pressure_J0=pressure_J0,
+                 **_output_flags(out, figures, fmt))
+    _run("critical-inflation", spec, flags, json_out=json_out, quiet=quiet)
+
+
+# --------------------------------------------------------------------------------------------
+# membrane run, membrane reproduce
+# --------------------------------------------------------------------------------------------
+
+
+@app.command("run")
+def run(
+    spec_file: Annotated[Path, typer.Argument(metavar="SPEC", help="TOML, JSON or YAML spec with a 'command' key.")],
+    out: OutOpt = None,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Run a spec file; its 'command' key picks the command (indent, penetration-energy, ...)."""
+    from membrane_cli.errors import SpecError
+    from membrane_cli.specs import spec_from_file
+
+    try:
+        spec = spec_from_file(spec_file, None, {} if out is None else {"out": out})
+    except SpecError as exc:
+        _fail(str(exc))
+    from membrane_cli.jobs import run_job
+
+    code, _ = run_job(spec, argv=list(sys.argv), json_out=json_out, quiet=quiet)
+    raise typer.Exit(code)
+
+
+@app.command("reproduce")
+def reproduce(
+    run_dir: Annotated[Path, typer.Argument(metavar="RUN_DIR", help="A run folder (holding spec.json).")],
+    out: Annotated[
+        Optional[str], _opt("--out", "Parent of the new run folder [default: RUN_DIR's parent].", "DIR")
+    ] = None,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Rerun a run folder's spec into a new folder and compare the tables (exit 0 match, 1 not)."""
+    import json
+
+    from membrane_cli.errors import SpecError
+    from membrane_cli.jobs import compare_tables, reproduce_rtol, run_job
+    from membrane_cli.specs import spec_from_file
+
+    spec_path = Path(run_dir) / "spec.json"
+    if not spec_path.is_file():
+        _fail(f"'RUN_DIR' must be a run folder holding spec.json: {str(run_dir)!r}")
+    try:
+        spec = spec_from_file(spec_path, None, {"out": out if out is not None else str(Path(run_dir).parent)})
+    except SpecError as exc:
+        _fail(str(exc))
+    code, payload = run_job(spec, argv=list(sys.argv), json_out=False, quiet=True)
+    new_dir = payload.get("run_dir")
+    if code not in (0, 3) or new_dir is None:  # the rerun itself failed: say how, keep its code
+        _fail(f"the rerun did not complete (exit {code}){': ' + new_dir if new_dir else ''}", code or 1)
+    rtol = reproduce_rtol(spec)
+    compared, mismatches = compare_tables(Path(run_dir), Path(new_dir), rtol)
+    verdict = "match" if not mismatches else "mismatch"
+    if json_out:
+        print(json.dumps({"verdict": verdict, "original": str(Path(run_dir).resolve()), "run_dir": new_dir,
+                          "rtol": rtol, "tables": compared, "mismatches": mismatches}))
+    elif not quiet:
+        if mismatches:
+            print(f"MISMATCH: {mismatches[0]}" + (f" (+{len(mismatches) - 1} more)" if len(mismatches) > 1 else "")
+                  + f" [rtol {rtol:g}; new run {new_dir}]")
+        else:
+            print(f"MATCH: {len(compared)} table(s) agree within rtol {rtol:g} [new run {new_dir}]")
+    raise typer.Exit(0 if not mismatches else 1)
+
+
+def main() -> None:
+    """Console entry point (``membrane``)."""
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

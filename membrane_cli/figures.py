@@ -1,0 +1,260 @@
+"""Figures, drawn from a run folder's CSV tables only (the tables are the source of truth).
+
+matplotlib is imported inside the functions, with the Agg backend, so importing this module is
+free and no display is needed.  Axis labels use the thesis's symbols (mathtext); file names carry
+the thesis's figure numbers (``fig4_06_lambda_0.png`` is Fig. 4.6).
+
+indent               one figure per thesis figure against d/(2 r0), cases overlaid, events
+                     marked: 4.2-4.12 (volume-controlled) or 4.2-4.10 with 4.13-4.15
+                     (constant pressure: volume, energy and dilation ratios); deformed shapes
+                     at the profile displacements with indenter and support to scale
+penetration-energy   Fig. 2.8: E_p/(A G) against rho/R per J0, both formulas and their limits
+critical-inflation   Fig. 4.16: critical inflation against J0 by mode; the inflation pressure
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from membrane_cli.specs import CriticalInflationSpec, IndentSpec, PenetrationEnergySpec, case_name
+
+X_LABEL = r"$d/(2r_0)$"
+
+#: (file stem, column, y label) for the thesis's indentation figures, volume-controlled
+_COMMON = [
+    ("fig4_02_phi_c1", "phi_c1_bar", r"$\bar{\phi}_{c_1}$"),
+    ("fig4_03_area_c1", "area_c1_pct", r"$\frac{A_{\phi_{c_1}}}{A_0}\times 100$"),
+    ("fig4_04_phi_c2", "phi_c2_bar", r"$\bar{\phi}_{c_2}$"),
+    ("fig4_05_area_c2", "area_c2_pct", r"$\frac{A_{\phi_{c_2}}}{A_0}\times 100$"),
+    ("fig4_06_lambda_0", "lambda_0_bar", r"$\bar{\lambda}_0$"),
+    ("fig4_07_lambda_pi", "lambda_pi_bar", r"$\bar{\lambda}_{\pi}$"),
+    ("fig4_08_pressure", "p_bar", r"$\bar{p}_f$"),
+    ("fig4_09_force", "F_bar", r"$\bar{F}$"),
+    ("fig4_10_u_c2", "u_c2_over_rho", r"$u_{\phi_{c_2}}/\rho$"),
+]
+_VOLUME = [
+    ("fig4_11_energy_ratio", "{energy}", r"$E/E_p$"),
+    ("fig4_12_dilation_ratio", "J_max_over_J0", r"$\max(J)/J_0$"),
+]
+_CONSTANT = [
+    ("fig4_13_volume_ratio", "V_over_V0", r"$V/V_0$"),
+    ("fig4_14_energy_ratio", "{energy}", r"$E/E_p$"),
+    ("fig4_15_dilation_ratio", "J_max_over_J0", r"$\max(J)/J_0$"),
+]
+
+#: marker per event kind (the event column may hold "kind" or "kind:formula", ";"-joined)
+_MARKERS = {"local_failure": "X", "energy_failure": "o", "wrinkling": "s", "contact_loss": "v",
+            "shank_contact": "^", "bottomed_out": "D"}
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> Path:
+    fig.savefig(path, dpi=150, bbox_inches="tight")
+    _plt().close(fig)
+    return path
+
+
+def _case_labels(spec: IndentSpec) -> dict[str, str]:
+    """Legend labels naming only the parameters that vary between cases."""
+    cases = spec.cases()
+    vary = [len(set(c[i] for c in cases)) > 1 for i in range(3)]
+    if not any(vary):
+        vary = [spec.material == "varga", True, True]
+    out = {}
+    for J0, rho, r0 in cases:
+        parts = []
+        if vary[0] and spec.material == "varga":
+            parts.append(rf"$J_0={J0:g}$")
+        if vary[1]:
+            parts.append(rf"$\bar{{\rho}}={rho:g}$")
+        if vary[2]:
+            parts.append(rf"$r_0/R={r0:g}$")
+        out[case_name(J0, rho, r0, spec.material)] = ", ".join(parts)
+    return out
+
+
+def _event_kinds(cell) -> list[tuple[str, str | None]]:
+    if not isinstance(cell, str) or not cell:
+        return []
+    out = []
+    for item in cell.split(";"):
+        kind, _, formula = item.strip().partition(":")
+        out.append((kind, formula or None))
+    return out
+
+
+def indent_figures(run_dir: Path, spec: IndentSpec, case_ids: list[str]) -> list[Path]:
+    """Every indentation figure of a run folder; returns the files written."""
+    from membrane_cli.tables import read_table
+
+    plt = _plt()
+    run_dir = Path(run_dir)
+    tables, figs = run_dir / "tables", run_dir / "figures"
+    labels = _case_labels(spec)
+    data = {cid: read_table(tables / f"{cid}.csv") for cid in case_ids if (tables / f"{cid}.csv").is_file()}
+    energy = "E_over_Ep" if spec.energy_formula == "corrected" else "E_over_Ep_thesis"
+    specs = _COMMON + (_VOLUME if spec.pressure == "volume" else _CONSTANT)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    written = []
+    for stem, column, ylabel in specs:
+        column = column.format(energy=energy)
+        fig, ax = plt.subplots(figsize=(6, 4.2))
+        seen_kinds = set()
+        for k, (cid, df) in enumerate(data.items()):
+            if column not in df or df[column].isna().all():
+                continue
+            color = colors[k % len(colors)]
+            ax.plot(df["d_bar"], df[column], "-", color=color, lw=1.5, label=labels.get(cid, cid))
+            for _, row in df[df["event"].notna() & (df["event"] != "")].iterrows():
+                for kind, formula in _event_kinds(row["event"]):
+                    hollow = kind == "energy_failure" and formula == "thesis"
+                    ax.plot(row["d_bar"], row[column], _MARKERS.get(kind, "*"), ms=7,
+                            mfc="none" if hollow else color, mec=color)
+                    seen_kinds.add((kind, formula))
+        for kind, formula in sorted(seen_kinds, key=str):
+            hollow = kind == "energy_failure" and formula == "thesis"
+            ax.plot([], [], _MARKERS.get(kind, "*"), color="0.3", mfc="none" if hollow else "0.3",
+                    label=kind.replace("_", " ") + (f" ({formula})" if formula else ""))
+        if column in ("J_max_over_J0",) or column == energy:
+            ax.axhline(1.0, color="0.5", lw=0.8, ls=":")
+        ax.set_xlabel(X_LABEL)
+        ax.set_ylabel(ylabel)
+        ax.set_xlim(left=0.0)
+        ax.grid(True, alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+        written.append(_save(fig, figs / f"{stem}.{spec.format}"))
+    for J0, rho, r0 in spec.cases():
+        cid = case_name(J0, rho, r0, spec.material)
+        profiles = sorted(tables.glob(f"{cid}_profile_*.csv"), key=lambda p: float(p.stem.rsplit("_", 1)[1]))
+        if profiles:
+            written.append(_shapes(figs / f"shapes_{cid}.{spec.format}", profiles, rho, r0, labels.get(cid, cid)))
+    return written
+
+
+def _shapes(path: Path, profiles: list[Path], rho: float, r0: float, label: str) -> Path:
+    """Deformed meridians with the indenter (cylinder of radius rho, hemispherical cap) and support."""
+    import numpy as np
+
+    from membrane_cli.tables import read_table
+
+    plt = _plt()
+    n = len(profiles)
+    ncol = min(n, 3)
+    nrow = -(-n // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 4.4 * nrow), squeeze=False)
+    t = np.linspace(0.0, np.pi, 121)
+    for ax, p in zip(axes.flat, profiles):
+        df = read_table(p).sort_values("phi")
+        d_bar = float(p.stem.rsplit("_", 1)[1])
+        u, h = df["u"].to_numpy(float), df["h"].to_numpy(float)
+        h_d = float(h[0])  # phi = 0 is the indenter tip
+        top = max(2.0 * r0, float(np.nanmax(h))) * 1.08
+        # inflated sphere for reference, resting on the support
+        ax.plot(r0 * np.cos(2 * t), r0 + r0 * np.sin(2 * t), ls=":", color="0.6", lw=0.8)
+        ax.plot(u, h, color="C0", lw=1.8)
+        ax.plot(-u, h, color="C0", lw=1.8)
+        # indenter: cap of radius rho centred at h_d + rho, then the cylinder's shank
+        cx, cy = rho * np.cos(np.pi + t), h_d + rho + rho * np.sin(np.pi + t)
+        ax.fill_between(cx, cy, top, color="0.75", zorder=3)
+        ax.plot(cx, cy, color="0.2", lw=1.2, zorder=4)
+        ax.plot([-rho, -rho], [h_d + rho, top], color="0.2", lw=1.2, zorder=4)
+        ax.plot([rho, rho], [h_d + rho, top], color="0.2", lw=1.2, zorder=4)
+        width = max(1.15 * float(np.nanmax(u)), 1.2 * r0, 1.3 * rho)
+        ax.fill_between([-width, width], [0, 0], [-0.08 * top] * 2, color="0.55", hatch="//", zorder=3)
+        ax.axhline(0.0, color="0.2", lw=1.2)
+        ax.set_xlim(-width, width)
+        ax.set_ylim(-0.08 * top, top)
+        ax.set_aspect("equal")
+        ax.set_title(rf"$d/(2r_0)={d_bar:.4g}$", fontsize=10)
+        ax.set_xlabel(r"$u/R$")
+        ax.set_ylabel(r"$h/R$")
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    fig.suptitle(label, fontsize=10)
+    return _save(fig, path)
+
+
+def penetration_figure(run_dir: Path, spec: PenetrationEnergySpec) -> Path:
+    """Fig. 2.8: E_p/(A G) against rho/R for each J0, corrected (solid) and printed (dashed)."""
+    from membrane_cli.tables import read_table
+
+    plt = _plt()
+    run_dir = Path(run_dir)
+    df = read_table(run_dir / "tables" / "penetration_energy.csv")
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    for k, (J0, g) in enumerate(df.groupby("J0", sort=False)):
+        color = f"C{k % 10}"
+        ax.plot(g["rho"], g["E_p_over_AG"], "-", color=color, label=rf"$J_0={J0:g}$")
+        ax.plot(g["rho"], g["E_p_thesis_over_AG"], "--", color=color)
+        if "E_p_quadrature_over_AG" in g:
+            step = max(1, len(g) // 12)
+            ax.plot(g["rho"][::step], g["E_p_quadrature_over_AG"][::step], "o", mfc="none", color=color, ms=4)
+    ax.axhline(0.0, color="0.3", lw=0.8, ls=":")
+    ax.axhline(1.0, color="0.3", lw=0.8, ls=":")
+    ax.plot([], [], "-", color="0.3", label="corrected (integral 2.212)")
+    ax.plot([], [], "--", color="0.3", label="printed closed form (2.227)")
+    ax.plot([], [], ":", color="0.3", label=r"limits $\bar{\rho}\to 0$: 0 and 1 (2.233)")
+    if "E_p_quadrature_over_AG" in df:
+        ax.plot([], [], "o", mfc="none", color="0.3", label="quadrature of 2.212")
+    ax.set_xlabel(r"$\bar{\rho}=\rho/R$")
+    ax.set_ylabel(r"$E_p/(AG)$")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, run_dir / "figures" / f"fig2_08_penetration_energy.{spec.format}")
+
+
+def critical_figures(run_dir: Path, spec: CriticalInflationSpec) -> list[Path]:
+    """Fig. 4.16 (critical inflation by mode) and the inflation pressure p R/G against r0/R."""
+    import numpy as np
+
+    from membrane_cli.tables import read_table
+
+    plt = _plt()
+    run_dir = Path(run_dir)
+    df = read_table(run_dir / "tables" / "critical_inflation.csv")
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    mode_color = {"local": "C0", "energy": "C3"}
+    for k, (rho, g) in enumerate(df.groupby("rho", sort=False)):
+        J0 = g["J0"].to_numpy(float)
+        r0c = g["r0_crit"].to_numpy(float)
+        modes = g["mode"].astype(str).to_numpy()
+        rlabel = r"$\bar{\rho}\to 0$" if rho == 0 else rf"$\bar{{\rho}}={rho:g}$"
+        for mode in ("local", "energy"):
+            y = np.where(modes == mode, r0c, np.nan)
+            ax.plot(J0, y, "-", color=mode_color[mode], lw=2.0 - 0.4 * k,
+                    label=f"{mode} failure, {rlabel}" if np.isfinite(y).any() else None)
+        change = np.flatnonzero(modes[1:] != modes[:-1])
+        for i in change:
+            ax.axvline(0.5 * (J0[i] + J0[i + 1]), color="0.5", lw=0.8, ls="--")
+        if k == 0:
+            ax.plot(J0, g["r0_local"], ":", color=mode_color["local"], lw=0.8, label=r"$r_0/R=\sqrt{J_0}$")
+            ax.plot(J0, g["r0_energy"], ":", color=mode_color["energy"], lw=0.8, label=r"$E(r_0)=E_p$")
+    ax.set_xlabel(r"$J_0$")
+    ax.set_ylabel(r"$r_0/R$")
+    ax.set_title(f"critical inflation ({spec.formula} E_p)", fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    out = [_save(fig, run_dir / "figures" / f"fig4_16_critical_inflation.{spec.format}")]
+
+    pt = read_table(run_dir / "tables" / "inflation_pressure.csv")
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    for k, (J0, g) in enumerate(pt.groupby("J0", sort=False)):
+        ax.plot(g["r0"], g["p"], "-", color=f"C{k % 10}", label=rf"$J_0={J0:g}$")
+        i = int(np.nanargmax(g["p"].to_numpy(float)))
+        ax.plot(g["r0"].iloc[i], g["p"].iloc[i], "o", color=f"C{k % 10}", ms=5)
+    ax.plot([], [], "o", color="0.3", label="maximum (tabulated)")
+    ax.set_xlabel(r"$r_0/R$")
+    ax.set_ylabel(r"$p_f R/G$")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    out.append(_save(fig, run_dir / "figures" / f"inflation_pressure.{spec.format}"))
+    return out
