@@ -39,8 +39,8 @@ from membrane_cli.specs import (
 PENETRATION_COLUMNS = ("J0", "rho", "E_p_over_AG", "E_p_thesis_over_AG")
 #: columns of the critical-inflation table (r0_pmax, p_max: the inflation-pressure maximum)
 CRITICAL_COLUMNS = ("J0", "rho", "r0_crit", "mode", "r0_local", "r0_energy", "r0_pmax", "p_max")
-#: columns of the inflation-pressure table (p R / G of 3.12)
-PRESSURE_COLUMNS = ("J0", "r0", "p", "beyond_max")
+#: columns of the inflation-pressure table: p R/G (3.12), r0^2/J0, stored energy, r0 > r0_pmax
+PRESSURE_COLUMNS = ("J0", "r0", "p", "J_over_J0", "E_over_AG", "beyond_max")
 
 
 def _as_spec(model: type[RunSpec], spec: RunSpec | Mapping[str, Any] | None, options: Mapping[str, Any]):
@@ -162,14 +162,9 @@ def penetration_energy(spec: PenetrationEnergySpec | Mapping[str, Any] | None = 
 
 
 def _energy_column(pen, J0, rho, formula: str) -> list[float]:
-    """E_p for each pair; J0 varies along the column, so evaluate per distinct J0 (vectorised in rho)."""
     import numpy as np
 
-    out = np.empty_like(rho)
-    for j in np.unique(J0):
-        sel = J0 == j
-        out[sel] = np.asarray(pen.penetration_energy(float(j), rho[sel], formula=formula), float)
-    return out.tolist()
+    return np.asarray(pen.penetration_energy(J0, rho, formula=formula), float).tolist()
 
 
 def formula_column(formula: str) -> str:
@@ -184,9 +179,12 @@ def critical_inflation(spec: CriticalInflationSpec | Mapping[str, Any] | None = 
     Returns ``{"formula", "crossover_J0", "table", "pressure_table", "warnings"}``:
 
     table           :data:`CRITICAL_COLUMNS`; ``mode`` is ``local`` (r0/R = sqrt(J0)) or
-                    ``energy`` (inflated energy = E_p), whichever comes first
-    crossover_J0    ``{rho: J0 or None}``, where the governing mode changes (None: it never does)
-    pressure_table  :data:`PRESSURE_COLUMNS`, p R/G (3.12) over the r0 grid for ``pressure_J0``
+                    ``energy`` (inflated energy = E_p), whichever comes first; ``r0_pmax``,
+                    ``p_max`` the inflation-pressure maximum of that J0
+    crossover_J0    ``{rho: J0 or None}``, where the governing mode changes for J0 in (1, 1000]
+                    (None: one mode governs throughout)
+    pressure_table  :data:`PRESSURE_COLUMNS`, the inflated sphere (p R/G of 3.12, J/J0, E/(A G))
+                    over the r0 grid for each ``pressure_J0``
     warnings        requested r0 beyond the pressure maximum (unstable under pressure control)
     """
     import numpy as np
@@ -194,27 +192,29 @@ def critical_inflation(spec: CriticalInflationSpec | Mapping[str, Any] | None = 
     from membrane_cli.core import critical as crit
 
     spec = _as_spec(CriticalInflationSpec, spec, options)
-    rows = []
-    pmax_cache: dict[float, tuple[float, float]] = {}
-    for J0, rho in spec.pairs():
-        r = dict(crit.critical_inflation(J0, rho, formula=spec.formula))
-        if J0 not in pmax_cache:
-            pmax_cache[J0] = tuple(float(v) for v in crit.pressure_maximum(J0))
-        r["r0_pmax"], r["p_max"] = pmax_cache[J0]
-        rows.append({k: r.get(k) for k in CRITICAL_COLUMNS})
-    table = {k: [r[k] for r in rows] for k in CRITICAL_COLUMNS}
+    table: dict[str, list] = {k: [] for k in CRITICAL_COLUMNS}
+    for rho in spec.rho:
+        J0s = [J0 for J0, r in spec.pairs() if r == rho]
+        if not J0s:
+            continue
+        t = crit.critical_inflation_table(J0s, rho, spec.formula)
+        r_max, p_max = crit.pressure_maximum(np.asarray(J0s, float))
+        cols = {**{k: np.asarray(t[k]).tolist() for k in ("J0", "r0_crit", "r0_local", "r0_energy")},
+                "mode": list(t["mode"]), "rho": [rho] * len(J0s),
+                "r0_pmax": np.atleast_1d(r_max).tolist(), "p_max": np.atleast_1d(p_max).tolist()}
+        for k in CRITICAL_COLUMNS:
+            table[k] += cols[k]
     crossover = {rho: crit.crossover_J0(rho=rho, formula=spec.formula) for rho in spec.rho}
 
     r0_grid = np.asarray(spec.r0_grid(), float)
     ptab: dict[str, list] = {k: [] for k in PRESSURE_COLUMNS}
     warnings = []
     for J0 in spec.pressure_J0:
-        r0_at_max, p_max = (float(v) for v in crit.pressure_maximum(J0))
-        p = np.asarray(crit.inflation_pressure(J0, r0_grid), float)
+        r0_at_max, p_max = crit.pressure_maximum(J0)
+        t = crit.inflation_pressure_table(J0, r0_grid)
         beyond = r0_grid > r0_at_max
-        ptab["J0"] += [J0] * len(r0_grid)
-        ptab["r0"] += r0_grid.tolist()
-        ptab["p"] += p.tolist()
+        for k in PRESSURE_COLUMNS[:-1]:
+            ptab[k] += np.asarray(t[k]).tolist()
         ptab["beyond_max"] += beyond.tolist()
         if spec.r0 is not None and beyond.any():
             warnings.append(
