@@ -15,9 +15,7 @@ import numpy as np
 from scipy.integrate import solve_bvp
 from scipy.optimize import minimize_scalar
 
-from .model import (
-    E1, E2, E3, H2, LAM1, LAM2, LAM3, MU1, MU2, MU3, N_STATES, PI, TAU1, TAU2, V2, Problem,
-)
+from .model import H2, LAM1, LAM2, LAM3, MU1, MU2, MU3, PI, TAU1, TAU2, V2, Problem
 
 #: solve_bvp status codes, named (scipy's TERMINATION_MESSAGES, and what to change)
 STATUS = {
@@ -39,7 +37,8 @@ class State:
     sol: object  # callable cubic interpolant s -> y
     rms_max: float
     solve_time: float
-    quantities: dict = field(default_factory=dict)
+    rms: np.ndarray | None = None  # per-interval relative rms residuals
+    tol: float = 1e-6
 
     @property
     def phi_c1(self) -> float:
@@ -71,14 +70,28 @@ class SolveFailure(Exception):
         self.message = message
 
 
+#: tolerance of the first, coarse pass of a two-pass solve
+COARSE_TOL = 1e-5
+
+
 def solve_state(problem: Problem, x, y, params, *, tol: float = 1e-6, max_nodes: int = 20000,
-                bc_tol: float | None = None) -> State:
-    """Solve the BVP from the initial guess ``(x, y, params)``; raise :class:`SolveFailure`."""
+                bc_tol: float | None = None, two_pass: bool = True) -> State:
+    """Solve the BVP from the initial guess ``(x, y, params)``; raise :class:`SolveFailure`.
+
+    A tight tolerance is reached in two passes: a coarse solve from the guess, then a refining
+    solve from the coarse solution.  Newton from a rough guess on a fine mesh at a tight
+    tolerance can wander and inflate the mesh; the coarse pass converges on few nodes and the
+    refining pass then only adds nodes where the converged solution needs them.
+    """
     t0 = time.perf_counter()
-    res = solve_bvp(
-        problem.fun, problem.bc, x, y, p=params, fun_jac=problem.jac, bc_jac=problem.bc_jac,
-        tol=tol, max_nodes=max_nodes, bc_tol=tol if bc_tol is None else bc_tol,
-    )
+    kw = dict(fun_jac=problem.jac, bc_jac=problem.bc_jac, max_nodes=max_nodes)
+    if two_pass and tol < COARSE_TOL:
+        res = solve_bvp(problem.fun, problem.bc, x, y, p=params, tol=COARSE_TOL,
+                        bc_tol=COARSE_TOL, **kw)
+        if res.status == 0:
+            x, y, params = res.x, res.y, res.p
+    res = solve_bvp(problem.fun, problem.bc, x, y, p=params, tol=tol,
+                    bc_tol=tol if bc_tol is None else bc_tol, **kw)
     dt = time.perf_counter() - t0
     if res.status != 0:
         raise SolveFailure(res.status, STATUS.get(res.status, res.message))
@@ -87,7 +100,32 @@ def solve_state(problem: Problem, x, y, params, *, tol: float = 1e-6, max_nodes:
         raise SolveFailure(3, f"converged to an unphysical state (phi_c1 = {a:.6g}, phi_c2 = {b:.6g})")
     if np.any(res.y[[LAM1, MU1, LAM2, MU2, LAM3, MU3]] <= 0.0):
         raise SolveFailure(3, "converged to a state with a non-positive stretch")
-    return State(problem, res.x, res.y, res.p, res.sol, float(np.max(res.rms_residuals)), dt)
+    return State(problem, res.x, res.y, res.p, res.sol, float(np.max(res.rms_residuals)), dt,
+                 res.rms_residuals, tol)
+
+
+def pruned_mesh(state: State, keep_below: float = 0.02) -> np.ndarray:
+    """Indices of a coarser mesh: drop every other node where both neighbouring intervals
+    have residuals below ``keep_below * tol``.
+
+    solve_bvp only ever adds nodes; along a path the mesh would keep every node any earlier state
+    needed.  Merging two intervals multiplies the residual of the 4th-order collocation by about
+    2^4 to 2^5, so intervals well below the tolerance can be merged and the next solve re-adds
+    nodes only where the new state needs them.
+    """
+    m = state.x.size
+    if state.rms is None or m < 8:
+        return np.arange(m)
+    small = state.rms < keep_below * state.tol
+    keep = np.ones(m, dtype=bool)
+    i = 1
+    while i < m - 1:
+        if small[i - 1] and small[i]:
+            keep[i] = False
+            i += 2  # never drop two neighbours in a row
+        else:
+            i += 1
+    return np.flatnonzero(keep)
 
 
 # ------------------------------------------------------------------------------------------
@@ -178,7 +216,7 @@ def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: fl
 
     u_c2 = y[MU2, -1] * np.sin(b)
     F = p * PI * u_c2**2
-    E = y[E2, -1] + y[E3, -1]
+    E = stored_energy(state)
     V = y[V2, -1]
 
     # max J over phi, wherever it is (refined on the interpolant around the best node)
@@ -248,6 +286,29 @@ def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: fl
     }
     return {k: (float(v) if isinstance(v, (np.floating, np.integer)) and k != "mesh_nodes" else v)
             for k, v in row.items()}
+
+
+# Gauss-Legendre nodes and weights on [0, 1], 4 points: exact for degree 7, so the quadrature
+# error stays below the O(h^4) error of the collocation solution itself.
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(4)
+_GL_X = 0.5 * (_GL_X + 1.0)
+_GL_W = 0.5 * _GL_W
+
+
+def stored_energy(state: State) -> float:
+    """E / (A G) = (1/2) int_0^pi w sin(phi) dphi, by Gauss-Legendre on every mesh interval."""
+    x = state.x
+    h = np.diff(x)
+    s = (x[:-1, None] + h[:, None] * _GL_X[None, :]).ravel()
+    wts = (h[:, None] * _GL_W[None, :]).ravel()
+    y = state.sol(s)
+    a, b, _, _ = state.problem.unpack(state.params)
+    c = PI - b
+    w = state.problem.material.w
+    total = a * np.dot(wts, w(y[LAM1], y[MU1]) * np.sin(s * a))
+    total += (b - a) * np.dot(wts, w(y[LAM2], y[MU2]) * np.sin(a + s * (b - a)))
+    total += c * np.dot(wts, w(y[LAM3], y[MU3]) * np.sin(s * c))
+    return float(0.5 * total)
 
 
 def _clearance(free: dict, h_d: float, rho: float) -> float:

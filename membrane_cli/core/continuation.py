@@ -21,12 +21,11 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
-from scipy.optimize import brentq
 
 from . import penetration
-from .bvp import SolveFailure, State, measure, profile, solve_state
+from .bvp import SolveFailure, State, measure, profile, pruned_mesh, solve_state
 from .materials import Material
-from .model import E1, E2, E3, H2, LAM1, LAM2, LAM3, MU1, MU2, MU3, N_STATES, PI, TAU1, TAU2, V1, V2, Problem
+from .model import H2, LAM1, LAM2, LAM3, MU1, MU2, MU3, N_STATES, PI, TAU1, TAU2, V2, Problem
 from .results import ALL_COLUMNS, Event, IndentResult, Stop
 
 #: event kinds that end a run (energy failure only when asked)
@@ -140,18 +139,13 @@ def sphere_guess(material: Material, r0: float, rho: float, a: float, b: float, 
     """Initial guess from the inflated sphere with contact edges a, b and tip height h_d."""
     s = np.linspace(0.0, 1.0, m)
     y = np.zeros((N_STATES, m))
-    w0 = float(material.w(r0, r0))
 
     def vol(phi):  # V(phi)/V0 of the sphere cut at phi
         return 0.75 * (2.0 / 3.0 - np.cos(phi) + np.cos(phi) ** 3 / 3.0)
 
-    def energy(phi):  # E(phi)/(A G)
-        return 0.5 * w0 * (1.0 - np.cos(phi))
-
     phi1 = s * a
     y[LAM1] = y[MU1] = r0
     y[TAU1] = -r0 * phi1 / rho
-    y[E1] = energy(phi1)
     t1 = -r0 * a / rho
     phi2 = a + s * (b - a)
     y[LAM2] = y[MU2] = r0
@@ -160,10 +154,7 @@ def sphere_guess(material: Material, r0: float, rho: float, a: float, b: float, 
     y[H2] = r0 * (1.0 + np.cos(phi2)) + (1.0 - s) * (h0 - r0 * (1.0 + math.cos(a))) \
         - s * r0 * (1.0 + math.cos(b))
     y[V2] = vol(phi2)
-    y[E2] = energy(phi2)
-    phi3 = PI - s * (PI - b)
     y[LAM3] = y[MU3] = r0
-    y[E3] = 0.5 * w0 * (1.0 + np.cos(phi3))
     return s, y
 
 
@@ -182,8 +173,9 @@ def _full_params(pt: _Point) -> np.ndarray:
 
 def _blend(p_old: _Point, p_new: _Point, t: float):
     """Guess (x, y, params) at ``new + t (new - old)`` on the newer mesh (t < 0 interpolates)."""
-    x = p_new.state.x
-    y_new = p_new.state.y
+    idx = pruned_mesh(p_new.state)
+    x = p_new.state.x[idx]
+    y_new = p_new.state.y[:, idx]
     y_old = p_old.state.sol(x)
     y = y_new + t * (y_new - y_old)
     prm = _full_params(p_new) + t * (_full_params(p_new) - _full_params(p_old))
@@ -317,7 +309,8 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
         if prev is None:
             control, direction = "d", 1.0
             target = cur.d_bar * 3.0
-            guess = (cur.state.x, cur.state.y, _full_params(cur))
+            idx = pruned_mesh(cur.state)
+            guess = (cur.state.x[idx], cur.state.y[:, idx], _full_params(cur))
         else:
             dd, dl = cur.d_bar - prev.d_bar, cur.l_bar - prev.l_bar
             control = "lambda_0" if abs(dl) > abs(dd) else "d"
@@ -368,63 +361,110 @@ def _predictor_error(guess, pt: _Point) -> float:
     return float(max(e.max(), e2, e3))
 
 
+def _illinois(f, xa, fa, xb, fb, *, xtol: float, ftol: float, maxiter: int = 60):
+    """Root of f in [xa, xb] by the Illinois variant of regula falsi, from known end values.
+
+    The path already measured g at both ends of the step, so unlike ``brentq`` nothing is
+    re-evaluated there: every evaluation here is a BVP solve.  Superlinear (order ~1.44) and
+    always bracketed.
+    """
+    side = 0
+    for _ in range(maxiter):
+        xc = xb - fb * (xb - xa) / (fb - fa)
+        fc = f(xc)
+        if abs(fc) <= ftol or abs(xb - xa) <= xtol:
+            return xc
+        if fc * fb < 0.0:
+            xa, fa = xb, fb
+            side = 0
+        else:
+            fa = fa * 0.5 if side == -1 else fa
+            side = -1
+        xb, fb = xc, fc
+    return xb
+
+
 def _locate(P: _Path, a: _Point, b: _Point, key: str, control: str, until, profiles_at, tol):
-    """Locate the zero of event function ``key`` between path points a and b (Brent)."""
+    """Locate the zero of event function ``key`` between path points a and b.
+
+    Each trial is a BVP solve at the step's control parameter, warm-started by interpolating
+    the two bracketing states.  Returns the located :class:`_Point`.
+    """
     if control == "lambda_0":
         sa, sb = a.l_bar, b.l_bar
     else:
         sa, sb = a.d_bar, b.d_bar
     cache: dict[float, _Point] = {}
 
-    def f(sig):
-        t = (sig - sb) / (sb - sa)  # relative to b, in units of the step
-        guess = _blend(a, b, t)
-        pt = P.solve(control, sig, *guess, tol=tol)
-        cache[sig] = pt
-        return P.event_functions(pt.row, until, profiles_at)[key]
+    def solve_at(sig) -> _Point:
+        if sig not in cache:
+            t = (sig - sb) / (sb - sa)  # relative to b, in units of the step
+            cache[sig] = P.solve(control, sig, *_blend(a, b, t), tol=tol)
+        return cache[sig]
 
-    ga = P.event_functions(a.row, until, profiles_at)[key]
-    gb = P.event_functions(b.row, until, profiles_at)[key]
-    if key == "end_reached" or key.startswith("profile:"):
-        # linear in d_bar: land on it directly when the control is d
-        if control == "d":
-            sig = (until if key == "end_reached" else profiles_at[int(key.split(":")[1])])
-            f(sig)
-            return cache[sig]
+    def f(sig):
+        return P.event_functions(solve_at(sig).row, until, profiles_at)[key]
+
+    if control == "d" and (key == "end_reached" or key.startswith("profile:")):
+        # g = target - d_bar is linear in the control: land on it directly
+        return solve_at(until if key == "end_reached" else profiles_at[int(key.split(":")[1])])
     if P.tol != tol:
-        # re-measure the bracket at the location tolerance so the sign change is genuine
-        ga = f(sa)
-        gb = f(sb)
+        # the path ran at a looser tolerance: re-measure the ends so the bracket is genuine
+        ga, gb = f(sa), f(sb)
         if ga * gb > 0:
-            # the event moved outside the bracket at the tighter tolerance: take the nearer end
-            return cache[sb] if abs(gb) < abs(ga) else cache[sa]
+            return solve_at(sb) if abs(gb) < abs(ga) else solve_at(sa)
+    else:
+        ga = P.event_functions(a.row, until, profiles_at)[key]
+        gb = P.event_functions(b.row, until, profiles_at)[key]
+    if gb == 0.0:
+        return b
     scale = max(abs(sa), abs(sb), 1e-3)
-    sig = brentq(f, sa, sb, xtol=1e-13 * scale, rtol=4 * np.finfo(float).eps, maxiter=60)
-    if sig not in cache:
-        f(sig)
-    return cache[sig]
+    sig = _illinois(f, sa, ga, sb, gb, xtol=1e-14 * scale, ftol=1e-12)
+    return solve_at(sig)
+
+
+def _is_terminal(key: str, stop_on_energy: bool) -> bool:
+    kind, _, sub = key.partition(":")
+    if kind == "energy_failure":
+        return stop_on_energy and sub == "corrected"
+    return kind in TERMINAL or kind == "end_reached"
 
 
 def _record_crossings(P: _Path, a: _Point | None, b: _Point, crossed, g_a, events, profiles,
                       done_profiles, recorded_energy, stop_on_energy, until, profiles_at, emit,
                       dense, tol, control: str = "d"):
-    """Locate every event crossed between a and b, emit their rows in path order.
+    """Locate the events crossed between a and b and emit their rows in path order.
 
-    Returns the terminal :class:`Stop` if one of them ends the run, else None.
+    Events are taken in the order a linear interpolation of their functions predicts.  Once a
+    terminal event is located, an event whose function is still positive there crosses after
+    the end of the run and is not located at all (no solve); the others are located inside the
+    shortened bracket.  Returns the terminal :class:`Stop`, or None.
     """
+    g_b = P.event_functions(b.row, until, profiles_at)
+
+    def estimate(key):
+        ga, gb = g_a.get(key, 1.0), g_b[key]
+        return ga / (ga - gb) if ga != gb else 1.0
+
+    pending = sorted(crossed, key=estimate)
+    end = b
     located = []
-    for key in crossed:
+    for key in pending:
         if a is None:
-            pt = b  # crossed before the first contact state: record there
+            pt = b  # crossed before the first contact state: recorded there
         else:
+            if end is not b and P.event_functions(end.row, until, profiles_at)[key] > 0.0:
+                continue  # crosses after the terminal event already located
             try:
-                pt = _locate(P, a, b, key, control, until, profiles_at, tol)
-            except (SolveFailure, ValueError) as exc:
+                pt = _locate(P, a, end, key, control, until, profiles_at, tol)
+            except (SolveFailure, ValueError, ZeroDivisionError) as exc:
                 return Stop("solver_failure", a.d_bar, f"locating {key}: {exc}", dict(a.row))
-        located.append((pt.l_bar if control == "lambda_0" else pt.d_bar, key, pt))
+        located.append((key, pt))
+        if _is_terminal(key, stop_on_energy) and a is not None:
+            end = pt
     sgn = 1.0 if a is None or _dir(a, b, control) > 0 else -1.0
-    located.sort(key=lambda t: sgn * t[0])  # in the direction of travel
-    for _, key, pt in located:
+    located.sort(key=lambda t: sgn * (t[1].l_bar if control == "lambda_0" else t[1].d_bar))
+    for key, pt in located:
         kind, _, sub = key.partition(":")
         row = dict(pt.row)
         if kind == "profile":
@@ -441,9 +481,7 @@ def _record_crossings(P: _Path, a: _Point | None, b: _Point, crossed, g_a, event
         formula = sub or None
         if kind == "energy_failure":
             recorded_energy.add(key)
-            terminal = stop_on_energy and formula == "corrected"
-        else:
-            terminal = kind in TERMINAL
+        terminal = _is_terminal(key, stop_on_energy)
         row["event"] = kind if formula is None else f"{kind}:{formula}"
         events.append(Event(kind, pt.d_bar, formula, terminal, False, row))
         emit(row)

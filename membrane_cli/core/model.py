@@ -13,7 +13,10 @@ phi_c1, phi_c2  contact edges with the indenter and with the support (3.14)
 r0              inflated radius (3.2); V0 = 4 pi r0^3 / 3 (2.156)
 
 Equations: lam' (2.173), tau' (2.174), mu' (2.172), h' = -lam sin(tau) (2.180),
-V' = pi u^2 lam sin(tau) (the disk sum 3.13 written along the meridian), E' = 2 pi w sin(phi).
+V' = pi u^2 lam sin(tau) (the disk sum 3.13 written along the meridian).  The stored energy
+E = 2 pi int w sin(phi) dphi is a quadrature of the converged solution (``bvp.stored_energy``):
+carrying it as three more states made every Newton step about 1.6 times dearer for no gain in
+accuracy.
 
 Three regions, one interval
 ---------------------------
@@ -24,19 +27,18 @@ height when the pole stretch is prescribed) as unknown parameters:
 ======  ====================  =======================================  =====================
 region  phi(s)                states                                   contact
 ======  ====================  =======================================  =====================
-1 cap   s phi_c1              lam, mu, tau, v, e                       tau' = -lam / rho
-2 free  phi_c1 + s (phi_c2 -  lam, mu, tau, h, v, e                    p_c = 0
+1 cap   s phi_c1              lam, mu, tau, v                          tau' = -lam / rho
+2 free  phi_c1 + s (phi_c2 -  lam, mu, tau, h, v                       p_c = 0
         phi_c1)
-3 base  pi - s (pi - phi_c2)  lam, mu, e                               tau = pi, h = 0
+3 base  pi - s (pi - phi_c2)  lam, mu                                  tau = pi, h = 0
 ======  ====================  =======================================  =====================
 
 Region 3 runs *from* the pole phi = pi, so both poles sit at s = 0 and sin(phi) near phi = pi is
 computed from the distance to the pole, sin(s (pi - phi_c2)), never from phi itself (NOTES.md).
 The hoop stretch mu, not u, is the state everywhere: u = mu sin(phi) near a pole would divide the
 absolute error of u by a small number.  At the poles mu = lam (boundary condition) and
-lam' = mu' = 0 (removable singularities).  ``v = V / V0`` and ``e = E / (4 pi)`` (= E/(A G)) are
-quadrature states, so the volume constraint is a boundary condition and the energy is as accurate
-as the solution.
+lam' = mu' = 0 (removable singularities).  ``v = V / V0`` is a quadrature state, so the volume
+constraint is a boundary condition.
 
 On the cap the height is algebraic, h = h_d + rho (1 - cos tau), so region 1 carries no h; on the
 support tau = pi and h = 0, so region 3 carries neither.
@@ -53,10 +55,10 @@ from .materials import Material
 PI = np.pi
 
 # State layout: indices into the stacked state vector y (shape (N_STATES, m)).
-LAM1, MU1, TAU1, V1, E1 = 0, 1, 2, 3, 4
-LAM2, MU2, TAU2, H2, V2, E2 = 5, 6, 7, 8, 9, 10
-LAM3, MU3, E3 = 11, 12, 13
-N_STATES = 14
+LAM1, MU1, TAU1, V1 = 0, 1, 2, 3
+LAM2, MU2, TAU2, H2, V2 = 4, 5, 6, 7, 8
+LAM3, MU3 = 9, 10
+N_STATES = 11
 
 
 @dataclass(frozen=True)
@@ -174,7 +176,6 @@ class Problem:
         f[MU1] = a * M
         f[TAU1] = -a * lam / self.rho
         f[V1] = a * kV * (mu * S) ** 2 * lam * st
-        f[E1] = a * 0.5 * mat.w(lam, mu) * S
 
         # region 2: free
         lam, mu, tau = y[LAM2], y[MU2], y[TAU2]
@@ -189,14 +190,12 @@ class Problem:
         f[TAU2] = D * (lam * mu * p - w_m * st / S) / w_l
         f[H2] = -D * lam * st
         f[V2] = D * kV * (mu * S) ** 2 * lam * st
-        f[E2] = D * 0.5 * mat.w(lam, mu) * S
 
         # region 3: on the support, integrated from phi = pi towards phi_c2
         lam, mu = y[LAM3], y[MU3]
         L, M, der, _, _ = self._stretch_rhs(lam, mu, -1.0, 0.0, S3, C3, pole)
         f[LAM3] = -c * L
         f[MU3] = -c * M
-        f[E3] = c * 0.5 * mat.w(lam, mu) * S3
         return f
 
     def jac(self, s, y, params):
@@ -219,8 +218,6 @@ class Problem:
         (L_l, L_m, L_t, L_p), (M_l, M_m, M_t, M_p) = self._stretch_jac(
             lam, mu, ct, st, S, C, pole, L, M, der, Sx
         )
-        w_l, w_m = der[0], der[1]
-        w = mat.w(lam, mu)
         J[LAM1, LAM1], J[LAM1, MU1], J[LAM1, TAU1] = a * L_l, a * L_m, a * L_t
         J[MU1, LAM1], J[MU1, MU1], J[MU1, TAU1] = a * M_l, a * M_m, a * M_t
         J[TAU1, LAM1] = -a / self.rho
@@ -228,16 +225,12 @@ class Problem:
         J[V1, LAM1] = a * kV * u2 * st
         J[V1, MU1] = a * kV * 2.0 * mu * S**2 * lam * st
         J[V1, TAU1] = a * kV * u2 * lam * ct
-        J[E1, LAM1] = a * 0.5 * w_l * S
-        J[E1, MU1] = a * 0.5 * w_m * S
         # d/d phi_c1: f = a g(phi = s a)  ->  g + a s g_phi
         V_p = kV * 2.0 * mu**2 * S * C * lam * st
-        E_p = 0.5 * w * C
         P[LAM1, 0] = L + a * s * L_p
         P[MU1, 0] = M + a * s * M_p
         P[TAU1, 0] = -lam / self.rho
         P[V1, 0] = kV * u2 * lam * st + a * s * V_p
-        P[E1, 0] = 0.5 * w * S + a * s * E_p
 
         # region 2 ------------------------------------------------------------------------
         lam, mu, tau = y[LAM2], y[MU2], y[TAU2]
@@ -248,7 +241,6 @@ class Problem:
             lam, mu, ct, st, S, C, nopole, L, M, der, Sx
         )
         w_l, w_m, w_ll, w_lm, w_mm = der
-        w = mat.w(lam, mu)
         D = b - a
         Q = lam * mu * p - w_m * st / S
         T = Q / w_l
@@ -259,7 +251,6 @@ class Problem:
         T_pr = lam * mu / w_l
         u2 = (mu * S) ** 2
         Vg = kV * u2 * lam * st
-        Eg = 0.5 * w * S
         J[LAM2, LAM2], J[LAM2, MU2], J[LAM2, TAU2] = D * L_l, D * L_m, D * L_t
         J[MU2, LAM2], J[MU2, MU2], J[MU2, TAU2] = D * M_l, D * M_m, D * M_t
         J[TAU2, LAM2], J[TAU2, MU2], J[TAU2, TAU2] = D * T_l, D * T_m, D * T_t
@@ -267,13 +258,8 @@ class Problem:
         J[V2, LAM2] = D * kV * u2 * st
         J[V2, MU2] = D * kV * 2.0 * mu * S**2 * lam * st
         J[V2, TAU2] = D * kV * u2 * lam * ct
-        J[E2, LAM2] = D * 0.5 * w_l * S
-        J[E2, MU2] = D * 0.5 * w_m * S
         V_p = kV * 2.0 * mu**2 * S * C * lam * st
-        E_p = 0.5 * w * C
-        H_p = 0.0
-        g = {LAM2: (L, L_p), MU2: (M, M_p), TAU2: (T, T_p), H2: (-lam * st, H_p), V2: (Vg, V_p),
-             E2: (Eg, E_p)}
+        g = {LAM2: (L, L_p), MU2: (M, M_p), TAU2: (T, T_p), H2: (-lam * st, 0.0), V2: (Vg, V_p)}
         for row, (gv, gp) in g.items():
             # phi = a + s (b - a), D = b - a
             P[row, 0] = -gv + D * (1.0 - s) * gp
@@ -287,16 +273,11 @@ class Problem:
         (L_l, L_m, _, L_p), (M_l, M_m, _, M_p) = self._stretch_jac(
             lam, mu, -1.0, 0.0, S3, C3, pole, L, M, der, Sx
         )
-        w_l, w_m = der[0], der[1]
-        w = mat.w(lam, mu)
         J[LAM3, LAM3], J[LAM3, MU3] = -c * L_l, -c * L_m
         J[MU3, LAM3], J[MU3, MU3] = -c * M_l, -c * M_m
-        J[E3, LAM3] = c * 0.5 * w_l * S3
-        J[E3, MU3] = c * 0.5 * w_m * S3
         # phi = pi - s c, c = pi - b: d phi / d b = s, and f = -c g  ->  d/db = g - c s g_phi
         P[LAM3, 1] = L - c * s * L_p
         P[MU3, 1] = M - c * s * M_p
-        P[E3, 1] = -0.5 * w * S3 + c * s * 0.5 * w * C3
         return J, P
 
     def bc(self, ya, yb, params):
@@ -306,15 +287,12 @@ class Problem:
             ya[TAU1],  # tau(0) = 0 (2.181)
             ya[MU1] - ya[LAM1],  # pole: mu = lam (replaces u(0) = 0, 2.182)
             ya[V1],
-            ya[E1],
             ya[MU3] - ya[LAM3],  # pole phi = pi: mu = lam (replaces u(pi) = 0, 2.184)
-            ya[E3],
             ya[LAM2] - yb[LAM1],  # continuity at phi_c1
             ya[MU2] - yb[MU1],
             ya[TAU2] - yb[TAU1],
             ya[H2] - (h_d + self.rho * (1.0 - np.cos(yb[TAU1]))),  # on the cap surface
             ya[V2] - yb[V1],
-            ya[E2] - yb[E1],
             yb[LAM3] - yb[LAM2],  # continuity at phi_c2
             yb[MU3] - yb[MU2],
             yb[TAU2] - PI,  # flat on the support (2.186)
@@ -336,27 +314,24 @@ class Problem:
         A[0, TAU1] = 1.0
         A[1, MU1], A[1, LAM1] = 1.0, -1.0
         A[2, V1] = 1.0
-        A[3, E1] = 1.0
-        A[4, MU3], A[4, LAM3] = 1.0, -1.0
-        A[5, E3] = 1.0
-        A[6, LAM2], B[6, LAM1] = 1.0, -1.0
-        A[7, MU2], B[7, MU1] = 1.0, -1.0
-        A[8, TAU2], B[8, TAU1] = 1.0, -1.0
-        A[9, H2] = 1.0
-        B[9, TAU1] = -self.rho * np.sin(yb[TAU1])
-        A[10, V2], B[10, V1] = 1.0, -1.0
-        A[11, E2], B[11, E1] = 1.0, -1.0
-        B[12, LAM3], B[12, LAM2] = 1.0, -1.0
-        B[13, MU3], B[13, MU2] = 1.0, -1.0
-        B[14, TAU2] = 1.0
-        B[15, H2] = 1.0
-        i = 16
+        A[3, MU3], A[3, LAM3] = 1.0, -1.0
+        A[4, LAM2], B[4, LAM1] = 1.0, -1.0
+        A[5, MU2], B[5, MU1] = 1.0, -1.0
+        A[6, TAU2], B[6, TAU1] = 1.0, -1.0
+        A[7, H2] = 1.0
+        B[7, TAU1] = -self.rho * np.sin(yb[TAU1])
+        A[8, V2], B[8, V1] = 1.0, -1.0
+        B[9, LAM3], B[9, LAM2] = 1.0, -1.0
+        B[10, MU3], B[10, MU2] = 1.0, -1.0
+        B[11, TAU2] = 1.0
+        B[12, H2] = 1.0
+        i = 13
         if self.pressure == "volume":
             B[i, V2] = 1.0
             i += 1
         if self.control == "lambda_0":
             A[i, LAM1] = 1.0
-            P[9, self.i_hd] = -1.0
+            P[7, self.i_hd] = -1.0
         return A, B, P
 
 
