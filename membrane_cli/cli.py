@@ -21,10 +21,12 @@ from membrane_cli import __version__
 
 app = typer.Typer(
     name="membrane",
-    help="Indentation and failure of a fluid-filled spherical elastic membrane (Varga material).",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # plain click help: rich markup would eat the "[default: ...]" in the help texts, and plain
+    # help (and plain usage errors) start faster
+    rich_markup_mode=None,
     context_settings={"help_option_names": ["-h", "--help"]},
 )
 
@@ -42,7 +44,7 @@ def _opt(flag: str, help: str, metavar: str | None = None, **kw) -> Any:
 LIST = "LIST"  # "0.1,0.2" or "start:stop:step" (inclusive), or both mixed
 OutOpt = Annotated[Optional[str], _opt("--out", "Parent folder of the run folder [default: runs].", "DIR")]
 FiguresOpt = Annotated[Optional[bool], _opt("--figures/--no-figures", "Draw figures from the tables [default: on].")]
-FormatOpt = Annotated[Optional[str], _opt("--format", "Figure format: png, pdf or svg [default: png].", "FMT")]
+FormatOpt = Annotated[Optional[str], _opt("--format", "Figure format [default: png].", "png|pdf|svg")]
 JsonOpt = Annotated[bool, _opt("--json", "Print one JSON object on stdout and nothing else there.")]
 QuietOpt = Annotated[bool, _opt("--quiet", "No progress, messages or summary (errors still on stderr).")]
 SpecOpt = Annotated[
@@ -100,8 +102,10 @@ def _root(
     """Indentation and failure of a fluid-filled spherical elastic membrane (Varga material).
 
     Every command writes a new run folder under runs/ (spec.json, manifest.json, tables/,
-    figures/, run.log). Exit codes: 0 done, 2 bad input, 3 solver failure in a case, 4 output
-    unwritable, 130 interrupted.
+    figures/, run.log). Number options take lists and inclusive ranges: 0.1,0.2 or 0:1:0.01.
+
+    Exit codes: 0 done, 1 internal error, 2 bad input, 3 a case ended in solver_failure,
+    4 output became unwritable, 130 interrupted.
     """
 
 
@@ -118,9 +122,10 @@ def indent(
     ] = None,
     r0: Annotated[Optional[str], _opt("--r0", "Inflation r0/R > 1 [default: 1.5].", LIST)] = None,
     pressure: Annotated[
-        Optional[str], _opt("--pressure", "volume (V = V0) or constant (permeable, p = p0) [default: volume].")
+        Optional[str], _opt("--pressure", "volume (V = V0) or constant (permeable, p = p0) [default: volume].",
+             "volume|constant")
     ] = None,
-    material: Annotated[Optional[str], _opt("--material", "varga or neo-hookean [default: varga].")] = None,
+    material: Annotated[Optional[str], _opt("--material", "Strain energy [default: varga].", "varga|neo-hookean")] = None,
     until: Annotated[
         Optional[str], _opt("--until", "End at this d/(2 r0) in (0, 1) [default: the first terminal stop].", "D")
     ] = None,
@@ -129,14 +134,16 @@ def indent(
     ] = None,
     energy_formula: Annotated[
         Optional[str],
-        _opt("--energy-formula", "E_p for figures and summary: corrected or thesis [default: corrected]."),
+        _opt("--energy-formula", "E_p used by figures and summary; tables carry both [default: corrected].",
+             "corrected|thesis"),
     ] = None,
     profiles_at: Annotated[
         Optional[str], _opt("--profiles-at", "d/(2 r0) values where states are computed and profiles written.", LIST)
     ] = None,
     tol: Annotated[Optional[str], _opt("--tol", "Solver tolerance in (0, 0.1] [default: 1e-6].", "TOL")] = None,
     method: Annotated[
-        Optional[str], _opt("--method", "collocation or shooting (baseline) [default: collocation].")
+        Optional[str], _opt("--method", "Solver; shooting is the thesis's baseline [default: collocation].",
+             "collocation|shooting")
     ] = None,
     out: OutOpt = None,
     figures: FiguresOpt = None,
@@ -169,7 +176,8 @@ def penetration_energy(
         _opt("--rho", "rho/R >= 0 (0: the limit); kept where <= min(J0 - 1, 1) [default: 0:1:0.01].", LIST),
     ] = None,
     formula: Annotated[
-        Optional[str], _opt("--formula", "corrected, thesis (printed 2.227) or quadrature [default: corrected].")
+        Optional[str], _opt("--formula", "corrected (integral 2.212), thesis (printed 2.227) or quadrature [default: corrected].",
+             "corrected|thesis|quadrature")
     ] = None,
     out: OutOpt = None,
     figures: FiguresOpt = None,
@@ -190,7 +198,7 @@ def critical_inflation(
         Optional[str], _opt("--rho", "rho/R >= 0; 0 is the limit rho -> 0 of section 4.0.4 [default: 0].", LIST)
     ] = None,
     formula: Annotated[
-        Optional[str], _opt("--formula", "E_p formula: corrected or thesis [default: corrected].")
+        Optional[str], _opt("--formula", "Penetration-energy formula [default: corrected].", "corrected|thesis")
     ] = None,
     r0: Annotated[
         Optional[str],
@@ -247,10 +255,14 @@ def reproduce(
     out: Annotated[
         Optional[str], _opt("--out", "Parent of the new run folder [default: RUN_DIR's parent].", "DIR")
     ] = None,
+    figures: FiguresOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
-    """Rerun a run folder's spec into a new folder and compare the tables (exit 0 match, 1 not)."""
+    """Rerun a run folder's spec into a new folder and compare the tables (exit 0 match, 1 not).
+
+    Figures follow the stored spec unless --no-figures (the verdict compares tables only).
+    """
     import json
 
     from membrane_cli.errors import SpecError
@@ -261,7 +273,10 @@ def reproduce(
     if not spec_path.is_file():
         _fail(f"'RUN_DIR' must be a run folder holding spec.json: {str(run_dir)!r}")
     try:
-        spec = spec_from_file(spec_path, None, {"out": out if out is not None else str(Path(run_dir).parent)})
+        overrides = {"out": out if out is not None else str(Path(run_dir).parent)}
+        if figures is not None:
+            overrides["figures"] = figures
+        spec = spec_from_file(spec_path, None, overrides)
     except SpecError as exc:
         _fail(str(exc))
     code, payload = run_job(spec, argv=list(sys.argv), json_out=False, quiet=True)

@@ -44,7 +44,7 @@ _CONSTANT = [
 
 #: marker per event kind (the event column may hold "kind" or "kind:formula", ";"-joined)
 _MARKERS = {"local_failure": "X", "energy_failure": "o", "wrinkling": "s", "contact_loss": "v",
-            "shank_contact": "^", "bottomed_out": "D"}
+            "shank_contact": "^", "bottomed_out": "D", "profile": "|"}
 
 
 def _plt():

@@ -39,8 +39,11 @@ from membrane_cli.errors import SpecError
 
 #: a range may not expand to more values than this (a typo like 0:1:1e-9 would eat the memory)
 MAX_RANGE_VALUES = 1_000_000
-#: relative slack for "stop is on the grid" and for clipping to a domain boundary
+#: relative slack for "stop is on the grid"
 GRID_RTOL = 1e-9
+#: rho above min(J0 - 1, 1) by at most this (rounding of J0 - 1, e.g. 1.9 - 1 < 0.9) is admitted;
+#: the same 4 eps the core's penetration energy clips
+DOMAIN_RTOL = 4.0 * 2.220446049250313e-16
 
 
 # --------------------------------------------------------------------------------------------
@@ -131,8 +134,8 @@ def rho_max(J0: float) -> float:
 
 
 def _in_domain(rho: float, J0: float) -> bool:
-    """rho within 2.232, with a hair of slack so a range ending at J0 - 1 is not cut by rounding."""
-    return rho <= rho_max(J0) * (1.0 + GRID_RTOL)
+    """rho within 2.232, with rounding-level slack so rho = 0.9 is admitted for J0 = 1.9."""
+    return rho <= rho_max(J0) * (1.0 + DOMAIN_RTOL)
 
 
 # Field types.  BeforeValidator runs our parser first, so "0.1,0.2", [0.1, "0.2"] and 0.1 all work

@@ -269,3 +269,10 @@ def test_tol_is_valid_only_inside_its_interval(value):
     else:
         with pytest.raises(SpecError, match="'tol'"):
             validate(IndentSpec, {"tol": value})
+
+
+def test_domain_boundary_survives_rounding_of_J0_minus_1():
+    """1.9 - 1 is 0.8999999999999999 in binary, yet rho = 0.9 is inside the domain of J0 = 1.9."""
+    assert validate(IndentSpec, {"J0": 1.9, "rho": 0.9}).rho == (0.9,)
+    with pytest.raises(SpecError):
+        validate(IndentSpec, {"J0": 1.9, "rho": 0.9000001})
