@@ -15,7 +15,7 @@ import numpy as np
 from scipy.integrate import solve_bvp
 from scipy.optimize import minimize_scalar
 
-from .model import H2, LAM1, LAM2, LAM3, MU1, MU2, MU3, PI, TAU1, TAU2, V2, Problem
+from .model import H2, LAM1, LAM2, LAM3, MU1, MU2, MU3, PI, TAU1, TAU2, V2, Problem, free_map, phi_of
 
 #: solve_bvp status codes, named (scipy's TERMINATION_MESSAGES, and what to change)
 STATUS = {
@@ -42,11 +42,11 @@ class State:
 
     @property
     def phi_c1(self) -> float:
-        return float(self.params[0])
+        return float(self.problem.unpack(self.params)[0])
 
     @property
     def phi_c2(self) -> float:
-        return float(self.params[1])
+        return float(self.problem.unpack(self.params)[1])
 
     @property
     def p(self) -> float:
@@ -95,7 +95,7 @@ def solve_state(problem: Problem, x, y, params, *, tol: float = 1e-6, max_nodes:
     dt = time.perf_counter() - t0
     if res.status != 0:
         raise SolveFailure(res.status, STATUS.get(res.status, res.message))
-    a, b = res.p[0], res.p[1]
+    a, b = problem.unpack(res.p)[:2]
     if not (0.0 < a < b < PI) or not np.all(np.isfinite(res.y)):
         raise SolveFailure(3, f"converged to an unphysical state (phi_c1 = {a:.6g}, phi_c2 = {b:.6g})")
     if np.any(res.y[[LAM1, MU1, LAM2, MU2, LAM3, MU3]] <= 0.0):
@@ -149,7 +149,7 @@ def region_arrays(state: State, n_extra: int = 0):
     tau = y[TAU1]
     out.append(dict(region=1, s=x, phi=phi, sin=np.sin(phi), lam=y[LAM1], mu=y[MU1], tau=tau,
                     h=h_d + pr.rho * (1.0 - np.cos(tau))))
-    phi = a + x * (b - a)
+    phi = free_map(x, a, b)[0]
     out.append(dict(region=2, s=x, phi=phi, sin=np.sin(phi), lam=y[LAM2], mu=y[MU2], tau=y[TAU2],
                     h=y[H2]))
     c = PI - b
@@ -194,13 +194,10 @@ def func_at(state: State, region: int, func, s: float) -> float:
     a, b, p, h_d = state.problem.unpack(state.params)
     if region == 1:
         lam, mu = ys[LAM1], ys[MU1]
-        phi = s * a
     elif region == 2:
         lam, mu = ys[LAM2], ys[MU2]
-        phi = a + s * (b - a)
     else:
         lam, mu = ys[LAM3], ys[MU3]
-        phi = PI - s * (PI - b)
     return float(func(lam, mu)[0]) if np.ndim(func(lam, mu)) else float(func(lam, mu))
 
 
@@ -232,8 +229,7 @@ def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: fl
         s_ref, J_ref = _max_on_interpolant(state, region, lambda l, m: l * m, s_best, state.x)
         if J_ref > J_max:
             J_max = J_ref
-            phi_J = float(s_ref * a if region == 1 else
-                          (a + s_ref * (b - a) if region == 2 else PI - s_ref * (PI - b)))
+            phi_J = float(phi_of(np.array(s_ref), a, b, region))
 
     # tensions (wrinkling), contact pressures, first integral, clearance
     min_T = np.inf
@@ -306,7 +302,8 @@ def stored_energy(state: State) -> float:
     c = PI - b
     w = state.problem.material.w
     total = a * np.dot(wts, w(y[LAM1], y[MU1]) * np.sin(s * a))
-    total += (b - a) * np.dot(wts, w(y[LAM2], y[MU2]) * np.sin(a + s * (b - a)))
+    phi2, D2 = free_map(s, a, b)
+    total += np.dot(wts, w(y[LAM2], y[MU2]) * np.sin(phi2) * D2)
     total += c * np.dot(wts, w(y[LAM3], y[MU3]) * np.sin(s * c))
     return float(0.5 * total)
 

@@ -25,7 +25,7 @@ import numpy as np
 from . import penetration
 from .bvp import SolveFailure, State, measure, profile, pruned_mesh, solve_state
 from .materials import Material
-from .model import H2, LAM1, LAM2, LAM3, MU1, MU2, MU3, N_STATES, PI, TAU1, TAU2, V2, Problem
+from .model import H2, LAM1, LAM2, LAM3, MU1, MU2, MU3, N_STATES, PI, TAU1, TAU2, V2, Problem, free_map
 from .results import ALL_COLUMNS, Event, IndentResult, Stop
 
 #: event kinds that end a run (energy failure only when asked)
@@ -69,6 +69,7 @@ class _Path:
         return Problem(**kw)
 
     def solve(self, control: str, value: float, x, y, params, tol: float | None = None) -> _Point:
+        """Solve at ``control = value`` from guess mesh x, states y, full params (a, b, p, h_d)."""
         pr = self.problem(control, value)
         params = _convert_params(params, pr)
         t0 = time.perf_counter()
@@ -112,8 +113,7 @@ class _Path:
         b = PI - math.sqrt(d) / r0
         h_d = 2.0 * r0 - d
         x, y = sphere_guess(self.material, r0, rho, a, b, h_d)
-        pr = self.problem("d", d_bar)
-        return self.solve("d", d_bar, x, y, pr.pack(a, b, self.p0, h_d))
+        return self.solve("d", d_bar, x, y, (a, b, self.p0, h_d))
 
     # --- event functions (> 0 before the event, <= 0 at and after it) -----------------------
     def event_functions(self, row: dict, until: float | None, profiles: Sequence[float]):
@@ -147,7 +147,7 @@ def sphere_guess(material: Material, r0: float, rho: float, a: float, b: float, 
     y[LAM1] = y[MU1] = r0
     y[TAU1] = -r0 * phi1 / rho
     t1 = -r0 * a / rho
-    phi2 = a + s * (b - a)
+    phi2 = free_map(s, a, b)[0]
     y[LAM2] = y[MU2] = r0
     y[TAU2] = phi2 + (1.0 - s) * (t1 - a) + s * (PI - b)
     h0 = h_d + rho * (1.0 - math.cos(t1))
@@ -158,17 +158,23 @@ def sphere_guess(material: Material, r0: float, rho: float, a: float, b: float, 
     return s, y
 
 
-def _convert_params(params, pr: Problem) -> np.ndarray:
-    """Accept either a packed vector for ``pr`` or a full (phi_c1, phi_c2, p, h_d) tuple."""
-    params = np.asarray(params, dtype=float)
-    if params.size == 4 and pr.n_params != 4:
-        return pr.pack(*params)
-    return params
+def _convert_params(full, pr: Problem) -> np.ndarray:
+    """Pack a full (phi_c1, phi_c2, p, h_d) guess into ``pr``'s unknown-parameter vector."""
+    return pr.pack(*np.asarray(full, dtype=float))
 
 
 def _full_params(pt: _Point) -> np.ndarray:
+    """(phi_c1, phi_c2, p, h_d) of a converged point, whatever its control and pressure mode."""
     a, b, p, h_d = pt.state.problem.unpack(pt.state.params)
     return np.array([a, b, p, h_d], dtype=float)
+
+
+def _logit_full(v):
+    return np.array([np.log(v[0] / (PI - v[0])), np.log(v[1] / (PI - v[1])), v[2], v[3]])
+
+
+def _unlogit_full(z):
+    return np.array([PI / (1 + np.exp(-z[0])), PI / (1 + np.exp(-z[1])), z[2], z[3]])
 
 
 def _blend(p_old: _Point, p_new: _Point, t: float):
@@ -178,8 +184,9 @@ def _blend(p_old: _Point, p_new: _Point, t: float):
     y_new = p_new.state.y[:, idx]
     y_old = p_old.state.sol(x)
     y = y_new + t * (y_new - y_old)
-    prm = _full_params(p_new) + t * (_full_params(p_new) - _full_params(p_old))
-    return x, y, prm
+    # contact angles extrapolated in logit space, as the solver sees them: stays in (0, pi)
+    zn, zo = _logit_full(_full_params(p_new)), _logit_full(_full_params(p_old))
+    return x, y, _unlogit_full(zn + t * (zn - zo))
 
 
 def run_indentation(material: Material, *, r0: float, rho: float, pressure: str = "volume",

@@ -28,8 +28,8 @@ height when the pole stretch is prescribed) as unknown parameters:
 region  phi(s)                states                                   contact
 ======  ====================  =======================================  =====================
 1 cap   s phi_c1              lam, mu, tau, v                          tau' = -lam / rho
-2 free  phi_c1 + s (phi_c2 -  lam, mu, tau, h, v                       p_c = 0
-        phi_c1)
+2 free  z(phi) linear in s,   lam, mu, tau, h, v                       p_c = 0
+        z = logit(phi/pi) + KAPPA phi
 3 base  pi - s (pi - phi_c2)  lam, mu                                  tau = pi, h = 0
 ======  ====================  =======================================  =====================
 
@@ -39,6 +39,10 @@ The hoop stretch mu, not u, is the state everywhere: u = mu sin(phi) near a pole
 absolute error of u by a small number.  At the poles mu = lam (boundary condition) and
 lam' = mu' = 0 (removable singularities).  ``v = V / V0`` is a quadrature state, so the volume
 constraint is a boundary condition.
+
+The free region's map (:func:`free_map`) grades the resolution towards small contacts: near a
+small contact the free membrane varies on the scale of the contact itself, so a uniform map in
+phi would leave the mesh refinement to resolve a layer phi_c1 wide.
 
 On the cap the height is algebraic, h = h_d + rho (1 - cos tau), so region 1 carries no h; on the
 support tau = pi and h = 0, so region 3 carries neither.
@@ -69,7 +73,10 @@ class Problem:
     control   ``"d"``: tip height ``h_d`` prescribed; ``"lambda_0"``: pole stretch ``lam0``
               prescribed and ``h_d`` unknown (passes the near-vertical rise of lam0 at failure)
 
-    Unknown parameters, in order: phi_c1, phi_c2, then p (volume mode), then h_d (lambda_0 mode).
+    Unknown parameters, in order: logit(phi_c1/pi), logit(phi_c2/pi), then p (volume mode),
+    then h_d (lambda_0 mode).  The logits keep 0 < phi_c1 < phi_c2 < pi through every Newton
+    iterate (the free-region map needs it) and resolve contact angles near the poles in
+    relative terms.
     """
 
     material: Material
@@ -92,7 +99,7 @@ class Problem:
 
     def unpack(self, params):
         """Return ``(phi_c1, phi_c2, p, h_d)`` from the unknown-parameter vector."""
-        a, b = params[0], params[1]
+        a, b = PI * _expit(params[0]), PI * _expit(params[1])
         i = 2
         if self.pressure == "volume":
             p = params[i]
@@ -103,7 +110,7 @@ class Problem:
         return a, b, p, h_d
 
     def pack(self, phi_c1, phi_c2, p, h_d) -> np.ndarray:
-        out = [phi_c1, phi_c2]
+        out = [float(_logit(phi_c1 / PI)), float(_logit(phi_c2 / PI))]
         if self.pressure == "volume":
             out.append(p)
         if self.control == "lambda_0":
@@ -153,15 +160,15 @@ class Problem:
         a, b, p, h_d = self.unpack(params)
         c = PI - b
         phi1 = s * a
-        phi2 = a + s * (b - a)
+        phi2, D2 = free_map(s, a, b)
         S3 = np.sin(s * c)  # sin(phi) from the distance to the pole phi = pi
         C3 = -np.cos(s * c)
-        return a, b, c, p, h_d, phi1, phi2, S3, C3
+        return a, b, c, p, h_d, phi1, phi2, D2, S3, C3
 
     # --- solve_bvp callbacks ----------------------------------------------------------------
     def fun(self, s, y, params):
         """Right-hand side dy/ds, shape (N_STATES, m)."""
-        a, b, c, p, h_d, phi1, phi2, S3, C3 = self._geometry(s, params)
+        a, b, c, p, h_d, phi1, phi2, D, S3, C3 = self._geometry(s, params)
         mat = self.material
         pole = s == 0.0
         f = np.empty_like(y)
@@ -184,7 +191,6 @@ class Problem:
         nopole = np.zeros_like(pole)
         L, M, der, _, _ = self._stretch_rhs(lam, mu, ct, st, S, C, nopole)
         w_l, w_m = der[0], der[1]
-        D = b - a
         f[LAM2] = D * L
         f[MU2] = D * M
         f[TAU2] = D * (lam * mu * p - w_m * st / S) / w_l
@@ -200,8 +206,7 @@ class Problem:
 
     def jac(self, s, y, params):
         """Analytic Jacobians (df/dy, df/dparams), shapes (n, n, m) and (n, k, m)."""
-        a, b, c, p, h_d, phi1, phi2, S3, C3 = self._geometry(s, params)
-        mat = self.material
+        a, b, c, p, h_d, phi1, phi2, D, S3, C3 = self._geometry(s, params)
         m = s.size
         pole = s == 0.0
         nopole = np.zeros_like(pole)
@@ -241,7 +246,6 @@ class Problem:
             lam, mu, ct, st, S, C, nopole, L, M, der, Sx
         )
         w_l, w_m, w_ll, w_lm, w_mm = der
-        D = b - a
         Q = lam * mu * p - w_m * st / S
         T = Q / w_l
         T_l = (mu * p - w_lm * st / S - T * w_ll) / w_l
@@ -260,10 +264,11 @@ class Problem:
         J[V2, TAU2] = D * kV * u2 * lam * ct
         V_p = kV * 2.0 * mu**2 * S * C * lam * st
         g = {LAM2: (L, L_p), MU2: (M, M_p), TAU2: (T, T_p), H2: (-lam * st, 0.0), V2: (Vg, V_p)}
+        phi_a, phi_b, D_a, D_b = free_map_derivatives(s, a, b, phi2)
         for row, (gv, gp) in g.items():
-            # phi = a + s (b - a), D = b - a
-            P[row, 0] = -gv + D * (1.0 - s) * gp
-            P[row, 1] = gv + D * s * gp
+            # f = D(s; a, b) g(phi(s; a, b), y)
+            P[row, 0] = D_a * gv + D * gp * phi_a
+            P[row, 1] = D_b * gv + D * gp * phi_b
         if self.i_p is not None:
             P[TAU2, self.i_p] = D * T_pr
 
@@ -278,6 +283,9 @@ class Problem:
         # phi = pi - s c, c = pi - b: d phi / d b = s, and f = -c g  ->  d/db = g - c s g_phi
         P[LAM3, 1] = L - c * s * L_p
         P[MU3, 1] = M - c * s * M_p
+        # the parameters are logits: d phi_c / d z = phi_c (pi - phi_c) / pi
+        P[:, 0] *= a * (PI - a) / PI
+        P[:, 1] *= b * (PI - b) / PI
         return J, P
 
     def bc(self, ya, yb, params):
@@ -335,11 +343,72 @@ class Problem:
         return A, B, P
 
 
-def phi_of(s, params_abc, region):
-    """Reference angle phi at mapped coordinate s in a region (1, 2 or 3)."""
-    a, b = params_abc
+def _logit(x):
+    return np.log(x / (1.0 - x))
+
+
+def _expit(z):
+    return 1.0 / (1.0 + np.exp(-z))
+
+
+#: weight of the uniform part of the free-region map z(phi) = logit(phi/pi) + KAPPA phi
+KAPPA = 4.0
+
+
+def _z(phi):
+    return np.log(phi / (PI - phi)) + KAPPA * phi
+
+
+def _dz(phi):
+    return 1.0 / phi + 1.0 / (PI - phi) + KAPPA
+
+
+def _d2z(phi):
+    return -1.0 / phi**2 + 1.0 / (PI - phi) ** 2
+
+
+def free_map(s, a, b):
+    """Free-region map: z(phi(s)) = (1 - s) z(a) + s z(b), z(phi) = logit(phi/pi) + KAPPA phi.
+
+    The resolution it gives, dphi/ds = (z(b) - z(a)) / z'(phi), scales like the distance to the
+    nearer pole close to a small contact (where the free membrane varies on the scale of the
+    contact, logarithmically like the point-load solution) and is nearly uniform in the middle
+    (the KAPPA term; a pure logistic map would stretch the middle three-fold).  phi(s) is found
+    by safeguarded Newton iterations on z, vectorised over the nodes.  Returns ``(phi, dphi/ds)``.
+    """
+    s = np.asarray(s, dtype=float)
+    za, zb = _z(a), _z(b)
+    zt = za + s * (zb - za)
+    phi = a + s * (b - a)  # start: the uniform map
+    for _ in range(50):
+        step = (_z(phi) - zt) / _dz(phi)
+        new = phi - step
+        # keep inside (a, b): bisect towards the violated end instead of leaving the interval
+        new = np.where(new <= a, 0.5 * (phi + a), np.where(new >= b, 0.5 * (phi + b), new))
+        done = np.max(np.abs(new - phi)) <= 1e-15 * PI
+        phi = new
+        if done:
+            break
+    phi = np.where(s == 0.0, a, np.where(s == 1.0, b, phi))
+    D = (zb - za) / _dz(phi)
+    return phi, D
+
+
+def free_map_derivatives(s, a, b, phi):
+    """d phi/d a, d phi/d b, d D/d a, d D/d b of :func:`free_map` at the nodes s."""
+    za, zb = _z(a), _z(b)
+    dzp = _dz(phi)
+    phi_a = (1.0 - s) * _dz(a) / dzp
+    phi_b = s * _dz(b) / dzp
+    D_a = -_dz(a) / dzp - (zb - za) * _d2z(phi) * phi_a / dzp**2
+    D_b = _dz(b) / dzp - (zb - za) * _d2z(phi) * phi_b / dzp**2
+    return phi_a, phi_b, D_a, D_b
+
+
+def phi_of(s, a, b, region):
+    """Reference angle phi at mapped coordinate s in region 1, 2 or 3."""
     if region == 1:
         return s * a
     if region == 2:
-        return a + s * (b - a)
+        return free_map(s, a, b)[0]
     return PI - s * (PI - b)
