@@ -318,20 +318,27 @@ def _fmt(x, spec: str = ".4g") -> str:
 
 
 def _indent_summary(spec: IndentSpec, payload: dict):
+    """The per-case table, then one line of events per case (long; kept out of the table)."""
+    from rich.console import Group
     from rich.table import Table
+    from rich.text import Text
 
     ratio = "E_over_Ep" if spec.energy_formula == "corrected" else "E_over_Ep_thesis"
     t = Table(title=f"membrane indent ({spec.pressure} pressure, E_p {spec.energy_formula})")
-    for col in ("case", "stop", "d/(2r0)", "E/E_p", "max J/J0", "F/(G r0)", "events"):
-        t.add_column(col)
+    for col in ("case", "stop"):
+        t.add_column(col, no_wrap=True)  # scripts and eyes look for these whole
+    for col in ("d/(2r0)", "E/E_p", "max J/J0", "F/(G r0)"):
+        t.add_column(col, justify="right", no_wrap=True)
+    lines = []
     for c in payload["cases"]:
         s = c["stop"]
-        events = ", ".join(
-            f"{e['kind']}{'(' + e['formula'] + ')' if e.get('formula') else ''}@{e['d_bar']:.4g}" for e in c["events"]
-        )
         t.add_row(c["id"], s["reason"], _fmt(s["d_bar"], ".6g"), _fmt(s.get(ratio)), _fmt(s.get("J_max_over_J0")),
-                  _fmt(s.get("F_bar")), events or "-")
-    return t
+                  _fmt(s.get("F_bar")))
+        events = ", ".join(
+            f"{e['kind']}{':' + e['formula'] if e.get('formula') else ''} at {e['d_bar']:.6g}" for e in c["events"]
+        )
+        lines.append(Text(f"{c['id']} events: {events or 'none'}"))
+    return Group(t, *lines)
 
 
 # --------------------------------------------------------------------------------------------
