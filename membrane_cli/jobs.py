@@ -146,27 +146,48 @@ def error(msg: str) -> None:
     print(f"membrane: error: {msg}", file=sys.stderr, flush=True)
 
 
+def _sigterm_as_interrupt() -> Callable[[], None]:
+    """Treat SIGTERM (a scheduler or ``kill``) like Ctrl-C so the manifest says INTERRUPTED.
+
+    Returns the function restoring the previous handler.  Only the main thread may set handlers;
+    elsewhere (a worker thread) this does nothing.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    return lambda: signal.signal(signal.SIGTERM, previous)
+
+
 def run_job(spec: RunSpec, *, argv: list[str] | None = None, json_out: bool = False, quiet: bool = False,
-            out: str | Path | None = None) -> tuple[int, dict]:
+            out: str | Path | None = None, run: RunFolder | None = None) -> tuple[int, dict]:
     """Run ``spec`` in a new run folder; return ``(exit_code, payload)`` after printing results.
 
     Bad output directories are rejected (exit 2) before the folder is created; everything after
-    that ends with a manifest status set in a ``finally``.
+    that ends with a manifest status set in a ``finally``.  ``run``: an existing folder reopened
+    with :meth:`RunFolder.reopen` (``membrane failure-map --resume``) instead of a new one.
     """
     from membrane_cli.errors import SpecError
 
-    out_dir = Path(out if out is not None else spec.out)
-    try:
-        check_out_dir(out_dir)
-    except SpecError as exc:
-        error(str(exc))
-        return EXIT_BAD_INPUT, {}
     notes = spec.notes()
-    try:
-        run = RunFolder.create(out_dir, spec.command, spec.case_id(), dump_spec(spec), argv=argv, notes=notes)
-    except OutputError as exc:
-        error(str(exc))
-        return EXIT_OUTPUT, {}
+    if run is None:
+        out_dir = Path(out if out is not None else spec.out)
+        try:
+            check_out_dir(out_dir)
+        except SpecError as exc:
+            error(str(exc))
+            return EXIT_BAD_INPUT, {}
+        try:
+            run = RunFolder.create(out_dir, spec.command, spec.case_id(), dump_spec(spec), argv=argv, notes=notes)
+        except OutputError as exc:
+            error(str(exc))
+            return EXIT_OUTPUT, {}
     ui = UI(quiet=quiet, logger=run.logger)
     for note in notes:
         if not quiet:
@@ -175,6 +196,7 @@ def run_job(spec: RunSpec, *, argv: list[str] | None = None, json_out: bool = Fa
     summary = None
     code = EXIT_INTERNAL
     status = FAILED
+    restore_sigterm = _sigterm_as_interrupt()
     try:
         with run:
             code, summary = JOBS[spec.command](spec, run, ui, payload)
@@ -197,6 +219,7 @@ def run_job(spec: RunSpec, *, argv: list[str] | None = None, json_out: bool = Fa
         error(f"internal error: {type(exc).__name__}: {exc} (traceback in {run.path / 'run.log'})")
     finally:
         ui.close()
+        restore_sigterm()
     payload = {"run_dir": str(run.path.resolve()), "status": status, **payload}
     if json_out:
         sys.stdout.write(json.dumps(jsonable(payload), allow_nan=False) + "\n")
@@ -442,7 +465,7 @@ def _critical_summary(spec: CriticalInflationSpec, payload: dict):
 
 #: columns that record how the solver got there, not the answer; ``reproduce`` ignores them
 NOISE_COLUMNS = frozenset({"solve_time_s", "mesh_nodes", "rms_residual", "bc_residual",
-                           "first_integral_spread", "volume_error"})
+                           "first_integral_spread", "volume_error", "time_s", "n_solves"})
 
 
 def reproduce_rtol(spec: RunSpec) -> float:
