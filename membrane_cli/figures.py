@@ -108,9 +108,11 @@ def indent_figures(run_dir: Path, spec: IndentSpec, case_ids: list[str]) -> list
         column = column.format(energy=energy)
         fig, ax = plt.subplots(figsize=(6, 4.2))
         seen_kinds = set()
+        plotted = 0
         for k, (cid, df) in enumerate(data.items()):
             if column not in df or df[column].isna().all():
-                continue
+                continue  # e.g. E/E_p of the neo-Hookean material, which has no E_p
+            plotted += 1
             color = colors[k % len(colors)]
             ax.plot(df["d_bar"], df[column], "-", color=color, lw=1.5, label=labels.get(cid, cid))
             for _, row in df[df["event"].notna() & (df["event"] != "")].iterrows():
@@ -119,6 +121,9 @@ def indent_figures(run_dir: Path, spec: IndentSpec, case_ids: list[str]) -> list
                     ax.plot(row["d_bar"], row[column], _MARKERS.get(kind, "*"), ms=7,
                             mfc="none" if hollow else color, mec=color)
                     seen_kinds.add((kind, formula))
+        if not plotted:
+            plt.close(fig)
+            continue
         for kind, formula in sorted(seen_kinds, key=str):
             hollow = kind == "energy_failure" and formula == "thesis"
             ax.plot([], [], _MARKERS.get(kind, "*"), color="0.3", mfc="none" if hollow else "0.3",
