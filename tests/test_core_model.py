@@ -63,14 +63,28 @@ def _random_guess(pr, seed=0, m=23):
     return s, y, pr.pack(a, b, 1.1 * float(pr.material.inflation_pressure(pr.r0)), 2.5)
 
 
+def _random_shank_guess(pr, seed=0, m=23):
+    """A perturbed four-region guess (cap, shank, free, support)."""
+    from membrane_cli.core.model import LAYOUT3, LAYOUT4
+
+    s, y3, _ = _random_guess(Problem(pr.material, pr.r0, pr.rho), seed, m)
+    y = np.empty((LAYOUT4.n, m))
+    for r3, r4 in ((LAYOUT3.cap, LAYOUT4.cap), (LAYOUT3.free, LAYOUT4.free),
+                   (LAYOUT3.base, LAYOUT4.base)):
+        y[list(r4)] = y3[list(r3)]
+    y[list(LAYOUT4.shank)] = np.array([1.6, 2.9, 0.01])[:, None] * (1 + 0.01 * s)
+    return s, y, pr.pack(0.45, math.pi - 0.6, 0.8, 2.5, phi_s=0.3)
+
+
+@pytest.mark.parametrize("shank", [False, True])
 @pytest.mark.parametrize("pressure", ["volume", "constant"])
 @pytest.mark.parametrize("control", ["d", "lambda_0"])
 @pytest.mark.parametrize("mat", [Varga(15.0), NeoHookean()])
-def test_jacobians_match_finite_differences(pressure, control, mat):
+def test_jacobians_match_finite_differences(pressure, control, mat, shank):
     """Analytic ODE and boundary-condition Jacobians agree with scipy's finite differences."""
     pr = Problem(mat, R0, RHO, pressure, control, h_d=2.6, lam0=1.45,
-                 p_fixed=float(mat.inflation_pressure(R0)))
-    s, y, p = _random_guess(pr)
+                 p_fixed=float(mat.inflation_pressure(R0)), shank=shank)
+    s, y, p = _random_shank_guess(pr) if shank else _random_guess(pr)
     J, P = pr.jac(s, y, p)
     Jf, Pf = estimate_fun_jac(pr.fun, s, y, p)
     assert np.max(np.abs(J - Jf)) <= 1e-5 * max(1.0, np.max(np.abs(Jf)))
@@ -80,7 +94,7 @@ def test_jacobians_match_finite_differences(pressure, control, mat):
     np.testing.assert_allclose(A, Af, atol=1e-7)
     np.testing.assert_allclose(B, Bf, atol=1e-7)
     np.testing.assert_allclose(Pb, Pbf, atol=1e-7)
-    assert pr.bc(y[:, 0], y[:, -1], p).shape == (N_STATES + pr.n_params,)
+    assert pr.bc(y[:, 0], y[:, -1], p).shape == (pr.n_states + pr.n_params,)
 
 
 @pytest.fixture(scope="module")
@@ -139,17 +153,18 @@ def test_volume_quadrature_matches_disk_sum(path_state):
 @pytest.mark.parametrize("pressure", ["volume", "constant"])
 def test_work_equals_energy_change(pressure):
     """dE/dd = F (volume) and dE/dd = F + p0 dV/dd (constant pressure), central differences."""
-    P = _Path(MAT, R0, RHO, pressure, 1e-8, 50000)
+    P = _Path(MAT, R0, RHO, pressure, 1e-5, 50000)  # loose path; identity checked at 1e-8
     pt = P.first_contact(1e-3)
     for d_target in (0.05, 0.2, 0.4):
         d = pt.d_bar
         while d < d_target:
-            d = min(d_target, d * 2.5 if d < 0.02 else d + 0.05)
+            d = min(d_target, d * 3 if d < 0.02 else d + 0.1)
             pt = P.solve("d", d, pt.state.x, pt.state.y, _full_params(pt))
-        E, F, V = [], None, []
+        pt = P.solve("d", d_target, pt.state.x, pt.state.y, _full_params(pt), tol=1e-8)
+        E, V = [], []
         h = 1e-3
         for k in (-2, -1, 1, 2):
-            q = P.solve("d", d_target + k * h, pt.state.x, pt.state.y, _full_params(pt))
+            q = P.solve("d", d_target + k * h, pt.state.x, pt.state.y, _full_params(pt), tol=1e-8)
             E.append(4 * np.pi * q.row["E_over_AG"])
             V.append(q.row["V_over_V0"] * 4 * np.pi * R0**3 / 3)
         dd = 2 * R0 * h
@@ -208,3 +223,65 @@ def test_neo_hookean_runs_without_failure_criteria():
     assert abs(res.stop.d_bar - 0.2) < 1e-12
     assert all(e.kind not in ("local_failure", "energy_failure") for e in res.events)
     assert res.E_p is None
+
+
+@pytest.fixture(scope="module")
+def main_case():
+    """The thesis's main case J0 = 15, rho = 0.5, r0 = 1.5 (Figs. 4.2-4.12), default settings."""
+    return run_indentation(MAT, r0=R0, rho=RHO)
+
+
+def test_main_case_reaches_located_local_failure(main_case):
+    """The main case runs from first contact to local failure with max J/J0 = 1 within 1e-9."""
+    res = main_case
+    assert res.stop.reason == "local_failure"
+    assert abs(res.stop.row["J_max_over_J0"] - 1.0) < 1e-9
+    assert res.rows[0]["d_bar"] == 0.0 and res.rows[1]["d_bar"] == pytest.approx(1e-4, rel=1e-9)
+    # the contact reaches the cylinder just before: the four-region model carries it on
+    kinds = [e.kind for e in res.events]
+    assert "shank_contact" in kinds
+    shank = next(e for e in res.events if e.kind == "shank_contact")
+    assert shank.d_bar < res.stop.d_bar and abs(shank.row["tau_c1"] + math.pi / 2) < 1e-9
+    assert res.stop.row["phi_s_bar"] < res.stop.row["phi_c1_bar"]
+
+
+def test_main_case_energy_ratios_under_both_formulas(main_case):
+    """Printed E_p: E/E_p stays below 1 to the stop; corrected E_p: met before indentation."""
+    res = main_case
+    assert max(r["E_over_Ep_thesis"] for r in res.rows) < 1.0
+    energy = [e for e in res.events if e.kind == "energy_failure"]
+    assert [(e.formula, e.before_indentation, e.d_bar) for e in energy] == [("corrected", True, 0.0)]
+    assert res.rows[0]["E_over_Ep"] > 1.0
+
+
+def test_main_case_stops_at_shank_when_asked():
+    """With stop_at_shank the run ends where the three-region model stops holding."""
+    res = run_indentation(MAT, r0=R0, rho=RHO, stop_at_shank=True, dense=False, path_tol=1e-4)
+    assert res.stop.reason == "shank_contact"
+    assert abs(res.stop.row["tau_c1"] + math.pi / 2) < 1e-9
+    assert res.stop.row["J_max_over_J0"] < 1.0
+
+
+def test_small_indenter_permeable_case_tight_tolerance():
+    """J0 = 10, rho = 0.1, r0 = 1.5, p = p0 (Figs. 4.13-4.15) runs to its located stop at tol 1e-8."""
+    res = run_indentation(Varga(10.0), r0=1.5, rho=0.1, pressure="constant", tol=1e-8,
+                          path_tol=1e-5, dense=False)
+    assert res.stop.reason == "local_failure"
+    assert abs(res.stop.row["J_max_over_J0"] - 1.0) < 1e-9
+    assert res.stop.row["V_over_V0"] < 1.0  # the permeable membrane loses volume (Fig. 4.13)
+    # the located displacement agrees with the default-tolerance dense run
+    loose = run_indentation(Varga(10.0), r0=1.5, rho=0.1, pressure="constant", dense=False,
+                            path_tol=1e-4)
+    assert abs(loose.stop.d_bar - res.stop.d_bar) < 1e-6
+
+
+def test_until_and_profiles_are_exact_states():
+    """--until and --profiles-at rows are states computed exactly at those displacements."""
+    res = run_indentation(MAT, r0=R0, rho=RHO, until=0.25, profiles_at=(0.1, 0.9), tol=1e-5)
+    assert res.stop.reason == "end_reached" and res.stop.d_bar == pytest.approx(0.25, abs=1e-12)
+    prof = [r for r in res.rows if r["event"] == "profile"]
+    assert len(prof) == 1 and prof[0]["d_bar"] == pytest.approx(0.1, abs=1e-12)
+    assert set(res.profiles) == {0.1}
+    p = res.profiles[0.1]
+    assert np.all(np.diff(p["phi"]) >= -1e-15) and p["phi"][0] == 0.0
+    assert any("0.9" in w for w in res.warnings)

@@ -15,7 +15,7 @@ import numpy as np
 from scipy.integrate import solve_bvp
 from scipy.optimize import minimize_scalar
 
-from .model import H2, LAM1, LAM2, LAM3, MU1, MU2, MU3, PI, TAU1, TAU2, V2, Problem, free_map, phi_of
+from .model import PI, Problem, free_map
 
 #: solve_bvp status codes, named (scipy's TERMINATION_MESSAGES, and what to change)
 STATUS = {
@@ -58,7 +58,7 @@ class State:
 
     @property
     def lam0(self) -> float:
-        return float(self.y[LAM1, 0])
+        return float(self.y[self.problem.layout.cap[0], 0])
 
 
 class SolveFailure(Exception):
@@ -98,7 +98,9 @@ def solve_state(problem: Problem, x, y, params, *, tol: float = 1e-6, max_nodes:
     a, b = problem.unpack(res.p)[:2]
     if not (0.0 < a < b < PI) or not np.all(np.isfinite(res.y)):
         raise SolveFailure(3, f"converged to an unphysical state (phi_c1 = {a:.6g}, phi_c2 = {b:.6g})")
-    if np.any(res.y[[LAM1, MU1, LAM2, MU2, LAM3, MU3]] <= 0.0):
+    lay = problem.layout
+    stretch_rows = [lay.cap[0], lay.cap[1], lay.free[0], lay.free[1], lay.base[0], lay.base[1]]
+    if np.any(res.y[stretch_rows] <= 0.0):
         raise SolveFailure(3, "converged to a state with a non-positive stretch")
     return State(problem, res.x, res.y, res.p, res.sol, float(np.max(res.rms_residuals)), dt,
                  res.rms_residuals, tol)
@@ -131,105 +133,116 @@ def pruned_mesh(state: State, keep_below: float = 0.02) -> np.ndarray:
 # ------------------------------------------------------------------------------------------
 # measurements
 
+#: region codes in tables and profiles
+CAP, FREE, BASE, SHANK = 1, 2, 3, 4
 
-def region_arrays(state: State, n_extra: int = 0):
-    """Per-region arrays on the mesh (plus midpoints when ``n_extra``): phi, lam, mu, tau, h."""
-    x = state.x
-    if n_extra:
-        mids = 0.5 * (x[1:] + x[:-1])
-        x = np.sort(np.concatenate([x, mids]))
-        y = state.sol(x)
-    else:
-        y = state.y
+
+def regions_at(state: State, x, y) -> list[dict]:
+    """Per-region arrays at mapped points x with states y (shape (n, len(x))), in path order.
+
+    Each dict holds ``region`` (code), ``s``, ``phi``, ``sin`` (from the pole distance near
+    phi = pi), ``dphi`` (|dphi/ds|), ``lam``, ``mu``, ``tau``, ``h``, ``u``.
+    """
     pr = state.problem
-    a, b, p, h_d = pr.unpack(state.params)
+    lay = pr.layout
+    phs, a, b, p, h_d = pr.edges(state.params)
     out = []
-    # cap
-    phi = x * a
-    tau = y[TAU1]
-    out.append(dict(region=1, s=x, phi=phi, sin=np.sin(phi), lam=y[LAM1], mu=y[MU1], tau=tau,
+    cap_end = phs if pr.shank else a
+    phi = x * cap_end
+    tau = y[lay.cap[2]]
+    out.append(dict(region=CAP, s=x, phi=phi, sin=np.sin(phi), dphi=np.full_like(x, cap_end),
+                    lam=y[lay.cap[0]], mu=y[lay.cap[1]], tau=tau,
                     h=h_d + pr.rho * (1.0 - np.cos(tau))))
-    phi = free_map(x, a, b)[0]
-    out.append(dict(region=2, s=x, phi=phi, sin=np.sin(phi), lam=y[LAM2], mu=y[MU2], tau=y[TAU2],
-                    h=y[H2]))
+    if pr.shank:
+        phi = phs + x * (a - phs)
+        S = np.sin(phi)
+        out.append(dict(region=SHANK, s=x, phi=phi, sin=S, dphi=np.full_like(x, a - phs),
+                        lam=y[lay.shank[0]], mu=pr.rho / S, tau=np.full_like(x, -PI / 2),
+                        h=y[lay.shank[1]]))
+    phi, D = free_map(x, a, b)
+    out.append(dict(region=FREE, s=x, phi=phi, sin=np.sin(phi), dphi=D, lam=y[lay.free[0]],
+                    mu=y[lay.free[1]], tau=y[lay.free[2]], h=y[lay.free[3]]))
     c = PI - b
-    phi = PI - x * c
-    out.append(dict(region=3, s=x, phi=phi, sin=np.sin(x * c), lam=y[LAM3], mu=y[MU3],
-                    tau=np.full_like(x, PI), h=np.zeros_like(x)))
+    out.append(dict(region=BASE, s=x, phi=PI - x * c, sin=np.sin(x * c), dphi=np.full_like(x, c),
+                    lam=y[lay.base[0]], mu=y[lay.base[1]], tau=np.full_like(x, PI),
+                    h=np.zeros_like(x)))
     for r in out:
         r["u"] = r["mu"] * r["sin"]
     return out
 
 
+def region_arrays(state: State, n_extra: int = 0) -> list[dict]:
+    """:func:`regions_at` on the mesh (plus the interval midpoints when ``n_extra``)."""
+    x = state.x
+    if n_extra:
+        x = np.sort(np.concatenate([x, 0.5 * (x[1:] + x[:-1])]))
+        return regions_at(state, x, state.sol(x))
+    return regions_at(state, x, state.y)
+
+
 def contact_pressure(state: State, reg: dict) -> np.ndarray:
-    """Contact pressure p_c from (2.169): on the cap with tau' = -lam/rho; p on the support."""
+    """Contact pressure p_c from (2.169): on the cap with tau' = -lam/rho, on the shank
+    p + w_mu / (lam rho), p on the support, 0 on the free membrane."""
     pr = state.problem
     p = state.p
-    if reg["region"] == 3:
+    code = reg["region"]
+    if code == BASE:
         return np.full_like(reg["phi"], p)
-    if reg["region"] == 2:
+    if code == FREE:
         return np.zeros_like(reg["phi"])
     lam, mu, tau, S = reg["lam"], reg["mu"], reg["tau"], reg["sin"]
     w_l, w_m = pr.material.tensions(lam, mu)
+    if code == SHANK:
+        return p + w_m / (lam * pr.rho)
     # w_m sin(tau)/sin(phi) -> w_m tau'(0) = -w_m lam / rho at the pole
     ratio = np.where(S > 0.0, np.sin(tau) / np.where(S > 0.0, S, 1.0), -lam / pr.rho)
     return p - (w_m * ratio - w_l * lam / pr.rho) / (lam * mu)
 
 
-def _max_on_interpolant(state: State, region: int, func, s_guess: float, s_grid) -> tuple[float, float]:
-    """Refine a maximum of ``func(region dict)`` near ``s_guess`` on the cubic interpolant."""
-    i = int(np.searchsorted(s_grid, s_guess))
-    lo = s_grid[max(i - 1, 0)]
-    hi = s_grid[min(i + 1, len(s_grid) - 1)]
-    if hi <= lo:
-        return s_guess, func_at(state, region, func, s_guess)
+def _refine_max(state: State, i_region: int, s_best: float):
+    """Refine the maximum of J = lam mu near mesh node ``s_best`` of a region, on the
+    cubic interpolant (bounded scalar search over the two neighbouring intervals)."""
+    x = state.x
+    i = int(np.searchsorted(x, s_best))
+    lo, hi = x[max(i - 1, 0)], x[min(i + 1, x.size - 1)]
 
-    res = minimize_scalar(lambda s: -func_at(state, region, func, s), bounds=(lo, hi),
-                          method="bounded", options={"xatol": 1e-12})
-    return float(res.x), float(-res.fun)
+    def J_at(sv):
+        reg = regions_at(state, np.array([sv]), state.sol(np.array([sv])))[i_region]
+        return float(reg["lam"][0] * reg["mu"][0]), float(reg["phi"][0])
 
-
-def func_at(state: State, region: int, func, s: float) -> float:
-    ys = state.sol(np.array([s]))
-    a, b, p, h_d = state.problem.unpack(state.params)
-    if region == 1:
-        lam, mu = ys[LAM1], ys[MU1]
-    elif region == 2:
-        lam, mu = ys[LAM2], ys[MU2]
-    else:
-        lam, mu = ys[LAM3], ys[MU3]
-    return float(func(lam, mu)[0]) if np.ndim(func(lam, mu)) else float(func(lam, mu))
+    res = minimize_scalar(lambda sv: -J_at(sv)[0], bounds=(lo, hi), method="bounded",
+                          options={"xatol": 1e-12})
+    return J_at(float(res.x))
 
 
 def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: float,
             d_bar: float) -> dict:
-    """Scaled outputs and diagnostics of one converged state (the table row, without ``event``)."""
+    """Scaled outputs and diagnostics of one converged state (the table row)."""
     pr = state.problem
+    lay = pr.layout
     mat = pr.material
     r0, rho = pr.r0, pr.rho
-    a, b, p, h_d = pr.unpack(state.params)
+    phs, a, b, p, h_d = pr.edges(state.params)
     y = state.y
     regs = region_arrays(state)
 
-    u_c2 = y[MU2, -1] * np.sin(b)
+    u_c2 = y[lay.free[1], -1] * np.sin(b)
     F = p * PI * u_c2**2
     E = stored_energy(state)
-    V = y[V2, -1]
+    V = y[lay.free[4], -1]
 
     # max J over phi, wherever it is (refined on the interpolant around the best node)
-    J_max, phi_J = -np.inf, 0.0
-    J0 = mat.J_limit
-    for reg in regs:
+    J_max, phi_J, best = -np.inf, 0.0, (0, 0.0)
+    for k, reg in enumerate(regs):
         Jr = reg["lam"] * reg["mu"]
         i = int(np.argmax(Jr))
         if Jr[i] > J_max:
-            J_max, phi_J, best = float(Jr[i]), float(reg["phi"][i]), (reg["region"], reg["s"][i])
-    region, s_best = best
-    if 0.0 < s_best < 1.0:
-        s_ref, J_ref = _max_on_interpolant(state, region, lambda l, m: l * m, s_best, state.x)
+            J_max, phi_J, best = float(Jr[i]), float(reg["phi"][i]), (k, reg["s"][i])
+    if 0.0 < best[1] < 1.0:
+        J_ref, phi_ref = _refine_max(state, *best)
         if J_ref > J_max:
-            J_max = J_ref
-            phi_J = float(phi_of(np.array(s_ref), a, b, region))
+            J_max, phi_J = J_ref, phi_ref
+    J0 = mat.J_limit
 
     # tensions (wrinkling), contact pressures, first integral, clearance
     min_T = np.inf
@@ -237,9 +250,9 @@ def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: fl
     for reg in regs:
         w_l, w_m = mat.tensions(reg["lam"], reg["mu"])
         min_T = min(min_T, float(np.min(w_l)), float(np.min(w_m)))
-        if reg["region"] != 2:
+        if reg["region"] != FREE:
             min_pc = min(min_pc, float(np.min(contact_pressure(state, reg))))
-    free = regs[1]
+    free = next(r for r in regs if r["region"] == FREE)
     w_l, _ = mat.tensions(free["lam"], free["mu"])
     I = PI * p * free["u"] ** 2 - 2.0 * PI * w_l * free["sin"] * np.sin(free["tau"])
     spread = float((I.max() - I.min()) / abs(F)) if F != 0 else float("nan")
@@ -252,8 +265,8 @@ def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: fl
         "phi_c2_bar": b / PI,
         "area_c1_pct": 100.0 * (1.0 - np.cos(a)) / 2.0,
         "area_c2_pct": 100.0 * (1.0 + np.cos(b)) / 2.0,
-        "lambda_0_bar": y[LAM1, 0] / r0,
-        "lambda_pi_bar": y[LAM3, 0] / r0,
+        "lambda_0_bar": y[lay.cap[0], 0] / r0,
+        "lambda_pi_bar": y[lay.base[0], 0] / r0,
         "p_bar": p / p0,
         "F_bar": F / r0,
         "u_c2_over_rho": u_c2 / rho,
@@ -263,11 +276,12 @@ def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: fl
         "J_max_over_J0": J_max / J0 if J0 else float("nan"),
         "phi_J_max_bar": phi_J / PI,
         "V_over_V0": V,
-        "lambda_0": y[LAM1, 0],
-        "lambda_pi": y[LAM3, 0],
+        "lambda_0": y[lay.cap[0], 0],
+        "lambda_pi": y[lay.base[0], 0],
         "p": p,
         "h_d": h_d,
-        "tau_c1": y[TAU1, -1],
+        "tau_c1": y[lay.cap[2], -1] if not pr.shank else -PI / 2.0,
+        "phi_s_bar": (phs / PI) if pr.shank else float("nan"),
         "min_tension": min_T,
         "min_contact_pressure": min_pc,
         "min_gap": min_gap,
@@ -297,14 +311,10 @@ def stored_energy(state: State) -> float:
     h = np.diff(x)
     s = (x[:-1, None] + h[:, None] * _GL_X[None, :]).ravel()
     wts = (h[:, None] * _GL_W[None, :]).ravel()
-    y = state.sol(s)
-    a, b, _, _ = state.problem.unpack(state.params)
-    c = PI - b
     w = state.problem.material.w
-    total = a * np.dot(wts, w(y[LAM1], y[MU1]) * np.sin(s * a))
-    phi2, D2 = free_map(s, a, b)
-    total += np.dot(wts, w(y[LAM2], y[MU2]) * np.sin(phi2) * D2)
-    total += c * np.dot(wts, w(y[LAM3], y[MU3]) * np.sin(s * c))
+    total = 0.0
+    for reg in regions_at(state, s, state.sol(s)):
+        total += np.dot(wts, w(reg["lam"], reg["mu"]) * reg["sin"] * reg["dphi"])
     return float(0.5 * total)
 
 

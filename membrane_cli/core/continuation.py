@@ -56,12 +56,13 @@ class _Path:
             self.E_p = self.E_p_thesis = None
         self.n_solves = 0
         self.solve_time = 0.0
+        self.shank = False  # four-region model once the contact has reached the shank
 
     # --- problems and solves ------------------------------------------------------------------
     def problem(self, control: str, value: float) -> Problem:
         r0 = self.r0
         kw = dict(material=self.material, r0=r0, rho=self.rho, pressure=self.pressure,
-                  control=control, p_fixed=self.p0)
+                  control=control, p_fixed=self.p0, shank=self.shank)
         if control == "d":
             kw["h_d"] = 2.0 * r0 * (1.0 - value)
         else:
@@ -69,7 +70,8 @@ class _Path:
         return Problem(**kw)
 
     def solve(self, control: str, value: float, x, y, params, tol: float | None = None) -> _Point:
-        """Solve at ``control = value`` from guess mesh x, states y, full params (a, b, p, h_d)."""
+        """Solve at ``control = value`` from guess mesh x, states y, full params
+        (phi_c1, phi_c2, p, h_d, phi_s)."""
         pr = self.problem(control, value)
         params = _convert_params(params, pr)
         t0 = time.perf_counter()
@@ -98,7 +100,7 @@ class _Path:
             E_over_Ep=E / self.E_p if self.E_p else (math.inf if self.E_p == 0.0 else math.nan),
             E_over_Ep_thesis=E / self.E_p_thesis if self.E_p_thesis else math.nan,
             J_max_over_J0=r0**2 / J0 if J0 else math.nan, phi_J_max_bar=0.0, V_over_V0=1.0,
-            lambda_0=r0, lambda_pi=r0, p=self.p0, h_d=2.0 * r0, tau_c1=0.0,
+            lambda_0=r0, lambda_pi=r0, p=self.p0, h_d=2.0 * r0, tau_c1=0.0, phi_s_bar=math.nan,
             min_tension=float(min(w_l, w_m)), min_contact_pressure=self.p0,
             min_gap=0.0, first_integral_spread=0.0, volume_error=0.0, bc_residual=0.0,
             rms_residual=0.0, mesh_nodes=0, solve_time_s=0.0, continuation="exact", event="",
@@ -115,6 +117,31 @@ class _Path:
         x, y = sphere_guess(self.material, r0, rho, a, b, h_d)
         return self.solve("d", d_bar, x, y, (a, b, self.p0, h_d))
 
+    def to_shank(self, pt: _Point, control: str, target: float) -> _Point:
+        """Switch to the four-region model at a located shank contact and step past it.
+
+        The guess puts a shank region of length 1e-3 phi_c1 after the cap; the cap, free and
+        support states are the three-region ones at the contact.
+        """
+        from .model import LAYOUT3, LAYOUT4
+
+        st = pt.state
+        x, y3 = st.x, st.y
+        m = x.size
+        y4 = np.empty((LAYOUT4.n, m))
+        for r3, r4 in ((LAYOUT3.cap, LAYOUT4.cap), (LAYOUT3.free, LAYOUT4.free),
+                       (LAYOUT3.base, LAYOUT4.base)):
+            y4[list(r4)] = y3[list(r3)]
+        a, b, p, h_d = st.problem.unpack(st.params)
+        eps = 1e-3 * a
+        lam_e = y3[LAYOUT3.cap[0], -1]
+        s_lam, s_h, s_v = LAYOUT4.shank
+        y4[s_lam] = lam_e
+        y4[s_h] = h_d + self.rho + x * eps * lam_e
+        y4[s_v] = y3[LAYOUT3.cap[3], -1]
+        self.shank = True
+        return self.solve(control, target, x, y4, (a + eps, b, p, h_d, a))
+
     # --- event functions (> 0 before the event, <= 0 at and after it) -----------------------
     def event_functions(self, row: dict, until: float | None, profiles: Sequence[float]):
         g = {}
@@ -125,7 +152,8 @@ class _Path:
         T0 = float(self.material.tensions(self.r0, self.r0)[0])
         g["wrinkling"] = row["min_tension"] / T0
         g["contact_loss"] = row["min_contact_pressure"] / self.p0
-        g["shank_contact"] = row["tau_c1"] + PI / 2.0
+        if not self.shank:
+            g["shank_contact"] = row["tau_c1"] + PI / 2.0
         g["bottomed_out"] = min(row["h_d"], row["min_gap"]) / self.r0
         if until is not None:
             g["end_reached"] = until - row["d_bar"]
@@ -159,22 +187,30 @@ def sphere_guess(material: Material, r0: float, rho: float, a: float, b: float, 
 
 
 def _convert_params(full, pr: Problem) -> np.ndarray:
-    """Pack a full (phi_c1, phi_c2, p, h_d) guess into ``pr``'s unknown-parameter vector."""
-    return pr.pack(*np.asarray(full, dtype=float))
+    """Pack a full (phi_c1, phi_c2, p, h_d[, phi_s]) guess into ``pr``'s parameter vector."""
+    full = np.asarray(full, dtype=float)
+    return pr.pack(*full[:4], phi_s=full[4] if full.size > 4 else None)
 
 
 def _full_params(pt: _Point) -> np.ndarray:
-    """(phi_c1, phi_c2, p, h_d) of a converged point, whatever its control and pressure mode."""
-    a, b, p, h_d = pt.state.problem.unpack(pt.state.params)
-    return np.array([a, b, p, h_d], dtype=float)
+    """(phi_c1, phi_c2, p, h_d, phi_s) of a converged point, whatever its modes (phi_s is NaN
+    without the shank)."""
+    phs, a, b, p, h_d = pt.state.problem.edges(pt.state.params)
+    return np.array([a, b, p, h_d, np.nan if phs is None else phs], dtype=float)
 
 
 def _logit_full(v):
-    return np.array([np.log(v[0] / (PI - v[0])), np.log(v[1] / (PI - v[1])), v[2], v[3]])
+    z = np.array(v, dtype=float)
+    for i in (0, 1, 4):
+        z[i] = np.log(v[i] / (PI - v[i]))
+    return z
 
 
 def _unlogit_full(z):
-    return np.array([PI / (1 + np.exp(-z[0])), PI / (1 + np.exp(-z[1])), z[2], z[3]])
+    v = np.array(z, dtype=float)
+    for i in (0, 1, 4):
+        v[i] = PI / (1 + np.exp(-z[i]))
+    return v
 
 
 def _blend(p_old: _Point, p_new: _Point, t: float):
@@ -194,7 +230,8 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
                     profiles_at: Sequence[float] = (), tol: float = 1e-6,
                     method: str = "collocation", on_state: Callable[[dict], None] | None = None,
                     path_tol: float | None = None, dense: bool = True, max_nodes: int = 20000,
-                    first_d_bar: float = 1e-4, max_steps: int = 2000) -> IndentResult:
+                    first_d_bar: float = 1e-4, max_steps: int = 2000,
+                    stop_at_shank: bool = False) -> IndentResult:
     """Indent one case from the inflated sphere to its first terminal stop.
 
     Parameters
@@ -218,6 +255,10 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
         ``dense=False`` only event rows are reported, so a loose path costs no accuracy.
     on_state : callable, optional
         Called with each row as it is computed (arrival order).
+    stop_at_shank : bool
+        End the run when the contact reaches the cap's equator (the three-region model's limit).
+        By default the run goes on with the four-region model (membrane on the cylinder) and
+        records ``shank_contact`` as a non-terminal event.
     """
     if method == "shooting":
         from .shooting_adapter import run_indentation_shooting
@@ -286,7 +327,8 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
     prev: _Point | None = None
     ds = None  # arclength of the last step in (d_bar, l_bar)
     h = cur.d_bar  # next step length (arclength)
-    rec_solve = [cur]
+    restart = ("d", 1.0, 2.0 * cur.d_bar)  # zero-order step when there is no secant yet
+    flags = dict(stop_on_energy=stop_on_energy, stop_at_shank=stop_at_shank)
 
     def g_of(pt: _Point):
         return P.event_functions(pt.row, until, profiles_at)
@@ -303,8 +345,11 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
             if crossed:
                 # extremely early events: record at the first state's displacement
                 stop = _record_crossings(P, None, cur, crossed, g_cur, events, profiles,
-                                         done_profiles, recorded_energy, stop_on_energy, until,
+                                         done_profiles, recorded_energy, flags, until,
                                          profiles_at, emit, dense, tol)
+                if isinstance(stop, _Switch):
+                    return result(Stop("shank_contact", cur.d_bar,
+                                       "contact reached the shank at first contact", cur.row))
                 if stop is not None:
                     return result(stop)
             if dense:
@@ -314,8 +359,8 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
                                dict(cur.row)))
         # choose control and predictor
         if prev is None:
-            control, direction = "d", 1.0
-            target = cur.d_bar * 3.0
+            control, direction, dsig = restart
+            target = (cur.l_bar if control == "lambda_0" else cur.d_bar) + direction * dsig
             idx = pruned_mesh(cur.state)
             guess = (cur.state.x[idx], cur.state.y[:, idx], _full_params(cur))
         else:
@@ -333,7 +378,8 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
             new = P.solve(control, target, *guess)
         except SolveFailure as exc:
             h *= 0.3
-            if h < 1e-9:
+            restart = (restart[0], restart[1], restart[2] * 0.3)
+            if h < 1e-9 or restart[2] < 1e-10:
                 return result(Stop("solver_failure", cur.d_bar,
                                    f"continuation step failed at d/(2 r0) = {cur.d_bar:.6g}: "
                                    f"{exc.message}", dict(cur.row)))
@@ -346,8 +392,35 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
                    and k not in recorded_energy]
         if crossed:
             stop = _record_crossings(P, cur, new, crossed, g_cur, events, profiles, done_profiles,
-                                     recorded_energy, stop_on_energy, until, profiles_at, emit,
+                                     recorded_energy, flags, until, profiles_at, emit,
                                      dense, tol, control=control)
+            if isinstance(stop, _Switch):
+                # contact reached the shank: go on with the four-region model from there
+                sw = stop.point
+                # the first four-region state sits just past the contact (a shank 1e-3 phi_c1
+                # long in the guess), so no event can hide between the two models
+                dsig = 1e-4 * abs(_dir(cur, new, control))
+                base = sw.l_bar if control == "lambda_0" else sw.d_bar
+                try:
+                    new = P.to_shank(sw, control, base + direction * dsig)
+                except SolveFailure as exc:
+                    return result(Stop("solver_failure", sw.d_bar,
+                                       f"entering contact with the shank: {exc.message}",
+                                       dict(sw.row)))
+                g_sw, g_new = g_of(sw), g_of(new)
+                crossed = [k for k, v in g_new.items() if v <= 0.0 < g_sw.get(k, 1.0)
+                           and k not in recorded_energy]
+                if crossed:  # within 1e-4 of a step of the contact: recorded at that state
+                    stop = _record_crossings(P, None, new, crossed, g_sw, events, profiles,
+                                             done_profiles, recorded_energy, flags, until,
+                                             profiles_at, emit, dense, tol)
+                    if isinstance(stop, Stop):
+                        return result(stop)
+                if dense:
+                    emit(new.row)
+                prev, cur, g_cur = None, new, g_new
+                restart = (control, direction, 10.0 * dsig)
+                continue
             if stop is not None:
                 return result(stop)
         if dense:
@@ -361,10 +434,14 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
 def _predictor_error(guess, pt: _Point) -> float:
     """Relative error of the predicted unknown parameters and pole stretches."""
     _, y, prm = guess
-    got = _full_params(pt)
-    e = np.abs(np.asarray(prm) - got) / (np.abs(got) + 1e-3)
-    e2 = abs(y[LAM1, 0] - pt.state.y[LAM1, 0]) / pt.state.y[LAM1, 0]
-    e3 = abs(y[LAM3, 0] - pt.state.y[LAM3, 0]) / pt.state.y[LAM3, 0]
+    got = _full_params(pt)[:4]
+    e = np.abs(np.asarray(prm)[:4] - got) / (np.abs(got) + 1e-3)
+    lay = pt.state.problem.layout
+    if y.shape[0] != lay.n:
+        return 1.0
+    i0, ip = lay.cap[0], lay.base[0]
+    e2 = abs(y[i0, 0] - pt.state.y[i0, 0]) / pt.state.y[i0, 0]
+    e3 = abs(y[ip, 0] - pt.state.y[ip, 0]) / pt.state.y[ip, 0]
     return float(max(e.max(), e2, e3))
 
 
@@ -379,7 +456,7 @@ def _illinois(f, xa, fa, xb, fb, *, xtol: float, ftol: float, maxiter: int = 60)
     for _ in range(maxiter):
         xc = xb - fb * (xb - xa) / (fb - fa)
         fc = f(xc)
-        if abs(fc) <= ftol or abs(xb - xa) <= xtol:
+        if abs(fc) <= ftol or abs(xb - xa) <= xtol or abs(xc - xb) <= xtol:
             return xc
         if fc * fb < 0.0:
             xa, fa = xb, fb
@@ -437,16 +514,26 @@ def _is_terminal(key: str, stop_on_energy: bool) -> bool:
     return kind in TERMINAL or kind == "end_reached"
 
 
+@dataclass
+class _Switch:
+    """Returned by :func:`_record_crossings` when the run goes on with the shank model."""
+
+    point: _Point
+
+
 def _record_crossings(P: _Path, a: _Point | None, b: _Point, crossed, g_a, events, profiles,
-                      done_profiles, recorded_energy, stop_on_energy, until, profiles_at, emit,
+                      done_profiles, recorded_energy, flags, until, profiles_at, emit,
                       dense, tol, control: str = "d"):
     """Locate the events crossed between a and b and emit their rows in path order.
 
     Events are taken in the order a linear interpolation of their functions predicts.  Once a
     terminal event is located, an event whose function is still positive there crosses after
     the end of the run and is not located at all (no solve); the others are located inside the
-    shortened bracket.  Returns the terminal :class:`Stop`, or None.
+    shortened bracket.  Shank contact shortens the bracket too: past it the three-region model
+    does not hold.  Returns the terminal :class:`Stop`, a :class:`_Switch` to the shank model,
+    or None.
     """
+    stop_on_energy = flags["stop_on_energy"]
     g_b = P.event_functions(b.row, until, profiles_at)
 
     def estimate(key):
@@ -489,9 +576,13 @@ def _record_crossings(P: _Path, a: _Point | None, b: _Point, crossed, g_a, event
         if kind == "energy_failure":
             recorded_energy.add(key)
         terminal = _is_terminal(key, stop_on_energy)
+        if kind == "shank_contact" and not flags["stop_at_shank"]:
+            terminal = False
         row["event"] = kind if formula is None else f"{kind}:{formula}"
         events.append(Event(kind, pt.d_bar, formula, terminal, False, row))
         emit(row)
+        if kind == "shank_contact" and not terminal:
+            return _Switch(pt)
         if terminal:
             return Stop(kind, pt.d_bar, _STOP_TEXT.get(kind, kind), row)
     return None

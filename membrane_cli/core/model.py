@@ -46,6 +46,23 @@ phi would leave the mesh refinement to resolve a layer phi_c1 wide.
 
 On the cap the height is algebraic, h = h_d + rho (1 - cos tau), so region 1 carries no h; on the
 support tau = pi and h = 0, so region 3 carries neither.
+
+Four regions: contact with the shank
+------------------------------------
+When the contact edge reaches the cap's equator (tau = -pi/2) the membrane goes on along the
+cylinder.  The thesis's three-region model stops holding there; its penetrated state (2.201) is
+exactly this contact.  With ``shank=True`` a fourth region [phi_s, phi_c1] lies between cap and
+free membrane: u = rho, so mu = rho / sin(phi) is algebraic, tau = -pi/2, h' = lam, and lam obeys
+(2.173) with cos(tau) = 0 (frictionless: (w_lam sin phi)' = 0 is *not* assumed, it follows).  The
+cap then ends at phi_s where tau = -pi/2, an extra unknown parameter with the extra condition
+tau(phi_s) = -pi/2; the contact pressure on the shank is p + w_mu / (lam rho) > 0.
+
+======  ========================  ======================  =================================
+region  phi(s)                    states                  contact
+======  ========================  ======================  =================================
+1 cap   s phi_s                   lam, mu, tau, v         tau' = -lam / rho, ends at tau = -pi/2
+S shank phi_s + s (phi_c1-phi_s)  lam, h, v               u = rho, tau = -pi/2
+======  ========================  ======================  =================================
 """
 
 from __future__ import annotations
@@ -58,25 +75,41 @@ from .materials import Material
 
 PI = np.pi
 
-# State layout: indices into the stacked state vector y (shape (N_STATES, m)).
-LAM1, MU1, TAU1, V1 = 0, 1, 2, 3
-LAM2, MU2, TAU2, H2, V2 = 4, 5, 6, 7, 8
-LAM3, MU3 = 9, 10
-N_STATES = 11
+
+@dataclass(frozen=True)
+class Layout:
+    """Row indices of each region's states in the stacked state vector."""
+
+    cap: tuple  # lam, mu, tau, v
+    shank: tuple | None  # lam, h, v
+    free: tuple  # lam, mu, tau, h, v
+    base: tuple  # lam, mu
+    n: int
+
+
+LAYOUT3 = Layout((0, 1, 2, 3), None, (4, 5, 6, 7, 8), (9, 10), 11)
+LAYOUT4 = Layout((0, 1, 2, 3), (4, 5, 6), (7, 8, 9, 10, 11), (12, 13), 14)
+
+# State layout of the three-region problem (indices into y, shape (N_STATES, m)).
+LAM1, MU1, TAU1, V1 = LAYOUT3.cap
+LAM2, MU2, TAU2, H2, V2 = LAYOUT3.free
+LAM3, MU3 = LAYOUT3.base
+N_STATES = LAYOUT3.n
 
 
 @dataclass(frozen=True)
 class Problem:
-    """One boundary-value problem: material, geometry, pressure mode and the control.
+    """One boundary-value problem: material, geometry, pressure mode, control, layout.
 
     pressure  ``"volume"`` (V = V0, p unknown) or ``"constant"`` (p = p_fixed, permeable membrane)
     control   ``"d"``: tip height ``h_d`` prescribed; ``"lambda_0"``: pole stretch ``lam0``
               prescribed and ``h_d`` unknown (passes the near-vertical rise of lam0 at failure)
+    shank     four regions (membrane on the cylinder, see the module docstring)
 
-    Unknown parameters, in order: logit(phi_c1/pi), logit(phi_c2/pi), then p (volume mode),
-    then h_d (lambda_0 mode).  The logits keep 0 < phi_c1 < phi_c2 < pi through every Newton
-    iterate (the free-region map needs it) and resolve contact angles near the poles in
-    relative terms.
+    Unknown parameters, in order: logit(phi_s/pi) (shank only), logit(phi_c1/pi),
+    logit(phi_c2/pi), then p (volume mode), then h_d (lambda_0 mode).  The logits keep
+    0 < phi_s < phi_c1 < phi_c2 < pi through every Newton iterate (the free-region map needs it)
+    and resolve contact angles near the poles in relative terms.
     """
 
     material: Material
@@ -87,43 +120,61 @@ class Problem:
     h_d: float = 0.0  # used when control == "d"
     lam0: float = 1.0  # used when control == "lambda_0"
     p_fixed: float = 0.0  # used when pressure == "constant"
+    shank: bool = False
 
     # --- parameter bookkeeping -------------------------------------------------------------
+    @property
+    def layout(self) -> Layout:
+        return LAYOUT4 if self.shank else LAYOUT3
+
+    @property
+    def n_states(self) -> int:
+        return self.layout.n
+
     @property
     def V0(self) -> float:
         return 4.0 * PI * self.r0**3 / 3.0
 
     @property
+    def n_edges(self) -> int:
+        return 3 if self.shank else 2
+
+    @property
     def n_params(self) -> int:
-        return 2 + (self.pressure == "volume") + (self.control == "lambda_0")
+        return self.n_edges + (self.pressure == "volume") + (self.control == "lambda_0")
+
+    @property
+    def i_p(self) -> int | None:
+        return self.n_edges if self.pressure == "volume" else None
+
+    @property
+    def i_hd(self) -> int | None:
+        return self.n_params - 1 if self.control == "lambda_0" else None
+
+    def edges(self, params):
+        """Return ``(phi_s, phi_c1, phi_c2, p, h_d)``; phi_s is None without the shank."""
+        e = PI * _expit(np.asarray(params[: self.n_edges], dtype=float))
+        phs = e[0] if self.shank else None
+        a, b = e[-2], e[-1]
+        p = params[self.i_p] if self.pressure == "volume" else self.p_fixed
+        h_d = params[self.i_hd] if self.control == "lambda_0" else self.h_d
+        return phs, a, b, p, h_d
 
     def unpack(self, params):
         """Return ``(phi_c1, phi_c2, p, h_d)`` from the unknown-parameter vector."""
-        a, b = PI * _expit(params[0]), PI * _expit(params[1])
-        i = 2
-        if self.pressure == "volume":
-            p = params[i]
-            i += 1
-        else:
-            p = self.p_fixed
-        h_d = params[i] if self.control == "lambda_0" else self.h_d
+        _, a, b, p, h_d = self.edges(params)
         return a, b, p, h_d
 
-    def pack(self, phi_c1, phi_c2, p, h_d) -> np.ndarray:
-        out = [float(_logit(phi_c1 / PI)), float(_logit(phi_c2 / PI))]
+    def pack(self, phi_c1, phi_c2, p, h_d, phi_s=None) -> np.ndarray:
+        out = []
+        if self.shank:
+            out.append(float(_logit(phi_s / PI)))
+        out += [float(_logit(phi_c1 / PI)), float(_logit(phi_c2 / PI))]
         if self.pressure == "volume":
             out.append(p)
         if self.control == "lambda_0":
             out.append(h_d)
         return np.array(out, dtype=float)
-
-    @property
-    def i_p(self) -> int | None:
-        return 2 if self.pressure == "volume" else None
-
-    @property
-    def i_hd(self) -> int | None:
-        return self.n_params - 1 if self.control == "lambda_0" else None
 
     # --- the pieces shared by the regions ---------------------------------------------------
     def _stretch_rhs(self, lam, mu, ct, st, S, C, pole):
@@ -133,7 +184,7 @@ class Problem:
         N = (w_m - lam * w_lm) * ct - (w_l - mu * w_lm) * C
         L = np.where(pole, 0.0, N / (w_ll * Sx))
         M = np.where(pole, 0.0, (lam * ct - mu * C) / Sx)
-        return L, M, (w_l, w_m, w_ll, w_lm, w_mm), N, Sx
+        return L, M, (w_l, w_m, w_ll, w_lm, w_mm), Sx
 
     def _stretch_jac(self, lam, mu, ct, st, S, C, pole, L, M, der, Sx):
         """Partial derivatives of (L, M) with respect to lam, mu, tau and phi."""
@@ -156,190 +207,253 @@ class Problem:
         M_p = np.where(pole, 0.0, mu - M * cot)
         return (L_l, L_m, L_t, L_p), (M_l, M_m, M_t, M_p)
 
-    def _geometry(self, s, params):
-        a, b, p, h_d = self.unpack(params)
-        c = PI - b
-        phi1 = s * a
-        phi2, D2 = free_map(s, a, b)
-        S3 = np.sin(s * c)  # sin(phi) from the distance to the pole phi = pi
-        C3 = -np.cos(s * c)
-        return a, b, c, p, h_d, phi1, phi2, D2, S3, C3
-
-    # --- solve_bvp callbacks ----------------------------------------------------------------
-    def fun(self, s, y, params):
-        """Right-hand side dy/ds, shape (N_STATES, m)."""
-        a, b, c, p, h_d, phi1, phi2, D, S3, C3 = self._geometry(s, params)
-        mat = self.material
+    # --- regions: each returns f (k, m) and, with jac, (J (k, k, m), {endpoint: df (k, m)}) ---
+    def _cap(self, s, y, e, jac):
+        """On the cap, phi = s e (e = phi_c1, or phi_s with the shank)."""
+        lam, mu, tau = y[0], y[1], y[2]
         pole = s == 0.0
-        f = np.empty_like(y)
+        phi = s * e
+        S, C = np.sin(phi), np.cos(phi)
+        ct, st = np.cos(tau), np.sin(tau)
+        L, M, der, Sx = self._stretch_rhs(lam, mu, ct, st, S, C, pole)
         kV = PI / self.V0
-
-        # region 1: on the cap
-        lam, mu, tau = y[LAM1], y[MU1], y[TAU1]
-        S, C = np.sin(phi1), np.cos(phi1)
-        ct, st = np.cos(tau), np.sin(tau)
-        L, M, der, _, _ = self._stretch_rhs(lam, mu, ct, st, S, C, pole)
-        f[LAM1] = a * L
-        f[MU1] = a * M
-        f[TAU1] = -a * lam / self.rho
-        f[V1] = a * kV * (mu * S) ** 2 * lam * st
-
-        # region 2: free
-        lam, mu, tau = y[LAM2], y[MU2], y[TAU2]
-        S, C = np.sin(phi2), np.cos(phi2)
-        ct, st = np.cos(tau), np.sin(tau)
-        nopole = np.zeros_like(pole)
-        L, M, der, _, _ = self._stretch_rhs(lam, mu, ct, st, S, C, nopole)
-        w_l, w_m = der[0], der[1]
-        f[LAM2] = D * L
-        f[MU2] = D * M
-        f[TAU2] = D * (lam * mu * p - w_m * st / S) / w_l
-        f[H2] = -D * lam * st
-        f[V2] = D * kV * (mu * S) ** 2 * lam * st
-
-        # region 3: on the support, integrated from phi = pi towards phi_c2
-        lam, mu = y[LAM3], y[MU3]
-        L, M, der, _, _ = self._stretch_rhs(lam, mu, -1.0, 0.0, S3, C3, pole)
-        f[LAM3] = -c * L
-        f[MU3] = -c * M
-        return f
-
-    def jac(self, s, y, params):
-        """Analytic Jacobians (df/dy, df/dparams), shapes (n, n, m) and (n, k, m)."""
-        a, b, c, p, h_d, phi1, phi2, D, S3, C3 = self._geometry(s, params)
-        m = s.size
-        pole = s == 0.0
-        nopole = np.zeros_like(pole)
-        k = self.n_params
-        J = np.zeros((N_STATES, N_STATES, m))
-        P = np.zeros((N_STATES, k, m))
-        kV = PI / self.V0
-
-        # region 1 ------------------------------------------------------------------------
-        lam, mu, tau = y[LAM1], y[MU1], y[TAU1]
-        S, C = np.sin(phi1), np.cos(phi1)
-        ct, st = np.cos(tau), np.sin(tau)
-        L, M, der, _, Sx = self._stretch_rhs(lam, mu, ct, st, S, C, pole)
-        (L_l, L_m, L_t, L_p), (M_l, M_m, M_t, M_p) = self._stretch_jac(
-            lam, mu, ct, st, S, C, pole, L, M, der, Sx
-        )
-        J[LAM1, LAM1], J[LAM1, MU1], J[LAM1, TAU1] = a * L_l, a * L_m, a * L_t
-        J[MU1, LAM1], J[MU1, MU1], J[MU1, TAU1] = a * M_l, a * M_m, a * M_t
-        J[TAU1, LAM1] = -a / self.rho
         u2 = (mu * S) ** 2
-        J[V1, LAM1] = a * kV * u2 * st
-        J[V1, MU1] = a * kV * 2.0 * mu * S**2 * lam * st
-        J[V1, TAU1] = a * kV * u2 * lam * ct
-        # d/d phi_c1: f = a g(phi = s a)  ->  g + a s g_phi
-        V_p = kV * 2.0 * mu**2 * S * C * lam * st
-        P[LAM1, 0] = L + a * s * L_p
-        P[MU1, 0] = M + a * s * M_p
-        P[TAU1, 0] = -lam / self.rho
-        P[V1, 0] = kV * u2 * lam * st + a * s * V_p
-
-        # region 2 ------------------------------------------------------------------------
-        lam, mu, tau = y[LAM2], y[MU2], y[TAU2]
-        S, C = np.sin(phi2), np.cos(phi2)
-        ct, st = np.cos(tau), np.sin(tau)
-        L, M, der, _, Sx = self._stretch_rhs(lam, mu, ct, st, S, C, nopole)
+        g = np.array([L, M, -lam / self.rho, kV * u2 * lam * st])
+        f = e * g
+        if not jac:
+            return f, None
         (L_l, L_m, L_t, L_p), (M_l, M_m, M_t, M_p) = self._stretch_jac(
-            lam, mu, ct, st, S, C, nopole, L, M, der, Sx
-        )
+            lam, mu, ct, st, S, C, pole, L, M, der, Sx)
+        J = np.zeros((4, 4, s.size))
+        J[0, 0], J[0, 1], J[0, 2] = e * L_l, e * L_m, e * L_t
+        J[1, 0], J[1, 1], J[1, 2] = e * M_l, e * M_m, e * M_t
+        J[2, 0] = -e / self.rho
+        J[3, 0] = e * kV * u2 * st
+        J[3, 1] = e * kV * 2.0 * mu * S**2 * lam * st
+        J[3, 2] = e * kV * u2 * lam * ct
+        g_phi = np.array([L_p, M_p, 0.0 * s, kV * 2.0 * mu**2 * S * C * lam * st])
+        return f, (J, {"end": g + e * s * g_phi})  # f = e g(phi = s e)
+
+    def _shank(self, s, y, a, b, jac):
+        """On the cylinder, phi = a + s (b - a) from phi_s to phi_c1: mu = rho / sin(phi)."""
+        lam = y[0]
+        phi = a + s * (b - a)
+        S, C = np.sin(phi), np.cos(phi)
+        mu = self.rho / S
+        nopole = np.zeros(s.shape, dtype=bool)
+        L, _, der, Sx = self._stretch_rhs(lam, mu, 0.0, -1.0, S, C, nopole)
+        kV = PI / self.V0
+        D = b - a
+        g = np.array([L, lam, -kV * self.rho**2 * lam])
+        f = D * g
+        if not jac:
+            return f, None
+        (L_l, L_m, _, L_p), _ = self._stretch_jac(lam, mu, 0.0, -1.0, S, C, nopole, L, 0.0 * L,
+                                                  der, Sx)
+        L_phi = L_p + L_m * (-mu * C / S)  # mu = rho / sin(phi) moves with phi
+        J = np.zeros((3, 3, s.size))
+        J[0, 0] = D * L_l
+        J[1, 0] = D
+        J[2, 0] = -D * kV * self.rho**2
+        g_phi = np.array([L_phi, 0.0 * s, 0.0 * s])
+        return f, (J, {"start": -g + D * (1.0 - s) * g_phi, "end": g + D * s * g_phi})
+
+    def _free(self, s, y, a, b, p, jac):
+        """Free membrane on the graded map from phi_c1 to phi_c2 (p_c = 0)."""
+        lam, mu, tau = y[0], y[1], y[2]
+        phi, D = free_map(s, a, b)
+        S, C = np.sin(phi), np.cos(phi)
+        ct, st = np.cos(tau), np.sin(tau)
+        nopole = np.zeros(s.shape, dtype=bool)
+        L, M, der, Sx = self._stretch_rhs(lam, mu, ct, st, S, C, nopole)
         w_l, w_m, w_ll, w_lm, w_mm = der
-        Q = lam * mu * p - w_m * st / S
-        T = Q / w_l
+        kV = PI / self.V0
+        T = (lam * mu * p - w_m * st / S) / w_l
+        u2 = (mu * S) ** 2
+        g = np.array([L, M, T, -lam * st, kV * u2 * lam * st])
+        f = D * g
+        if not jac:
+            return f, None
+        (L_l, L_m, L_t, L_p), (M_l, M_m, M_t, M_p) = self._stretch_jac(
+            lam, mu, ct, st, S, C, nopole, L, M, der, Sx)
         T_l = (mu * p - w_lm * st / S - T * w_ll) / w_l
         T_m = (lam * p - w_mm * st / S - T * w_lm) / w_l
         T_t = (-w_m * ct / S) / w_l
         T_p = (w_m * st * C / S**2) / w_l
-        T_pr = lam * mu / w_l
-        u2 = (mu * S) ** 2
-        Vg = kV * u2 * lam * st
-        J[LAM2, LAM2], J[LAM2, MU2], J[LAM2, TAU2] = D * L_l, D * L_m, D * L_t
-        J[MU2, LAM2], J[MU2, MU2], J[MU2, TAU2] = D * M_l, D * M_m, D * M_t
-        J[TAU2, LAM2], J[TAU2, MU2], J[TAU2, TAU2] = D * T_l, D * T_m, D * T_t
-        J[H2, LAM2], J[H2, TAU2] = -D * st, -D * lam * ct
-        J[V2, LAM2] = D * kV * u2 * st
-        J[V2, MU2] = D * kV * 2.0 * mu * S**2 * lam * st
-        J[V2, TAU2] = D * kV * u2 * lam * ct
-        V_p = kV * 2.0 * mu**2 * S * C * lam * st
-        g = {LAM2: (L, L_p), MU2: (M, M_p), TAU2: (T, T_p), H2: (-lam * st, 0.0), V2: (Vg, V_p)}
-        phi_a, phi_b, D_a, D_b = free_map_derivatives(s, a, b, phi2)
-        for row, (gv, gp) in g.items():
-            # f = D(s; a, b) g(phi(s; a, b), y)
-            P[row, 0] = D_a * gv + D * gp * phi_a
-            P[row, 1] = D_b * gv + D * gp * phi_b
-        if self.i_p is not None:
-            P[TAU2, self.i_p] = D * T_pr
+        J = np.zeros((5, 5, s.size))
+        J[0, 0], J[0, 1], J[0, 2] = D * L_l, D * L_m, D * L_t
+        J[1, 0], J[1, 1], J[1, 2] = D * M_l, D * M_m, D * M_t
+        J[2, 0], J[2, 1], J[2, 2] = D * T_l, D * T_m, D * T_t
+        J[3, 0], J[3, 2] = -D * st, -D * lam * ct
+        J[4, 0] = D * kV * u2 * st
+        J[4, 1] = D * kV * 2.0 * mu * S**2 * lam * st
+        J[4, 2] = D * kV * u2 * lam * ct
+        g_phi = np.array([L_p, M_p, T_p, 0.0 * s, kV * 2.0 * mu**2 * S * C * lam * st])
+        phi_a, phi_b, D_a, D_b = free_map_derivatives(s, a, b, phi)
+        d_p = np.zeros_like(g)
+        d_p[2] = D * lam * mu / w_l
+        return f, (J, {"start": D_a * g + D * g_phi * phi_a, "end": D_b * g + D * g_phi * phi_b,
+                       "p": d_p})
 
-        # region 3 ------------------------------------------------------------------------
-        lam, mu = y[LAM3], y[MU3]
-        L, M, der, _, Sx = self._stretch_rhs(lam, mu, -1.0, 0.0, S3, C3, pole)
+    def _base(self, s, y, b, jac):
+        """On the support, integrated from the pole phi = pi: phi = pi - s c, c = pi - phi_c2."""
+        lam, mu = y[0], y[1]
+        pole = s == 0.0
+        c = PI - b
+        S = np.sin(s * c)  # sin(phi) from the distance to the pole phi = pi
+        C = -np.cos(s * c)
+        L, M, der, Sx = self._stretch_rhs(lam, mu, -1.0, 0.0, S, C, pole)
+        f = -c * np.array([L, M])
+        if not jac:
+            return f, None
         (L_l, L_m, _, L_p), (M_l, M_m, _, M_p) = self._stretch_jac(
-            lam, mu, -1.0, 0.0, S3, C3, pole, L, M, der, Sx
-        )
-        J[LAM3, LAM3], J[LAM3, MU3] = -c * L_l, -c * L_m
-        J[MU3, LAM3], J[MU3, MU3] = -c * M_l, -c * M_m
-        # phi = pi - s c, c = pi - b: d phi / d b = s, and f = -c g  ->  d/db = g - c s g_phi
-        P[LAM3, 1] = L - c * s * L_p
-        P[MU3, 1] = M - c * s * M_p
-        # the parameters are logits: d phi_c / d z = phi_c (pi - phi_c) / pi
-        P[:, 0] *= a * (PI - a) / PI
-        P[:, 1] *= b * (PI - b) / PI
+            lam, mu, -1.0, 0.0, S, C, pole, L, M, der, Sx)
+        J = np.zeros((2, 2, s.size))
+        J[0, 0], J[0, 1] = -c * L_l, -c * L_m
+        J[1, 0], J[1, 1] = -c * M_l, -c * M_m
+        # d phi / d b = s and d(-c)/db = 1:  d/db = g - c s g_phi
+        return f, (J, {"start": np.array([L - c * s * L_p, M - c * s * M_p])})
+
+    # --- solve_bvp callbacks ----------------------------------------------------------------
+    def _regions(self, s, y, params, jac):
+        lay = self.layout
+        phs, a, b, p, h_d = self.edges(params)
+        out = []
+        cap_end = phs if self.shank else a
+        cap_end_col = 0 if self.shank else self.n_edges - 2
+        f, j = self._cap(s, y[list(lay.cap)], cap_end, jac)
+        out.append((lay.cap, f, j, {"end": cap_end_col}))
+        if self.shank:
+            f, j = self._shank(s, y[list(lay.shank)], phs, a, jac)
+            out.append((lay.shank, f, j, {"start": 0, "end": 1}))
+        f, j = self._free(s, y[list(lay.free)], a, b, p, jac)
+        out.append((lay.free, f, j, {"start": self.n_edges - 2, "end": self.n_edges - 1,
+                                     "p": self.i_p}))
+        f, j = self._base(s, y[list(lay.base)], b, jac)
+        out.append((lay.base, f, j, {"start": self.n_edges - 1}))
+        return out
+
+    def fun(self, s, y, params):
+        """Right-hand side dy/ds, shape (n_states, m)."""
+        f = np.empty_like(y)
+        for idx, fr, _, _ in self._regions(s, y, params, False):
+            f[list(idx)] = fr
+        return f
+
+    def jac(self, s, y, params):
+        """Analytic Jacobians (df/dy, df/dparams), shapes (n, n, m) and (n, k, m)."""
+        n, k, m = self.n_states, self.n_params, s.size
+        J = np.zeros((n, n, m))
+        P = np.zeros((n, k, m))
+        for idx, _, (Jr, dE), cols in self._regions(s, y, params, True):
+            ix = np.array(idx)
+            J[ix[:, None], ix[None, :]] = Jr
+            for key, col in cols.items():
+                if col is not None and key in dE:
+                    P[ix, col] += dE[key]
+        # the contact angles are logits: d phi / d z = phi (pi - phi) / pi
+        e = PI * _expit(np.asarray(params[: self.n_edges], dtype=float))
+        P[:, : self.n_edges] *= (e * (PI - e) / PI)[None, :, None]
         return J, P
 
     def bc(self, ya, yb, params):
-        """Boundary and matching conditions, shape (N_STATES + k,)."""
-        a, b, p, h_d = self.unpack(params)
+        """Boundary and matching conditions, shape (n_states + k,)."""
+        lay = self.layout
+        phs, a, b, p, h_d = self.edges(params)
+        c_lam, c_mu, c_tau, c_v = lay.cap
+        f_lam, f_mu, f_tau, f_h, f_v = lay.free
+        b_lam, b_mu = lay.base
         r = [
-            ya[TAU1],  # tau(0) = 0 (2.181)
-            ya[MU1] - ya[LAM1],  # pole: mu = lam (replaces u(0) = 0, 2.182)
-            ya[V1],
-            ya[MU3] - ya[LAM3],  # pole phi = pi: mu = lam (replaces u(pi) = 0, 2.184)
-            ya[LAM2] - yb[LAM1],  # continuity at phi_c1
-            ya[MU2] - yb[MU1],
-            ya[TAU2] - yb[TAU1],
-            ya[H2] - (h_d + self.rho * (1.0 - np.cos(yb[TAU1]))),  # on the cap surface
-            ya[V2] - yb[V1],
-            yb[LAM3] - yb[LAM2],  # continuity at phi_c2
-            yb[MU3] - yb[MU2],
-            yb[TAU2] - PI,  # flat on the support (2.186)
-            yb[H2],  # at the support (2.185)
+            ya[c_tau],  # tau(0) = 0 (2.181)
+            ya[c_mu] - ya[c_lam],  # pole: mu = lam (replaces u(0) = 0, 2.182)
+            ya[c_v],
+            ya[b_mu] - ya[b_lam],  # pole phi = pi: mu = lam (replaces u(pi) = 0, 2.184)
+        ]
+        if self.shank:
+            s_lam, s_h, s_v = lay.shank
+            r += [
+                yb[c_tau] + PI / 2.0,  # the cap ends at its equator
+                ya[s_lam] - yb[c_lam],
+                ya[s_h] - (h_d + self.rho),
+                ya[s_v] - yb[c_v],
+                ya[f_lam] - yb[s_lam],  # shank -> free at phi_c1
+                ya[f_mu] - self.rho / np.sin(a),
+                ya[f_tau] + PI / 2.0,
+                ya[f_h] - yb[s_h],
+                ya[f_v] - yb[s_v],
+            ]
+        else:
+            r += [
+                ya[f_lam] - yb[c_lam],  # continuity at phi_c1
+                ya[f_mu] - yb[c_mu],
+                ya[f_tau] - yb[c_tau],
+                ya[f_h] - (h_d + self.rho * (1.0 - np.cos(yb[c_tau]))),  # on the cap surface
+                ya[f_v] - yb[c_v],
+            ]
+        r += [
+            yb[b_lam] - yb[f_lam],  # continuity at phi_c2
+            yb[b_mu] - yb[f_mu],
+            yb[f_tau] - PI,  # flat on the support (2.186)
+            yb[f_h],  # at the support (2.185)
         ]
         if self.pressure == "volume":
-            r.append(yb[V2] - 1.0)  # V = V0 (2.156)
+            r.append(yb[f_v] - 1.0)  # V = V0 (2.156)
         if self.control == "lambda_0":
-            r.append(ya[LAM1] - self.lam0)
+            r.append(ya[c_lam] - self.lam0)
         return np.array(r)
 
     def bc_jac(self, ya, yb, params):
         """Jacobians of :meth:`bc` with respect to ya, yb and the parameters."""
-        k = self.n_params
-        nb = N_STATES + k
-        A = np.zeros((nb, N_STATES))
-        B = np.zeros((nb, N_STATES))
+        lay = self.layout
+        n, k = self.n_states, self.n_params
+        nb = n + k
+        A = np.zeros((nb, n))
+        B = np.zeros((nb, n))
         P = np.zeros((nb, k))
-        A[0, TAU1] = 1.0
-        A[1, MU1], A[1, LAM1] = 1.0, -1.0
-        A[2, V1] = 1.0
-        A[3, MU3], A[3, LAM3] = 1.0, -1.0
-        A[4, LAM2], B[4, LAM1] = 1.0, -1.0
-        A[5, MU2], B[5, MU1] = 1.0, -1.0
-        A[6, TAU2], B[6, TAU1] = 1.0, -1.0
-        A[7, H2] = 1.0
-        B[7, TAU1] = -self.rho * np.sin(yb[TAU1])
-        A[8, V2], B[8, V1] = 1.0, -1.0
-        B[9, LAM3], B[9, LAM2] = 1.0, -1.0
-        B[10, MU3], B[10, MU2] = 1.0, -1.0
-        B[11, TAU2] = 1.0
-        B[12, H2] = 1.0
-        i = 13
+        c_lam, c_mu, c_tau, c_v = lay.cap
+        f_lam, f_mu, f_tau, f_h, f_v = lay.free
+        b_lam, b_mu = lay.base
+        A[0, c_tau] = 1.0
+        A[1, c_mu], A[1, c_lam] = 1.0, -1.0
+        A[2, c_v] = 1.0
+        A[3, b_mu], A[3, b_lam] = 1.0, -1.0
+        i_h = None
+        if self.shank:
+            s_lam, s_h, s_v = lay.shank
+            _, a, _, _, _ = self.edges(params)
+            B[4, c_tau] = 1.0
+            A[5, s_lam], B[5, c_lam] = 1.0, -1.0
+            A[6, s_h] = 1.0
+            i_h = 6
+            A[7, s_v], B[7, c_v] = 1.0, -1.0
+            A[8, f_lam], B[8, s_lam] = 1.0, -1.0
+            A[9, f_mu] = 1.0
+            # d/dz_a of -rho / sin(a), with da/dz_a = a (pi - a) / pi
+            P[9, 1] = self.rho * np.cos(a) / np.sin(a) ** 2 * a * (PI - a) / PI
+            A[10, f_tau] = 1.0
+            A[11, f_h], B[11, s_h] = 1.0, -1.0
+            A[12, f_v], B[12, s_v] = 1.0, -1.0
+            i = 13
+        else:
+            A[4, f_lam], B[4, c_lam] = 1.0, -1.0
+            A[5, f_mu], B[5, c_mu] = 1.0, -1.0
+            A[6, f_tau], B[6, c_tau] = 1.0, -1.0
+            A[7, f_h] = 1.0
+            B[7, c_tau] = -self.rho * np.sin(yb[c_tau])
+            i_h = 7
+            A[8, f_v], B[8, c_v] = 1.0, -1.0
+            i = 9
+        B[i, b_lam], B[i, f_lam] = 1.0, -1.0
+        B[i + 1, b_mu], B[i + 1, f_mu] = 1.0, -1.0
+        B[i + 2, f_tau] = 1.0
+        B[i + 3, f_h] = 1.0
+        i += 4
         if self.pressure == "volume":
-            B[i, V2] = 1.0
+            B[i, f_v] = 1.0
             i += 1
         if self.control == "lambda_0":
-            A[i, LAM1] = 1.0
-            P[7, self.i_hd] = -1.0
+            A[i, c_lam] = 1.0
+            P[i_h, self.i_hd] = -1.0
         return A, B, P
 
 

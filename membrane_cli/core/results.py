@@ -35,7 +35,8 @@ DIAGNOSTIC_COLUMNS: tuple[str, ...] = (
     "lambda_pi",
     "p",
     "h_d",  # indenter tip height / R
-    "tau_c1",  # tangent angle at the indenter contact edge (shank contact at -pi/2)
+    "tau_c1",  # tangent angle at the cap's contact edge (shank contact at -pi/2)
+    "phi_s_bar",  # cap/shank edge phi_s / pi once the membrane is on the cylinder, else NaN
     "min_tension",  # min over phi of min(w_lam, w_mu) (wrinkling at 0)
     "min_contact_pressure",  # min of the contact pressure over both contact regions
     "min_gap",  # min clearance of the free membrane to indenter and support
