@@ -56,9 +56,16 @@ def _output_flags(out, figures, fmt) -> dict[str, Any]:
     return {"out": out, "figures": figures, "format": fmt}
 
 
+def _register_commands() -> None:
+    """Import the command modules that register their own spec and job (``failure-map``)."""
+    import membrane_cli.failure_map  # noqa: F401
+
+
 def build_spec(command: str, spec_file: Path | None, flags: dict[str, Any]):
     """The validated spec: model defaults < spec file < flags given on the command line."""
     from membrane_cli.specs import SPECS, spec_from_file, validate
+
+    _register_commands()
 
     given = {k: v for k, v in flags.items() if v is not None}
     if spec_file is not None:
@@ -224,6 +231,79 @@ def critical_inflation(
 
 
 # --------------------------------------------------------------------------------------------
+# membrane failure-map (spec, job and figures in membrane_cli/failure_map.py)
+# --------------------------------------------------------------------------------------------
+
+
+@app.command("failure-map")
+def failure_map(
+    J0: Annotated[Optional[str], _opt("--J0", "Varga parameter(s) J0 > 1 [default: 5].", LIST)] = None,
+    rho: Annotated[
+        Optional[str], _opt("--rho", "rho/R, 0 < rho <= min(J0 - 1, 1) [default: 0.01,0.1,0.2,0.5,1].", LIST)
+    ] = None,
+    r0: Annotated[
+        Optional[str],
+        _opt("--r0", "Inflations r0/R > 1 [default: 1 + r0-step, ... below the printed E_p's critical inflation, "
+             "per J0 and rho].", LIST),
+    ] = None,
+    r0_step: Annotated[Optional[str], _opt("--r0-step", "Step of the default r0 grid [default: 0.05].", "STEP")] = None,
+    energy_formula: Annotated[
+        Optional[str], _opt("--energy-formula", "E_p that decides d_fail_bar and mode [default: corrected].",
+                            "corrected|thesis")
+    ] = None,
+    tol: Annotated[Optional[str], _opt("--tol", "Tolerance of located events [default: 1e-6].", "TOL")] = None,
+    path_tol: Annotated[
+        Optional[str], _opt("--path-tol", "Tolerance between events, in [tol, 0.1] [default: 1e-3].", "TOL")
+    ] = None,
+    workers: Annotated[
+        Optional[str], _opt("--workers", "Worker processes; 1 runs in this process [default: every core].", "N")
+    ] = None,
+    scheduler: Annotated[
+        Optional[str], _opt("--scheduler", "Send the cases to this Dask scheduler (pip install '.[cluster]').",
+                            "ADDRESS")
+    ] = None,
+    keep_tables: Annotated[
+        Optional[bool], _opt("--keep-tables/--no-keep-tables", "Also write each case's path table [default: off].")
+    ] = None,
+    resume: Annotated[
+        Optional[Path], _opt("--resume", "Finish the interrupted map of this run folder (its spec.json).", "RUN_DIR")
+    ] = None,
+    out: OutOpt = None,
+    figures: FiguresOpt = None,
+    fmt: FormatOpt = None,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+    spec: SpecOpt = None,
+) -> None:
+    """Failure displacement d/(2 r0) and mode against inflation r0/R (thesis 4.0.5, Figs. 4.17-4.20).
+
+    Every combination of J0, rho and r0 is a case, indented once to its first terminal stop in a
+    pool of worker processes (or on a Dask cluster); each finished case is appended to
+    tables/failure_map.csv at once, so --resume RUN_DIR finishes an interrupted map.
+    """
+    if resume is not None:
+        given = {"--J0": J0, "--rho": rho, "--r0": r0, "--r0-step": r0_step, "--energy-formula": energy_formula,
+                 "--tol": tol, "--path-tol": path_tol, "--keep-tables": keep_tables, "--out": out,
+                 "--format": fmt, "--spec": spec}
+        extra = [k for k, v in given.items() if v is not None]
+        if extra:
+            _fail(f"'resume' takes the map's options from RUN_DIR/spec.json; only --workers, --scheduler, "
+                  f"--no-figures, --json and --quiet may be given with it: {', '.join(extra)}")
+        from membrane_cli.errors import MembraneError
+        from membrane_cli.failure_map import resume as resume_map
+
+        try:
+            code, _ = resume_map(resume, workers=workers, scheduler=scheduler, figures=figures, argv=list(sys.argv),
+                                 json_out=json_out, quiet=quiet)
+        except MembraneError as exc:  # not a resumable folder (2), or its manifest cannot be rewritten (4)
+            _fail(str(exc), exc.exit_code)
+        raise typer.Exit(code)
+    flags = dict(J0=J0, rho=rho, r0=r0, r0_step=r0_step, energy_formula=energy_formula, tol=tol, path_tol=path_tol,
+                 workers=workers, scheduler=scheduler, keep_tables=keep_tables, **_output_flags(out, figures, fmt))
+    _run("failure-map", spec, flags, json_out=json_out, quiet=quiet)
+
+
+# --------------------------------------------------------------------------------------------
 # membrane run, membrane reproduce
 # --------------------------------------------------------------------------------------------
 
@@ -239,6 +319,7 @@ def run(
     from membrane_cli.errors import SpecError
     from membrane_cli.specs import spec_from_file
 
+    _register_commands()
     try:
         spec = spec_from_file(spec_file, None, {} if out is None else {"out": out})
     except SpecError as exc:
@@ -269,6 +350,7 @@ def reproduce(
     from membrane_cli.jobs import compare_tables, reproduce_rtol, run_job
     from membrane_cli.specs import spec_from_file
 
+    _register_commands()
     spec_path = Path(run_dir) / "spec.json"
     if not spec_path.is_file():
         _fail(f"'RUN_DIR' must be a run folder holding spec.json: {str(run_dir)!r}")

@@ -187,6 +187,39 @@ class RunFolder:
             run.logger.warning(note)
         return run
 
+    @classmethod
+    def reopen(cls, path: Path, *, argv: list[str] | None = None) -> "RunFolder":
+        """Reopen an existing run folder to finish its work (``membrane failure-map --resume``).
+
+        The manifest goes back to RUNNING (its earlier status and the new command line are kept
+        under ``resumed``); ``started_utc`` stays the first start, so ``duration_s`` spans every
+        session; ``run.log`` is appended to.
+        """
+        import json
+
+        path = Path(path)
+        try:
+            manifest = json.loads((path / "manifest.json").read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise OutputError(f"cannot read {str(path / 'manifest.json')!r}: {exc}") from exc
+        now = utc_now()
+        try:
+            started = _dt.datetime.fromisoformat(manifest["started_utc"].replace("Z", "+00:00"))
+        except (KeyError, AttributeError, ValueError):
+            started = now
+        manifest.setdefault("resumed", []).append({
+            "started_utc": _iso(now), "previous_status": manifest.get("status"),
+            "command_line": list(sys.argv if argv is None else argv), "pid": os.getpid(), "host": platform.node(),
+        })
+        manifest.update(status=RUNNING, stopped_utc=None, duration_s=None, error=None, pid=os.getpid(),
+                        host=platform.node(), versions=versions(), git=git_state())
+        run = cls(path, manifest)
+        run._started = started
+        run.write_manifest()
+        run._open_log()
+        run.logger.info("resumed (previous status %s)", manifest["resumed"][-1]["previous_status"])
+        return run
+
     def _open_log(self) -> None:
         handler = logging.FileHandler(self.path / "run.log", encoding="utf-8")
         handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))

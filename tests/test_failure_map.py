@@ -1,0 +1,282 @@
+"""membrane failure-map: against indent, resume, crashed workers, process pool vs Dask, bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import run_folders
+from membrane_cli import failure_map as fm
+from membrane_cli.core.results import Event, IndentResult, Stop
+
+#: a real case meeting all three failures (energy corrected at d = 0, printed, then local) and one
+#: decided by the inflated sphere (r0 = 2.3 > sqrt(5))
+REAL = ("--J0", "5", "--rho", "1", "--r0", "1.7,2.3")
+#: columns that depend on the machine's speed, not on the map
+TIMING = {"time_s"}
+
+
+def _same(rows_a, rows_b):
+    strip = [[{k: v for k, v in r.items() if k not in TIMING} for r in rows] for rows in (rows_a, rows_b)]
+    return strip[0] == strip[1]
+
+
+def _table(run: Path):
+    rows, torn = fm.read_rows(run / "tables" / fm.TABLE)
+    assert torn == 0
+    return rows
+
+
+# --------------------------------------------------------------------------------------------
+# fake cases (module level: a worker process imports them by name)
+# --------------------------------------------------------------------------------------------
+
+
+def fake_case(J0, rho, r0, *, tol, path_tol, energy_formula, keep_rows=False):
+    """A deterministic stand-in for solve_case: local failure at 1/(J0 r0), energy at rho/4."""
+    d_local = 0.0 if r0 * r0 >= J0 else 1.0 / (J0 * r0)
+    events = [Event("energy_failure", rho / 4, "corrected"), Event("local_failure", d_local, None, True)]
+    res = IndentResult(params={}, rows=[], events=events, stop=Stop("local_failure", d_local, "fake"), profiles={},
+                       E_p=None, E_p_thesis=None, p0=1.0, timings={"n_solves": int(100 * r0)})
+    return {"row": fm.case_row(J0, rho, r0, res, energy_formula, 0.001), "rows": None}
+
+
+def slow_last_first(J0, rho, r0, **kw):
+    """fake_case, finishing in reverse order of submission (larger r0 sooner)."""
+    time.sleep(max(0.0, 0.3 - 0.1 * r0))
+    return fake_case(J0, rho, r0, **kw)
+
+
+def crash_at_1_3(J0, rho, r0, **kw):
+    """fake_case, except that the worker solving r0 = 1.3 dies (os._exit) after the others finish."""
+    if r0 == 1.3:
+        time.sleep(1.0)
+        os._exit(7)
+    return fake_case(J0, rho, r0, **kw)
+
+
+class Counting:
+    """fake_case that counts its calls and can interrupt (KeyboardInterrupt) at call n."""
+
+    def __init__(self, interrupt_at=None):
+        self.calls, self.interrupt_at = [], interrupt_at
+
+    def __call__(self, J0, rho, r0, **kw):
+        if self.interrupt_at is not None and len(self.calls) == self.interrupt_at:
+            raise KeyboardInterrupt
+        self.calls.append((J0, rho, r0))
+        return fake_case(J0, rho, r0, **kw)
+
+
+FAKE = ("--J0", "5,10", "--rho", "0.1,0.5", "--r0", "1.1,1.2,1.3", "--no-figures")
+
+
+# --------------------------------------------------------------------------------------------
+# the real solver
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def real_map(tmp_path_factory):
+    """A small real map on a process pool of 2 workers (shared by the tests below)."""
+    from typer.testing import CliRunner
+
+    from membrane_cli.cli import app
+
+    out = tmp_path_factory.mktemp("runs")
+    r = CliRunner().invoke(app, ["failure-map", *REAL, "--workers", "2", "--json", "--out", str(out)])
+    return r, out
+
+
+def test_small_map_matches_indent(real_map):
+    """Each case's failure displacements equal those `membrane indent` locates for the same case."""
+    from membrane_cli import api
+
+    r, _ = real_map
+    assert r.exit_code == 0, r.stderr
+    rows = json.loads(r.stdout)["rows"]
+    assert [(x["J0"], x["rho"], x["r0"]) for x in rows] == [(5.0, 1.0, 1.7), (5.0, 1.0, 2.3)]
+    for row, res in zip(rows[:1], api.indent(J0=5, rho=1, r0=[1.7], tol=1e-6)):
+        first = {(e.kind, e.formula): e.d_bar for e in reversed(res.events)}
+        for col, key in (("d_local_bar", ("local_failure", None)), ("d_energy_bar", ("energy_failure", "corrected")),
+                         ("d_energy_thesis_bar", ("energy_failure", "thesis"))):
+            if key in first:
+                assert row[col] == pytest.approx(first[key], abs=1e-6), col
+            else:
+                assert row[col] is None, col
+        assert None not in (row["d_local_bar"], row["d_energy_bar"], row["d_energy_thesis_bar"])
+        assert row["stop_reason"] == res.stop.reason
+        assert row["stop_d_bar"] == pytest.approx(res.stop.d_bar, abs=1e-6)
+        d_fail, mode = fm.governing(row["d_local_bar"], row["d_energy_bar"], row["stop_reason"])
+        assert (row["d_fail_bar"], row["mode"]) == (d_fail, mode) and row["n_solves"] > 0
+
+
+def test_inflated_sphere_decides_without_a_solve(real_map):
+    """r0/R >= sqrt(J0) fails locally at d = 0 and is recorded with no BVP solve; figures are drawn."""
+    r, out = real_map
+    row = json.loads(r.stdout)["rows"][1]
+    assert (row["d_local_bar"], row["d_fail_bar"], row["mode"], row["n_solves"]) == (0.0, 0.0, "local", 0)
+    assert row["stop_reason"] == "local_failure" and row["stop_d_bar"] == 0.0
+    (run,) = run_folders(out)
+    assert _same(_table(run), json.loads(r.stdout)["rows"])
+    assert (run / "figures" / "fig4_17_failure_map_J5.png").is_file()
+    assert (run / "figures" / "failure_map_formulas.png").is_file()
+    assert not [p for p in (run / "tables").iterdir() if p.name != fm.TABLE]  # no per-case tables
+
+
+def test_process_pool_and_dask_give_identical_rows(real_map, tmp_path, invoke):
+    """The same map sent to a local Dask cluster (2 worker processes) gives the pool's rows."""
+    pytest.importorskip("distributed")
+    from distributed import LocalCluster
+
+    r, _ = real_map
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        d = invoke("failure-map", *REAL, "--scheduler", cluster.scheduler_address, "--json", "--no-figures",
+                   "--out", tmp_path)
+    assert d.exit_code == 0, d.stderr
+    assert _same(json.loads(d.stdout)["rows"], json.loads(r.stdout)["rows"])
+
+
+def test_case_without_failure_is_recorded_with_its_stop():
+    """A path that ends at the support (or any stop) before failing has mode none and keeps its stop."""
+    res = IndentResult(params={}, rows=[], events=[Event("bottomed_out", 0.97, None, True)],
+                       stop=Stop("bottomed_out", 0.97, "the indenter reached the support"), profiles={},
+                       E_p=None, E_p_thesis=None, p0=1.0, timings={"n_solves": 40})
+    row = fm.case_row(15.0, 1.0, 1.05, res, "corrected", 1.0)
+    assert (row["d_local_bar"], row["d_energy_bar"], row["d_fail_bar"], row["mode"]) == (None, None, None, "none")
+    assert (row["stop_reason"], row["stop_d_bar"]) == ("bottomed_out", 0.97)
+    failed = IndentResult(params={}, rows=[], events=[], stop=Stop("solver_failure", 0.2, "no convergence"),
+                          profiles={}, E_p=None, E_p_thesis=None, p0=1.0)
+    assert fm.case_row(5.0, 0.1, 1.1, failed, "corrected", 1.0)["mode"] == "unknown"
+
+
+def test_governing_failure_follows_the_formula():
+    """d_fail_bar is the first of local and energy under the chosen E_p; local wins a tie."""
+    events = [Event("energy_failure", 0.0, "corrected", False, True), Event("energy_failure", 0.4, "thesis"),
+              Event("local_failure", 0.6, None, True)]
+    res = IndentResult(params={}, rows=[], events=events, stop=Stop("local_failure", 0.6), profiles={},
+                       E_p=None, E_p_thesis=None, p0=1.0)
+    assert fm.case_row(5, 1, 1.7, res, "corrected", 0)["mode"] == "energy"
+    assert (fm.case_row(5, 1, 1.7, res, "thesis", 0)["d_fail_bar"], fm.case_row(5, 1, 1.7, res, "thesis", 0)["mode"]) \
+        == (0.4, "energy")
+    assert fm.governing(0.0, 0.0, "local_failure") == (0.0, "local")
+
+
+# --------------------------------------------------------------------------------------------
+# durability, order, resume (fake cases)
+# --------------------------------------------------------------------------------------------
+
+
+def test_rows_do_not_depend_on_workers_or_completion_order(monkeypatch, invoke, tmp_path):
+    """Two workers finishing in reverse order give the same sorted table as one in-process worker."""
+    monkeypatch.setattr(fm, "CASE_FUNCTION", slow_last_first)
+    a = invoke("failure-map", *FAKE, "--workers", "2", "--json", "--out", tmp_path / "a")
+    b = invoke("failure-map", *FAKE, "--workers", "1", "--json", "--out", tmp_path / "b")
+    assert a.exit_code == 0 and b.exit_code == 0, a.stderr + b.stderr
+    rows = json.loads(a.stdout)["rows"]
+    assert len(rows) == 12 and rows == sorted(rows, key=lambda x: (x["J0"], x["rho"], x["r0"]))
+    assert _same(rows, json.loads(b.stdout)["rows"])
+    assert _same(_table(run_folders(tmp_path / "a")[0]), rows)
+
+
+def test_resume_after_an_interrupted_map(monkeypatch, invoke, tmp_path):
+    """An interrupted map keeps its finished cases; --resume solves only the others, in the same folder."""
+    monkeypatch.setattr(fm, "CASE_FUNCTION", Counting(interrupt_at=5))
+    r = invoke("failure-map", *FAKE, "--workers", "1", "--out", tmp_path / "cut")
+    assert r.exit_code == 130
+    (run,) = run_folders(tmp_path / "cut")
+    assert json.loads((run / "manifest.json").read_text())["status"] == "INTERRUPTED"
+    table = run / "tables" / fm.TABLE
+    assert len(_table(run)) == 5
+    with open(table, "a") as fh:
+        fh.write("10.0,0.5,1.3,0.07")  # a line torn by a crash of the machine
+    resumed = Counting()
+    monkeypatch.setattr(fm, "CASE_FUNCTION", resumed)
+    r = invoke("failure-map", "--resume", run, "--workers", "1", "--json")
+    assert r.exit_code == 0, r.stderr
+    assert len(resumed.calls) == 7 and "torn" in r.stderr
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["status"] == "COMPLETED" and manifest["resumed"][0]["previous_status"] == "INTERRUPTED"
+    monkeypatch.setattr(fm, "CASE_FUNCTION", fake_case)
+    fresh = invoke("failure-map", *FAKE, "--workers", "1", "--json", "--out", tmp_path / "fresh")
+    assert _same(_table(run), json.loads(fresh.stdout)["rows"]) and _same(json.loads(r.stdout)["rows"], _table(run))
+    assert run_folders(tmp_path / "cut") == [run]  # no new folder
+
+
+def test_crashed_worker_loses_no_finished_case(monkeypatch, invoke, tmp_path):
+    """A worker that dies (os._exit) leaves every finished case in the table, and --resume finishes the map."""
+    monkeypatch.setattr(fm, "CASE_FUNCTION", crash_at_1_3)
+    r = invoke("failure-map", *FAKE, "--workers", "2", "--json", "--out", tmp_path)
+    assert r.exit_code == 1 and "--resume" in r.stderr, r.stderr
+    (run,) = run_folders(tmp_path)
+    assert json.loads((run / "manifest.json").read_text())["status"] == "FAILED"
+    kept = _table(run)
+    reported = json.loads(r.stdout)["rows"]  # every case the parent saw finish
+    assert kept and _same(sorted(kept, key=fm._key), fm.sort_rows(reported))
+    assert all(x["r0"] != 1.3 for x in kept)
+    resumed = Counting()
+    monkeypatch.setattr(fm, "CASE_FUNCTION", resumed)
+    r = invoke("failure-map", "--resume", run, "--workers", "1")
+    assert r.exit_code == 0, r.stderr
+    assert len(resumed.calls) == 12 - len(kept) and len(_table(run)) == 12
+
+
+def test_membrane_run_takes_a_failure_map_spec(monkeypatch, invoke, tmp_path):
+    """A spec file with command = "failure-map" runs through `membrane run` with the file's options."""
+    monkeypatch.setattr(fm, "CASE_FUNCTION", fake_case)
+    spec = tmp_path / "map.toml"
+    spec.write_text('command = "failure-map"\nJ0 = 10\nrho = [0.2]\nr0 = "1.1:1.3:0.1"\nworkers = 1\n'
+                    'energy_formula = "thesis"\nfigures = false\n')
+    r = invoke("run", spec, "--json", "--out", tmp_path / "runs")
+    assert r.exit_code == 0, r.stderr
+    rows = json.loads(r.stdout)["rows"]
+    assert [x["r0"] for x in rows] == [1.1, 1.2, 1.3]
+    assert all(x["mode"] == "local" and x["d_energy_thesis_bar"] is None for x in rows)  # fake has no thesis event
+
+
+def test_default_grid_is_the_thesis_grid_for_one_J0():
+    """Defaults: J0 = 5, the thesis's five rho/R, r0 from 1.05 in steps of 0.05 below the printed critical inflation."""
+    from membrane_cli.core.critical import critical_inflation
+
+    spec = fm.FailureMapSpec()
+    cases = spec.cases()
+    assert {c[0] for c in cases} == {5.0} and sorted({c[1] for c in cases}) == [0.01, 0.1, 0.2, 0.5, 1.0]
+    for rho in spec.rho:
+        r0s = [c[2] for c in cases if c[1] == rho]
+        crit = critical_inflation(5.0, rho, formula="thesis")["r0_crit"]
+        assert r0s[0] == 1.05 and r0s[-1] < crit <= r0s[-1] + 0.05 + 1e-12
+
+
+# --------------------------------------------------------------------------------------------
+# bad input: exit 2 before any work
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--J0", "1.5", "--rho", "0.7"), "'rho' must be <= min(J0 - 1, 1) = 0.5 for J0 = 1.5: 0.7"),
+    (("--rho", "1.2"), "'rho' must be <= min(J0 - 1, 1) = 1 for J0 = 5: 1.2"),
+    (("--r0", "1.0"), "'r0' must be > 1"),
+    (("--workers", "0"), "'workers' must be >= 1: 0"),
+    (("--workers", "1.5"), "'workers' must be a whole number"),
+    (("--tol", "1e-6", "--path-tol", "1e-7"), "'path_tol' must be in [tol, 0.1]"),
+    (("--energy-formula", "printed"), "'energy_formula' must be one of"),
+    (("--J0", "1.01", "--rho", "0.005"), "'r0' default grid must not be empty"),
+])
+def test_bad_input_exits_2_before_any_work(monkeypatch, invoke, tmp_path, args, message):
+    """Bad values are rejected with a message naming parameter, rule and value, and no run folder."""
+    monkeypatch.setattr(fm, "CASE_FUNCTION", fake_case)
+    r = invoke("failure-map", *args, "--out", tmp_path)
+    assert r.exit_code == 2 and message in r.stderr, r.stderr
+    assert run_folders(tmp_path) == []
+
+
+def test_resume_rejects_what_it_cannot_resume(invoke, tmp_path):
+    """--resume needs a failure-map run folder and takes no options that would change the map."""
+    r = invoke("failure-map", "--resume", tmp_path)
+    assert r.exit_code == 2 and "'resume' must be a failure-map run folder" in r.stderr
+    r = invoke("failure-map", "--resume", tmp_path, "--J0", "10")
+    assert r.exit_code == 2 and "--J0" in r.stderr
