@@ -143,7 +143,8 @@ def test_increasing_in_rho_and_positive(case):
     assert e_lo > 0
     if hi > lo * (1 + 1e-9):
         assert e_hi > e_lo
-    assert penetration_energy(J0, hi, "thesis") > 1.0
+    # printed form: 1 + E_p, so > 1 up to its rounding (~1e-15, the closed form cancels at tiny rho)
+    assert penetration_energy(J0, hi, "thesis") > 1.0 - 1e-13
 
 
 @settings(max_examples=200, deadline=None)
