@@ -166,7 +166,7 @@ def _sigterm_as_interrupt() -> Callable[[], None]:
 
 
 def run_job(spec: RunSpec, *, argv: list[str] | None = None, json_out: bool = False, quiet: bool = False,
-            out: str | Path | None = None, run: RunFolder | None = None) -> tuple[int, dict]:
+            run: RunFolder | None = None) -> tuple[int, dict]:
     """Run ``spec`` in a new run folder; return ``(exit_code, payload)`` after printing results.
 
     Bad output directories are rejected (exit 2) before the folder is created; everything after
@@ -177,7 +177,7 @@ def run_job(spec: RunSpec, *, argv: list[str] | None = None, json_out: bool = Fa
 
     notes = spec.notes()
     if run is None:
-        out_dir = Path(out if out is not None else spec.out)
+        out_dir = Path(spec.out)
         try:
             check_out_dir(out_dir)
         except SpecError as exc:
