@@ -69,15 +69,28 @@ class _Path:
             kw["lam0"] = value * r0
         return Problem(**kw)
 
-    def solve(self, control: str, value: float, x, y, params, tol: float | None = None) -> _Point:
+    def solve(self, control: str, value: float, x, y, params, tol: float | None = None,
+              cold: bool = False) -> _Point:
         """Solve at ``control = value`` from guess mesh x, states y, full params
-        (phi_c1, phi_c2, p, h_d, phi_s)."""
+        (phi_c1, phi_c2, p, h_d, phi_s).
+
+        ``cold``: the guess is rough (first contact, model switch): solve in two passes.  A
+        warm start from the predictor goes straight to the tolerance; if that fails it is
+        retried in two passes before the step is given up.
+        """
         pr = self.problem(control, value)
         params = _convert_params(params, pr)
         t0 = time.perf_counter()
+        tol = self.tol if tol is None else tol
         try:
-            st = solve_state(pr, x, y, params, tol=self.tol if tol is None else tol,
-                             max_nodes=self.max_nodes)
+            try:
+                st = solve_state(pr, x, y, params, tol=tol, max_nodes=self.max_nodes,
+                                 two_pass=cold)
+            except SolveFailure:
+                if cold or tol >= 1e-5:
+                    raise
+                st = solve_state(pr, x, y, params, tol=tol, max_nodes=self.max_nodes,
+                                 two_pass=True)
         finally:
             self.n_solves += 1
             self.solve_time += time.perf_counter() - t0
@@ -115,7 +128,7 @@ class _Path:
         b = PI - math.sqrt(d) / r0
         h_d = 2.0 * r0 - d
         x, y = sphere_guess(self.material, r0, rho, a, b, h_d)
-        return self.solve("d", d_bar, x, y, (a, b, self.p0, h_d))
+        return self.solve("d", d_bar, x, y, (a, b, self.p0, h_d), cold=True)
 
     def to_shank(self, pt: _Point, control: str, target: float) -> _Point:
         """Switch to the four-region model at a located shank contact and step past it.
@@ -140,7 +153,7 @@ class _Path:
         y4[s_h] = h_d + self.rho + x * eps * lam_e
         y4[s_v] = y3[LAYOUT3.cap[3], -1]
         self.shank = True
-        return self.solve(control, target, x, y4, (a + eps, b, p, h_d, a))
+        return self.solve(control, target, x, y4, (a + eps, b, p, h_d, a), cold=True)
 
     # --- event functions (> 0 before the event, <= 0 at and after it) -----------------------
     def event_functions(self, row: dict, until: float | None, profiles: Sequence[float]):
@@ -427,7 +440,7 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
             emit(new.row)
         prev, cur, g_cur = cur, new, g_new
         ds = new_ds if new_ds > 0 else (ds or 1e-6)
-        fac = 0.9 * math.sqrt(2e-2 / max(err, 1e-12))
+        fac = 0.9 * math.sqrt(5e-2 / max(err, 1e-12))
         h = new_ds * min(3.0, max(0.25, fac))
 
 
