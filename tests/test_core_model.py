@@ -285,3 +285,10 @@ def test_until_and_profiles_are_exact_states():
     p = res.profiles[0.1]
     assert np.all(np.diff(p["phi"]) >= -1e-15) and p["phi"][0] == 0.0
     assert any("0.9" in w for w in res.warnings)
+
+
+def test_until_lands_exactly_on_values_that_do_not_round_trip():
+    """--until 0.1 ends the run at d/(2 r0) = 0.1 exactly (1 - h_d/(2 r0) would round it)."""
+    res = run_indentation(MAT, r0=R0, rho=RHO, until=0.1, tol=1e-4)
+    assert res.stop.reason == "end_reached"
+    assert res.stop.d_bar == 0.1 and res.rows[-1]["d_bar"] == 0.1

@@ -94,7 +94,9 @@ class _Path:
         finally:
             self.n_solves += 1
             self.solve_time += time.perf_counter() - t0
-        d_bar = 1.0 - st.h_d / (2.0 * self.r0)
+        # a prescribed displacement is reported exactly as asked (not via 1 - h_d / (2 r0),
+        # which rounds 0.1 to 0.09999999999999998 and would miss an exact --until)
+        d_bar = float(value) if control == "d" else 1.0 - st.h_d / (2.0 * self.r0)
         row = measure(st, E_p=self.E_p, E_p_thesis=self.E_p_thesis, p0=self.p0, d_bar=d_bar)
         return _Point(st, row, d_bar, st.lam0 / self.r0)
 
@@ -336,7 +338,7 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
     try:
         cur = P.first_contact(min(first_d_bar, until) if until else first_d_bar)
     except SolveFailure as exc:
-        return result(Stop("solver_failure", 0.0, f"first contact: {exc.message}"))
+        return result(Stop("solver_failure", 0.0, f"first contact: {exc.message}", dict(row0)))
     prev: _Point | None = None
     ds = None  # arclength of the last step in (d_bar, l_bar)
     h = cur.d_bar  # next step length (arclength)
