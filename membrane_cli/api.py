@@ -99,6 +99,7 @@ def indent_case(spec: IndentSpec, case: Case, *, on_state: Callable[[dict], None
         pressure=spec.pressure,
         until=spec.until,
         stop_on_energy=spec.stop_on_energy,
+        stop_at_shank=spec.stop_at_shank,
         profiles_at=tuple(spec.profiles_at),
         tol=spec.tol,
         method=spec.method,

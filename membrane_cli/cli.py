@@ -139,6 +139,12 @@ def indent(
     stop_on_energy: Annotated[
         Optional[bool], _opt("--stop-on-energy/--no-stop-on-energy", "End at energy failure, as the thesis does.")
     ] = None,
+    stop_at_shank: Annotated[
+        Optional[bool],
+        _opt("--stop-at-shank/--no-stop-at-shank",
+             "End when the contact reaches the cap's equator (three-region model) instead of "
+             "going on with the membrane on the cylinder."),
+    ] = None,
     energy_formula: Annotated[
         Optional[str],
         _opt("--energy-formula", "E_p used by figures and summary; tables carry both [default: corrected].",
@@ -165,7 +171,8 @@ def indent(
     folder, one table each (tables/<case>.csv), overlaid in the figures.
     """
     flags = dict(J0=J0, rho=rho, r0=r0, pressure=pressure, material=material, until=until,
-                 stop_on_energy=stop_on_energy, energy_formula=energy_formula, profiles_at=profiles_at,
+                 stop_on_energy=stop_on_energy, stop_at_shank=stop_at_shank,
+                 energy_formula=energy_formula, profiles_at=profiles_at,
                  tol=tol, method=method, **_output_flags(out, figures, fmt))
     _run("indent", spec, flags, json_out=json_out, quiet=quiet)
 

@@ -86,6 +86,8 @@ def parse_range(text: str, name: str) -> list[float]:
     if stop < start:
         raise ValueError(f"'{name}' range must have stop >= start: {text!r}")
     n_float = (stop - start) / step
+    if not n_float < MAX_RANGE_VALUES:  # also inf: 0:1e308:1e-308 would overflow round()
+        raise ValueError(f"'{name}' range must have at most {MAX_RANGE_VALUES} values: {text!r}")
     n = round(n_float)
     if abs(n_float - n) > GRID_RTOL * max(1.0, abs(n_float)):
         n = math.floor(n_float)  # stop is not on the grid: the last value is below it
@@ -207,6 +209,7 @@ class IndentSpec(RunSpec):
     material: Literal["varga", "neo-hookean"] = "varga"
     until: _optional_number_field("until") = None
     stop_on_energy: StrictBool = False
+    stop_at_shank: StrictBool = False
     energy_formula: Literal["corrected", "thesis"] = "corrected"
     profiles_at: _values_field("profiles_at", allow_empty=True) = ()
     tol: _number_field("tol") = 1e-6
@@ -407,12 +410,26 @@ def _describe(err: dict) -> str:
     return f"'{loc}' {err.get('msg', 'is invalid').lower()}: {value!r}"
 
 
+def normalise_keys(data: Mapping[str, Any], *, source: str = "") -> dict[str, Any]:
+    """Keys with hyphens as underscores; a key given both ways (``energy-formula`` and
+    ``energy_formula``) is rejected rather than one value silently winning."""
+    clean: dict[str, Any] = {}
+    spelt: dict[str, str] = {}
+    for k, v in data.items():
+        key = str(k).replace("-", "_")
+        if key in clean:
+            msg = f"'{key}' is given twice (as '{spelt[key]}' and '{k}')"
+            raise SpecError(f"{source}: {msg}" if source else msg)
+        clean[key], spelt[key] = v, str(k)
+    return clean
+
+
 def validate(model: type[RunSpec], data: Mapping[str, Any], *, source: str = "") -> RunSpec:
     """Validate ``data`` into ``model`` or raise :class:`SpecError` with a one-line message.
 
-    Keys may be spelt with hyphens (``energy-formula``) as on the command line.
+    Keys may be spelt with hyphens (``energy-formula``) as on the command line, but not both ways.
     """
-    clean = {str(k).replace("-", "_"): v for k, v in data.items()}
+    clean = normalise_keys(data, source=source)
     try:
         spec = model.model_validate(clean)
     except ValidationError as exc:
@@ -430,6 +447,42 @@ def validate(model: type[RunSpec], data: Mapping[str, Any], *, source: str = "")
 # --------------------------------------------------------------------------------------------
 # spec files
 # --------------------------------------------------------------------------------------------
+
+
+def _no_duplicate_pairs(pairs):
+    """JSON objects without repeated keys (json.loads would silently keep the last one)."""
+    out = {}
+    for k, v in pairs:
+        if k in out:
+            raise ValueError(f"duplicate key {k!r}")
+        out[k] = v
+    return out
+
+
+def _yaml_load(text: str):
+    """yaml.safe_load, but a repeated key is an error (TOML's rule) instead of the last one winning."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    def mapping(loader, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = loader.construct_object(key_node, deep=deep)
+            try:
+                repeated = key in seen
+            except TypeError:  # an unhashable key: construct_mapping reports it with its place
+                continue
+            if repeated:
+                raise yaml.constructor.ConstructorError(
+                    "while constructing a mapping", node.start_mark, f"found duplicate key {key!r}",
+                    key_node.start_mark)
+            seen.add(key)
+        return loader.construct_mapping(node, deep=deep)
+
+    Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, mapping)
+    return yaml.load(text, Loader=Loader)  # noqa: S506 - a SafeLoader subclass
 
 
 def read_spec_file(path: str | Path) -> dict[str, Any]:
@@ -450,11 +503,9 @@ def read_spec_file(path: str | Path) -> dict[str, Any]:
 
             data = tomllib.loads(text)
         elif suffix == ".json":
-            data = json.loads(text)
+            data = json.loads(text, object_pairs_hook=_no_duplicate_pairs)
         else:
-            import yaml
-
-            data = yaml.safe_load(text)
+            data = _yaml_load(text)
     except Exception as exc:  # each parser has its own error type; all carry a location
         kind = {".toml": "TOML", ".json": "JSON"}.get(suffix, "YAML")
         detail = " ".join(str(exc).split())  # YAML messages span lines; keep one
@@ -470,7 +521,7 @@ def spec_from_file(path: str | Path, command: str | None = None, overrides: Mapp
     ``command`` is the command the file is used with (``--spec``); ``None`` for ``membrane run``,
     where the file's ``command`` key picks it.
     """
-    data = read_spec_file(path)
+    data = normalise_keys(read_spec_file(path), source=str(path))
     file_command = data.get("command")
     if command is None:
         if file_command is None:
@@ -478,9 +529,9 @@ def spec_from_file(path: str | Path, command: str | None = None, overrides: Mapp
         command = file_command
     elif file_command is not None and file_command != command:
         raise SpecError(f"{path}: 'command' is {file_command!r} but the file is used with {command!r}")
-    if command not in SPECS:
+    if not isinstance(command, str) or command not in SPECS:  # a list or table is unhashable
         raise SpecError(f"{path}: 'command' must be one of {', '.join(SPECS)}: {command!r}")
-    data = {**data, **dict(overrides), "command": command}
+    data = {**data, **normalise_keys(overrides), "command": command}
     return validate(SPECS[command], data, source=str(path))
 
 
