@@ -292,3 +292,21 @@ def test_until_lands_exactly_on_values_that_do_not_round_trip():
     res = run_indentation(MAT, r0=R0, rho=RHO, until=0.1, tol=1e-4)
     assert res.stop.reason == "end_reached"
     assert res.stop.d_bar == 0.1 and res.rows[-1]["d_bar"] == 0.1
+
+
+@pytest.mark.parametrize("J0, rho, r0", [(5.0, 0.01, 1.2), (1.05, 0.05, 1.01)])
+def test_small_indenters_start_and_reach_a_physical_stop(J0, rho, r0):
+    """Small indenters and barely inflated spheres get past first contact to a located stop."""
+    res = run_indentation(Varga(J0), r0=r0, rho=rho, dense=False, path_tol=1e-4)
+    assert res.stop.reason in ("local_failure", "wrinkling"), res.stop
+    assert 0.0 < res.stop.d_bar < 1.0
+
+
+def test_wrinkling_location_does_not_depend_on_the_path_tolerance():
+    """Event functions are refined on the interpolant, so located events do not jitter with
+    the mesh: wrinkling of J0 = 1.5, rho = 0.5, r0 = 1.1 (permeable) at two path tolerances."""
+    d = [run_indentation(Varga(1.5), r0=1.1, rho=0.5, pressure="constant", dense=False,
+                         path_tol=pt).stop for pt in (1e-3, 1e-5)]
+    assert [s.reason for s in d] == ["wrinkling", "wrinkling"]
+    assert abs(d[0].d_bar - d[1].d_bar) < 1e-7
+    assert abs(d[0].row["min_tension"]) < 1e-9

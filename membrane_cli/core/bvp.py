@@ -199,20 +199,41 @@ def contact_pressure(state: State, reg: dict) -> np.ndarray:
     return p - (w_m * ratio - w_l * lam / pr.rho) / (lam * mu)
 
 
-def _refine_max(state: State, i_region: int, s_best: float):
-    """Refine the maximum of J = lam mu near mesh node ``s_best`` of a region, on the
-    cubic interpolant (bounded scalar search over the two neighbouring intervals)."""
+def _refine_extremum(state: State, i_region: int, s_best: float, func, sign: float):
+    """Refine an extremum of ``func(lam, mu)`` near mesh node ``s_best`` of a region on the
+    cubic interpolant (bounded scalar search over the two neighbouring intervals).
+
+    ``sign`` = +1 for a maximum, -1 for a minimum.  Returns ``(value, phi)``.  Node values alone
+    would make the event functions (max J, min tension) jump as the mesh changes, and the
+    located events inherit that jitter.
+    """
     x = state.x
     i = int(np.searchsorted(x, s_best))
     lo, hi = x[max(i - 1, 0)], x[min(i + 1, x.size - 1)]
 
-    def J_at(sv):
+    def at(sv):
         reg = regions_at(state, np.array([sv]), state.sol(np.array([sv])))[i_region]
-        return float(reg["lam"][0] * reg["mu"][0]), float(reg["phi"][0])
+        return float(func(reg["lam"], reg["mu"])[0]), float(reg["phi"][0])
 
-    res = minimize_scalar(lambda sv: -J_at(sv)[0], bounds=(lo, hi), method="bounded",
+    res = minimize_scalar(lambda sv: -sign * at(sv)[0], bounds=(lo, hi), method="bounded",
                           options={"xatol": 1e-12})
-    return J_at(float(res.x))
+    return at(float(res.x))
+
+
+def _extremum(state: State, regs: list[dict], func, sign: float):
+    """Extremum of ``func(lam, mu)`` over all regions: best node, then refined."""
+    best_v, best_phi, best = -np.inf, 0.0, (0, 0.0)
+    for k, reg in enumerate(regs):
+        v = sign * func(reg["lam"], reg["mu"])
+        i = int(np.argmax(v))
+        if v[i] > best_v:
+            best_v, best_phi, best = float(v[i]), float(reg["phi"][i]), (k, reg["s"][i])
+    value = sign * best_v
+    if 0.0 < best[1] < 1.0:
+        v_ref, phi_ref = _refine_extremum(state, best[0], best[1], func, sign)
+        if sign * v_ref > best_v:
+            value, best_phi = v_ref, phi_ref
+    return value, best_phi
 
 
 def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: float,
@@ -231,25 +252,15 @@ def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: fl
     E = stored_energy(state)
     V = y[lay.free[4], -1]
 
-    # max J over phi, wherever it is (refined on the interpolant around the best node)
-    J_max, phi_J, best = -np.inf, 0.0, (0, 0.0)
-    for k, reg in enumerate(regs):
-        Jr = reg["lam"] * reg["mu"]
-        i = int(np.argmax(Jr))
-        if Jr[i] > J_max:
-            J_max, phi_J, best = float(Jr[i]), float(reg["phi"][i]), (k, reg["s"][i])
-    if 0.0 < best[1] < 1.0:
-        J_ref, phi_ref = _refine_max(state, *best)
-        if J_ref > J_max:
-            J_max, phi_J = J_ref, phi_ref
+    # max J and min tension over phi, wherever they are (refined on the interpolant)
+    J_max, phi_J = _extremum(state, regs, lambda l, m: l * m, 1.0)
     J0 = mat.J_limit
+    min_T = min(_extremum(state, regs, lambda l, m: mat.tensions(l, m)[0], -1.0)[0],
+                _extremum(state, regs, lambda l, m: mat.tensions(l, m)[1], -1.0)[0])
 
-    # tensions (wrinkling), contact pressures, first integral, clearance
-    min_T = np.inf
+    # contact pressures, first integral, clearance
     min_pc = np.inf
     for reg in regs:
-        w_l, w_m = mat.tensions(reg["lam"], reg["mu"])
-        min_T = min(min_T, float(np.min(w_l)), float(np.min(w_m)))
         if reg["region"] != FREE:
             min_pc = min(min_pc, float(np.min(contact_pressure(state, reg))))
     free = next(r for r in regs if r["region"] == FREE)

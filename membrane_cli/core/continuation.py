@@ -123,11 +123,18 @@ class _Path:
         return row
 
     def first_contact(self, d_bar: float) -> _Point:
-        """First state after contact, from the sphere with contact angles ~ sqrt(d)."""
+        """First state after contact, from the sphere.
+
+        The contact edges open like sqrt(d) with the logarithm of a point-loaded membrane,
+        pi - phi_c2 = sqrt(2 d_bar / (k ln(C / d_bar))), phi_c1 = (pi - phi_c2) sqrt(rho / (rho + r0)),
+        k = 1.15, C = 2.2 r0^2 (fitted to converged states; see ``shooting.first_contact_guess``).
+        A plain sqrt(d) guess puts the edge of a small indenter's contact beyond its equator.
+        """
         r0, rho = self.r0, self.rho
         d = 2.0 * r0 * d_bar
-        a = math.sqrt(d) / r0
-        b = PI - math.sqrt(d) / r0
+        psi = math.sqrt(2.0 * d_bar / max(1.15 * math.log(2.2 * r0**2 / d_bar), 1.0))
+        b = PI - psi
+        a = psi * math.sqrt(rho / (rho + r0))
         h_d = 2.0 * r0 - d
         x, y = sphere_guess(self.material, r0, rho, a, b, h_d)
         return self.solve("d", d_bar, x, y, (a, b, self.p0, h_d), cold=True)
