@@ -350,6 +350,9 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
     ds = None  # arclength of the last step in (d_bar, l_bar)
     h = cur.d_bar  # next step length (arclength)
     restart = ("d", 1.0, 2.0 * cur.d_bar)  # zero-order step when there is no secant yet
+    # predictor-error target of the step control: rows every few percent for tables and
+    # figures; longer steps when only the located events are wanted
+    target_err = 5e-2 if dense else 0.2
     flags = dict(stop_on_energy=stop_on_energy, stop_at_shank=stop_at_shank)
 
     def g_of(pt: _Point):
@@ -449,7 +452,7 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
             emit(new.row)
         prev, cur, g_cur = cur, new, g_new
         ds = new_ds if new_ds > 0 else (ds or 1e-6)
-        fac = 0.9 * math.sqrt(5e-2 / max(err, 1e-12))
+        fac = 0.9 * math.sqrt(target_err / max(err, 1e-12))
         h = new_ds * min(3.0, max(0.25, fac))
 
 
@@ -494,39 +497,58 @@ def _locate(P: _Path, a: _Point, b: _Point, key: str, control: str, until, profi
     """Locate the zero of event function ``key`` between path points a and b.
 
     Each trial is a BVP solve at the step's control parameter, warm-started by interpolating
-    the two bracketing states.  Returns the located :class:`_Point`.
+    the two bracketing states.  When the path runs at a looser tolerance than ``tol``, the
+    root is first bracketed and found at the path tolerance (cheap solves on coarse meshes),
+    then polished at ``tol`` by secant steps from there: typically two or three tight solves
+    instead of a whole tight root search.  Returns the located :class:`_Point`.
     """
     if control == "lambda_0":
         sa, sb = a.l_bar, b.l_bar
     else:
         sa, sb = a.d_bar, b.d_bar
-    cache: dict[float, _Point] = {}
+    caches: dict[float, dict[float, _Point]] = {}
 
-    def solve_at(sig) -> _Point:
+    def solve_at(sig, at_tol) -> _Point:
+        cache = caches.setdefault(at_tol, {})
         if sig not in cache:
             t = (sig - sb) / (sb - sa)  # relative to b, in units of the step
-            cache[sig] = P.solve(control, sig, *_blend(a, b, t), tol=tol)
+            cache[sig] = P.solve(control, sig, *_blend(a, b, t), tol=at_tol)
         return cache[sig]
 
-    def f(sig):
-        return P.event_functions(solve_at(sig).row, until, profiles_at)[key]
+    def f_at(at_tol):
+        return lambda sig: P.event_functions(solve_at(sig, at_tol).row, until, profiles_at)[key]
 
     if control == "d" and (key == "end_reached" or key.startswith("profile:")):
         # g = target - d_bar is linear in the control: land on it directly
-        return solve_at(until if key == "end_reached" else profiles_at[int(key.split(":")[1])])
-    if P.tol != tol:
-        # the path ran at a looser tolerance: re-measure the ends so the bracket is genuine
-        ga, gb = f(sa), f(sb)
-        if ga * gb > 0:
-            return solve_at(sb) if abs(gb) < abs(ga) else solve_at(sa)
-    else:
-        ga = P.event_functions(a.row, until, profiles_at)[key]
-        gb = P.event_functions(b.row, until, profiles_at)[key]
-    if gb == 0.0:
+        return solve_at(until if key == "end_reached" else profiles_at[int(key.split(":")[1])],
+                        tol)
+    ga = P.event_functions(a.row, until, profiles_at)[key]
+    gb = P.event_functions(b.row, until, profiles_at)[key]
+    if gb == 0.0 and P.tol == tol:
         return b
     scale = max(abs(sa), abs(sb), 1e-3)
-    sig = _illinois(f, sa, ga, sb, gb, xtol=1e-14 * scale, ftol=1e-12)
-    return solve_at(sig)
+    xtol = 1e-14 * scale
+    sig = _illinois(f_at(P.tol), sa, ga, sb, gb, xtol=xtol, ftol=1e-12)
+    if P.tol == tol:
+        return solve_at(sig, tol)
+    # polish at the reporting tolerance: secant from the loose root, slope from the bracket
+    f = f_at(tol)
+    slope = (gb - ga) / (sb - sa)
+    x0, g0 = sig, f(sig)
+    for _ in range(12):
+        if abs(g0) <= 1e-12:
+            break
+        x1 = x0 - g0 / slope
+        lo, hi = min(sa, sb), max(sa, sb)
+        x1 = min(max(x1, lo), hi)
+        g1 = f(x1)
+        if abs(x1 - x0) <= xtol:
+            x0, g0 = x1, g1
+            break
+        if g1 != g0:
+            slope = (g1 - g0) / (x1 - x0)
+        x0, g0 = x1, g1
+    return solve_at(x0, tol)
 
 
 def _is_terminal(key: str, stop_on_energy: bool) -> bool:

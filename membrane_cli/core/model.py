@@ -481,7 +481,23 @@ def _d2z(phi):
     return -1.0 / phi**2 + 1.0 / (PI - phi) ** 2
 
 
+_MAP_CACHE: dict = {}
+
+
 def free_map(s, a, b):
+    """Cached :func:`_free_map`: solve_bvp evaluates the right-hand side and its Jacobian at
+    the same nodes and parameters, and the map's Newton iterations are a fifth of the cost."""
+    s = np.asarray(s, dtype=float)
+    key = (float(a), float(b), s.tobytes())
+    hit = _MAP_CACHE.get(key)
+    if hit is None:
+        if len(_MAP_CACHE) > 16:
+            _MAP_CACHE.clear()
+        hit = _MAP_CACHE[key] = _free_map(s, a, b)
+    return hit
+
+
+def _free_map(s, a, b):
     """Free-region map: z(phi(s)) = (1 - s) z(a) + s z(b), z(phi) = logit(phi/pi) + KAPPA phi.
 
     The resolution it gives, dphi/ds = (z(b) - z(a)) / z'(phi), scales like the distance to the
