@@ -141,6 +141,41 @@ def job(name: str):
     return deco
 
 
+def _listed_outputs(run: RunFolder) -> list[str]:
+    """Every table the manifest points to (relative to the run folder)."""
+    m = run.manifest
+    paths = list(m.get("tables") or [])
+    for case in m.get("cases") or []:
+        paths += [case["table"]] if case.get("table") else []
+        paths += list((case.get("profiles") or {}).values())
+    fmap = m.get("failure_map") or {}
+    paths += [fmap["table"]] if fmap.get("table") else []
+    return [p for p in dict.fromkeys(paths) if isinstance(p, str)]
+
+
+def check_outputs(run: RunFolder) -> None:
+    """Raise OutputError if a table the manifest lists is not a file (removed mid-run)."""
+    missing = [p for p in _listed_outputs(run) if not (run.path / p).is_file()]
+    if missing:
+        more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
+        raise OutputError(f"{run.path / missing[0]} is missing at the end of the run{more}")
+
+
+def check_manifest_written(run: RunFolder, status: str) -> None:
+    """Raise OutputError unless manifest.json on disk carries ``status``.
+
+    RunFolder.finish only warns when the final manifest cannot be written (so it never hides the
+    run's own error); a run that otherwise succeeded must not then report COMPLETED (exit 0)
+    while its folder still says RUNNING.
+    """
+    try:
+        on_disk = json.loads((run.path / "manifest.json").read_text(encoding="utf-8")).get("status")
+    except (OSError, ValueError) as exc:
+        raise OutputError(f"cannot read back {run.path / 'manifest.json'}: {exc}") from exc
+    if on_disk != status:
+        raise OutputError(f"{run.path / 'manifest.json'} could not be marked {status} (it says {on_disk})")
+
+
 def error(msg: str) -> None:
     """A one-line error on stderr."""
     print(f"membrane: error: {msg}", file=sys.stderr, flush=True)
@@ -200,6 +235,8 @@ def run_job(spec: RunSpec, *, argv: list[str] | None = None, json_out: bool = Fa
     try:
         with run:
             code, summary = JOBS[spec.command](spec, run, ui, payload)
+            check_outputs(run)  # COMPLETED is never written over a missing table
+        check_manifest_written(run, COMPLETED)
         status = COMPLETED
     except KeyboardInterrupt:
         status, code = INTERRUPTED, EXIT_INTERRUPTED

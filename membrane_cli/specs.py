@@ -531,7 +531,7 @@ def spec_from_file(path: str | Path, command: str | None = None, overrides: Mapp
         raise SpecError(f"{path}: 'command' is {file_command!r} but the file is used with {command!r}")
     if not isinstance(command, str) or command not in SPECS:  # a list or table is unhashable
         raise SpecError(f"{path}: 'command' must be one of {', '.join(SPECS)}: {command!r}")
-    data = {**data, **normalise_keys(overrides), "command": command}
+    data = {**data, **normalise_keys(dict(overrides)), "command": command}
     return validate(SPECS[command], data, source=str(path))
 
 
