@@ -387,6 +387,43 @@ def reproduce(
     raise typer.Exit(0 if not mismatches else 1)
 
 
+# --------------------------------------------------------------------------------------------
+# membrane benchmark (a developer's measurement of this machine: CSV and a figure under --out,
+# no run folder, no spec -- it is not a result of the model)
+# --------------------------------------------------------------------------------------------
+
+
+@app.command("benchmark")
+def benchmark(
+    quick: Annotated[bool, _opt("--quick", "CI-sized subset: scenes a and c, two settings per method, one run.")] = False,
+    scenes: Annotated[
+        Optional[str], _opt("--scenes", "Comma list of a, b, b_shank, c, d [default: all; --quick: a,c].", LIST)
+    ] = None,
+    repeats: Annotated[Optional[int], _opt("--repeats", "Timed runs per setting [default: 5; --quick: 1].", "N")] = None,
+    out: Annotated[str, _opt("--out", "Folder for the CSV files and the figure [default: benchmarks/out].", "DIR")] = "benchmarks/out",
+    startup: Annotated[bool, _opt("--startup/--no-startup", "Also time `membrane --help` and `penetration-energy`.")] = True,
+    profile: Annotated[bool, _opt("--profile", "Only profile the core's run of scene b (cProfile) and print the hotspots.")] = False,
+) -> None:
+    """Work-precision study: the collocation core against the thesis's RK4 shooting baseline.
+
+    Median wall time and error per setting (collocation tol 1e-3..1e-10, shooting n_div
+    250..20000) on the scenes of issue 6; prints the table and the speed-up at matched error.
+    """
+    from membrane_cli.benchmark import SCENES, profile_core
+    from membrane_cli.benchmark import run as run_benchmark
+
+    names = [s.strip() for s in scenes.split(",")] if scenes else None
+    bad = [s for s in names or [] if s not in SCENES]
+    if bad:
+        _fail(f"'--scenes' must be a comma list of {', '.join(SCENES)}: {scenes!r}")
+    if repeats is not None and repeats < 1:
+        _fail(f"'--repeats' must be >= 1: {repeats}")
+    if profile:
+        profile_core(out=out)
+    else:
+        run_benchmark(quick=quick, scenes=names, repeats=repeats, out=out, startup=startup)
+
+
 def main() -> None:
     """Console entry point (``membrane``)."""
     app()
