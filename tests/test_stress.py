@@ -1,0 +1,144 @@
+"""Stress subset of issue 7 (marker ``stress``): the corners of the matrix in benchmarks/stress_matrix.py.
+
+Corners: the smallest and largest J0 (1.05, 200), the smallest rho (0.01) and rho at its maximum
+min(J0 - 1, 1), r0 near 1 (1.01) and at the inflation-pressure maximum, both pressure modes, at
+the loose tolerance 1e-3; and the tight tolerance 1e-8 at the corners that reach far into the
+path (rho at its maximum).  Cases run two at a time in forked processes with a wall-time cap, as
+in the full matrix (``.venv/bin/python benchmarks/stress_matrix.py``), and are judged by the same
+rules (imported from that script, so the rules are one):
+
+* every case ends in a located physical stop or a named solver stop with a message: no exception,
+  no timeout, no crashed worker;
+* every converged row is checked (first-integral spread, volume error, boundary residual, the
+  dE/dd balance with its neighbour) and either passes or is flagged in its row.
+
+Run only these with ``.venv/bin/pytest -q -m stress``; CI runs them with the rest (under 5 min on
+2 cores).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+from membrane_cli.core.results import STOP_REASONS
+
+pytestmark = pytest.mark.stress
+
+#: per-case wall-time cap of the subset, s (the slowest corner takes ~1 min on one core)
+CAP_S = 240.0
+
+
+def _load_matrix():
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "stress_matrix.py"
+    if "stress_matrix" in sys.modules:
+        return sys.modules["stress_matrix"]
+    spec = importlib.util.spec_from_file_location("stress_matrix", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["stress_matrix"] = mod  # dataclasses and pickling look the module up by name
+    spec.loader.exec_module(mod)
+    return mod
+
+
+sm = _load_matrix()
+
+
+def subset_cases():
+    """The corners (see the module docstring), in the matrix's own case objects."""
+    from membrane_cli.core.penetration import rho_max
+
+    loose = []
+    for J0 in (1.05, 200.0):
+        loose += sm.matrix_cases(J0s=(J0,), rhos=(0.01, float(rho_max(J0))), r0s=(1.01, "pmax"), tols=(1e-3,))
+    tight = []
+    for J0 in (1.05, 200.0):
+        tight += [c for c in sm.matrix_cases(J0s=(J0,), rhos=(float(rho_max(J0)),), r0s=(1.01, "pmax"), tols=(1e-8,))
+                  if not c.prefailed]
+    return loose + tight
+
+
+@pytest.fixture(scope="module")
+def stress_results():
+    """Run the subset once for the module: {case id: (case, summary, row records)}."""
+    cases = subset_cases()
+    out = {}
+
+    def done(case, summary, recs):
+        out[case.id] = (case, summary, recs)
+
+    sm.run_pool(cases, workers=2, timeout=CAP_S, on_done=done)
+    assert set(out) == {c.id for c in cases}
+    return out
+
+
+def test_subset_covers_the_corners():
+    """Both extreme J0, both extreme rho, r0 near 1 and at the pressure maximum, both modes and tols."""
+    cases = subset_cases()
+    assert {c.J0 for c in cases} == {1.05, 200.0}
+    assert {c.rho for c in cases} >= {0.01, 0.05, 1.0}
+    assert {c.r0_label for c in cases} == {"1.01", "pmax"}
+    assert {c.pressure for c in cases} == {"volume", "constant"}
+    assert {c.tol for c in cases} == {1e-3, 1e-8}
+
+
+def test_every_case_ends_in_a_named_stop(stress_results):
+    """No exception, timeout or crash; a solver stop names its reason in a message."""
+    defects = {cid: s for cid, (_, s, _) in stress_results.items() if s["outcome"] not in STOP_REASONS}
+    assert not defects, "\n".join(
+        f"{cid}: {s['outcome']} {s.get('error_type', '')} {s.get('error', '')} ({s.get('time_s', 0):.0f} s)"
+        for cid, s in defects.items())
+    for cid, (case, s, _) in stress_results.items():
+        assert s["stop_reason"] in STOP_REASONS, cid
+        assert s["message"], f"{cid}: stop {s['stop_reason']} without a message"
+        assert math.isfinite(s["stop_d_bar"]) and -1e-12 <= s["stop_d_bar"] <= 1.0 + 1e-12, (cid, s["stop_d_bar"])
+        if case.prefailed:  # r0 >= sqrt(J0): local failure of the inflated sphere, at d = 0
+            assert (s["stop_reason"], s["stop_d_bar"]) == ("local_failure", 0.0), cid
+
+
+def test_every_converged_row_passes_or_is_flagged(stress_results):
+    """Each row is checked against the rules; a row that breaks one carries the rule's name."""
+    for cid, (case, s, recs) in stress_results.items():
+        assert len(recs) == s["n_rows"], cid
+        for rec in recs:
+            flags = set(filter(None, rec["flags"].split(";")))
+            assert flags <= {"bc", "volume", "spread", "nan", "dEdd"}, (cid, rec["k"], flags)
+            if rec["continuation"] == "exact":
+                continue
+            # what "passes" means, restated from the row itself: an unflagged row meets every rule
+            if "bc" not in flags:
+                assert rec["bc_residual"] <= sm.BC_SLACK * case.tol, (cid, rec["k"])
+            if "volume" not in flags and case.pressure == "volume":
+                assert rec["volume_error"] <= sm.BC_SLACK * case.tol, (cid, rec["k"])
+            if "dEdd" not in flags and rec["dEdd_rel"] is not None:
+                assert rec["dEdd_rel"] <= rec["dEdd_allowed"] * (1 + 1e-12), (cid, rec["k"])
+        n_flag = sum(bool(r["flags"]) for r in recs)
+        assert n_flag == s["n_flagged_rows"], cid
+
+
+def test_tight_tolerance_rows_meet_the_work_balance(stress_results):
+    """At tol 1e-8 the dE/dd residual is resolved on most segments and no row is flagged."""
+    tight = [(c, s) for c, s, _ in stress_results.values() if c.tol == 1e-8 and s["outcome"] in STOP_REASONS]
+    assert tight
+    for case, s in tight:
+        if s["n_segments"]:
+            assert s["n_segments_resolved"] >= 0.5 * s["n_segments"], case.id
+        assert s["n_flagged_rows"] == 0, (case.id, {k: s[k] for k in s if k.startswith("n_flag")})
+
+
+def test_work_check_flags_a_corrupted_state():
+    """The dE/dd check is not vacuous: one state's energy off by 1e-4 relative is flagged."""
+    case = sm.Case(15.0, 0.5, 1.5, "1.5", "volume", 1e-8)
+    # an exact work balance: F = 2 d (so E = E0 + d^2), states along d with lambda_0 fixed
+    rows = []
+    for i in range(12):
+        d = 2 * case.r0 * (0.02 * i)
+        rows.append(dict(d_bar=0.02 * i, lambda_0_bar=1.0, F_bar=2 * d / case.r0, V_over_V0=1.0, p=1.0, p_bar=1.0,
+                         E_over_AG=(0.5 + d * d) / (4 * math.pi)))
+    assert not any(w["flagged"] for w in sm.work_check(rows, case))
+    rows[6]["E_over_AG"] *= 1 + 1e-4
+    flagged = [w["k"] for w in sm.work_check(rows, case) if w["flagged"]]
+    assert flagged == [6, 7]
