@@ -210,8 +210,9 @@ def work_check(rows: list[dict], case: Case) -> list[dict]:
     Near first contact W is far below the noise at loose tolerances: such a segment cannot fail,
     so ``resolved`` (noise < RESOLVED |W|) says which segments actually test the balance.
 
-    Returns one dict per segment: k (index of the second row), rel (|residual| / |W|), allowed
-    (the allowance / |W|), trap, noise, resolved, flagged.
+    Returns one dict per segment: k (index of the second row), rel (|residual| / scale), allowed
+    (the allowance / scale), trap, noise, resolved, flagged; scale is the largest of |W|,
+    |p0 dV| and |dE|.
     """
     n = len(rows)
     if n < 2:
@@ -248,7 +249,9 @@ def work_check(rows: list[dict], case: Case) -> list[dict]:
             trap = max(trap, abs(F_ss * d_s - F_s * d_ss) * h**3 / 12.0)
         noise = NOISE_K * tol * (abs(E[k]) + abs(E[k - 1]) + p0 * (V[k] + V[k - 1]) + abs(W))
         allowed = DEDD_SAFETY * trap + noise
-        scale = max(abs(target), abs(dE), 1e-300)
+        # relative to the size of the balance's terms: at constant pressure F dd and p0 dV nearly
+        # cancel where E turns, and |dE| alone would make any residual look huge there
+        scale = max(abs(W), abs(p0 * (V[k] - V[k - 1])), abs(dE), 1e-300)
         finite = math.isfinite(resid) and math.isfinite(allowed)
         out.append(dict(k=k, rel=abs(resid) / scale if finite else math.inf,
                         allowed=allowed / scale if finite else math.nan, trap=trap, noise=noise,
