@@ -181,3 +181,41 @@ def test_figures_folder_in_the_way(fake_core, invoke, tmp_path, monkeypatch, com
     _failed_with_exit_4(r, tmp_path)
     (run,) = run_folders(tmp_path)
     assert _manifest(run)["status"] == "FAILED"
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_signal_to_a_real_run_leaves_interrupted_and_a_valid_table(tmp_path, signame):
+    """Ctrl-C (SIGINT) or kill (SIGTERM) to a real `membrane indent` process once rows exist:
+    exit 130, manifest INTERRUPTED, the partial table readable with every row complete."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cmd = [sys.executable, "-m", "membrane_cli", "indent", "--tol", "1e-8", "--quiet", "--no-figures",
+           "--out", str(tmp_path)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        table = None
+        while time.monotonic() < deadline and proc.poll() is None:
+            tables = list(tmp_path.glob("*/tables/*.csv"))
+            if tables and len(tables[0].read_text().splitlines()) >= 4:  # header + 3 states
+                table = tables[0]
+                break
+            time.sleep(0.05)
+        assert table is not None and proc.poll() is None, "the run ended before it could be interrupted"
+        proc.send_signal(getattr(signal, signame))
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    (run,) = run_folders(tmp_path)
+    m = _manifest(run)
+    assert m["status"] == "INTERRUPTED" and m["cases"][0]["partial"] is True
+    df = pd.read_csv(table, keep_default_na=False)
+    assert tuple(df.columns) == ALL_COLUMNS and len(df) == m["cases"][0]["n_rows"] >= 3
+    assert df["d_bar"].iloc[0] == 0.0 and (df["continuation"] != "").all()
