@@ -260,7 +260,7 @@ def failure_map(
     ] = None,
     tol: Annotated[Optional[str], _opt("--tol", "Tolerance of located events [default: 1e-6].", "TOL")] = None,
     path_tol: Annotated[
-        Optional[str], _opt("--path-tol", "Tolerance between events, in [tol, 0.1] [default: 1e-3].", "TOL")
+        Optional[str], _opt("--path-tol", "Tolerance between events, in [tol, 0.1] [default: 1e-2].", "TOL")
     ] = None,
     workers: Annotated[
         Optional[str], _opt("--workers", "Worker processes; 1 runs in this process [default: every core].", "N")

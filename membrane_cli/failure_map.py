@@ -43,6 +43,7 @@ import itertools
 import math
 import os
 import time
+import warnings
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
@@ -91,11 +92,11 @@ MODES = ("local", "energy", "none", "unknown")
 #: thesis figure number of each J0 of 4.18
 THESIS_FIGURES = {5.0: "4_17", 10.0: "4_18", 15.0: "4_19", 2.0: "4_20"}
 
-#: measured (README, "membrane failure-map"): with tol 1e-6 the located failure displacement is
-#: within ~1e-9 of a tol = path_tol = 1e-8 reference whether the path between events runs at 1e-2,
-#: 1e-3 or 1e-4; 1e-3 is the fastest setting that never changed a stop in the measurement
+#: measured (README, "membrane failure-map"): with tol 1e-6 the located failure displacements are
+#: within 1e-8 of a tol = path_tol = 1e-8 reference for path_tol 1e-2, 1e-3 and 1e-4; on the
+#: thesis's whole grid path_tol 1e-2 was the fastest and the only one with no spurious stop
 DEFAULT_TOL = 1e-6
-DEFAULT_PATH_TOL = 1e-3
+DEFAULT_PATH_TOL = 1e-2
 
 
 def _int_field(name: str):
@@ -286,8 +287,12 @@ def solve_case(J0: float, rho: float, r0: float, *, tol: float, path_tol: float,
 
     t0 = time.perf_counter()
     try:
-        res = run_indentation(make_material("varga", J0), r0=r0, rho=rho, pressure="volume", tol=tol,
-                              path_tol=path_tol, dense=keep_rows)
+        with warnings.catch_warnings():
+            # overflow in a trial solve that the continuation then rejects and retries: routine, and
+            # from many workers at once it would bury the progress bar; what fails is in the row
+            warnings.simplefilter("ignore", RuntimeWarning)
+            res = run_indentation(make_material("varga", J0), r0=r0, rho=rho, pressure="volume", tol=tol,
+                                  path_tol=path_tol, dense=keep_rows)
     except Exception as exc:  # noqa: BLE001 - a core bug becomes this case's data, not the map's end
         res = IndentResult(params={}, rows=[], events=[], E_p=None, E_p_thesis=None, p0=float("nan"),
                            stop=Stop("solver_failure", 0.0, f"internal error in the core: {type(exc).__name__}: {exc}"),
@@ -298,6 +303,16 @@ def solve_case(J0: float, rho: float, r0: float, *, tol: float, path_tol: float,
 
 #: the function the job sends to workers (a module attribute so tests can substitute one)
 CASE_FUNCTION: Callable[..., dict] = solve_case
+
+
+def submission_order(J0: float, rho: float, r0: float) -> tuple:
+    """Costliest first, so that no long case starts last and leaves the other workers idle.
+
+    Measured on the thesis's grid (README): the paths of the largest indenters and J0 run
+    furthest (to the support, onto the shank) and take longest, up to 100 times the median, so
+    cases go out by decreasing rho, then J0.  The table's order does not depend on this.
+    """
+    return (-rho, -J0, r0)
 
 
 def decided_by_inflation(J0: float, r0: float) -> bool:
@@ -495,6 +510,11 @@ def execute(tasks: list[tuple[tuple, dict]], *, workers: int = 1, scheduler: str
             executor.shutdown(wait=complete)
             client.close()
         else:
+            if not complete:
+                # a SIGTERM reaches this process only: stop the workers' running cases too, or the
+                # interpreter's exit would wait for them (private, but the documented way round)
+                for proc in list(getattr(executor, "_processes", {}).values()):
+                    proc.terminate()
             executor.shutdown(wait=complete, cancel_futures=True)
 
 
@@ -544,6 +564,7 @@ def failure_map_job(spec: FailureMapSpec, run: RunFolder, ui: UI, payload: dict)
     # decided by the inflated sphere (no BVP solve): here, without a round trip to a worker
     immediate = [((J0, rho, r0), kw) for J0, rho, r0 in todo if decided_by_inflation(J0, r0)]
     remote = [((J0, rho, r0), kw) for J0, rho, r0 in todo if not decided_by_inflation(J0, r0)]
+    remote.sort(key=lambda t: submission_order(*t[0]))
     ui.info(f"{len(todo)} case(s) to solve ({len(immediate)} decided by the inflated sphere) {where}")
 
     bar = ui.task("failure map", float(max(len(todo), 1)))

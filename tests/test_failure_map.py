@@ -141,6 +141,24 @@ def test_process_pool_and_dask_give_identical_rows(real_map, tmp_path, invoke):
     assert _same(json.loads(d.stdout)["rows"], json.loads(r.stdout)["rows"])
 
 
+def test_real_case_that_bottoms_out_keeps_its_stop(invoke, tmp_path):
+    """J0 = 15, rho = 1, r0 = 1.5 reaches the support before failing under the printed E_p: mode none, its stop kept."""
+    import pandas as pd
+
+    from membrane_cli.core.results import ALL_COLUMNS
+
+    r = invoke("failure-map", "--J0", "15", "--rho", "1", "--r0", "1.5", "--energy-formula", "thesis",
+               "--keep-tables", "--workers", "1", "--no-figures", "--json", "--out", tmp_path)
+    assert r.exit_code == 0, r.stderr
+    (row,) = json.loads(r.stdout)["rows"]
+    assert (row["mode"], row["d_fail_bar"], row["d_local_bar"], row["d_energy_thesis_bar"]) == ("none", None, None, None)
+    assert row["d_energy_bar"] == 0.0  # the corrected E_p is below the inflated energy already
+    assert row["stop_reason"] == "bottomed_out" and row["stop_d_bar"] == pytest.approx(1.0, abs=1e-6)  # at the support
+    path = json.loads(r.stdout)["run_dir"] + "/tables/J15_rho1_r1.5.csv"
+    df = pd.read_csv(path)
+    assert tuple(df.columns) == ALL_COLUMNS and df["d_bar"].iloc[-1] == pytest.approx(row["stop_d_bar"])
+
+
 def test_case_without_failure_is_recorded_with_its_stop():
     """A path that ends at the support (or any stop) before failing has mode none and keeps its stop."""
     res = IndentResult(params={}, rows=[], events=[Event("bottomed_out", 0.97, None, True)],
@@ -236,6 +254,15 @@ def test_membrane_run_takes_a_failure_map_spec(monkeypatch, invoke, tmp_path):
     rows = json.loads(r.stdout)["rows"]
     assert [x["r0"] for x in rows] == [1.1, 1.2, 1.3]
     assert all(x["mode"] == "local" and x["d_energy_thesis_bar"] is None for x in rows)  # fake has no thesis event
+
+
+def test_reproduce_matches_a_map(monkeypatch, invoke, tmp_path):
+    """`membrane reproduce` reruns a map's spec and finds the same table (time_s, n_solves are noise)."""
+    monkeypatch.setattr(fm, "CASE_FUNCTION", fake_case)
+    r = invoke("failure-map", *FAKE, "--workers", "1", "--out", tmp_path)
+    assert r.exit_code == 0, r.stderr
+    r = invoke("reproduce", run_folders(tmp_path)[0], "--json")
+    assert r.exit_code == 0 and json.loads(r.stdout)["tables"] == [fm.TABLE], r.stdout + r.stderr
 
 
 def test_default_grid_is_the_thesis_grid_for_one_J0():
