@@ -696,6 +696,16 @@ def map_figures(run_dir: Path, spec: FailureMapSpec) -> list[Path]:
     plt = _plt()
     run_dir = Path(run_dir)
     df = read_table(run_dir / "tables" / TABLE)
+    # the governing failure under the spec's formula, from the located failures (so a table can
+    # be drawn under either formula; for the run's own formula this is its d_fail_bar and mode)
+    energy = "d_energy_bar" if spec.energy_formula == "corrected" else "d_energy_thesis_bar"
+
+    def value(x):
+        return None if x is None or (isinstance(x, float) and math.isnan(x)) else float(x)
+
+    chosen = [governing(value(a), value(b), s) for a, b, s in zip(df["d_local_bar"], df[energy], df["stop_reason"])]
+    df["d_fail_bar"] = [np.nan if d is None else d for d, _ in chosen]
+    df["mode"] = [m for _, m in chosen]
     written = []
     for J0, gJ in df.groupby("J0", sort=True):
         fig, ax = plt.subplots(figsize=(6.4, 4.6))
@@ -725,7 +735,7 @@ def map_figures(run_dir: Path, spec: FailureMapSpec) -> list[Path]:
         ax.set_ylim(-0.03, 1.03)
         ax.set_title(rf"$J_0={J0:g}$, $E_p$ {spec.energy_formula}", fontsize=10)
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # outside: the curves fill the box
         number = THESIS_FIGURES.get(float(J0))
         stem = f"fig{number}_failure_map_J{J0:g}" if number else f"failure_map_J{J0:g}"
         written.append(_save(fig, run_dir / "figures" / f"{stem}.{spec.format}"))
