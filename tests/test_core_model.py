@@ -310,3 +310,14 @@ def test_wrinkling_location_does_not_depend_on_the_path_tolerance():
     assert [s.reason for s in d] == ["wrinkling", "wrinkling"]
     assert abs(d[0].d_bar - d[1].d_bar) < 1e-7
     assert abs(d[0].row["min_tension"]) < 1e-9
+
+
+@pytest.mark.parametrize("J0, rho, r0, path_tol, stop", [
+    (2.0, 0.01, 1.1, 1e-4, "local_failure"),  # first contact from a rough guess at a loose tol
+    (5.0, 0.5, 1.1, 1e-3, "local_failure"),  # no spurious bottomed_out from edge clearances
+])
+def test_failure_map_corner_cases_reach_their_physical_stop(J0, rho, r0, path_tol, stop):
+    """Cases the failure-map measurement found ending wrongly now reach their physical stop."""
+    res = run_indentation(Varga(J0), r0=r0, rho=rho, dense=False, path_tol=path_tol)
+    assert res.stop.reason == stop, res.stop
+    assert all(e.kind != "bottomed_out" for e in res.events)

@@ -71,7 +71,7 @@ class SolveFailure(Exception):
 
 
 #: tolerance of the first, coarse pass of a two-pass solve
-COARSE_TOL = 1e-5
+COARSE_TOL = 1e-3
 
 
 def solve_state(problem: Problem, x, y, params, *, tol: float = 1e-6, max_nodes: int = 20000,
@@ -85,7 +85,7 @@ def solve_state(problem: Problem, x, y, params, *, tol: float = 1e-6, max_nodes:
     """
     t0 = time.perf_counter()
     kw = dict(fun_jac=problem.jac, bc_jac=problem.bc_jac, max_nodes=max_nodes)
-    if two_pass and tol < COARSE_TOL:
+    if two_pass and tol < COARSE_TOL:  # (tol 1e-3: a few dozen nodes, Newton is robust there)
         res = solve_bvp(problem.fun, problem.bc, x, y, p=params, tol=COARSE_TOL,
                         bc_tol=COARSE_TOL, **kw)
         if res.status == 0:

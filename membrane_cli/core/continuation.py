@@ -23,12 +23,14 @@ from typing import Callable, Sequence
 import numpy as np
 
 from . import penetration
-from .bvp import SolveFailure, State, measure, profile, pruned_mesh, solve_state
+from .bvp import COARSE_TOL, SolveFailure, State, measure, profile, pruned_mesh, solve_state
 from .materials import Material
 from .model import H2, LAM1, LAM2, LAM3, MU1, MU2, MU3, N_STATES, PI, TAU1, TAU2, V2, Problem, free_map
 from .results import ALL_COLUMNS, Event, IndentResult, Stop
 
 #: event kinds that end a run (energy failure only when asked)
+#: clearance below which the free membrane counts as touching indenter or support (R = 1)
+GAP_SLACK = 1e-7
 TERMINAL = ("local_failure", "wrinkling", "contact_loss", "shank_contact", "bottomed_out")
 
 
@@ -87,7 +89,7 @@ class _Path:
                 st = solve_state(pr, x, y, params, tol=tol, max_nodes=self.max_nodes,
                                  two_pass=cold)
             except SolveFailure:
-                if cold or tol >= 1e-5:
+                if cold or tol >= COARSE_TOL:
                     raise
                 st = solve_state(pr, x, y, params, tol=tol, max_nodes=self.max_nodes,
                                  two_pass=True)
@@ -176,7 +178,10 @@ class _Path:
         g["contact_loss"] = row["min_contact_pressure"] / self.p0
         if not self.shank:
             g["shank_contact"] = row["tau_c1"] + PI / 2.0
-        g["bottomed_out"] = min(row["h_d"], row["min_gap"]) / self.r0
+        # the free membrane leaves both contacts tangentially, so the nodal clearance next to
+        # an edge is O(node distance^2) and its rounding can dip below 0 on a fine mesh; a
+        # penetration counts from GAP_SLACK on (1e-7 R, far below any physical overlap)
+        g["bottomed_out"] = min(row["h_d"], row["min_gap"] + GAP_SLACK) / self.r0
         if until is not None:
             g["end_reached"] = until - row["d_bar"]
         for i, dp in enumerate(profiles):
