@@ -267,7 +267,7 @@ def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: fl
     w_l, _ = mat.tensions(free["lam"], free["mu"])
     I = PI * p * free["u"] ** 2 - 2.0 * PI * w_l * free["sin"] * np.sin(free["tau"])
     spread = float((I.max() - I.min()) / abs(F)) if F != 0 else float("nan")
-    min_gap = _clearance(free, h_d, rho)
+    min_gap = _clearance(state, free, h_d, rho)
 
     bc_res = float(np.max(np.abs(pr.bc(y[:, 0], y[:, -1], state.params))))
     row = {
@@ -329,18 +329,35 @@ def stored_energy(state: State) -> float:
     return float(0.5 * total)
 
 
-def _clearance(free: dict, h_d: float, rho: float) -> float:
+def _gap(u, h, h_d, rho):
+    """Clearance of points (u, h) to indenter (cylinder on a hemispherical cap) and support."""
+    zc = h_d + rho  # centre of the cap
+    gap_ind = np.where(h > zc, u - rho, np.hypot(u, h - zc) - rho)
+    return np.minimum(gap_ind, h)
+
+
+def _clearance(state: State, free: dict, h_d: float, rho: float) -> float:
     """Smallest clearance of the free membrane to indenter and support (< 0: interpenetration).
 
     The free region leaves both contacts tangentially, so the clearance is 0 at its two ends and
-    grows quadratically; the end nodes are excluded.
+    grows quadratically; the end nodes are excluded.  The smallest nodal value is refined on the
+    interpolant (as max J is), so the event function does not follow the node placement.
     """
-    u, h = free["u"][1:-1], free["h"][1:-1]
-    if u.size == 0:
+    g = _gap(free["u"][1:-1], free["h"][1:-1], h_d, rho)
+    if g.size == 0:
         return float("inf")
-    zc = h_d + rho  # centre of the cap
-    gap_ind = np.where(h > zc, u - rho, np.hypot(u, h - zc) - rho)
-    return float(min(np.min(gap_ind), np.min(h)))
+    i = int(np.argmin(g))
+    x = free["s"]
+    lo, hi = x[i], x[i + 2]  # the two intervals around interior node i + 1
+    k = next(j for j, r in enumerate(regions_at(state, x[:1], state.y[:, :1]))
+             if r["region"] == FREE)
+
+    def at(sv):
+        reg = regions_at(state, np.array([sv]), state.sol(np.array([sv])))[k]
+        return float(_gap(reg["u"], reg["h"], h_d, rho)[0])
+
+    res = minimize_scalar(at, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
+    return float(min(g[i], res.fun))
 
 
 def profile(state: State, n: int = 200) -> dict:

@@ -29,8 +29,10 @@ from .model import H2, LAM1, LAM2, LAM3, MU1, MU2, MU3, N_STATES, PI, TAU1, TAU2
 from .results import ALL_COLUMNS, Event, IndentResult, Stop
 
 #: event kinds that end a run (energy failure only when asked)
-#: clearance below which the free membrane counts as touching indenter or support (R = 1)
-GAP_SLACK = 1e-7
+#: longest continuation step, in the arclength of (d/(2 r0), lam(0)/r0)
+MAX_STEP = 0.05
+#: overlap beyond which the free membrane counts as touching indenter or support (R = 1)
+GAP_SLACK = 1e-5
 TERMINAL = ("local_failure", "wrinkling", "contact_loss", "shank_contact", "bottomed_out")
 
 
@@ -178,9 +180,10 @@ class _Path:
         g["contact_loss"] = row["min_contact_pressure"] / self.p0
         if not self.shank:
             g["shank_contact"] = row["tau_c1"] + PI / 2.0
-        # the free membrane leaves both contacts tangentially, so the nodal clearance next to
-        # an edge is O(node distance^2) and its rounding can dip below 0 on a fine mesh; a
-        # penetration counts from GAP_SLACK on (1e-7 R, far below any physical overlap)
+        # the free membrane leaves both contacts tangentially, so its clearance next to an edge
+        # is O(distance^2) and within the solution's error of 0; an overlap counts from
+        # GAP_SLACK on (positions of a path state at tol 1e-3 are ~1e-6 R off, and a real
+        # overlap, past a contact the model does not hold, grows far beyond 1e-5 R)
         g["bottomed_out"] = min(row["h_d"], row["min_gap"] + GAP_SLACK) / self.r0
         if until is not None:
             g["end_reached"] = until - row["d_bar"]
@@ -458,7 +461,8 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
         prev, cur, g_cur = cur, new, g_new
         ds = new_ds if new_ds > 0 else (ds or 1e-6)
         fac = 0.9 * math.sqrt(target_err / max(err, 1e-12))
-        h = new_ds * min(3.0, max(0.25, fac))
+        # capped: a long step can cross several events, or one and back, unseen
+        h = min(new_ds * min(3.0, max(0.25, fac)), MAX_STEP)
 
 
 def _predictor_error(guess, pt: _Point) -> float:
@@ -540,19 +544,26 @@ def _locate(P: _Path, a: _Point, b: _Point, key: str, control: str, until, profi
     f = f_at(tol)
     slope = (gb - ga) / (sb - sa)
     x0, g0 = sig, f(sig)
-    for _ in range(12):
-        if abs(g0) <= 1e-12:
+    converged = abs(g0) <= 1e-12
+    for _ in range(8):
+        if converged:
             break
         x1 = x0 - g0 / slope
         lo, hi = min(sa, sb), max(sa, sb)
         x1 = min(max(x1, lo), hi)
         g1 = f(x1)
-        if abs(x1 - x0) <= xtol:
-            x0, g0 = x1, g1
-            break
+        converged = abs(g1) <= 1e-12 or abs(x1 - x0) <= xtol
         if g1 != g0:
             slope = (g1 - g0) / (x1 - x0)
         x0, g0 = x1, g1
+    if not converged:
+        # the event function differs between the tolerances more than the secant can bridge
+        # (a mesh-sensitive function): a bracketed search at the reporting tolerance
+        ga_t, gb_t = f(sa), f(sb)
+        if ga_t * gb_t > 0:
+            raise SolveFailure(3, f"event '{key}' is not bracketed at tol {tol:g} between "
+                                  f"{sa:.9g} and {sb:.9g} (it is at the path tolerance)")
+        x0 = _illinois(f, sa, ga_t, sb, gb_t, xtol=xtol, ftol=1e-12)
     return solve_at(x0, tol)
 
 
