@@ -153,7 +153,9 @@ def test_real_case_that_bottoms_out_keeps_its_stop(invoke, tmp_path):
     (row,) = json.loads(r.stdout)["rows"]
     assert (row["mode"], row["d_fail_bar"], row["d_local_bar"], row["d_energy_thesis_bar"]) == ("none", None, None, None)
     assert row["d_energy_bar"] == 0.0  # the corrected E_p is below the inflated energy already
-    assert row["stop_reason"] == "bottomed_out" and row["stop_d_bar"] == pytest.approx(1.0, abs=1e-6)  # at the support
+    # at the support: the membrane is pinched between cap and support (an overlap of 1e-5 R is
+    # located at d/(2 r0) = 0.99972, tip 8e-4 R above the support) just before the tip gets there
+    assert row["stop_reason"] == "bottomed_out" and 0.999 < row["stop_d_bar"] <= 1.0 + 1e-12
     path = json.loads(r.stdout)["run_dir"] + "/tables/J15_rho1_r1.5.csv"
     df = pd.read_csv(path)
     assert tuple(df.columns) == ALL_COLUMNS and df["d_bar"].iloc[-1] == pytest.approx(row["stop_d_bar"])
