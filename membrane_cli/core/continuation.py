@@ -192,6 +192,33 @@ class _Path:
         return g
 
 
+def sphere_events(row0: dict, g0: dict, stop_on_energy: bool, events: list,
+                  recorded_energy: set) -> Stop | None:
+    """Events the inflated sphere (d = 0) already meets: local failure (r0^2 >= J0) and energy
+    failure under either formula.  Appends them to ``events``, marks ``row0["event"]``, adds the
+    energy keys to ``recorded_energy`` and returns the terminal :class:`Stop`, if any.  Shared by
+    the collocation core and the shooting baseline."""
+    pre = []
+    if g0.get("local_failure", 1.0) <= 0.0:
+        pre.append(("local_failure", None))
+    for key in ("energy_failure:corrected", "energy_failure:thesis"):
+        if g0.get(key, 1.0) <= 0.0:
+            pre.append(("energy_failure", key.split(":")[1]))
+            recorded_energy.add(key)
+    terminal0 = None
+    for kind, formula in pre:
+        term = kind == "local_failure" or (stop_on_energy and formula == "corrected")
+        events.append(Event(kind, 0.0, formula, term, True, dict(row0)))
+        if term and terminal0 is None:
+            terminal0 = kind
+    if pre:
+        row0["event"] = ";".join(k if f is None else f"{k}:{f}" for k, f in pre)
+    if terminal0 is None:
+        return None
+    return Stop(terminal0, 0.0, "already met by the inflated sphere, before indentation",
+                dict(row0))
+
+
 def sphere_guess(material: Material, r0: float, rho: float, a: float, b: float, h_d: float,
                  m: int = 41):
     """Initial guess from the inflated sphere with contact edges a, b and tip height h_d."""
@@ -328,26 +355,11 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
 
     # --- d = 0: the inflated sphere, and events it already meets ------------------------------
     row0 = P.sphere_row()
-    g0 = P.event_functions(row0, None, ())
-    pre = []
-    if "local_failure" in g0 and g0["local_failure"] <= 0.0:
-        pre.append(("local_failure", None))
-    for key in ("energy_failure:corrected", "energy_failure:thesis"):
-        if key in g0 and g0[key] <= 0.0:
-            pre.append(("energy_failure", key.split(":")[1]))
-            recorded_energy.add(key)
-    terminal0 = None
-    for kind, formula in pre:
-        term = kind == "local_failure" or (stop_on_energy and formula == "corrected")
-        events.append(Event(kind, 0.0, formula, term, True, dict(row0)))
-        if term and terminal0 is None:
-            terminal0 = kind
-    if pre:
-        row0["event"] = ";".join(k if f is None else f"{k}:{f}" for k, f in pre)
+    stop0 = sphere_events(row0, P.event_functions(row0, None, ()), stop_on_energy, events,
+                          recorded_energy)
     emit(row0)
-    if terminal0 is not None:
-        return result(Stop(terminal0, 0.0, "already met by the inflated sphere, before indentation",
-                           dict(row0)))
+    if stop0 is not None:
+        return result(stop0)
 
     # --- first contact ------------------------------------------------------------------------
     try:

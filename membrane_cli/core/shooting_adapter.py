@@ -60,6 +60,7 @@ from ..errors import SolverError
 from . import penetration
 from .materials import Material
 from .results import ALL_COLUMNS, Event, IndentResult, Stop
+from .continuation import sphere_events
 from .shooting import (
     PI,
     ShootingState,
@@ -270,26 +271,10 @@ def run_indentation_shooting(material: Material, *, r0: float, rho: float,
 
     # --- d = 0: the inflated sphere and the events it already meets ------------------------
     row0 = B.sphere_row()
-    g0 = B.event_functions(row0)
-    pre = []
-    if g0.get("local_failure", 1.0) <= 0.0:
-        pre.append(("local_failure", None))
-    for key in ("energy_failure:corrected", "energy_failure:thesis"):
-        if g0.get(key, 1.0) <= 0.0:
-            pre.append(("energy_failure", key.split(":")[1]))
-            recorded_energy.add(key)
-    terminal0 = None
-    for kind, formula in pre:
-        term = kind == "local_failure" or (stop_on_energy and formula == "corrected")
-        events.append(Event(kind, 0.0, formula, term, True, dict(row0)))
-        if term and terminal0 is None:
-            terminal0 = kind
-    if pre:
-        row0["event"] = ";".join(k if f is None else f"{k}:{f}" for k, f in pre)
+    stop0 = sphere_events(row0, B.event_functions(row0), stop_on_energy, events, recorded_energy)
     emit(row0)
-    if terminal0 is not None:
-        return result(Stop(terminal0, 0.0, "already met by the inflated sphere, before indentation",
-                           dict(row0)))
+    if stop0 is not None:
+        return result(stop0)
 
     # --- the path ---------------------------------------------------------------------------
     end = 1.0 if until is None else float(until)
