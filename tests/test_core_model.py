@@ -321,3 +321,12 @@ def test_failure_map_corner_cases_reach_their_physical_stop(J0, rho, r0, path_to
     res = run_indentation(Varga(J0), r0=r0, rho=rho, dense=False, path_tol=path_tol)
     assert res.stop.reason == stop, res.stop
     assert all(e.kind != "bottomed_out" for e in res.events)
+
+
+def test_constant_pressure_beyond_the_pressure_maximum_says_why():
+    """A permeable sphere inflated past the pressure maximum is flagged: warning, and any solver
+    stop names the limit point (J0 = 15: r0* = 1.524)."""
+    res = run_indentation(MAT, r0=1.53, rho=0.5, pressure="constant", until=0.01, tol=1e-4)
+    assert any("inflation-pressure maximum" in w for w in res.warnings)
+    if res.stop.reason == "solver_failure":
+        assert "inflation-pressure maximum" in res.stop.message

@@ -362,10 +362,23 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
         return result(stop0)
 
     # --- first contact ------------------------------------------------------------------------
+    beyond = ""
+    if pressure == "constant" and material.J_limit is not None:
+        from .critical import pressure_maximum
+
+        r0_max = float(pressure_maximum(material.J_limit)[0])
+        if r0 > r0_max:
+            # under a fixed pressure the inflated sphere is on the falling branch of p(r0):
+            # unstable, and the permeable problem is singular or has no nearby indented state
+            beyond = (f"; r0 = {r0:g} lies beyond the inflation-pressure maximum r0 = "
+                      f"{r0_max:.6g} (J0 = {material.J_limit:g}), where a sphere held at fixed "
+                      f"pressure is unstable")
+            warnings.append("constant pressure" + beyond)
     try:
         cur = P.first_contact(min(first_d_bar, until) if until else first_d_bar)
     except SolveFailure as exc:
-        return result(Stop("solver_failure", 0.0, f"first contact: {exc.message}", dict(row0)))
+        return result(Stop("solver_failure", 0.0, f"first contact: {exc.message}{beyond}",
+                           dict(row0)))
     prev: _Point | None = None
     ds = None  # arclength of the last step in (d_bar, l_bar)
     h = cur.d_bar  # next step length (arclength)
