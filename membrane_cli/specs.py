@@ -247,6 +247,29 @@ class IndentSpec(RunSpec):
                 )
         if self.material != "varga" and self.J0 != (15.0,):
             out.append(f"'J0' is not used by the {self.material} material")
+        if self.material == "varga":
+            out += self._inflation_notes()
+        return out
+
+    def _inflation_notes(self) -> list[str]:
+        """r0 already at local failure, or (constant pressure) at or past the pressure maximum."""
+        from membrane_cli.core.critical import pressure_maximum  # the one formula (3.12)
+
+        out = []
+        for J0 in self.J0:
+            failed = [r for r in self.r0 if r * r >= J0]
+            if failed:
+                out.append(f"'r0' >= sqrt(J0) = {math.sqrt(J0):.6g} for J0 = {_g(J0)}: "
+                           + ", ".join(_g(r) for r in failed)
+                           + " (the inflated sphere already meets local failure: the case stops at d = 0)")
+            if self.pressure == "constant":
+                r_max = pressure_maximum(J0)[0]
+                past = [r for r in self.r0 if r >= r_max * (1 - 1e-9) and r * r < J0]
+                if past:
+                    out.append(f"'r0' at or beyond the inflation-pressure maximum r0 = {r_max:.6g} for J0 = {_g(J0)}: "
+                               + ", ".join(_g(r) for r in past)
+                               + " (under constant pressure the inflated sphere is unstable there; first contact "
+                               "may not converge)")
         return out
 
     def cases(self) -> list[tuple[float, float, float]]:

@@ -237,3 +237,22 @@ def test_profiles_beyond_the_stop_warn_with_the_real_solver(invoke, tmp_path):
     assert list(case["profiles"]) == ["0.01"]
     assert any("0.9" in w and "beyond the end of the run" in w for w in case["warnings"])
     assert "warning" in r.stderr and "0.9" in r.stderr
+
+
+# -- admissible but questionable: warnings, not failures ---------------------------------------------
+
+
+def test_r0_at_local_failure_or_past_the_pressure_maximum_warns(fake_core, invoke, tmp_path):
+    """r0 >= sqrt(J0) (stops at d = 0) and, under constant pressure, r0 past the pressure maximum
+    (an unstable inflated sphere) are warnings: the run goes ahead, exit 0."""
+    r = invoke("indent", "--J0", "2,15", "--r0", "1.2,1.6,3", "--rho", "0.5", "--pressure", "constant",
+               "--out", tmp_path, "--no-figures")
+    assert r.exit_code == 0, r.stderr
+    warnings = [line for line in r.stderr.splitlines() if line.startswith("warning: ")]
+    assert any("'r0' >= sqrt(J0) = 1.41421 for J0 = 2: 1.6, 3" in w for w in warnings), warnings
+    assert any("inflation-pressure maximum r0 = 1.52417 for J0 = 15: 1.6, 3" in w for w in warnings), warnings
+    assert len(fake_core.calls) == 6
+    (run,) = run_folders(tmp_path)
+    assert len(json.loads((run / "manifest.json").read_text())["notes"]) == 2
+    r = invoke("indent", "--J0", "15", "--r0", "1.6", "--out", tmp_path, "--no-figures")  # volume: stable
+    assert r.exit_code == 0 and "warning" not in r.stderr
