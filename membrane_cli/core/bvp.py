@@ -266,7 +266,10 @@ def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: fl
     free = next(r for r in regs if r["region"] == FREE)
     w_l, _ = mat.tensions(free["lam"], free["mu"])
     I = PI * p * free["u"] ** 2 - 2.0 * PI * w_l * free["sin"] * np.sin(free["tau"])
-    spread = float((I.max() - I.min()) / abs(F)) if F != 0 else float("nan")
+    # relative to the size of its terms (>= F): near first contact F -> 0 while the two terms
+    # stay O(1) and cancel, so a spread relative to F would measure absolute error / F
+    scale = float(np.max(PI * abs(p) * free["u"] ** 2))
+    spread = float((I.max() - I.min()) / scale) if scale > 0 else float("nan")
     min_gap = _clearance(state, free, h_d, rho)
 
     bc_res = float(np.max(np.abs(pr.bc(y[:, 0], y[:, -1], state.params))))

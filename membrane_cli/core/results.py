@@ -40,7 +40,8 @@ DIAGNOSTIC_COLUMNS: tuple[str, ...] = (
     "min_tension",  # min over phi of min(w_lam, w_mu) (wrinkling at 0)
     "min_contact_pressure",  # min of the contact pressure over both contact regions
     "min_gap",  # min clearance of the free membrane to indenter and support
-    "first_integral_spread",  # (max - min) / F of pi p u^2 - 2 pi w_lam sin(phi) sin(tau)
+    "first_integral_spread",  # (max - min) of pi p u^2 - 2 pi w_lam sin(phi) sin(tau) (= F)
+    #                           over the free region, / max pi p u^2 there (the terms' size)
     "volume_error",  # |V - V0| / V0 (volume-controlled), else 0
     "bc_residual",  # max |boundary-condition residual|
     "rms_residual",  # max relative collocation residual reported by solve_bvp
