@@ -1,7 +1,7 @@
 """Work-precision study of issue 6: the collocation core against the thesis's RK4 shooting.
 
     python benchmarks/work_precision.py [--quick] [--scenes a,b,b_shank,c,d] [--repeats N]
-                                        [--out benchmarks/out] [--profile]
+                                        [--out benchmarks/out/work_precision] [--profile]
 
 The same function as ``membrane benchmark`` (:func:`membrane_cli.benchmark.run`); the study
 itself, its scenes and how it measures are described in :mod:`membrane_cli.benchmark`.

@@ -1,7 +1,8 @@
 """Work-precision study: the collocation core against the thesis's RK4 shooting baseline (issue 6).
 
 Run it as ``membrane benchmark`` or ``python benchmarks/work_precision.py`` (the same function,
-:func:`run`); ``--quick`` is a CI-sized subset.  It writes under ``benchmarks/out/`` (gitignored),
+:func:`run`); ``--quick`` is a CI-sized subset.  It writes under ``benchmarks/out/work_precision/``
+(gitignored: CSV files, the figure ``work_precision.png``, ``profile_b.txt``),
 not into a run folder: it is a measurement of this machine, not a result of the model.
 
 Scenes
@@ -29,9 +30,10 @@ What is timed
   continuation step, not of reaching the state.  Collocation: ``_Path.solve`` (the core's
   solve, two passes below tol 1e-5) from the pruned mesh of the nearby state; shooting:
   :func:`shooting_state` with the nearby state as guess (its Jacobian passed on, as in the path).
-* Scene b: the whole run (``run_indentation``), dense (every step reported at ``tol``) and sparse
-  (``dense=False, path_tol=max(tol, 1e-4)``: loose steps, events located at ``tol``); the
-  baseline's whole run is :func:`run_indentation_shooting`.
+* Scene b: the whole run (``run_indentation``), dense (every step reported at ``tol``; only for
+  tol >= 1e-8, tighter dense runs take minutes) and sparse (``dense=False,
+  path_tol=max(tol, 1e-4)``: loose steps, events located at ``tol``); the baseline's whole run
+  is :func:`run_indentation_shooting`.
 * Median wall time of ``repeats`` runs (5; quick mode 1) after one untimed warm-up.
 
 Errors
@@ -74,6 +76,9 @@ SHOOT_NDIV = (250, 500, 1000, 2000, 5000, 10000, 20000)
 #: the baseline's whole runs (scene b_shank) cost ~0.2 s per state at n_div = 1000; finer ladders
 #: are left out of the default (``--path-ndiv`` adds them)
 PATH_NDIV = (250, 500, 1000, 2000, 5000)
+#: dense whole runs (every step reported at tol) below this tol are left out: scene b_shank dense
+#: took 29 s at 1e-8 and 68 s at 1e-9 per run, and the sparse runs measure the same stops
+DENSE_MIN_TOL = 1e-8
 QUICK_TOLS = (1e-4, 1e-6)
 QUICK_NDIV = (250, 1000)
 QUANTITIES = ("F_bar", "p_bar", "phi_c1_bar", "E_over_AG")
@@ -469,7 +474,9 @@ def write_csv(path: Path, rows: list[dict], columns) -> None:
             w.writerow({k: r.get(k, "") for k in columns})
 
 
-def figure(path: Path, points: list[Point], scenes: list[str]) -> Path:
+def figure(path: Path, points: list[Point], scenes: list[str], floors: dict | None = None) -> Path:
+    """Log-log work-precision panels, one per scene; ``floors[scene]``: errors below it are at
+    the reference's own accuracy (shaded)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -491,11 +498,16 @@ def figure(path: Path, points: list[Point], scenes: list[str]) -> Path:
             for p in pts:
                 ax.annotate(f"{p.value:g}", (p.err, p.median), fontsize=6, xytext=(2, 2),
                             textcoords="offset points")
+        floor = (floors or {}).get(key)
+        if floor:
+            ax.axvspan(ax.get_xlim()[0], floor, color="0.85", zorder=0,
+                       label="below the reference's accuracy")
         ax.set_title(SCENES[key].title, fontsize=8)
         ax.set_xlabel("max relative error (F, p, phi_c1, E; d_stop)")
         ax.set_ylabel("median wall time [s]")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     fig.tight_layout()
@@ -511,7 +523,7 @@ def figure(path: Path, points: list[Point], scenes: list[str]) -> Path:
 
 
 def run(*, quick: bool = False, scenes=None, repeats: int | None = None,
-        out: Path | str = "benchmarks/out", tols=None, n_divs=None, path_ndivs=None,
+        out: Path | str = "benchmarks/out/work_precision", tols=None, n_divs=None, path_ndivs=None,
         startup: bool = True, figures: bool = True, log: Callable[[str], None] = print) -> dict:
     """Run the study; return ``{"points", "speedups", "refs", "startup", "files"}``.
 
@@ -553,14 +565,21 @@ def run(*, quick: bool = False, scenes=None, repeats: int | None = None,
                 if p.scene == key and p.row is not None:
                     p.errors = _errors(p.row, ref)
         else:
-            ref_tol = min(min(tols), 1e-10)
-            ref_pt = _ref_path(scene, ref_tol)
+            # the tightest tol whose run ends in a located stop (scene b at 1e-10 exceeds
+            # max_nodes while locating the shank contact: a solver_failure is no reference)
+            for ref_tol in sorted({*tols, 1e-10, 1e-9, 1e-8}):
+                ref_pt = _ref_path(scene, ref_tol)
+                log(f"  reference candidate tol {ref_tol:g}: {ref_pt.stop} at d/(2 r0) = "
+                    f"{ref_pt.d_stop!r} ({ref_pt.median:.1f} s)")
+                if ref_pt.stop != "solver_failure":
+                    break
             refs.append({"scene": key, "check": f"reference: collocation-sparse tol {ref_tol:g}",
                          "stop": ref_pt.stop, "d_stop": ref_pt.d_stop})
-            log(f"  reference: {ref_pt.stop} at d/(2 r0) = {ref_pt.d_stop!r} (tol {ref_tol:g})")
             these = []
             for tol in tols:
                 for sparse in (False, True):
+                    if not sparse and tol < DENSE_MIN_TOL:
+                        continue
                     p = coll_path(scene, tol, repeats, sparse)
                     these.append(p)
                     log(f"  {p.method} tol={tol:g}: {_fmt(p.median, '.3f')} s, {p.stop} at {p.d_stop!r}")
@@ -571,7 +590,9 @@ def run(*, quick: bool = False, scenes=None, repeats: int | None = None,
                     log(f"  shooting n_div={n}: {_fmt(p.median, '.3f')} s, {p.stop} at {p.d_stop!r}")
                 refs += _confirm_shank(scene, ref_pt, these, log)
             for p in these:
-                if p.row is not None and p.stop == ref_pt.stop:
+                if p.method == "collocation-sparse" and p.value == ref_tol:
+                    p.status = "reference"  # its errors are zero by construction, not measured
+                elif p.row is not None and p.stop == ref_pt.stop:
                     p.errors = _errors(p.row, ref_pt.row)
                     p.errors["d_stop"] = abs(p.d_stop - ref_pt.d_stop)
                 elif p.status == "ok":
@@ -597,7 +618,8 @@ def run(*, quick: bool = False, scenes=None, repeats: int | None = None,
                                          "runs": len(v)} for k, v in st.items()],
                   ("command", "median_s", "runs"))
     if figures:
-        files["figure"] = figure(out / "work_precision.png", points, list(scenes))
+        files["figure"] = figure(out / "work_precision.png", points, list(scenes),
+                                 _floors(refs, points))
     log("")
     log(format_table(points))
     if su:
@@ -608,14 +630,35 @@ def run(*, quick: bool = False, scenes=None, repeats: int | None = None,
             log(f"  {s['scene']:8} n_div={s['n_div']:<6} err {s['err']:.1e}: shooting "
                 f"{s['t_shoot']:.4f} s, core {_fmt(s['t_core'], '.4f')} s, speed-up {mark}"
                 f"{_fmt(s['speedup'], '.1f')}")
+    for key in scenes:
+        if SCENES[key].d_bar is None:
+            ok = [p for p in points if p.scene == key and p.status == "ok"
+                  and p.errors.get("d_stop", math.inf) <= 1e-6]
+            if ok:
+                p = min(ok, key=lambda p: p.median)
+                log(f"{key}: cheapest run with the stop displacement to 1e-6: {p.method} "
+                    f"{p.setting}={p.value:g}, median {p.median:.3f} s "
+                    f"(error {p.errors['d_stop']:.1e})")
     for k, v in st.items():
         log(f"start-up {k}: median {statistics.median(v):.3f} s of {len(v)}")
     log(f"wrote {', '.join(str(p) for p in files.values())}  ({time.perf_counter() - t_all:.0f} s)")
     return {"points": points, "speedups": su, "refs": refs, "startup": st, "files": files}
 
 
+def _floors(refs: list[dict], points: list[Point]) -> dict:
+    """Per scene, the largest disagreement between the reference and the tightest collocation
+    state (single states), i.e. the error level the study cannot resolve."""
+    out = {}
+    for r in refs:
+        if str(r.get("check", "")).startswith("collocation tol"):
+            vals = [r[q] for q in QUANTITIES if isinstance(r.get(q), float) and r[q] > 0]
+            if vals:
+                out[r["scene"]] = max(vals)
+    return out
+
+
 def _ref_path(scene: Scene, tol: float) -> Point:
-    return coll_path(scene, tol, 1, sparse=True)
+    return coll_path(scene, tol, 1, sparse=True)  # one timed run: the median is its time
 
 
 def _confirm_shank(scene: Scene, ref: Point, pts: list[Point], log) -> list[dict]:
@@ -642,7 +685,7 @@ def _confirm_shank(scene: Scene, ref: Point, pts: list[Point], log) -> list[dict
              "stop": "shank_contact", "d_stop": d}]
 
 
-def profile_core(*, out: Path | str = "benchmarks/out", tol: float = 1e-6, dense: bool = True,
+def profile_core(*, out: Path | str = "benchmarks/out/work_precision", tol: float = 1e-6, dense: bool = True,
                  top: int = 20, log: Callable[[str], None] = print) -> list[tuple]:
     """cProfile of the core's whole run of scene b; prints and returns the top functions by
     own time ``(function, calls, own s, cumulative s)`` and writes ``profile_b.txt``."""
@@ -691,7 +734,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="CI-sized subset")
     ap.add_argument("--scenes", default=None, help="comma list of a,b,b_shank,c,d")
     ap.add_argument("--repeats", type=int, default=None)
-    ap.add_argument("--out", default="benchmarks/out")
+    ap.add_argument("--out", default="benchmarks/out/work_precision")
     ap.add_argument("--tols", default=None, help="comma list of collocation tolerances")
     ap.add_argument("--ndivs", default=None, help="comma list of shooting n_div (single states)")
     ap.add_argument("--path-ndivs", default=None, help="comma list of shooting n_div (scene b)")

@@ -400,7 +400,9 @@ def benchmark(
         Optional[str], _opt("--scenes", "Comma list of a, b, b_shank, c, d [default: all; --quick: a,c].", LIST)
     ] = None,
     repeats: Annotated[Optional[int], _opt("--repeats", "Timed runs per setting [default: 5; --quick: 1].", "N")] = None,
-    out: Annotated[str, _opt("--out", "Folder for the CSV files and the figure [default: benchmarks/out].", "DIR")] = "benchmarks/out",
+    out: Annotated[
+        str, _opt("--out", "Folder for the CSV files and the figure [default: benchmarks/out/work_precision].", "DIR")
+    ] = "benchmarks/out/work_precision",
     startup: Annotated[bool, _opt("--startup/--no-startup", "Also time `membrane --help` and `penetration-energy`.")] = True,
     profile: Annotated[bool, _opt("--profile", "Only profile the core's run of scene b (cProfile) and print the hotspots.")] = False,
 ) -> None:
