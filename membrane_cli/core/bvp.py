@@ -350,6 +350,9 @@ def _clearance(state: State, free: dict, h_d: float, rho: float) -> float:
     if g.size == 0:
         return float("inf")
     i = int(np.argmin(g))
+    if g[i] > 1e-3 * rho:
+        return float(g[i])  # far from any contact: the nodal value is enough (a third of a
+        #                     failure-map path's time went into refining it)
     x = free["s"]
     lo, hi = x[i], x[i + 2]  # the two intervals around interior node i + 1
     k = next(j for j, r in enumerate(regions_at(state, x[:1], state.y[:, :1]))
