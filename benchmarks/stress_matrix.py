@@ -76,8 +76,8 @@ OUT_DIR = Path(__file__).resolve().parent / "out"
 # --- pass rules for a converged row (see row_flags) ---------------------------------------------
 #: bc_residual and volume_error are boundary conditions solved with bc_tol = tol: <= tol * slack
 BC_SLACK = 1.01
-#: the first integral's terms are O(pi p r0^2); collocation at tol leaves them O(tol) wrong, so the
-#: spread (relative to F) may be up to SPREAD_K * tol * pi p r0^2 / F (large when F -> 0 at contact)
+#: first_integral_spread is relative to the size of the integral's terms (max pi p u^2, core since
+#: 1390465; before, relative to F); collocation at tol leaves those terms O(tol) wrong
 SPREAD_K = 10.0
 #: a segment's dE/dd residual may be up to DEDD_SAFETY * (trapezoid estimate) + noise
 DEDD_SAFETY = 3.0
@@ -154,7 +154,7 @@ def row_flags(row: dict, case: Case) -> list[str]:
 
     * ``bc``      bc_residual > tol (solve_bvp's bc_tol is tol)
     * ``volume``  volume_error > tol (V = V0 is a boundary condition), volume mode only
-    * ``spread``  first-integral spread beyond SPREAD_K * tol * pi p r0^2 / F (or not finite)
+    * ``spread``  first-integral spread (relative to its terms) beyond SPREAD_K * tol (or not finite)
     * ``nan``     a diagnostic or output is not finite
     """
     if row.get("continuation") == "exact":
@@ -168,9 +168,7 @@ def row_flags(row: dict, case: Case) -> list[str]:
     if case.pressure == "volume" and (not math.isfinite(vol) or vol > BC_SLACK * tol):
         flags.append("volume")
     spread = row.get("first_integral_spread", math.nan)
-    F = abs(row.get("F_bar", math.nan) * case.r0)
-    scale = math.pi * abs(row.get("p", math.nan)) * case.r0**2
-    if not math.isfinite(spread) or not F > 0 or spread * F > SPREAD_K * tol * max(scale, F):
+    if not math.isfinite(spread) or spread > SPREAD_K * tol:
         flags.append("spread")
     for key in ("d_bar", "F_bar", "E_over_AG", "V_over_V0", "p", "lambda_0_bar"):
         if not math.isfinite(row.get(key, math.nan)):

@@ -113,6 +113,8 @@ def test_every_converged_row_passes_or_is_flagged(stress_results):
                 assert rec["bc_residual"] <= sm.BC_SLACK * case.tol, (cid, rec["k"])
             if "volume" not in flags and case.pressure == "volume":
                 assert rec["volume_error"] <= sm.BC_SLACK * case.tol, (cid, rec["k"])
+            if "spread" not in flags:
+                assert rec["first_integral_spread"] <= sm.SPREAD_K * case.tol, (cid, rec["k"])
             if "dEdd" not in flags and rec["dEdd_rel"] is not None:
                 assert rec["dEdd_rel"] <= rec["dEdd_allowed"] * (1 + 1e-12), (cid, rec["k"])
         n_flag = sum(bool(r["flags"]) for r in recs)
