@@ -22,7 +22,7 @@ states (:func:`work_check`).  Every converged row is checked against the pass ru
 :func:`row_flags`; a failing row is *flagged* (counted per case, listed in the rows table), never
 dropped.
 
-Outputs (``benchmarks/out/``, gitignored), written as cases finish so a killed matrix keeps what
+Outputs (``benchmarks/out/stress/``, gitignored), written as cases finish so a killed matrix keeps what
 it finished and ``--resume`` continues it:
 
 * ``stress_matrix.csv``  one row per case (:data:`CASE_COLUMNS`)
@@ -71,7 +71,7 @@ HARNESS_OUTCOMES = ("exception", "timeout", "crash")
 PHYSICAL_STOPS = ("local_failure", "energy_failure", "wrinkling", "contact_loss", "shank_contact",
                   "bottomed_out", "end_reached")
 
-OUT_DIR = Path(__file__).resolve().parent / "out"
+OUT_DIR = Path(__file__).resolve().parent / "out" / "stress"  # own folder: out/ is shared
 
 # --- pass rules for a converged row (see row_flags) ---------------------------------------------
 #: bc_residual and volume_error are boundary conditions solved with bc_tol = tol: <= tol * slack
