@@ -80,8 +80,14 @@ def cases(spec: IndentSpec) -> list[Case]:
     return [Case(J0, rho, r0, spec.material) for J0, rho, r0 in spec.cases()]
 
 
-def _run_indentation(material, **kwargs):
-    """The core's continuation (looked up here so tests can substitute a fake)."""
+def _run_indentation(material, *, method: str = "collocation", **kwargs):
+    """The path method of ``method``: the core's continuation, or the thesis's shooting baseline
+    (looked up here so tests can substitute a fake)."""
+    if method == "shooting":
+        from membrane_cli.baselines.shooting_path import run_indentation_shooting
+
+        keep = ("r0", "rho", "pressure", "until", "stop_on_energy", "profiles_at", "on_state")
+        return run_indentation_shooting(material, **{k: kwargs[k] for k in keep if k in kwargs})
     from membrane_cli.core.continuation import run_indentation
 
     return run_indentation(material, **kwargs)

@@ -27,7 +27,7 @@ What is timed
 -------------
 * Single states (a, c, d): one solve at the scene's d from a converged state at d - 0.01 solved
   at the *same* setting (its own mesh / its own Jacobian), so the time is that of one
-  continuation step, not of reaching the state.  Collocation: ``_Path.solve`` (the core's
+  continuation step, not of reaching the state.  Collocation: ``Continuation.solve`` (the core's
   solve, two passes below tol 1e-5) from the pruned mesh of the nearby state; shooting:
   :func:`shooting_state` with the nearby state as guess (its Jacobian passed on, as in the path).
 * Scene b: the whole run (``run_indentation``), dense (every step reported at ``tol``; only for
@@ -40,7 +40,7 @@ Errors
 ------
 Relative errors of F/(G r0), p/p0, phi_c1 and E/(A G) (and, for b, the absolute error of the
 located stop d/(2 r0)) against a reference at the tightest settings.  Single states: the DOP853
-shooting of :mod:`membrane_cli.core.ivp_check` (rtol 1e-12, Newton to max |R| <= 1e-11), started
+shooting of :mod:`membrane_cli.baselines.dop853` (rtol 1e-12, Newton to max |R| <= 1e-11), started
 from the tightest collocation state perturbed by 1e-6, and confirmed by that collocation state
 (tol 1e-10) and by the baseline at n_div = 20000.  (The core itself cannot be the reference at
 a tighter tol: at 1e-11 solve_bvp exceeds 200000 nodes.)  Paths: the core's sparse run at
@@ -186,14 +186,14 @@ def _errors(row: dict, ref: dict) -> dict:
 
 
 def _coll_near(scene: Scene, tol: float, d_near: float):
-    """The core's converged point at d_near at ``tol``: a plain d-continuation on ``_Path`` at
+    """The core's converged point at d_near at ``tol``: a plain d-continuation on ``Continuation`` at
     max(tol, 1e-8) (first contact does not converge at 1e-11), then a solve at ``tol``.
     Returns (path object at ``tol``, point)."""
     from membrane_cli.core.bvp import SolveFailure, pruned_mesh
-    from membrane_cli.core.continuation import _full_params, _Path
+    from membrane_cli.core.continuation import Continuation, full_params
 
     path_tol = max(tol, 1e-8)
-    P = _Path(scene.material(), scene.r0, scene.rho, scene.pressure, path_tol, 20000)
+    P = Continuation(scene.material(), scene.r0, scene.rho, scene.pressure, path_tol, 20000)
     pt = None
     for d0 in (scene.first_d_bar, scene.first_d_bar / 10.0):
         try:
@@ -208,7 +208,7 @@ def _coll_near(scene: Scene, tol: float, d_near: float):
         target = min(d_near, pt.d_bar + step)
         idx = pruned_mesh(pt.state)
         try:
-            new = P.solve("d", target, pt.state.x[idx], pt.state.y[:, idx], _full_params(pt))
+            new = P.solve("d", target, pt.state.x[idx], pt.state.y[:, idx], full_params(pt))
         except SolveFailure:
             step *= 0.5
             if step < 1e-7:
@@ -217,17 +217,17 @@ def _coll_near(scene: Scene, tol: float, d_near: float):
         pt = new
         step = min(2.0 * step, 0.02)
     if path_tol != tol:
-        P = _Path(scene.material(), scene.r0, scene.rho, scene.pressure, tol, 20000)
+        P = Continuation(scene.material(), scene.r0, scene.rho, scene.pressure, tol, 20000)
         pt = P.solve("d", d_near, *_coll_guess(pt))
     return P, pt
 
 
 def _coll_guess(pt):
     from membrane_cli.core.bvp import pruned_mesh
-    from membrane_cli.core.continuation import _full_params
+    from membrane_cli.core.continuation import full_params
 
     idx = pruned_mesh(pt.state)
-    return pt.state.x[idx], pt.state.y[:, idx], _full_params(pt)
+    return pt.state.x[idx], pt.state.y[:, idx], full_params(pt)
 
 
 def coll_single(scene: Scene, tol: float, repeats: int) -> Point:
@@ -257,7 +257,7 @@ def shoot_single(scene: Scene, n_div: int, repeats: int, x_near: np.ndarray) -> 
     """Baseline solve at d from its own converged state at d - NEAR (itself solved from the
     reference's unknowns there, so a coarse grid that cannot start from first contact still gets
     its chance)."""
-    from membrane_cli.core.shooting import shooting_state
+    from membrane_cli.baselines.shooting import shooting_state
 
     pt = Point(scene.key, "shooting", "n_div", n_div)
     m = scene.material()
@@ -275,12 +275,12 @@ def shoot_single(scene: Scene, n_div: int, repeats: int, x_near: np.ndarray) -> 
 
 
 def single_reference(scene: Scene, tight: Point, log) -> tuple[dict, list[dict]]:
-    """Reference row: the DOP853 shooting of :mod:`ivp_check` (rtol 1e-12, Newton to max |R| <=
+    """Reference row: the DOP853 shooting of :mod:`membrane_cli.baselines.dop853` (rtol 1e-12, Newton to max |R| <=
     1e-11), started from the tightest collocation state with its unknowns perturbed by 1e-6 so
     that Newton has to converge on its own; confirmation rows: that collocation state and the
     baseline at its finest n_div against the reference."""
-    from membrane_cli.core.ivp_check import ivp_state
-    from membrane_cli.core.shooting import shooting_state
+    from membrane_cli.baselines.dop853 import ivp_state
+    from membrane_cli.baselines.shooting import shooting_state
 
     m = scene.material()
     kw = dict(r0=scene.r0, rho=scene.rho, d_bar=scene.d_bar, pressure=scene.pressure)
@@ -321,7 +321,7 @@ def coll_path(scene: Scene, tol: float, repeats: int, sparse: bool) -> Point:
 
 
 def shoot_path(scene: Scene, n_div: int, repeats: int) -> Point:
-    from membrane_cli.core.shooting_adapter import run_indentation_shooting
+    from membrane_cli.baselines.shooting_path import run_indentation_shooting
 
     pt = Point(scene.key, "shooting", "n_div", n_div)
     m = scene.material()
@@ -343,7 +343,7 @@ def _take_stop(pt: Point, res) -> None:
 
 def ivp_locate_shank(scene: Scene, d_lo: float, d_hi: float, x_lo, x_hi, log) -> float:
     """Shank contact (tau_c1 = -pi/2) located by the secant method with DOP853 shooting states."""
-    from membrane_cli.core.ivp_check import ivp_profile, ivp_state
+    from membrane_cli.baselines.dop853 import ivp_profile, ivp_state
 
     m = scene.material()
 
@@ -663,7 +663,7 @@ def _ref_path(scene: Scene, tol: float) -> Point:
 
 def _confirm_shank(scene: Scene, ref: Point, pts: list[Point], log) -> list[dict]:
     """The shank-contact displacement by DOP853 secant from the finest baseline run's bracket."""
-    from membrane_cli.core.shooting_adapter import run_indentation_shooting
+    from membrane_cli.baselines.shooting_path import run_indentation_shooting
 
     base = [p for p in pts if p.method == "shooting" and p.stop == "shank_contact"]
     if not base:

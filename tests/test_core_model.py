@@ -9,7 +9,8 @@ import pytest
 from scipy.integrate._bvp import estimate_bc_jac, estimate_fun_jac
 
 from membrane_cli.core.bvp import measure, solve_state
-from membrane_cli.core.continuation import _Path, _full_params, run_indentation, sphere_guess
+from membrane_cli.core.continuation import Continuation, full_params, run_indentation
+from membrane_cli.core.sphere import sphere_guess
 from membrane_cli.core.materials import NeoHookean, Varga
 from membrane_cli.core.model import N_STATES, Problem, free_map
 
@@ -58,7 +59,7 @@ def _random_guess(pr, seed=0, m=23):
     rng = np.random.default_rng(seed)
     a, b = 0.4, math.pi - 0.6
     s = np.concatenate([[0.0], np.sort(rng.random(m - 2)), [1.0]])
-    _, y = sphere_guess(pr.material, pr.r0, pr.rho, a, b, 2 * pr.r0 - 0.3, m=m)
+    _, y = sphere_guess(pr.r0, pr.rho, a, b, 2 * pr.r0 - 0.3, m=m)
     y = y * (1.0 + 0.05 * rng.standard_normal(y.shape))
     return s, y, pr.pack(a, b, 1.1 * float(pr.material.inflation_pressure(pr.r0)), 2.5)
 
@@ -100,17 +101,17 @@ def test_jacobians_match_finite_differences(pressure, control, mat, shank):
 @pytest.fixture(scope="module")
 def path_state():
     """A converged state at d/(2 r0) = 0.3 (J0 = 15, rho = 0.5, r0 = 1.5) at tol 1e-8."""
-    P = _Path(MAT, R0, RHO, "volume", 1e-8, 50000)
+    P = Continuation(MAT, R0, RHO, "volume", 1e-8, 50000)
     pt = P.first_contact(1e-3)
     for d in (0.01, 0.05, 0.15, 0.3):
         st = pt.state
-        pt = P.solve("d", d, st.x, st.y, _full_params(pt))
+        pt = P.solve("d", d, st.x, st.y, full_params(pt))
     return P, pt
 
 
 def test_first_contact_converges():
     """A first state at d/(2 r0) = 1e-4 converges and is close to the inflated sphere."""
-    P = _Path(MAT, R0, RHO, "volume", 1e-6, 20000)
+    P = Continuation(MAT, R0, RHO, "volume", 1e-6, 20000)
     pt = P.first_contact(1e-4)
     assert abs(pt.row["p_bar"] - 1.0) < 1e-4
     assert abs(pt.row["lambda_0_bar"] - 1.0) < 1e-3
@@ -153,18 +154,18 @@ def test_volume_quadrature_matches_disk_sum(path_state):
 @pytest.mark.parametrize("pressure", ["volume", "constant"])
 def test_work_equals_energy_change(pressure):
     """dE/dd = F (volume) and dE/dd = F + p0 dV/dd (constant pressure), central differences."""
-    P = _Path(MAT, R0, RHO, pressure, 1e-5, 50000)  # loose path; identity checked at 1e-8
+    P = Continuation(MAT, R0, RHO, pressure, 1e-5, 50000)  # loose path; identity checked at 1e-8
     pt = P.first_contact(1e-3)
     for d_target in (0.05, 0.2, 0.4):
         d = pt.d_bar
         while d < d_target:
             d = min(d_target, d * 3 if d < 0.02 else d + 0.1)
-            pt = P.solve("d", d, pt.state.x, pt.state.y, _full_params(pt))
-        pt = P.solve("d", d_target, pt.state.x, pt.state.y, _full_params(pt), tol=1e-8)
+            pt = P.solve("d", d, pt.state.x, pt.state.y, full_params(pt))
+        pt = P.solve("d", d_target, pt.state.x, pt.state.y, full_params(pt), tol=1e-8)
         E, V = [], []
         h = 1e-3
         for k in (-2, -1, 1, 2):
-            q = P.solve("d", d_target + k * h, pt.state.x, pt.state.y, _full_params(pt), tol=1e-8)
+            q = P.solve("d", d_target + k * h, pt.state.x, pt.state.y, full_params(pt), tol=1e-8)
             E.append(4 * np.pi * q.row["E_over_AG"])
             V.append(q.row["V_over_V0"] * 4 * np.pi * R0**3 / 3)
         dd = 2 * R0 * h
@@ -195,7 +196,7 @@ def test_outputs_converge_as_tolerance_tightens(path_state):
 
 def test_core_agrees_with_independent_ivp_integration(path_state):
     """The collocation state and an independent DOP853 shooting solution agree to 1e-7."""
-    from membrane_cli.core.ivp_check import ivp_state
+    from membrane_cli.baselines.dop853 import ivp_state
 
     _, pt = path_state
     r = pt.row

@@ -1,13 +1,13 @@
-"""The thesis's RK4 shooting baseline and the independent DOP853 check (core/shooting, core/ivp_check)."""
+"""The thesis's RK4 shooting baseline and the independent DOP853 check (baselines/shooting, baselines/dop853)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from membrane_cli.core import ivp_check as ic
+from membrane_cli.baselines import dop853 as ic
 from membrane_cli.core.materials import Varga
-from membrane_cli.core.shooting import _Scene, contact_pressure_cap, shooting_path, shooting_state
+from membrane_cli.baselines.shooting import Scene, contact_pressure_cap, shooting_path, shooting_state
 from membrane_cli.errors import SolverError
 
 R0 = 1.5
@@ -44,7 +44,7 @@ def test_small_indentation_is_near_the_inflated_sphere():
     w_sphere = float(m.w(R0, R0))  # E / (A G) of the inflated sphere
     for st in (base, ref):
         r = st.row()
-        assert st.converged and st.phi_match == pytest.approx(np.pi / 2)
+        assert st.residual_norm <= 1e-10 and st.phi_match == pytest.approx(np.pi / 2)
         assert abs(r["p_bar"] - 1.0) < 1e-3
         assert abs(r["lambda_0_bar"] - 1.0) < 2e-3 and abs(r["lambda_pi_bar"] - 1.0) < 2e-3
         assert 0.0 < r["phi_c1_bar"] < 0.01 and 0.99 < r["phi_c2_bar"] < 1.0
@@ -101,7 +101,7 @@ def test_baseline_at_20000_agrees_with_ivp(solved, name):
 
 @pytest.mark.parametrize("name", ["volume", "constant"])
 def test_first_integral_on_ivp_solution(solved, name):
-    """pi p u^2 - 2 pi w_l sin(phi) sin(tau) is constant = F in the free region (NOTES.md)."""
+    """pi p u^2 - 2 pi w_l sin(phi) sin(tau) is constant = F in the free region (docs/formulation.md)."""
     m, base, ref = solved[name]
     prof = ic.ivp_profile(m, ref)
     free = prof["region"] == 2
@@ -154,7 +154,7 @@ def test_meeting_point_does_not_change_the_solution(solved):
     """Matching at the middle of the free region instead of pi/2 leaves the DOP853 root a root."""
     m, base, ref = solved["volume"]
     J0, rho, d_bar, _ = SCENES["volume"]
-    scene = _Scene(m, R0, rho, d_bar, True)
+    scene = Scene(m, R0, rho, d_bar, True)
     R_half, ex_half = ic._ivp_shoot(scene, ref.x, "half", 1e-12, 1e-13)
     R_mid, ex_mid = ic._ivp_shoot(scene, ref.x, "mid", 1e-12, 1e-13)
     assert ex_mid["phi_match"] != ex_half["phi_match"]

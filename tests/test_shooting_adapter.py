@@ -1,4 +1,4 @@
-"""The shooting baseline behind run_indentation's interface (core/shooting_adapter, issue 6)."""
+"""The shooting baseline behind run_indentation's interface (baselines/shooting_path, issue 6)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from membrane_cli.core.continuation import run_indentation
 from membrane_cli.core.materials import Varga
 from membrane_cli.core.results import ALL_COLUMNS, STOP_REASONS
-from membrane_cli.core.shooting_adapter import run_indentation_shooting
+from membrane_cli.baselines.shooting_path import run_indentation_shooting
 
 N_DIV = 1000
 R0 = 1.5
@@ -116,17 +116,19 @@ def test_solver_failure_is_a_stop_with_the_message():
     assert len(res.rows) == 1 and res.rows[0]["d_bar"] == 0.0
 
 
-def test_the_core_dispatches_method_shooting(monkeypatch):
-    """run_indentation(method='shooting') hands every option to the adapter."""
+def test_the_api_dispatches_method_shooting(monkeypatch):
+    """The api's path dispatch hands every option of method 'shooting' to the baseline."""
+    from membrane_cli import api
+
     seen = {}
 
     def fake(material, **kw):
         seen.update(kw)
         return "result"
 
-    monkeypatch.setattr("membrane_cli.core.shooting_adapter.run_indentation_shooting", fake)
-    out = run_indentation(Varga(15.0), r0=1.5, rho=0.5, until=0.2, method="shooting",
-                          profiles_at=(0.1,), stop_on_energy=True)
+    monkeypatch.setattr("membrane_cli.baselines.shooting_path.run_indentation_shooting", fake)
+    out = api._run_indentation(Varga(15.0), r0=1.5, rho=0.5, until=0.2, method="shooting",
+                               profiles_at=(0.1,), stop_on_energy=True)
     assert out == "result"
     assert seen["until"] == 0.2 and seen["profiles_at"] == (0.1,) and seen["stop_on_energy"]
 

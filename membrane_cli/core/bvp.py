@@ -40,21 +40,14 @@ class State:
     rms: np.ndarray | None = None  # per-interval relative rms residuals
     tol: float = 1e-6
 
-    @property
-    def phi_c1(self) -> float:
-        return float(self.problem.unpack(self.params)[0])
+    def _unpacked(self, i: int) -> float:
+        return float(self.problem.unpack(self.params)[i])
 
-    @property
-    def phi_c2(self) -> float:
-        return float(self.problem.unpack(self.params)[1])
-
-    @property
-    def p(self) -> float:
-        return float(self.problem.unpack(self.params)[2])
-
-    @property
-    def h_d(self) -> float:
-        return float(self.problem.unpack(self.params)[3])
+    # the unknown parameters by name: contact edges, pressure, tip height
+    phi_c1 = property(lambda self: self._unpacked(0))
+    phi_c2 = property(lambda self: self._unpacked(1))
+    p = property(lambda self: self._unpacked(2))
+    h_d = property(lambda self: self._unpacked(3))
 
     @property
     def lam0(self) -> float:

@@ -28,9 +28,9 @@ E_p: r0_energy = 1 and the energy mode governs at every J0.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import brentq
 
-from .penetration import _fmt, _x_minus_log1p, penetration_energy
+from .checks import checked_array, number_text
+from .penetration import penetration_energy, x_minus_log1p
 
 __all__ = [
     "critical_inflation",
@@ -50,21 +50,11 @@ _J0_XTOL = 1e-12
 
 
 def _as_J0(J0) -> np.ndarray:
-    J0 = np.asarray(J0, dtype=float)
-    if not np.all(np.isfinite(J0)):
-        raise ValueError(f"'J0' must be a finite number: {_fmt(J0[~np.isfinite(J0)].flat[0])}")
-    if np.any(J0 <= 1.0):
-        raise ValueError(f"'J0' must be > 1: {_fmt(J0[J0 <= 1.0].flat[0])}")
-    return J0
+    return checked_array("J0", J0, above=1.0)
 
 
 def _as_r0(r0) -> np.ndarray:
-    r0 = np.asarray(r0, dtype=float)
-    if not np.all(np.isfinite(r0)):
-        raise ValueError(f"'r0' must be a finite number: {_fmt(r0[~np.isfinite(r0)].flat[0])}")
-    if np.any(r0 <= 0.0):
-        raise ValueError(f"'r0' must be > 0: {_fmt(r0[r0 <= 0.0].flat[0])}")
-    return r0
+    return checked_array("r0", r0, above=0.0)
 
 
 def _out(values, scalar: bool):
@@ -90,7 +80,7 @@ def inflated_energy(J0, r0):
     J0, r0 = _as_J0(J0), _as_r0(r0)
     scalar = J0.ndim == 0 and r0.ndim == 0
     e = r0 - 1.0
-    value = 4.0 * _x_minus_log1p(e) + 2.0 * _x_minus_log1p(e * (r0 + 1.0)) / (J0 - 1.0)
+    value = 4.0 * x_minus_log1p(e) + 2.0 * x_minus_log1p(e * (r0 + 1.0)) / (J0 - 1.0)
     return _out(value, scalar)
 
 
@@ -160,6 +150,8 @@ def _r0_energy(J0: float, E_p: float) -> float:
 
     def f(r):
         return inflated_energy(J0, r) - E_p
+
+    from scipy.optimize import brentq  # lazily: the spec's notes use this module's closed forms
 
     hi = 2.0
     while f(hi) <= 0.0:  # w grows at least like 4 (r0 - 1 - ln r0): this ends
@@ -242,6 +234,8 @@ def crossover_J0(rho: float = 0.0, formula: str = "thesis",
     float, the smallest crossover J0 in the bracket, or None when one mode governs throughout
     (e.g. the corrected formula at rho = 0, where the energy mode governs every J0).
     """
+    from scipy.optimize import brentq
+
     lo, hi = float(bracket[0]), float(bracket[1])
     if not (1.0 < lo < hi and np.isfinite(hi)):
         raise ValueError(f"'bracket' must satisfy 1 < J0_low < J0_high < inf: {bracket!r}")
@@ -250,7 +244,7 @@ def crossover_J0(rho: float = 0.0, formula: str = "thesis",
         lo = max(lo, float(np.nextafter(1.0 + rho, np.inf)))
         if lo >= hi:
             raise ValueError(
-                f"'bracket' upper end must exceed 1 + rho = {_fmt(1.0 + rho)}: {bracket!r}"
+                f"'bracket' upper end must exceed 1 + rho = {number_text(1.0 + rho)}: {bracket!r}"
             )
 
     def gap(J0: float) -> float:

@@ -3,7 +3,7 @@
 Symbols (thesis numbering; nondimensional, R = 1, G = 1)
 --------------------------------------------------------
 phi             reference (material) polar angle, phi = 0 under the indenter tip
-lam, mu         meridional and hoop stretch (2.36, 2.39); mu = u / sin(phi) (2.72)
+lam, mu         meridional and hoop stretch (2.36, 2.39); mu = u / sin(phi) (2.187)
 tau             tangent angle of the meridian: l = cos(tau) i - sin(tau) k (2.161)
 u, h            radius and height of the deformed point (2.175, 2.176)
 p               fluid pressure p_f (2.150); p0 its value for the inflated sphere (3.12)
@@ -34,7 +34,7 @@ region  phi(s)                states                                   contact
 ======  ====================  =======================================  =====================
 
 Region 3 runs *from* the pole phi = pi, so both poles sit at s = 0 and sin(phi) near phi = pi is
-computed from the distance to the pole, sin(s (pi - phi_c2)), never from phi itself (NOTES.md).
+computed from the distance to the pole, sin(s (pi - phi_c2)), never from phi itself (docs/formulation.md).
 The hoop stretch mu, not u, is the state everywhere: u = mu sin(phi) near a pole would divide the
 absolute error of u by a small number.  At the poles mu = lam (boundary condition) and
 lam' = mu' = 0 (removable singularities).  ``v = V / V0`` is a quadrature state, so the volume
@@ -533,12 +533,3 @@ def free_map_derivatives(s, a, b, phi):
     D_a = -_dz(a) / dzp - (zb - za) * _d2z(phi) * phi_a / dzp**2
     D_b = _dz(b) / dzp - (zb - za) * _d2z(phi) * phi_b / dzp**2
     return phi_a, phi_b, D_a, D_b
-
-
-def phi_of(s, a, b, region):
-    """Reference angle phi at mapped coordinate s in region 1, 2 or 3."""
-    if region == 1:
-        return s * a
-    if region == 2:
-        return free_map(s, a, b)[0]
-    return PI - s * (PI - b)

@@ -72,7 +72,8 @@ loses about eps J0 / (J0 - 1) absolutely (3e-10 at J0 = 1 + 1e-6, 3e-14 at J0 >=
 from __future__ import annotations
 
 import numpy as np
-from scipy.integrate import quad
+
+from .checks import RHO_SLACK, checked_array, in_domain, number_text, rho_max
 
 __all__ = [
     "FORMULAS",
@@ -80,6 +81,7 @@ __all__ = [
     "penetration_energy_corrected",
     "penetration_energy_quadrature",
     "penetration_energy_thesis",
+    "in_domain",
     "rho_max",
 ]
 
@@ -92,29 +94,9 @@ _B_SERIES = 0.25
 _N_SERIES = 14
 #: Terms of the series P_m(b) = sum_j (-b)^j / (m + j + 1) for b < 1/4: 0.25^28 < 1e-16.
 _J_SERIES = 28
-#: rho above rho_max by at most this relative amount is taken as rho_max (rounding of J0 - 1).
-_RHO_SLACK = 4.0 * np.finfo(float).eps
 
 
 # --------------------------------------------------------------------------- validation
-
-
-def _fmt(x) -> str:
-    """Shortest text that reads back equal, without a trailing '.0' (0.7, 1, nan)."""
-    text = repr(float(x))
-    return text[:-2] if text.endswith(".0") else text
-
-
-def _first_bad(values: np.ndarray, bad: np.ndarray) -> str:
-    """The first offending value, formatted for the message."""
-    return _fmt(values[bad].flat[0])
-
-
-def _check_J0(J0: np.ndarray) -> None:
-    if not np.all(np.isfinite(J0)):
-        raise ValueError(f"'J0' must be a finite number: {_first_bad(J0, ~np.isfinite(J0))}")
-    if np.any(J0 <= 1.0):
-        raise ValueError(f"'J0' must be > 1: {_first_bad(J0, J0 <= 1.0)}")
 
 
 def _validated(J0, rho) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -123,18 +105,18 @@ def _validated(J0, rho) -> tuple[np.ndarray, np.ndarray, bool]:
     rho = np.asarray(rho, dtype=float)
     scalar = J0.ndim == 0 and rho.ndim == 0
     J0, rho = np.broadcast_arrays(J0, rho)
-    _check_J0(J0)
+    checked_array("J0", J0, above=1.0)
     if not np.all(np.isfinite(rho)):
-        raise ValueError(f"'rho' must be a finite number: {_first_bad(rho, ~np.isfinite(rho))}")
+        raise ValueError(f"'rho' must be a finite number: {number_text(rho[~np.isfinite(rho)].flat[0])}")
     if np.any(rho < 0.0):
-        raise ValueError(f"'rho' must be >= 0: {_first_bad(rho, rho < 0.0)}")
+        raise ValueError(f"'rho' must be >= 0: {number_text(rho[rho < 0.0].flat[0])}")
     top = np.minimum(J0 - 1.0, 1.0)
-    over = rho > top * (1.0 + _RHO_SLACK)
+    over = rho > top * (1.0 + RHO_SLACK)
     if np.any(over):
         i = np.flatnonzero(over.ravel())[0]
         raise ValueError(
-            f"'rho' must be <= min(J0 - 1, 1) = {_fmt(top.ravel()[i])} for J0 = "
-            f"{_fmt(J0.ravel()[i])}: {_fmt(rho.ravel()[i])}"
+            f"'rho' must be <= min(J0 - 1, 1) = {number_text(top.ravel()[i])} for J0 = "
+            f"{number_text(J0.ravel()[i])}: {number_text(rho.ravel()[i])}"
         )
     # Copy: broadcast views are read-only and may alias the caller's arrays.
     return np.array(J0), np.minimum(rho, top), scalar
@@ -144,27 +126,10 @@ def _out(values: np.ndarray, scalar: bool):
     return float(values) if scalar else values
 
 
-def rho_max(J0):
-    """Largest admissible indenter radius, min(J0 - 1, 1) (2.232).
-
-    Parameters
-    ----------
-    J0 : float or array_like, J0 > 1
-
-    Returns
-    -------
-    float or ndarray, same shape as ``J0``
-    """
-    J0 = np.asarray(J0, dtype=float)
-    _check_J0(J0)
-    top = np.minimum(J0 - 1.0, 1.0)
-    return float(top) if top.ndim == 0 else top
-
-
 # --------------------------------------------------------------------------- helpers
 
 
-def _x_minus_log1p(z):
+def x_minus_log1p(z):
     """z - log1p(z) for z > -1 without cancellation at small |z| (always >= 0).
 
     With u = z / (2 + z), log1p(z) = 2 atanh(u) and z = 2u / (1 - u), so
@@ -343,7 +308,7 @@ def _integrand(theta: float, psi_of: float, rho: float, t: float, b: float, k: f
     y = 2.0 * h * h + (t / rho) * np.sin(psi)
     bx1 = 1.0 + b * x
     z = b * y / bx1
-    return rho * (y * y / bx1 + k * x * float(_x_minus_log1p(z)))
+    return rho * (y * y / bx1 + k * x * float(x_minus_log1p(z)))
 
 
 def penetration_energy_quadrature(J0, rho, *, epsrel: float = 1e-13):
@@ -374,6 +339,8 @@ def penetration_energy_quadrature(J0, rho, *, epsrel: float = 1e-13):
         b = J - 1.0
         t = float(np.sqrt((1.0 - r) * (1.0 + r)))
         phi_bar = float(np.arctan2(r, t))
+        from scipy.integrate import quad  # only this formula needs it: keep imports cheap
+
         value, _ = quad(
             _integrand, 0.0, phi_bar, args=(phi_bar, r, t, b, J / b),
             epsabs=0.0, epsrel=epsrel, limit=200,

@@ -6,8 +6,9 @@ on them.  Scaled variables follow the thesis (4.1-4.7, 4.11-4.13).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable, Sequence
 
 #: Thesis outputs per converged state, in table order.
 STATE_COLUMNS: tuple[str, ...] = (
@@ -53,26 +54,25 @@ DIAGNOSTIC_COLUMNS: tuple[str, ...] = (
 
 ALL_COLUMNS: tuple[str, ...] = STATE_COLUMNS + DIAGNOSTIC_COLUMNS
 
-#: Terminal stop reasons (the ``stop.reason`` of a case).
-STOP_REASONS: tuple[str, ...] = (
-    "local_failure",
-    "energy_failure",
-    "wrinkling",
-    "contact_loss",
-    "shank_contact",
-    "bottomed_out",
-    "end_reached",
-    "solver_failure",
-)
+#: Stop reasons (the ``stop.reason`` of a case) and event kinds; scripts match on these strings.
+LOCAL_FAILURE = "local_failure"
+ENERGY_FAILURE = "energy_failure"
+WRINKLING = "wrinkling"
+CONTACT_LOSS = "contact_loss"
+SHANK_CONTACT = "shank_contact"
+BOTTOMED_OUT = "bottomed_out"
+END_REACHED = "end_reached"
+SOLVER_FAILURE = "solver_failure"
 
-#: Event kinds recorded along a path.
-EVENT_KINDS: tuple[str, ...] = (
-    "local_failure",
-    "energy_failure",
-    "wrinkling",
-    "contact_loss",
-    "shank_contact",
-    "bottomed_out",
+STOP_REASONS: tuple[str, ...] = (
+    LOCAL_FAILURE,
+    ENERGY_FAILURE,
+    WRINKLING,
+    CONTACT_LOSS,
+    SHANK_CONTACT,
+    BOTTOMED_OUT,
+    END_REACHED,
+    SOLVER_FAILURE,
 )
 
 
@@ -133,3 +133,41 @@ class IndentResult:
     p0: float
     warnings: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
+
+
+class PathRecord:
+    """What a path method collects on its way, and the :class:`IndentResult` it ends in.
+
+    Rows arrive in path order through :meth:`emit` (and go on to ``on_state`` at once, so a
+    caller can stream them); ``events``, ``profiles`` and ``warnings`` fill up beside them.
+    ``recorded_energy`` holds the energy-event keys already recorded (each formula once).
+    """
+
+    def __init__(self, on_state: Callable[[dict], None] | None = None,
+                 profiles_at: Sequence[float] = ()):
+        self.rows: list[dict[str, Any]] = []
+        self.events: list[Event] = []
+        self.profiles: dict[float, dict[str, Any]] = {}
+        self.warnings: list[str] = []
+        self.recorded_energy: set[str] = set()
+        self.on_state = on_state
+        self.profiles_at = [float(v) for v in profiles_at]
+        self.t_start = time.perf_counter()
+
+    def emit(self, row: dict[str, Any]) -> None:
+        self.rows.append(row)
+        if self.on_state is not None:
+            self.on_state(row)
+
+    def result(self, stop: Stop, *, params: dict[str, Any], E_p: float | None,
+               E_p_thesis: float | None, p0: float, timings: dict[str, float]) -> IndentResult:
+        for dp in self.profiles_at:
+            if dp not in self.profiles:
+                self.warnings.append(f"--profiles-at {dp:g} lies beyond the end of the run "
+                                     f"(stop '{stop.reason}' at d/(2 r0) = {stop.d_bar:.6g}); "
+                                     "no profile")
+        timings = dict(total_s=time.perf_counter() - self.t_start, **timings,
+                       n_rows=len(self.rows))
+        return IndentResult(params=params, rows=self.rows, events=self.events, stop=stop,
+                            profiles=self.profiles, E_p=E_p, E_p_thesis=E_p_thesis, p0=p0,
+                            warnings=self.warnings, timings=timings)

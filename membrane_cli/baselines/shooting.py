@@ -46,7 +46,7 @@ What had to be decided (the thesis does not say)
   Equation 3.8 read literally sets tau(dphi) = tau(0) = 0, which is off by O(dphi) and, on the
   cap where u = -rho sin(tau), gives u = mu = 0 and an undefined Varga energy (log J); the
   first-order value keeps 3.6 and the cap geometry consistent.  The start error in lam is
-  O(dphi^2) (the true solution is lam0 + a phi^2, see :mod:`membrane_cli.core.ivp_check`), so the
+  O(dphi^2) (the true solution is lam0 + a phi^2, see :mod:`membrane_cli.baselines.dop853`), so the
   converged lam0 is biased by O(a dphi^2), a proportional to 1 - (lam0 / rho)^2, large for small
   indenters (measured: 0.67 a dphi^2 at J0 = 10, rho = 0.1), and the baseline is second order
   overall, not fourth; the trapezoidal volume is second order as well and, through R5, makes
@@ -67,7 +67,7 @@ What had to be decided (the thesis does not say)
   (|R| falls by 10x per step) and recomputed otherwise; a ``guess`` that is a converged state
   passes its Jacobian along.  This saves most of the cost and changes no converged value.
 * sin(phi) in the lower half is computed from the distance to the pole, sin(pi - phi)
-  (NOTES.md), which costs nothing.
+  (docs/formulation.md), which costs nothing.
 * The stored energy uses the trapezoidal rule on the same grid as the volume.
 * First contact.  At d = 0 the inflated sphere touches in points (phi_c1 = 0, phi_c2 = pi), a
   singular guess.  For small d the first guess uses contact angles that scale like
@@ -90,8 +90,11 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import SolverError
-from .materials import Material
+from membrane_cli.errors import SolverError
+from membrane_cli.core.materials import Material
+from membrane_cli.core.sphere import first_contact_edges
+
+from .newton import newton_fd
 
 PI = math.pi
 HALF_PI = 0.5 * math.pi
@@ -100,7 +103,7 @@ HALF_PI = 0.5 * math.pi
 PRESSURE_MODES = ("volume", "constant")
 
 
-def _pressure_mode(pressure: str) -> str:
+def pressure_mode(pressure: str) -> str:
     if pressure == "permeable":
         return "constant"
     if pressure not in PRESSURE_MODES:
@@ -110,11 +113,11 @@ def _pressure_mode(pressure: str) -> str:
 
 @dataclass
 class ShootingState:
-    """One converged (or last-iterate) state of a shooting solve.
+    """One converged state of a shooting solve (a solve that does not converge raises).
 
     Angles in radians, stretches and pressure unscaled (R = 1, G = 1).  ``E`` is the stored
     energy over A G = 4 pi R^2 G; ``V`` the enclosed volume (unscaled).  ``method`` is ``"rk4"``
-    (this module) or ``"ivp"`` (:mod:`membrane_cli.core.ivp_check`).
+    (this module) or ``"ivp"`` (:mod:`membrane_cli.baselines.dop853`).
     """
 
     r0: float
@@ -131,7 +134,6 @@ class ShootingState:
     V: float
     p0: float
     n_iter: int
-    converged: bool
     residual_norm: float
     u_c2: float = float("nan")
     phi_match: float = HALF_PI
@@ -176,7 +178,7 @@ class ShootingState:
 
 
 @dataclass(frozen=True)
-class _Scene:
+class Scene:
     material: Material
     r0: float
     rho: float
@@ -204,21 +206,21 @@ class _Scene:
 _MATCH_MARGIN = 0.05
 
 
-def _meeting_mode(phi_c1: float, phi_c2: float) -> str:
+def meeting_mode(phi_c1: float, phi_c2: float) -> str:
     """``"half"`` (meet at pi/2, the thesis) or ``"mid"`` (middle of the free region)."""
     m = _MATCH_MARGIN * HALF_PI
     return "half" if (phi_c1 < HALF_PI - m and phi_c2 > HALF_PI + m) else "mid"
 
 
-def _meeting_point(mode: str, phi_c1: float, phi_c2: float) -> float:
+def meeting_point(mode: str, phi_c1: float, phi_c2: float) -> float:
     return HALF_PI if mode == "half" else 0.5 * (phi_c1 + phi_c2)
 
 
 def _plan(x, n_div: int) -> tuple[str, int, int]:
     """Meeting mode and the step counts (cap steps, support steps) for a whole Newton solve."""
     phi_c1, phi_c2 = float(x[0]), float(x[1])
-    mode = _meeting_mode(phi_c1, phi_c2)
-    phi_m = _meeting_point(mode, phi_c1, phi_c2)
+    mode = meeting_mode(phi_c1, phi_c2)
+    phi_m = meeting_point(mode, phi_c1, phi_c2)
     n_min = 4
     n_cap = int(round(n_div * phi_c1 / phi_m))
     n_sup = int(round(n_div * (PI - phi_c2) / (PI - phi_m)))
@@ -244,7 +246,7 @@ def _trig_grid(a: float, b: float, n: int, from_pi: bool = False):
     return np.sin(t).tolist(), np.cos(t).tolist()
 
 
-def _shoot(scene: _Scene, x, n_div: int, plan):
+def _shoot(scene: Scene, x, n_div: int, plan):
     """Integrate both halves; return (residuals, extras) for unknowns x under a fixed plan."""
     mat = scene.material
     second = mat.second
@@ -255,48 +257,12 @@ def _shoot(scene: _Scene, x, n_div: int, plan):
     mode, n_cap, n_sup = plan
     if mode == "half" and not (phi_c1 < HALF_PI < phi_c2):
         mode = "mid"  # an iterate left the plan; meet in the free region for this evaluation
-    phi_m = _meeting_point(mode, phi_c1, phi_c2)
+    phi_m = meeting_point(mode, phi_c1, phi_c2)
     if not (0.0 < phi_c1 < phi_m < phi_c2 < PI) or lam0 <= 0.0 or lampi <= 0.0:
         raise FloatingPointError("unknowns outside their domain")
-    sin, cos = math.sin, math.cos
-    inv_rho = 1.0 / rho
-
-    vol = 0.0  # trapezoidal sums of pi u^2 lam sin(tau) and w sin(phi)
-    ene = 0.0
 
     # ---- upper half, cap [0, phi_c1]: states (lam, tau) -----------------------------------
-    n = n_cap
-    hs = phi_c1 / n
-    S, C = _trig_grid(0.0, phi_c1, n)
-
-    def f_cap(s, c, lam, tau):
-        mu = -rho * sin(tau) / s
-        w_l, w_m, w_ll, w_lm, _ = second(lam, mu)
-        return ((w_m - lam * w_lm) * cos(tau) - (w_l - mu * w_lm) * c) / (w_ll * s), -lam * inv_rho
-
-    # pole start (section 3.1): one step away from phi = 0, first-order Taylor values
-    lam, tau = lam0, -lam0 * hs * inv_rho
-    # node 0 (the pole) contributes 0 to both integrals (sin(phi) = 0, u = 0)
-    for k in range(1, n):
-        s = S[2 * k]
-        st = sin(tau)
-        u = -rho * st
-        vol += u * u * lam * st
-        ene += wfun(lam, u / s) * s
-        sm, cm, s1, c1 = S[2 * k + 1], C[2 * k + 1], S[2 * k + 2], C[2 * k + 2]
-        hh = 0.5 * hs
-        k1l, k1t = f_cap(s, C[2 * k], lam, tau)
-        k2l, k2t = f_cap(sm, cm, lam + hh * k1l, tau + hh * k1t)
-        k3l, k3t = f_cap(sm, cm, lam + hh * k2l, tau + hh * k2t)
-        k4l, k4t = f_cap(s1, c1, lam + hs * k3l, tau + hs * k3t)
-        lam += hs / 6.0 * (k1l + 2.0 * k2l + 2.0 * k3l + k4l)
-        tau += hs / 6.0 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t)
-    st = sin(tau)
-    u = -rho * st
-    h = h_d + rho * (1.0 - cos(tau))
-    end = 0.5 * (u * u * lam * st)
-    vol = hs * (vol + end)
-    ene = hs * (ene + 0.5 * wfun(lam, u / S[-1]) * S[-1])
+    lam, tau, u, h, vol, ene = _cap(second, wfun, rho, h_d, phi_c1, n_cap, lam0)
     lam_c1, tau_c1 = lam, tau
 
     # ---- upper half, free [phi_c1, phi_m]: states (lam, tau, u, h) ------------------------
@@ -306,31 +272,8 @@ def _shoot(scene: _Scene, x, n_div: int, plan):
     ene += ef
 
     # ---- lower half, support [phi_c2, pi] from the pole: states (lam, u) ------------------
-    n = n_sup
-    psi_c2 = PI - phi_c2
-    hs = psi_c2 / n
-    S, C = _trig_grid(0.0, psi_c2, n, from_pi=True)
-
-    def f_sup(s, c, lam, u):
-        mu = u / s
-        w_l, w_m, w_ll, w_lm, _ = second(lam, mu)
-        return (-(w_m - lam * w_lm) - (w_l - mu * w_lm) * c) / (w_ll * s), -lam
-
-    lam, u = lampi, lampi * sin(hs)
-    hn = -hs  # stepping in phi towards phi_c2
-    ene_s = 0.0
-    for k in range(1, n):
-        s = S[2 * k]
-        ene_s += wfun(lam, u / s) * s
-        sm, cm, s1, c1 = S[2 * k + 1], C[2 * k + 1], S[2 * k + 2], C[2 * k + 2]
-        hh = 0.5 * hn
-        k1l, k1u = f_sup(s, C[2 * k], lam, u)
-        k2l, k2u = f_sup(sm, cm, lam + hh * k1l, u + hh * k1u)
-        k3l, k3u = f_sup(sm, cm, lam + hh * k2l, u + hh * k2u)
-        k4l, k4u = f_sup(s1, c1, lam + hn * k3l, u + hn * k3u)
-        lam += hn / 6.0 * (k1l + 2.0 * k2l + 2.0 * k3l + k4l)
-        u += hn / 6.0 * (k1u + 2.0 * k2u + 2.0 * k3u + k4u)
-    ene += hs * (ene_s + 0.5 * wfun(lam, u / S[-1]) * S[-1])
+    lam, u, ene_s = _support(second, wfun, phi_c2, n_sup, lampi)
+    ene += ene_s
     u_c2 = u
     # the volume integrand vanishes on the support (sin(tau) = 0)
 
@@ -356,6 +299,81 @@ def _shoot(scene: _Scene, x, n_div: int, plan):
         "tau_c1": tau_c1,
     }
     return np.array(res), extras
+
+
+def _cap(second, wfun, rho, h_d, phi_c1, n, lam0):
+    """RK4 over the cap [0, phi_c1] from the pole: (lam, tau, u, h) at phi_c1 and the
+    trapezoidal volume and energy sums there."""
+    sin, cos = math.sin, math.cos
+    inv_rho = 1.0 / rho
+    vol = 0.0  # trapezoidal sums of pi u^2 lam sin(tau) and w sin(phi)
+    ene = 0.0
+
+    hs = phi_c1 / n
+    S, C = _trig_grid(0.0, phi_c1, n)
+
+    def f_cap(s, c, lam, tau):
+        mu = -rho * sin(tau) / s
+        w_l, w_m, w_ll, w_lm, _ = second(lam, mu)
+        return ((w_m - lam * w_lm) * cos(tau) - (w_l - mu * w_lm) * c) / (w_ll * s), -lam * inv_rho
+
+    # pole start (section 3.1): one step away from phi = 0, first-order Taylor values
+    lam, tau = lam0, -lam0 * hs * inv_rho
+    # The RK4 stages are written out in each region's loop rather than shared through a generic
+    # stepper: with two math-module scalars per state a stepper over tuples or arrays costs
+    # about twice as much per stage (module docstring), and this loop is the baseline's cost.
+    # node 0 (the pole) contributes 0 to both integrals (sin(phi) = 0, u = 0)
+    for k in range(1, n):
+        s = S[2 * k]
+        st = sin(tau)
+        u = -rho * st
+        vol += u * u * lam * st
+        ene += wfun(lam, u / s) * s
+        sm, cm, s1, c1 = S[2 * k + 1], C[2 * k + 1], S[2 * k + 2], C[2 * k + 2]
+        hh = 0.5 * hs
+        k1l, k1t = f_cap(s, C[2 * k], lam, tau)
+        k2l, k2t = f_cap(sm, cm, lam + hh * k1l, tau + hh * k1t)
+        k3l, k3t = f_cap(sm, cm, lam + hh * k2l, tau + hh * k2t)
+        k4l, k4t = f_cap(s1, c1, lam + hs * k3l, tau + hs * k3t)
+        lam += hs / 6.0 * (k1l + 2.0 * k2l + 2.0 * k3l + k4l)
+        tau += hs / 6.0 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t)
+    st = sin(tau)
+    u = -rho * st
+    h = h_d + rho * (1.0 - cos(tau))
+    end = 0.5 * (u * u * lam * st)
+    vol = hs * (vol + end)
+    ene = hs * (ene + 0.5 * wfun(lam, u / S[-1]) * S[-1])
+
+    return lam, tau, u, h, vol, ene
+
+
+def _support(second, wfun, phi_c2, n, lampi):
+    """RK4 over the support [phi_c2, pi] from the pole: (lam, u) at phi_c2 and the energy sum."""
+    sin = math.sin
+    psi_c2 = PI - phi_c2
+    hs = psi_c2 / n
+    S, C = _trig_grid(0.0, psi_c2, n, from_pi=True)
+
+    def f_sup(s, c, lam, u):
+        mu = u / s
+        w_l, w_m, w_ll, w_lm, _ = second(lam, mu)
+        return (-(w_m - lam * w_lm) - (w_l - mu * w_lm) * c) / (w_ll * s), -lam
+
+    lam, u = lampi, lampi * sin(hs)
+    hn = -hs  # stepping in phi towards phi_c2
+    ene_s = 0.0
+    for k in range(1, n):
+        s = S[2 * k]
+        ene_s += wfun(lam, u / s) * s
+        sm, cm, s1, c1 = S[2 * k + 1], C[2 * k + 1], S[2 * k + 2], C[2 * k + 2]
+        hh = 0.5 * hn
+        k1l, k1u = f_sup(s, C[2 * k], lam, u)
+        k2l, k2u = f_sup(sm, cm, lam + hh * k1l, u + hh * k1u)
+        k3l, k3u = f_sup(sm, cm, lam + hh * k2l, u + hh * k2u)
+        k4l, k4u = f_sup(s1, c1, lam + hn * k3l, u + hn * k3u)
+        lam += hn / 6.0 * (k1l + 2.0 * k2l + 2.0 * k3l + k4l)
+        u += hn / 6.0 * (k1u + 2.0 * k2u + 2.0 * k3u + k4u)
+    return lam, u, hs * (ene_s + 0.5 * wfun(lam, u / S[-1]) * S[-1])
 
 
 def _free(second, wfun, p, a, b, n, lam, tau, u, h):
@@ -406,130 +424,6 @@ def _free(second, wfun, p, a, b, n, lam, tau, u, h):
     return lam, tau, u, h, step * vol, step * ene
 
 
-# ------------------------------------------------------------------------------------------
-# Newton (3.27)
-# ------------------------------------------------------------------------------------------
-
-
-def _damp(x, dx) -> float:
-    """Largest t <= 1 keeping 0 < phi_c1 < phi_c2 < pi, each at most halfway to its bound."""
-    t = 1.0
-    a, b = x[0], x[1]
-    if dx[0] < 0.0:
-        t = min(t, 0.5 * a / -dx[0])
-    if dx[1] > 0.0:
-        t = min(t, 0.5 * (PI - b) / dx[1])
-    gap_rate = dx[0] - dx[1]
-    if gap_rate > 0.0:
-        t = min(t, 0.5 * (b - a) / gap_rate)
-    for i in (2, 3):  # stretches stay positive
-        if dx[i] < 0.0:
-            t = min(t, 0.5 * x[i] / -dx[i])
-    return t
-
-
-def newton_fd(
-    fun,
-    x0,
-    *,
-    tol: float,
-    max_iter: int,
-    fd_step,
-    central: bool = False,
-    jac0: np.ndarray | None = None,
-    what: str = "shooting",
-):
-    """Damped Newton with a finite-difference Jacobian, kept while it contracts well.
-
-    ``fun(x) -> (residual array, extras)``; it may raise ``FloatingPointError`` / return
-    non-finite values for infeasible x (the step is then halved).  ``fd_step(x) -> array`` of
-    difference steps.  Returns (x, R, extras, n_iter, J).  Raises SolverError.
-    """
-    x = np.array(x0, dtype=float)
-
-    def evaluate(xx):
-        try:
-            with np.errstate(all="raise"):
-                R, ex = fun(xx)
-        except (FloatingPointError, ZeroDivisionError, ValueError, OverflowError):
-            return None, None
-        if not np.all(np.isfinite(R)):
-            return None, None
-        return R, ex
-
-    def jacobian(xx, R):
-        hs = fd_step(xx)
-        J = np.empty((R.size, xx.size))
-        for j in range(xx.size):
-            xp = xx.copy()
-            xp[j] += hs[j]
-            Rp, _ = evaluate(xp)
-            if central:
-                xm = xx.copy()
-                xm[j] -= hs[j]
-                Rm, _ = evaluate(xm)
-                if Rp is None or Rm is None:
-                    raise SolverError(f"{what}: residual undefined next to x = {xx.tolist()}")
-                J[:, j] = (Rp - Rm) / (2.0 * hs[j])
-            else:
-                if Rp is None:
-                    xp[j] -= 2.0 * hs[j]  # one-sided the other way near a bound
-                    Rp, _ = evaluate(xp)
-                    if Rp is None:
-                        raise SolverError(f"{what}: residual undefined next to x = {xx.tolist()}")
-                    J[:, j] = (R - Rp) / hs[j]
-                else:
-                    J[:, j] = (Rp - R) / hs[j]
-        return J
-
-    R, ex = evaluate(x)
-    if R is None:
-        raise SolverError(f"{what}: the starting guess gives no solution of the initial-value problems "
-                          f"(x = {x.tolist()}); start closer, e.g. by continuation in d")
-    norm = float(np.max(np.abs(R)))
-    J = jac0 if (jac0 is not None and jac0.shape == (R.size, x.size)) else None
-    fresh = False
-    n_iter = 0
-    while norm > tol:
-        if n_iter >= max_iter:
-            raise SolverError(f"{what}: Newton did not converge in {max_iter} iterations "
-                              f"(max |residual| = {norm:.3e} > tol = {tol:.1e}); "
-                              "reduce the displacement step or improve the guess")
-        if J is None:
-            J = jacobian(x, R)
-            fresh = True
-        try:
-            dx = np.linalg.solve(J, -R)
-        except np.linalg.LinAlgError:
-            raise SolverError(f"{what}: singular Jacobian at x = {x.tolist()}") from None
-        t = _damp(x, dx)
-        accepted = False
-        for _ in range(12):
-            xn = x + t * dx
-            Rn, exn = evaluate(xn)
-            if Rn is not None:
-                nn = float(np.max(np.abs(Rn)))
-                if nn < norm or nn <= tol:
-                    accepted = True
-                    break
-            t *= 0.5
-        n_iter += 1
-        if not accepted:
-            if not fresh:  # a stale Jacobian: refresh and try again
-                J = None
-                continue
-            raise SolverError(f"{what}: Newton stalled at max |residual| = {norm:.3e} "
-                              f"(x = {x.tolist()}); no step reduces it")
-        contraction = nn / norm if norm > 0 else 0.0
-        x, R, ex, norm = xn, Rn, exn, nn
-        if contraction > 0.1 or t < 1.0:
-            J = None  # slow progress: recompute the Jacobian (plain Newton)
-        fresh = False
-    if J is None:
-        J = jacobian(x, R)
-    return x, R, ex, n_iter, J
-
-
 def _fd_step_forward(x):
     # forward differences of a smooth (fixed-grid) residual: h ~ sqrt(eps) relative
     return 1e-7 * np.maximum(np.abs(x), 0.1)
@@ -544,23 +438,18 @@ def first_contact_guess(material: Material, *, r0: float, rho: float, d_bar: flo
                         pressure: str = "volume") -> np.ndarray:
     """A starting guess for a small displacement d from the inflated sphere (3.28-3.31).
 
-    The contact edges open like sqrt(d), with the logarithm of a point-loaded membrane:
-    pi - phi_c2 = sqrt(2 d_bar / (k ln(C / d_bar))) and phi_c1 = (pi - phi_c2) sqrt(rho / (rho + r0)),
-    with k = 1.15 and C = 2.2 r0^2 fitted to converged states (J0 = 5, 15; r0 = 1.2-2.5;
-    rho = 0.1-1; d_bar = 1e-3, 1e-2; the ratio phi_c1 / (pi - phi_c2) matched to 1%, the support
-    angle to about 10%).  The guess only has to put Newton in the basin.
+    The contact edges are the core's point-load guess
+    (:func:`membrane_cli.core.sphere.first_contact_edges`), the pole stretches and the pressure
+    those of the sphere.
     """
-    log_term = max(1.15 * math.log(2.2 * r0**2 / d_bar), 1.0)
-    psi_c2 = math.sqrt(2.0 * d_bar / log_term)
-    phi_c2 = PI - psi_c2
-    phi_c1 = psi_c2 * math.sqrt(rho / (rho + r0))
+    phi_c1, phi_c2 = first_contact_edges(r0, rho, d_bar)
     x = [phi_c1, phi_c2, r0, r0]
-    if _pressure_mode(pressure) == "volume":
+    if pressure_mode(pressure) == "volume":
         x.append(float(material.inflation_pressure(r0)))
     return np.array(x)
 
 
-def _solve(scene: _Scene, x0, n_div, tol, max_iter, jac0):
+def newton_solve(scene: Scene, x0, n_div, tol, max_iter, jac0):
     plan = _plan(x0, n_div)
     fun = lambda xx: _shoot(scene, xx, n_div, plan)  # noqa: E731
     x, R, ex, n_iter, J = newton_fd(fun, x0, tol=tol, max_iter=max_iter, fd_step=_fd_step_forward,
@@ -574,13 +463,13 @@ def _solve(scene: _Scene, x0, n_div, tol, max_iter, jac0):
     return x, R, ex, n_iter, J
 
 
-def _state_from(scene, pressure, x, R, ex, n_iter, J, method, n_div) -> ShootingState:
+def state_from(scene, pressure, x, R, ex, n_iter, J, method, n_div) -> ShootingState:
     phi_c1, phi_c2, lam0, lampi, p = scene.unpack(x)
     return ShootingState(
         r0=scene.r0, rho=scene.rho, d_bar=scene.d_bar, pressure=pressure,
         phi_c1=phi_c1, phi_c2=phi_c2, lam0=lam0, lampi=lampi, p=p,
         F=float(ex["F"]), E=float(ex["E"]), V=float(ex["V"]), p0=scene.p0,
-        n_iter=n_iter, converged=True, residual_norm=float(np.max(np.abs(R))),
+        n_iter=n_iter, residual_norm=float(np.max(np.abs(R))),
         u_c2=float(ex["u_c2"]), phi_match=float(ex["phi_match"]), method=method, n_div=n_div,
         jac=J,
     )
@@ -626,8 +515,8 @@ def shooting_state(
     SolverError
         Newton did not converge.
     """
-    pressure = _pressure_mode(pressure)
-    scene = _Scene(material, float(r0), float(rho), float(d_bar), pressure == "volume")
+    pressure = pressure_mode(pressure)
+    scene = Scene(material, float(r0), float(rho), float(d_bar), pressure == "volume")
     jac0 = None
     if guess is None and d_bar > _D_DIRECT:
         n_steps = max(2, int(math.ceil(d_bar / 0.05)))
@@ -648,8 +537,8 @@ def shooting_state(
 
 
 def _state_at(scene, pressure, x0, jac0, n_div, tol, max_iter) -> ShootingState:
-    x, R, ex, n_iter, J = _solve(scene, x0, n_div, tol, max_iter, jac0)
-    return _state_from(scene, pressure, x, R, ex, n_iter, J, "rk4", n_div)
+    x, R, ex, n_iter, J = newton_solve(scene, x0, n_div, tol, max_iter, jac0)
+    return state_from(scene, pressure, x, R, ex, n_iter, J, "rk4", n_div)
 
 
 def shooting_path(
@@ -678,7 +567,7 @@ def shooting_path(
         raise ValueError(f"'d_bars' must be strictly increasing: {targets}")
     if not targets:
         return []
-    pressure = _pressure_mode(pressure)
+    pressure = pressure_mode(pressure)
     d0 = min(targets[0], d_first)
     hist: list[ShootingState] = [
         shooting_state(material, r0=r0, rho=rho, d_bar=d0, pressure=pressure, n_div=n_div, tol=tol)
@@ -700,7 +589,7 @@ def shooting_path(
         while hist[-1].d_bar < target:
             step_to = target
             while True:
-                scene = _Scene(material, float(r0), float(rho), float(step_to),
+                scene = Scene(material, float(r0), float(rho), float(step_to),
                                pressure == "volume")
                 try:  # the last Jacobian is a good one for the next state
                     st = _state_at(scene, pressure, predict(step_to), hist[-1].jac, int(n_div),

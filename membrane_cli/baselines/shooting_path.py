@@ -2,7 +2,7 @@
 
 :func:`run_indentation_shooting` follows a case the way section 3.4 did: the tip height
 h_d = 2 r0 (1 - d_bar) is prescribed and stepped down from the inflated sphere (3.28-3.31), each
-state a Newton solve of :mod:`membrane_cli.core.shooting` (RK4 over two halves, ``n_div``
+state a Newton solve of :mod:`membrane_cli.baselines.shooting` (RK4 over two halves, ``n_div``
 divisions each, finite-difference Jacobian).  It returns the same :class:`IndentResult` as the
 collocation core so that tables, figures and the benchmark treat both alike.
 
@@ -22,7 +22,7 @@ residual are NaN, and wrinkling, contact loss and bottoming out are not detected
 
 Path and events
 ---------------
-* First state at d_bar = min(2e-3, until) from :func:`~membrane_cli.core.shooting.first_contact_guess`,
+* First state at d_bar = min(2e-3, until) from :func:`~membrane_cli.baselines.shooting.first_contact_guess`,
   then steps in d_bar: doubling from the first state up to ``step`` (0.01), each predicted by
   linear extrapolation of x from the last two states with the last Jacobian passed on.  A failed
   Newton solve halves the step (at most ``max_halvings`` times in a row), as the thesis reduced
@@ -43,7 +43,7 @@ Path and events
   below 1e-13.  Energy failure ends the run only with ``stop_on_energy`` (corrected formula),
   as in the core.
 
-Profiles at ``profiles_at`` are drawn by the DOP853 integration of :mod:`ivp_check` from the
+Profiles at ``profiles_at`` are drawn by the DOP853 integration of :mod:`membrane_cli.baselines.dop853` from the
 baseline's converged unknowns (the RK4 loops store nothing); they agree with the RK4 state to its
 discretisation error.
 """
@@ -56,30 +56,30 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ..errors import SolverError
-from . import penetration
-from .materials import Material
-from .results import ALL_COLUMNS, Event, IndentResult, Stop
-from .continuation import sphere_events
+from membrane_cli.core import events as ev
+from membrane_cli.core import results as R
+from membrane_cli.core.materials import Material
+from membrane_cli.core.results import ALL_COLUMNS, Event, IndentResult, PathRecord, Stop
+from membrane_cli.core.sphere import penetration_energies, sphere_events, sphere_row
+from membrane_cli.errors import SolverError
+
 from .shooting import (
     PI,
+    Scene,
     ShootingState,
-    _pressure_mode,
-    _Scene,
-    _solve,
-    _state_from,
     contact_pressure_cap,
     first_contact_guess,
+    newton_solve,
+    pressure_mode,
+    state_from,
 )
 
 #: exceptions of one shooting solve that mean "no state here" (everything else is a bug)
 _NO_STATE = (SolverError, FloatingPointError, ZeroDivisionError, OverflowError, np.linalg.LinAlgError)
 
-_STOP_TEXT = {
-    "local_failure": "J = lam0^2 at the pole reached J0: local loss of convexity (2.96)",
-    "energy_failure": "stored energy reached the penetration energy",
-    "shank_contact": "the contact edge reached the cap's equator: the cylinder would touch",
-}
+#: the baseline measures J at the pole only (the RK4 loops keep no profile)
+_STOP_TEXT = {**ev.STOP_TEXT,
+              R.LOCAL_FAILURE: "J = lam0^2 at the pole reached J0: local loss of convexity (2.96)"}
 
 
 class _Node:
@@ -97,15 +97,10 @@ class _Baseline:
     def __init__(self, material: Material, r0: float, rho: float, pressure: str, n_div: int,
                  tol: float, max_iter: int):
         self.material, self.r0, self.rho = material, float(r0), float(rho)
-        self.pressure = _pressure_mode(pressure)
+        self.pressure = pressure_mode(pressure)
         self.n_div, self.tol, self.max_iter = int(n_div), tol, max_iter
         self.p0 = float(material.inflation_pressure(r0))
-        J0 = material.J_limit
-        if J0 is not None:
-            self.E_p = float(penetration.penetration_energy(J0, rho, formula="corrected"))
-            self.E_p_thesis = float(penetration.penetration_energy(J0, rho, formula="thesis"))
-        else:
-            self.E_p = self.E_p_thesis = None
+        self.E_p, self.E_p_thesis = penetration_energies(material, rho)
         self.n_solves = 0
         self.n_failed = 0
         self.solve_time = 0.0
@@ -113,10 +108,10 @@ class _Baseline:
     # --- solves ---------------------------------------------------------------------------
     def solve(self, d_bar: float, x0, jac0=None) -> _Node:
         """Shooting state at ``d_bar`` from unknowns x0 (raises one of ``_NO_STATE``)."""
-        scene = _Scene(self.material, self.r0, self.rho, float(d_bar), self.pressure == "volume")
+        scene = Scene(self.material, self.r0, self.rho, float(d_bar), self.pressure == "volume")
         t0 = time.perf_counter()
         try:
-            x, R, ex, n_iter, J = _solve(scene, np.asarray(x0, float), self.n_div, self.tol,
+            x, R, ex, n_iter, J = newton_solve(scene, np.asarray(x0, float), self.n_div, self.tol,
                                          self.max_iter, jac0)
         except _NO_STATE:
             self.n_failed += 1
@@ -125,7 +120,7 @@ class _Baseline:
             self.n_solves += 1
             dt = time.perf_counter() - t0
             self.solve_time += dt
-        st = _state_from(scene, self.pressure, x, R, ex, n_iter, J, "rk4", self.n_div)
+        st = state_from(scene, self.pressure, x, R, ex, n_iter, J, "rk4", self.n_div)
         return _Node(st, self.row(st, ex, dt))
 
     def first(self, d_bar: float) -> _Node:
@@ -158,31 +153,13 @@ class _Baseline:
         return row
 
     def sphere_row(self) -> dict:
-        """Exact row of the inflated sphere (d = 0): lam = mu = r0, p = p0 (3.28-3.31)."""
-        mat, r0 = self.material, self.r0
-        E = float(mat.w(r0, r0))
-        J0 = mat.J_limit
-        row = {k: math.nan for k in ALL_COLUMNS}
-        row.update(
-            d_bar=0.0, phi_c1_bar=0.0, phi_c2_bar=1.0, area_c1_pct=0.0, area_c2_pct=0.0,
-            lambda_0_bar=1.0, lambda_pi_bar=1.0, p_bar=1.0, F_bar=0.0, u_c2_over_rho=0.0,
-            E_over_AG=E,
-            E_over_Ep=E / self.E_p if self.E_p else (math.inf if self.E_p == 0.0 else math.nan),
-            E_over_Ep_thesis=E / self.E_p_thesis if self.E_p_thesis else math.nan,
-            J_max_over_J0=r0**2 / J0 if J0 else math.nan, phi_J_max_bar=0.0, V_over_V0=1.0,
-            lambda_0=r0, lambda_pi=r0, p=self.p0, h_d=2.0 * r0, tau_c1=0.0, volume_error=0.0,
-            bc_residual=0.0, mesh_nodes=0, solve_time_s=0.0, continuation="exact", event="",
-        )
-        return row
+        """Exact row of the inflated sphere, without the profile diagnostics (NaN here)."""
+        return sphere_row(self.material, self.r0, self.E_p, self.E_p_thesis, with_profile=False)
 
     # --- events (> 0 before, <= 0 at and after) -----------------------------------------
     def event_functions(self, row: dict) -> dict[str, float]:
-        g = {}
-        if self.material.J_limit is not None:
-            g["local_failure"] = 1.0 - row["J_max_over_J0"]
-            g["energy_failure:corrected"] = 1.0 - row["E_over_Ep"]
-            g["energy_failure:thesis"] = 1.0 - row["E_over_Ep_thesis"]
-        g["shank_contact"] = row["tau_c1"] + PI / 2.0
+        g = ev.failure_functions(row, self.material.J_limit is not None)
+        g[R.SHANK_CONTACT] = ev.shank_function(row)
         return g
 
 
@@ -196,35 +173,23 @@ def _interp_x(a: _Node, b: _Node, d: float) -> np.ndarray:
 
 def _locate(B: _Baseline, a: _Node, b: _Node, key: str, ga: float, gb: float, *,
             ftol: float = 1e-12, maxiter: int = 40) -> _Node:
-    """Zero of event function ``key`` between states a and b: secant on d_bar with the Illinois
-    safeguard, each trial a shooting solve from the interpolated bracket."""
-    lo, hi = (a, ga), (b, gb)  # g(lo) > 0 >= g(hi)
-    best = b
-    side = 0
-    for _ in range(maxiter):
-        (na, fa), (nb, fb) = lo, hi
-        if fb == 0.0 or abs(nb.d_bar - na.d_bar) <= 1e-13:
-            return nb
-        d = nb.d_bar - fb * (nb.d_bar - na.d_bar) / (fb - fa)
-        if not (min(na.d_bar, nb.d_bar) < d < max(na.d_bar, nb.d_bar)):
-            d = 0.5 * (na.d_bar + nb.d_bar)
-        near = na if abs(d - na.d_bar) < abs(d - nb.d_bar) else nb
-        node = B.solve(d, _interp_x(na, nb, d), near.state.jac)
-        g = B.event_functions(node.row)[key]
-        best = node
-        if abs(g) <= ftol:
-            return node
-        if g > 0.0:
-            lo = (node, g)
-            if side == 1:  # the same end moved twice: halve the other one's value (Illinois)
-                hi = (hi[0], 0.5 * hi[1])
-            side = 1
-        else:
-            hi = (node, g)
-            if side == -1:
-                lo = (lo[0], 0.5 * lo[1])
-            side = -1
-    return best
+    """Zero of event function ``key`` between states a and b: regula falsi with the Illinois
+    safeguard on d_bar (:func:`membrane_cli.core.events.illinois`), each trial a shooting solve
+    from the unknowns interpolated between the nearest solved states on either side."""
+    nodes = {a.d_bar: a, b.d_bar: b}
+
+    def g(d: float) -> float:
+        below = max((n for n in nodes.values() if n.d_bar <= d), key=lambda n: n.d_bar, default=a)
+        above = min((n for n in nodes.values() if n.d_bar >= d), key=lambda n: n.d_bar, default=b)
+        near = below if d - below.d_bar < above.d_bar - d else above
+        node = B.solve(d, _interp_x(below, above, d), near.state.jac)
+        nodes[d] = node
+        return B.event_functions(node.row)[key]
+
+    if gb == 0.0:
+        return b
+    d = ev.illinois(g, a.d_bar, ga, b.d_bar, gb, xtol=1e-13, ftol=ftol, maxiter=maxiter)
+    return nodes.get(d, b)
 
 
 def run_indentation_shooting(material: Material, *, r0: float, rho: float,
@@ -241,37 +206,23 @@ def run_indentation_shooting(material: Material, *, r0: float, rho: float,
     ``tol`` (Newton: max |R_i|), ``max_halvings`` (consecutive step halvings before
     ``solver_failure``), ``d_first`` (d_bar of the first state) and ``max_iter`` (Newton).
     """
-    t_start = time.perf_counter()
     B = _Baseline(material, r0, rho, pressure, n_div, tol, max_iter)
     profiles_req = sorted({float(v) for v in profiles_at})
-    rows: list[dict] = []
-    events: list[Event] = []
-    profiles: dict[float, dict] = {}
-    warnings: list[str] = []
-    recorded_energy: set[str] = set()
-
-    def emit(row: dict):
-        rows.append(row)
-        if on_state is not None:
-            on_state(row)
+    rec = PathRecord(on_state, profiles_req)
+    profiles, emit = rec.profiles, rec.emit
 
     def result(stop: Stop) -> IndentResult:
-        for dp in profiles_req:
-            if dp not in profiles:
-                warnings.append(f"--profiles-at {dp:g} lies beyond the end of the run "
-                                f"(stop '{stop.reason}' at d/(2 r0) = {stop.d_bar:.6g}); no profile")
-        return IndentResult(
-            params=dict(J0=material.J_limit, rho=rho, r0=r0, pressure=pressure,
-                        material=material.name, method="shooting", n_div=int(n_div), tol=tol),
-            rows=rows, events=events, stop=stop, profiles=profiles, E_p=B.E_p,
-            E_p_thesis=B.E_p_thesis, p0=B.p0, warnings=warnings,
-            timings=dict(total_s=time.perf_counter() - t_start, solve_s=B.solve_time,
-                         n_solves=B.n_solves, n_failed_solves=B.n_failed, n_rows=len(rows)),
-        )
+        return rec.result(stop, params=dict(J0=material.J_limit, rho=rho, r0=r0,
+                                            pressure=pressure, material=material.name,
+                                            method="shooting", n_div=int(n_div), tol=tol),
+                          E_p=B.E_p, E_p_thesis=B.E_p_thesis, p0=B.p0,
+                          timings=dict(solve_s=B.solve_time, n_solves=B.n_solves,
+                                       n_failed_solves=B.n_failed))
 
     # --- d = 0: the inflated sphere and the events it already meets ------------------------
     row0 = B.sphere_row()
-    stop0 = sphere_events(row0, B.event_functions(row0), stop_on_energy, events, recorded_energy)
+    stop0 = sphere_events(row0, B.event_functions(row0), stop_on_energy, rec.events,
+                          rec.recorded_energy)
     emit(row0)
     if stop0 is not None:
         return result(stop0)
@@ -289,7 +240,7 @@ def run_indentation_shooting(material: Material, *, r0: float, rho: float,
         if until is not None and node.d_bar >= end:
             row["event"] = "end_reached"
             emit(row)
-            return Stop("end_reached", node.d_bar, "requested end displacement", row)
+            return Stop(R.END_REACHED, node.d_bar, ev.STOP_TEXT[R.END_REACHED], row)
         emit(row)
         return None
 
@@ -299,16 +250,26 @@ def run_indentation_shooting(material: Material, *, r0: float, rho: float,
     except _NO_STATE as exc:
         return result(Stop("solver_failure", 0.0, f"first contact at d/(2 r0) = {d0:.6g}: {exc}"))
     g_cur = B.event_functions(cur.row)
-    crossed = [k for k, v in g_cur.items() if v <= 0.0 and k not in recorded_energy]
+    crossed = [k for k, v in g_cur.items() if v <= 0.0 and k not in rec.recorded_energy]
     if crossed:  # between the sphere and the first state: recorded at the first state
-        stop = _record(B, None, cur, crossed, g_cur, g_cur, events, recorded_energy,
-                       stop_on_energy, emit)
+        stop = _record(B, None, cur, crossed, g_cur, g_cur, rec, stop_on_energy)
         if stop is not None:
             return result(stop)
     stop = land(cur)
     if stop is not None:
         return result(stop)
 
+    return result(_walk(B, rec, cur, g_cur, land, pending, end=end, step=step,
+                        max_halvings=max_halvings, max_steps=max_steps,
+                        stop_on_energy=stop_on_energy))
+
+
+def _walk(B: _Baseline, rec: PathRecord, cur: _Node, g_cur: dict, land, pending: list, *,
+          end: float, step: float, max_halvings: int, max_steps: int,
+          stop_on_energy: bool | str) -> Stop:
+    """Continuation in d from the first state ``cur`` to the terminal stop: steps doubling up
+    to ``step``, halved on a failed solve, landing on the ``pending`` displacements and ``end``;
+    ``land(node)`` records each accepted state."""
     prev: _Node | None = None
     dd = min(step, cur.d_bar)
     halvings = 0
@@ -326,48 +287,42 @@ def run_indentation_shooting(material: Material, *, r0: float, rho: float,
         except _NO_STATE as exc:
             halvings += 1
             if halvings > max_halvings:
-                return result(Stop(
-                    "solver_failure", cur.d_bar,
+                return Stop(
+                    R.SOLVER_FAILURE, cur.d_bar,
                     f"continuation stopped at d/(2 r0) = {cur.d_bar:.6g}: no state at "
                     f"d/(2 r0) = {target:.6g} after {max_halvings} step halvings ({exc}); near "
-                    "local failure lam0 rises almost vertically in d (Fig. 4.6)", dict(cur.row)))
+                    "local failure lam0 rises almost vertically in d (Fig. 4.6)", dict(cur.row))
             dd *= 0.5
             continue
         halvings = 0
         g_new = B.event_functions(new.row)
         crossed = [k for k, v in g_new.items()
-                   if v <= 0.0 < g_cur.get(k, 1.0) and k not in recorded_energy]
+                   if v <= 0.0 < g_cur.get(k, 1.0) and k not in rec.recorded_energy]
         if crossed:
             try:
-                stop = _record(B, cur, new, crossed, g_cur, g_new, events, recorded_energy,
-                               stop_on_energy, emit)
+                stop = _record(B, cur, new, crossed, g_cur, g_new, rec, stop_on_energy)
             except _NO_STATE as exc:
-                return result(Stop("solver_failure", cur.d_bar,
-                                   f"locating {', '.join(crossed)} after d/(2 r0) = "
-                                   f"{cur.d_bar:.6g}: {exc}", dict(cur.row)))
+                return Stop(R.SOLVER_FAILURE, cur.d_bar,
+                            f"locating {', '.join(crossed)} after d/(2 r0) = "
+                            f"{cur.d_bar:.6g}: {exc}", dict(cur.row))
             if stop is not None:
-                return result(stop)
+                return stop
         stop = land(new)
         if stop is not None:
-            return result(stop)
+            return stop
         prev, cur, g_cur = cur, new, g_new
         dd = min(step, 2.0 * dd)
-    return result(Stop("solver_failure", cur.d_bar, f"step limit {max_steps} reached",
-                       dict(cur.row)))
+    return Stop(R.SOLVER_FAILURE, cur.d_bar, f"step limit {max_steps} reached", dict(cur.row))
 
 
-def _record(B: _Baseline, a: _Node | None, b: _Node, crossed, g_a, g_b, events, recorded_energy,
-            stop_on_energy: bool, emit) -> Stop | None:
+def _record(B: _Baseline, a: _Node | None, b: _Node, crossed, g_a, g_b, rec: PathRecord,
+            stop_on_energy: bool | str) -> Stop | None:
     """Locate the events crossed between a and b, emit their rows in path order, and return
-    the terminal :class:`Stop` if one of them ends the run."""
-
-    def estimate(key):
-        ga, gb = g_a.get(key, 1.0), g_b[key]
-        return ga / (ga - gb) if ga != gb else 1.0
-
+    the terminal :class:`Stop` if one of them ends the run (the core's rule:
+    :func:`membrane_cli.core.events.is_terminal`; shank contact always ends the baseline)."""
     located = []
     end = b
-    for key in sorted(crossed, key=estimate):
+    for key in ev.crossing_order(crossed, g_a, g_b):
         if a is None:
             node = b
         else:
@@ -375,35 +330,28 @@ def _record(B: _Baseline, a: _Node | None, b: _Node, crossed, g_a, g_b, events, 
                 continue  # crosses only after the terminal event already located
             node = _locate(B, a, end, key, g_a[key], B.event_functions(end.row)[key])
         located.append((key, node))
-        if _is_terminal(key, stop_on_energy) and a is not None:
+        if ev.is_terminal(key, stop_on_energy) and a is not None:
             end = node
     located.sort(key=lambda t: t[1].d_bar)
     for key, node in located:
         kind, _, formula = key.partition(":")
         formula = formula or None
-        if kind == "energy_failure":
-            recorded_energy.add(key)
-        terminal = _is_terminal(key, stop_on_energy)
+        if kind == R.ENERGY_FAILURE:
+            rec.recorded_energy.add(key)
+        terminal = ev.is_terminal(key, stop_on_energy)
         row = dict(node.row)
         row["event"] = kind if formula is None else f"{kind}:{formula}"
-        events.append(Event(kind, node.d_bar, formula, terminal, False, row))
-        emit(row)
+        rec.events.append(Event(kind, node.d_bar, formula, terminal, False, row))
+        rec.emit(row)
         if terminal:
             return Stop(kind, node.d_bar, _STOP_TEXT.get(kind, kind), row)
     return None
 
 
-def _is_terminal(key: str, stop_on_energy: bool) -> bool:
-    kind, _, sub = key.partition(":")
-    if kind == "energy_failure":
-        return stop_on_energy and sub == "corrected"
-    return True  # local failure, shank contact
-
-
 def shooting_profile(material: Material, state: ShootingState, n: int = 200) -> dict:
     """Profile columns (tables.PROFILE_COLUMNS) of a baseline state, drawn by DOP853 from its
-    unknowns (:func:`membrane_cli.core.ivp_check.ivp_profile`)."""
-    from .ivp_check import ivp_profile
+    unknowns (:func:`membrane_cli.baselines.dop853.ivp_profile`)."""
+    from .dop853 import ivp_profile
 
     prof = ivp_profile(material, state, n=n)
     lam, mu, tau, phi, reg = prof["lam"], prof["mu"], prof["tau"], prof["phi"], prof["region"]

@@ -1,12 +1,12 @@
 """An independent high-accuracy integration of the shooting formulation, to check the cores.
 
-The same two-halves shooting problem as :mod:`membrane_cli.core.shooting` (section 3.4 of the
+The same two-halves shooting problem as :mod:`membrane_cli.baselines.shooting` (section 3.4 of the
 thesis), but each region is integrated adaptively with ``scipy.integrate.solve_ivp`` (DOP853,
 rtol 1e-12, atol 1e-13), the poles are started from a Taylor series, and volume and energy are
 quadrature states of the integration rather than trapezoidal sums.  Nothing here is shared with
 the ``solve_bvp`` core (:mod:`membrane_cli.core.model`) except the material functions.
 
-Symbols are those of :mod:`membrane_cli.core.shooting` (lam, mu, tau, u, h, p, rho, h_d, phi_c1,
+Symbols are those of :mod:`membrane_cli.baselines.shooting` (lam, mu, tau, u, h, p, rho, h_d, phi_c1,
 phi_c2, lam0, lampi; equations 2.173, 2.174, 2.179, 2.180, 2.187).
 
 Regions and states
@@ -21,7 +21,7 @@ support [phi_c2, pi]       psi = pi - phi from delta    lam, mu, E  (tau = pi, h
 free, lower                psi, pi - phi_c2 -> pi-phi_m lam, tau, u, h, V, E
 =========================  ===========================  ========================================
 
-The lower half runs in psi = pi - phi, so sin(phi) = sin(psi) is exact near the pole (NOTES.md),
+The lower half runs in psi = pi - phi, so sin(phi) = sin(psi) is exact near the pole (docs/formulation.md),
 and carries mu (not u) on the support, dmu/dpsi = (lam - mu cos psi) / sin psi (2.172 with
 cos tau = -1), because u = mu sin(psi) would divide the absolute error of u by a small number.
 On the cap mu = -rho sin(tau) / sin(phi) has the relative accuracy of tau; tau gets a tiny atol.
@@ -65,16 +65,17 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .materials import Material
+from membrane_cli.core.materials import Material
+from .newton import newton_fd
 from .shooting import (
     PI,
+    Scene,
     ShootingState,
-    _meeting_mode,
-    _meeting_point,
-    _pressure_mode,
-    _Scene,
-    newton_fd,
+    meeting_mode,
+    meeting_point,
+    pressure_mode,
     shooting_state,
+    state_from,
 )
 
 HALF_PI = 0.5 * PI
@@ -176,14 +177,14 @@ def _solve(f, span, y0, rtol, atol, dense):
     return sol
 
 
-def _ivp_shoot(scene: _Scene, x, mode: str, rtol: float, atol: float, dense: bool = False):
+def _ivp_shoot(scene: Scene, x, mode: str, rtol: float, atol: float, dense: bool = False):
     """Integrate both halves adaptively; return (residuals, extras)."""
     mat = scene.material
     rho = scene.rho
     phi_c1, phi_c2, lam0, lampi, p = scene.unpack(x)
     if mode == "half" and not (phi_c1 < HALF_PI < phi_c2):
         mode = "mid"
-    phi_m = _meeting_point(mode, phi_c1, phi_c2)
+    phi_m = meeting_point(mode, phi_c1, phi_c2)
     if not (0.0 < phi_c1 < phi_m < phi_c2 < PI) or lam0 <= 0.0 or lampi <= 0.0:
         raise FloatingPointError("unknowns outside their domain")
     cap, free, support_psi, free_psi = _rhs_factory(mat, rho, p)
@@ -243,8 +244,8 @@ def ivp_state(
     ``tol`` bounds max |R_i| as in the baseline; the residual noise of the integration at
     rtol = 1e-12 is ~1e-13.  ``n_div`` of the result is None.  Raises SolverError.
     """
-    pressure = _pressure_mode(pressure)
-    scene = _Scene(material, float(r0), float(rho), float(d_bar), pressure == "volume")
+    pressure = pressure_mode(pressure)
+    scene = Scene(material, float(r0), float(rho), float(d_bar), pressure == "volume")
     if guess is None:
         guess = shooting_state(material, r0=r0, rho=rho, d_bar=d_bar, pressure=pressure,
                                n_div=2000)
@@ -252,19 +253,11 @@ def ivp_state(
         x0 = guess.x
     else:
         x0 = np.asarray(guess, dtype=float)
-    mode = _meeting_mode(float(x0[0]), float(x0[1]))
+    mode = meeting_mode(float(x0[0]), float(x0[1]))
     fun = lambda xx: _ivp_shoot(scene, xx, mode, rtol, atol)  # noqa: E731
     x, R, ex, n_iter, J = newton_fd(fun, x0, tol=tol, max_iter=max_iter, fd_step=_fd_step_central,
                                     central=True, jac0=None, what="DOP853 shooting")
-    phi_c1, phi_c2, lam0, lampi, p = scene.unpack(x)
-    return ShootingState(
-        r0=scene.r0, rho=scene.rho, d_bar=scene.d_bar, pressure=pressure,
-        phi_c1=phi_c1, phi_c2=phi_c2, lam0=lam0, lampi=lampi, p=p,
-        F=float(ex["F"]), E=float(ex["E"]), V=float(ex["V"]), p0=scene.p0,
-        n_iter=n_iter, converged=True, residual_norm=float(np.max(np.abs(R))),
-        u_c2=float(ex["u_c2"]), phi_match=float(ex["phi_match"]), method="ivp", n_div=None,
-        jac=J,
-    )
+    return state_from(scene, pressure, x, R, ex, n_iter, J, "ivp", None)
 
 
 def ivp_profile(material: Material, state: ShootingState, *, n: int = 200, rtol: float = 1e-12,
@@ -274,7 +267,7 @@ def ivp_profile(material: Material, state: ShootingState, *, n: int = 200, rtol:
     Returns arrays ``phi, lam, mu, tau, u, h`` and ``region`` (1 cap, 2 free, 3 support), in
     increasing phi; the free region appears twice (upper and lower half) only at the meeting point.
     """
-    scene = _Scene(material, state.r0, state.rho, state.d_bar, state.pressure == "volume")
+    scene = Scene(material, state.r0, state.rho, state.d_bar, state.pressure == "volume")
     mode = "half" if state.phi_match == HALF_PI else "mid"
     _, ex = _ivp_shoot(scene, state.x, mode, rtol, atol, dense=True)
     s1, s2, s3, s4 = ex["solutions"]
