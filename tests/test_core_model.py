@@ -331,3 +331,27 @@ def test_constant_pressure_beyond_the_pressure_maximum_says_why():
     assert any("inflation-pressure maximum" in w for w in res.warnings)
     if res.stop.reason == "solver_failure":
         assert "inflation-pressure maximum" in res.stop.message
+
+
+def test_governing_failure_per_formula():
+    """The failure under each formula is the first of local and energy failure (tie: local)."""
+    from membrane_cli.core.results import Event, Stop, governing_failure
+
+    stop = Stop("local_failure", 0.66, "")
+    events = [Event("energy_failure", 0.0, "corrected", False, True),
+              Event("shank_contact", 0.6, None), Event("local_failure", 0.66, None, True)]
+    assert governing_failure(events, stop, "corrected") == {"mode": "energy", "d_bar": 0.0}
+    assert governing_failure(events, stop, "thesis") == {"mode": "local", "d_bar": 0.66}
+    tie = [Event("energy_failure", 0.3, "thesis"), Event("local_failure", 0.3, None, True)]
+    assert governing_failure(tie, stop, "thesis")["mode"] == "local"
+    assert governing_failure([], Stop("bottomed_out", 0.9), "thesis") == {"mode": "none", "d_bar": None}
+    assert governing_failure([], Stop("solver_failure", 0.1), "corrected")["mode"] == "unknown"
+
+
+def test_main_case_failure_says_what_governs():
+    """Main case: the corrected E_p is met by the inflated sphere, the printed one never; local
+    failure at 0.66403118 governs under the printed formula (the thesis's reading)."""
+    res = run_indentation(MAT, r0=1.5, rho=0.5, dense=False, path_tol=1e-3, tol=1e-6)
+    assert res.failure["corrected"] == {"mode": "energy", "d_bar": 0.0}
+    assert res.failure["thesis"]["mode"] == "local"
+    assert abs(res.failure["thesis"]["d_bar"] - 0.6640311770234) < 1e-6

@@ -134,6 +134,40 @@ class IndentResult:
     warnings: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
 
+    @property
+    def failure(self) -> dict[str, dict[str, Any]]:
+        """The governing failure under each E_p formula: ``{"corrected": {"mode", "d_bar"},
+        "thesis": {...}}``; see :func:`governing_failure`."""
+        return {f: governing_failure(self.events, self.stop, f) for f in ENERGY_FORMULAS}
+
+
+#: the two penetration energies the failure criteria are judged under
+ENERGY_FORMULAS: tuple[str, ...] = ("corrected", "thesis")
+
+#: stops after which the path says nothing about failure further on
+_UNKNOWN_AFTER = (SOLVER_FAILURE,)
+
+
+def governing_failure(events: Sequence[Event], stop: Stop, formula: str) -> dict[str, Any]:
+    """The first failure along the path under the ``formula`` E_p: local failure (max J = J0)
+    or energy failure (E = E_p), whichever comes first (local wins a tie).
+
+    ``{"mode": "local" | "energy" | "none" | "unknown", "d_bar": float | None}``: ``none`` when
+    neither was met before the run's stop (bottoming out, an end displacement, another event);
+    ``unknown`` when the run ended in a solver failure before either.  ``d_bar`` is 0 for a
+    failure the inflated sphere already meets.
+    """
+    found = []
+    for e in events:
+        if e.kind == LOCAL_FAILURE:
+            found.append((e.d_bar, 0, "local"))
+        elif e.kind == ENERGY_FAILURE and e.formula == formula:
+            found.append((e.d_bar, 1, "energy"))
+    if found:
+        d_bar, _, mode = min(found)
+        return {"mode": mode, "d_bar": float(d_bar)}
+    return {"mode": "unknown" if stop.reason in _UNKNOWN_AFTER else "none", "d_bar": None}
+
 
 class PathRecord:
     """What a path method collects on its way, and the :class:`IndentResult` it ends in.
