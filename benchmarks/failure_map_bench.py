@@ -42,9 +42,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(HERE / "out"))
     args = ap.parse_args(argv)
 
-    from membrane_cli import failure_map as fm
-    from membrane_cli.jobs import run_job
-    from membrane_cli.specs import parse_values, rho_max
+    from membrane_cli.commands.failure_map import failure_map_job
+    from membrane_cli.core.penetration import in_domain
+    from membrane_cli.runner import run_job
+    from membrane_cli.specs import FailureMapSpec, parse_values, validate
 
     J0s = parse_values(args.J0, "J0")
     rhos = parse_values(args.rho, "rho")
@@ -54,20 +55,19 @@ def main(argv: list[str] | None = None) -> int:
     results, tables = [], {}
     for n in (int(w) for w in args.workers.split(",")):
         # one map when every rho fits every J0 (the thesis's grid); otherwise J0 by J0, added up
-        groups = ([list(J0s)] if all(r <= rho_max(J) * (1 + 1e-15) for J in J0s for r in rhos)
-                  else [[J] for J in J0s])
+        groups = [list(J0s)] if all(in_domain(r, J) for J in J0s for r in rhos) else [[J] for J in J0s]
         t0 = time.perf_counter()
         rows = []
         for group in groups:
-            ok = tuple(r for r in rhos if r <= rho_max(min(group)) * (1 + 1e-15))
+            ok = tuple(r for r in rhos if in_domain(r, min(group)))
             data = dict(command="failure-map", J0=group, rho=list(ok), r0_step=args.r0_step, workers=n,
                         figures=False, out=str(runs / f"w{n}"))
             if args.tol:
                 data["tol"] = args.tol
             if args.path_tol:
                 data["path_tol"] = args.path_tol
-            spec = fm.validate(fm.FailureMapSpec, data)
-            code, payload = run_job(spec, argv=sys.argv, quiet=True)
+            spec = validate(FailureMapSpec, data)
+            code, payload = run_job(spec, failure_map_job, argv=sys.argv, quiet=True)
             if code not in (0, 3):
                 print(f"J0 = {group}, {n} worker(s): the map failed with exit code {code}", file=sys.stderr)
                 return code or 1
@@ -79,11 +79,18 @@ def main(argv: list[str] | None = None) -> int:
                         "n_solves": sum(r["n_solves"] for r in rows),
                         "load_avg_1min": os.getloadavg()[0]})
         print(f"{n} worker(s): {len(rows)} cases in {wall:.1f} s", file=sys.stderr, flush=True)
+    _report(args, results, tables, out, runs)
+    print(json.dumps({"results": results}), file=sys.stderr)
+    return 0
+
+
+def _report(args, results: list[dict], tables: dict, out: Path, runs: Path) -> None:
+    """Timings per worker count, counts, slowest cases and solver failures; the two CSV files."""
+    from membrane_cli.commands.failure_cases import COLUMNS
+
     base = results[0]["wall_s"]
     for r in results:
         r["speed_up"] = base / r["wall_s"]
-
-    # report
     print(f"\nmembrane failure-map benchmark ({platform.node()}, {os.cpu_count()} cores; "
           f"J0 {args.J0}; rho {args.rho}; r0 step {args.r0_step})")
     print(f"{'workers':>7} {'cases':>6} {'wall s':>8} {'cases/s':>8} {'speed-up':>8} {'sum case s':>10} "
@@ -110,12 +117,10 @@ def main(argv: list[str] | None = None) -> int:
         w.writeheader()
         w.writerows(results)
     with open(out / "failure_map_cases.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(fm.COLUMNS))
+        w = csv.DictWriter(fh, fieldnames=list(COLUMNS))
         w.writeheader()
         w.writerows({k: ("" if v is None else v) for k, v in r.items()} for r in last)
     print(f"\nwritten: {out / 'failure_map_bench.csv'}, {out / 'failure_map_cases.csv'}; run folders in {runs}")
-    print(json.dumps({"results": results}), file=sys.stderr)
-    return 0
 
 
 def _strip(rows):

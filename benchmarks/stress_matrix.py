@@ -1,532 +1,43 @@
 """Stress matrix of issue 7: every corner of the parameter space through ``run_indentation``.
 
-The matrix is every admissible combination of
+The matrix, its pass rules and the report are :mod:`membrane_cli.devtools.stress` (also used by
+``tests/test_stress.py``, so the rules are one); this script selects cases, runs them two at a
+time in forked processes with a wall-time cap, and writes as cases finish, so a killed matrix
+keeps what it finished and ``--resume`` continues it.  Outputs (``benchmarks/out/stress/``,
+gitignored):
 
-==========  ==================================================================================
-J0          1.05, 1.5, 2, 5, 15, 50, 200
-rho/R       0.01, 0.05, 0.2, 0.5, 0.9, min(J0 - 1, 1), kept where <= min(J0 - 1, 1) (2.232)
-r0/R        1.01, 1.1, 1.5, the inflation-pressure maximum of J0, 2, 3 (all > 1; r0 >= sqrt(J0)
-            is local failure of the inflated sphere, a stop at d = 0, and is kept)
-pressure    volume (V = V0), constant (p = p0)
-tol         1e-3, 1e-6, 1e-8
-==========  ==================================================================================
-
-Each case runs in its own forked process, at most ``--workers`` (default 2) at a time, with a
-wall-time cap: a case over the cap is killed and recorded as ``timeout``; an exception is a defect
-and is recorded as ``exception`` with its type, message and traceback; a process that dies
-without answering is ``crash``.  Otherwise the row is the core's stop reason.
-
-Per case: stop reason, stop d/(2 r0), message, rows, time, the worst diagnostics over its rows
-(first-integral spread, volume error, boundary residual) and the dE/dd check between neighbouring
-states (:func:`work_check`).  Every converged row is checked against the pass rules of
-:func:`row_flags`; a failing row is *flagged* (counted per case, listed in the rows table), never
-dropped.
-
-Outputs (``benchmarks/out/stress/``, gitignored), written as cases finish so a killed matrix keeps what
-it finished and ``--resume`` continues it:
-
-* ``stress_matrix.csv``  one row per case (:data:`CASE_COLUMNS`)
+* ``stress_matrix.csv``  one row per case (``CASE_COLUMNS``)
 * ``stress_rows.csv``    one row per flagged state (``--all-rows``: every state)
+* ``stress_meta.json``   which code ran (package path, git commit, local changes) and how
 
 Usage::
 
     .venv/bin/python benchmarks/stress_matrix.py                # the whole matrix, 2 workers
     .venv/bin/python benchmarks/stress_matrix.py --only J0=15 --only tol=1e-3
     .venv/bin/python benchmarks/stress_matrix.py --resume       # skip cases already in the CSV
-
-The module is also imported by ``tests/test_stress.py`` (the CI subset), so the rules are one.
 """
 
 from __future__ import annotations
 
-import os
+import argparse
+import json
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
 
-# One BLAS thread per worker: the pool, not BLAS, uses the cores (set before numpy loads).
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+# run from a checkout without installing: the package is the folder next to this one
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import argparse  # noqa: E402
-import csv  # noqa: E402
-import itertools  # noqa: E402
-import math  # noqa: E402
-import multiprocessing as mp  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-import traceback  # noqa: E402
-import warnings  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
-from multiprocessing.connection import wait  # noqa: E402
-from pathlib import Path  # noqa: E402
+from membrane_cli.parallel import one_blas_thread  # noqa: E402
 
-import numpy as np  # noqa: E402
+one_blas_thread()  # the pool, not BLAS, uses the cores (before numpy loads)
 
-J0_VALUES = (1.05, 1.5, 2.0, 5.0, 15.0, 50.0, 200.0)
-RHO_VALUES = (0.01, 0.05, 0.2, 0.5, 0.9)  # and min(J0 - 1, 1)
-R0_VALUES = (1.01, 1.1, 1.5, "pmax", 2.0, 3.0)
-PRESSURES = ("volume", "constant")
-TOLS = (1e-3, 1e-6, 1e-8)
-
-#: the core's stop reasons, and the outcomes this harness adds (each a defect)
-HARNESS_OUTCOMES = ("exception", "timeout", "crash")
-PHYSICAL_STOPS = ("local_failure", "energy_failure", "wrinkling", "contact_loss", "shank_contact",
-                  "bottomed_out", "end_reached")
+from membrane_cli.devtools import stress  # noqa: E402
+from membrane_cli.tables import AppendTable  # noqa: E402
 
 OUT_DIR = Path(__file__).resolve().parent / "out" / "stress"  # own folder: out/ is shared
-
-# --- pass rules for a converged row (see row_flags) ---------------------------------------------
-#: bc_residual and volume_error are boundary conditions solved with bc_tol = tol: <= tol * slack
-BC_SLACK = 1.01
-#: first_integral_spread is relative to the size of the integral's terms (max pi p u^2, core since
-#: 1390465; before, relative to F); collocation at tol leaves those terms O(tol) wrong
-SPREAD_K = 10.0
-#: a segment's dE/dd residual may be up to DEDD_SAFETY * (trapezoid estimate) + noise
-DEDD_SAFETY = 3.0
-#: per-row error of E, V (relative) and of W, in units of tol, for the noise of the dE/dd check;
-#: the J15/rho0.5/r1.5 cases show |E(tol) - E(1e-8)| <= 0.015 tol |E|, so 1 leaves a wide margin
-NOISE_K = 1.0
-#: a segment's check "resolves" the work balance when its noise is below this fraction of |W|
-RESOLVED = 0.1
-
-
-def _clean(x: float) -> float:
-    return float(f"{x:.12g}")
-
-
-@dataclass(frozen=True)
-class Case:
-    J0: float
-    rho: float
-    r0: float
-    r0_label: str  # "pmax" for the inflation-pressure maximum, else the number
-    pressure: str
-    tol: float
-
-    @property
-    def id(self) -> str:
-        return (f"J{self.J0:g}_rho{self.rho:g}_r{self.r0_label}_{self.pressure}_tol{self.tol:g}")
-
-    @property
-    def prefailed(self) -> bool:
-        """r0 >= sqrt(J0): the inflated sphere already meets local failure (a stop at d = 0)."""
-        return self.r0 * self.r0 >= self.J0
-
-    def params(self) -> dict:
-        return dict(J0=self.J0, rho=self.rho, r0=self.r0, r0_label=self.r0_label,
-                    pressure=self.pressure, tol=self.tol)
-
-
-def matrix_cases(J0s=J0_VALUES, rhos=None, r0s=R0_VALUES, pressures=PRESSURES, tols=TOLS) -> list[Case]:
-    """Every admissible case, J0 slowest, tol fastest (so a J0's cheap tolerances come first)."""
-    from membrane_cli.core.critical import pressure_maximum
-    from membrane_cli.core.penetration import rho_max
-
-    out = []
-    for J0 in J0s:
-        top = float(rho_max(J0))
-        rho_list = list(RHO_VALUES if rhos is None else rhos)
-        if rhos is None:
-            rho_list.append(top)
-        seen_rho: list[float] = []
-        for rho in rho_list:
-            rho = _clean(rho)
-            if rho > top * (1 + 4 * np.finfo(float).eps) or rho in seen_rho:
-                continue
-            seen_rho.append(rho)
-        r_pmax = pressure_maximum(J0)[0]
-        r_list = []
-        for r in r0s:
-            if r == "pmax":
-                r_list.append((float(r_pmax), "pmax"))
-            elif r > 1.0:
-                r_list.append((float(r), f"{r:g}"))
-        for rho, (r0, label), pressure, tol in itertools.product(seen_rho, r_list, pressures, tols):
-            out.append(Case(float(J0), rho, r0, label, pressure, float(tol)))
-    return out
-
-
-# --------------------------------------------------------------------------------------------
-# checks
-# --------------------------------------------------------------------------------------------
-
-
-def row_flags(row: dict, case: Case) -> list[str]:
-    """Names of the pass rules a converged row breaks (empty: it passes).
-
-    * ``bc``      bc_residual > tol (solve_bvp's bc_tol is tol)
-    * ``volume``  volume_error > tol (V = V0 is a boundary condition), volume mode only
-    * ``spread``  first-integral spread (relative to its terms) beyond SPREAD_K * tol (or not finite)
-    * ``nan``     a diagnostic or output is not finite
-    """
-    if row.get("continuation") == "exact":
-        return []  # the inflated sphere is exact
-    flags = []
-    tol = case.tol
-    bc = row.get("bc_residual", math.nan)
-    if not math.isfinite(bc) or bc > BC_SLACK * tol:
-        flags.append("bc")
-    vol = row.get("volume_error", math.nan)
-    if case.pressure == "volume" and (not math.isfinite(vol) or vol > BC_SLACK * tol):
-        flags.append("volume")
-    spread = row.get("first_integral_spread", math.nan)
-    if not math.isfinite(spread) or spread > SPREAD_K * tol:
-        flags.append("spread")
-    for key in ("d_bar", "F_bar", "E_over_AG", "V_over_V0", "p", "lambda_0_bar"):
-        if not math.isfinite(row.get(key, math.nan)):
-            flags.append("nan")
-            break
-    return flags
-
-
-def _quadratic_derivs(s3, f3, s_mid):
-    """First derivative at s_mid and second derivative of the quadratic through three points."""
-    c = np.polyfit(np.asarray(s3) - s_mid, np.asarray(f3), 2)
-    return float(c[1]), float(2.0 * c[0])
-
-
-def work_check(rows: list[dict], case: Case) -> list[dict]:
-    """The dE/dd residual of each segment between neighbouring states (path order).
-
-    In consistent units (R = G = 1): E = 4 pi E_over_AG, d = 2 r0 d_bar, F = r0 F_bar,
-    V = V_over_V0 * 4 pi r0^3 / 3 and p0 = p / p_bar.  The work balance over a segment is
-
-        E_{k+1} - E_k = int F dd  (+ p0 (V_{k+1} - V_k) at constant pressure)
-
-    and the check replaces the integral by the trapezoid rule, W = (F_k + F_{k+1}) / 2 (d_{k+1} - d_k).
-    Along a path parametrised by s (arclength in (d_bar, lambda_0_bar), as the continuation steps,
-    so folds in d are no problem) the trapezoid rule for int F dd over a segment of length h errs by
-
-        (F_ss d_s - F_s d_ss) h^3 / 12 + O(h^4)
-
-    (Taylor expansion of both; with d = s it is the familiar -F'' h^3 / 12).  The derivatives come
-    from the quadratics through each neighbouring triple of states; the larger estimate is kept.
-    Each row's E, V, F carry an error of about the solve tolerance, so the residual may also be
-    ``noise = NOISE_K tol (|E_k| + |E_{k+1}| + p0 (V_k + V_{k+1}) + |W|)`` (E, V from quadrature of
-    the collocation solution; F from its end values).  A segment is flagged when
-
-        |residual| > DEDD_SAFETY * |trapezoid estimate| + noise.
-
-    Near first contact W is far below the noise at loose tolerances: such a segment cannot fail,
-    so ``resolved`` (noise < RESOLVED |W|) says which segments actually test the balance.
-
-    Returns one dict per segment: k (index of the second row), rel (|residual| / scale), allowed
-    (the allowance / scale), trap, noise, resolved, flagged; scale is the largest of |W|,
-    |p0 dV| and |dE|.
-    """
-    n = len(rows)
-    if n < 2:
-        return []
-    r0, tol = case.r0, case.tol
-    E = np.array([4.0 * math.pi * r["E_over_AG"] for r in rows])
-    d = np.array([2.0 * r0 * r["d_bar"] for r in rows])
-    F = np.array([r0 * r["F_bar"] for r in rows])
-    V = np.array([r["V_over_V0"] * 4.0 * math.pi * r0**3 / 3.0 for r in rows])
-    lam = np.array([r["lambda_0_bar"] for r in rows])
-    p0 = 0.0
-    if case.pressure == "constant":
-        pb = rows[0]["p_bar"]
-        p0 = rows[0]["p"] / pb if pb else 0.0
-    ds = np.hypot(np.diff(d / (2.0 * r0)), np.diff(lam))
-    s = np.concatenate([[0.0], np.cumsum(ds)])
-    out = []
-    for k in range(1, n):
-        h = s[k] - s[k - 1]
-        if not h > 0.0:  # a repeated state (an event recorded at an existing row)
-            continue
-        W = 0.5 * (F[k] + F[k - 1]) * (d[k] - d[k - 1])
-        dE = E[k] - E[k - 1]
-        target = W + p0 * (V[k] - V[k - 1])
-        resid = dE - target
-        s_mid = 0.5 * (s[k] + s[k - 1])
-        trap = 0.0
-        for lo in (k - 2, k - 1):
-            idx = [lo, lo + 1, lo + 2]
-            if idx[0] < 0 or idx[-1] >= n or len(set(s[idx])) < 3:
-                continue
-            F_s, F_ss = _quadratic_derivs(s[idx], F[idx], s_mid)
-            d_s, d_ss = _quadratic_derivs(s[idx], d[idx], s_mid)
-            trap = max(trap, abs(F_ss * d_s - F_s * d_ss) * h**3 / 12.0)
-        noise = NOISE_K * tol * (abs(E[k]) + abs(E[k - 1]) + p0 * (V[k] + V[k - 1]) + abs(W))
-        allowed = DEDD_SAFETY * trap + noise
-        # relative to the size of the balance's terms: at constant pressure F dd and p0 dV nearly
-        # cancel where E turns, and |dE| alone would make any residual look huge there
-        scale = max(abs(W), abs(p0 * (V[k] - V[k - 1])), abs(dE), 1e-300)
-        finite = math.isfinite(resid) and math.isfinite(allowed)
-        out.append(dict(k=k, rel=abs(resid) / scale if finite else math.inf,
-                        allowed=allowed / scale if finite else math.nan, trap=trap, noise=noise,
-                        resolved=noise < RESOLVED * abs(W),
-                        flagged=(not finite) or abs(resid) > allowed))
-    return out
-
-
-# --------------------------------------------------------------------------------------------
-# one case (in a child process)
-# --------------------------------------------------------------------------------------------
-
-#: columns of stress_matrix.csv
-CASE_COLUMNS = (
-    "id", "J0", "rho", "r0", "r0_label", "pressure", "tol", "prefailed",
-    "outcome", "stop_reason", "stop_d_bar", "message", "n_rows", "time_s", "n_solves",
-    "max_first_integral_spread", "max_volume_error", "max_bc_residual", "max_rms_residual",
-    "max_mesh_nodes", "n_segments", "n_segments_resolved", "max_dEdd_rel_resolved",
-    "max_dEdd_rel", "dEdd_rel_allowed_at_max", "worst_dEdd_excess",
-    "n_flag_bc", "n_flag_volume", "n_flag_spread", "n_flag_nan", "n_flag_dEdd", "n_flagged_rows",
-    "events", "n_warnings", "first_warning", "error_type", "error", "traceback",
-)
-
-#: columns of stress_rows.csv
-ROW_COLUMNS = ("id", "k", "d_bar", "lambda_0_bar", "F_bar", "E_over_AG", "V_over_V0", "event",
-               "continuation", "first_integral_spread", "volume_error", "bc_residual", "rms_residual",
-               "mesh_nodes", "dEdd_rel", "dEdd_allowed", "flags")
-
-
-def analyse(case: Case, result) -> tuple[dict, list[dict]]:
-    """Case summary and per-row records (with flags) of a finished :class:`IndentResult`."""
-    rows = result.rows
-    conv = [r for r in rows if r.get("continuation") != "exact"]
-
-    def worst(key):
-        vals = [r.get(key, math.nan) for r in conv]
-        if not vals:
-            return 0.0
-        if any(not math.isfinite(v) for v in vals):
-            return math.nan
-        return float(max(vals))
-
-    flags = [row_flags(r, case) for r in rows]
-    seg = {w["k"]: w for w in work_check(rows, case)}
-    recs = []
-    for k, (r, fl) in enumerate(zip(rows, flags)):
-        w = seg.get(k)
-        fl = list(fl) + (["dEdd"] if w is not None and w["flagged"] else [])
-        recs.append({
-            "id": case.id, "k": k, **{c: r.get(c) for c in ROW_COLUMNS[2:14]},
-            "dEdd_rel": None if w is None else w["rel"],
-            "dEdd_allowed": None if w is None else w["allowed"],
-            "flags": ";".join(fl),
-        })
-    counts = {f: sum(f in rec["flags"].split(";") for rec in recs) for f in ("bc", "volume", "spread", "nan", "dEdd")}
-    segs = list(seg.values())
-    if segs:
-        wmax = max(segs, key=lambda w: w["rel"])
-        excess = max(w["rel"] / w["allowed"] if w["allowed"] and w["allowed"] > 0 else math.inf for w in segs)
-        dmax, dallow = wmax["rel"], wmax["allowed"]
-    else:
-        dmax = dallow = excess = 0.0
-    resolved = [w["rel"] for w in segs if w["resolved"]]
-    summary = {
-        "outcome": result.stop.reason,
-        "stop_reason": result.stop.reason,
-        "stop_d_bar": result.stop.d_bar,
-        "message": result.stop.message,
-        "n_rows": len(rows),
-        "n_solves": result.timings.get("n_solves"),
-        "max_first_integral_spread": worst("first_integral_spread"),
-        "max_volume_error": worst("volume_error"),
-        "max_bc_residual": worst("bc_residual"),
-        "max_rms_residual": worst("rms_residual"),
-        "max_mesh_nodes": int(max((r.get("mesh_nodes") or 0) for r in rows)) if rows else 0,
-        "n_segments": len(segs),
-        "n_segments_resolved": len(resolved),
-        "max_dEdd_rel_resolved": max(resolved) if resolved else 0.0,
-        "max_dEdd_rel": dmax,
-        "dEdd_rel_allowed_at_max": dallow,
-        "worst_dEdd_excess": excess,
-        **{f"n_flag_{f}": n for f, n in counts.items()},
-        "n_flagged_rows": sum(bool(rec["flags"]) for rec in recs),
-        "events": ";".join(f"{e.kind}{':' + e.formula if e.formula else ''}@{e.d_bar:.6g}"
-                           for e in result.events),
-    }
-    return summary, recs
-
-
-def run_case(case: Case, **kw) -> tuple[dict, list[dict]]:
-    """Run one case in this process; exceptions become an ``exception`` outcome (a defect)."""
-    from membrane_cli.core.continuation import run_indentation
-    from membrane_cli.core.materials import Varga
-
-    t0 = time.perf_counter()
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            result = run_indentation(Varga(case.J0), r0=case.r0, rho=case.rho, pressure=case.pressure,
-                                     tol=case.tol, **kw)
-            summary, recs = analyse(case, result)
-        except Exception as exc:  # noqa: BLE001 - an exception is a defect: record it whole
-            summary = {"outcome": "exception", "error_type": type(exc).__name__,
-                       "error": " ".join(str(exc).split()), "traceback": traceback.format_exc()}
-            recs = []
-    distinct = []
-    for w in caught:
-        text = f"{w.category.__name__}: {w.message} ({Path(w.filename).name}:{w.lineno})"
-        if text not in distinct:
-            distinct.append(text)
-    summary.update(time_s=time.perf_counter() - t0, n_warnings=len(caught),
-                   first_warning=distinct[0] if distinct else "")
-    return summary, recs
-
-
-def _child(conn, case: Case, kw: dict) -> None:
-    try:
-        conn.send(run_case(case, **kw))
-    except BaseException as exc:  # noqa: BLE001 - even a failed send must say something
-        try:
-            conn.send(({"outcome": "crash", "error_type": type(exc).__name__, "error": str(exc),
-                        "traceback": traceback.format_exc()}, []))
-        except Exception:
-            pass
-    finally:
-        conn.close()
-
-
-# --------------------------------------------------------------------------------------------
-# the pool
-# --------------------------------------------------------------------------------------------
-
-
-def run_pool(cases: list[Case], *, workers: int = 2, timeout: float = 600.0, on_done=None, kw=None):
-    """Run ``cases`` in forked children, ``workers`` at a time, each capped at ``timeout`` s.
-
-    ``on_done(case, summary, recs)`` is called as each case finishes (in completion order).
-    Returns ``{case.id: summary}``.
-    """
-    # import the core here, before forking: every child runs the same code (and starts at once)
-    # even if the files change on disk while the matrix runs
-    import membrane_cli.core.continuation  # noqa: F401
-    import membrane_cli.core.materials  # noqa: F401
-
-    ctx = mp.get_context("fork")
-    kw = kw or {}
-    pending = list(cases)
-    running: dict = {}  # conn -> (case, process, start)
-    results = {}
-
-    def finish(case, summary, recs):
-        summary = {**case.params(), "id": case.id, "prefailed": case.prefailed, **summary}
-        results[case.id] = summary
-        if on_done is not None:
-            on_done(case, summary, recs)
-
-    while pending or running:
-        while pending and len(running) < workers:
-            case = pending.pop(0)
-            recv, send = ctx.Pipe(duplex=False)
-            proc = ctx.Process(target=_child, args=(send, case, kw), daemon=True)
-            proc.start()
-            send.close()
-            running[recv] = (case, proc, time.perf_counter())
-        now = time.perf_counter()
-        next_deadline = min(start + timeout for _, _, start in running.values())
-        ready = wait(list(running), timeout=max(0.05, next_deadline - now))
-        for conn in ready:
-            case, proc, start = running.pop(conn)
-            try:
-                summary, recs = conn.recv()
-            except EOFError:  # died without a word (killed, segfault, out of memory)
-                proc.join(5)
-                summary, recs = {"outcome": "crash", "error_type": "ProcessDied",
-                                 "error": f"worker exit code {proc.exitcode}",
-                                 "time_s": time.perf_counter() - start}, []
-            conn.close()
-            proc.join(5)
-            finish(case, summary, recs)
-        now = time.perf_counter()
-        for conn, (case, proc, start) in list(running.items()):
-            if now - start > timeout:
-                proc.terminate()
-                proc.join(5)
-                if proc.is_alive():
-                    proc.kill()
-                    proc.join(5)
-                conn.close()
-                del running[conn]
-                finish(case, {"outcome": "timeout", "time_s": now - start,
-                              "error": f"over the wall-time cap of {timeout:g} s"}, [])
-    return results
-
-
-# --------------------------------------------------------------------------------------------
-# CSV and the report
-# --------------------------------------------------------------------------------------------
-
-
-class _Appender:
-    """CSV written row by row and flushed, so a killed matrix keeps every finished case."""
-
-    def __init__(self, path: Path, columns, append: bool):
-        self.columns = columns
-        new = not (append and path.exists() and path.stat().st_size > 0)
-        self.fh = open(path, "a" if not new else "w", newline="", encoding="utf-8")
-        self.w = csv.DictWriter(self.fh, fieldnames=columns, extrasaction="ignore")
-        if new:
-            self.w.writeheader()
-            self.fh.flush()
-
-    def add(self, row: dict):
-        self.w.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in self.columns})
-        self.fh.flush()
-
-    def close(self):
-        self.fh.close()
-
-
-def read_summaries(path: Path) -> list[dict]:
-    if not path.exists():
-        return []
-    with open(path, newline="", encoding="utf-8") as fh:
-        return list(csv.DictReader(fh))
-
-
-def _f(x) -> float:
-    try:
-        return float(x)
-    except (TypeError, ValueError):
-        return math.nan
-
-
-def report(summaries: list[dict], file=sys.stdout) -> None:
-    """Counts by outcome, the worst diagnostics and where, every defect with a reproducer."""
-    from collections import Counter
-
-    pr = lambda *a: print(*a, file=file)  # noqa: E731
-    n = len(summaries)
-    pr(f"{n} cases")
-    counts = Counter(s["outcome"] for s in summaries)
-    pr("outcome counts:")
-    for k, v in sorted(counts.items(), key=lambda kv: -kv[1]):
-        pr(f"  {k:16s} {v}")
-    by_tol = Counter((s["outcome"], _f(s["tol"])) for s in summaries)
-    pr("by tol: " + ", ".join(f"{k}@{t:g}={v}" for (k, t), v in sorted(by_tol.items())))
-    times = [_f(s["time_s"]) for s in summaries]
-    if times:
-        i = int(np.nanargmax(times))
-        pr(f"time: total {np.nansum(times):.0f} s, median {np.nanmedian(times):.2f} s, "
-           f"max {times[i]:.1f} s ({summaries[i]['id']})")
-    pr("worst diagnostics (over every converged row of every case):")
-    for key in ("max_first_integral_spread", "max_volume_error", "max_bc_residual", "max_rms_residual",
-                "max_dEdd_rel_resolved", "max_dEdd_rel", "worst_dEdd_excess", "max_mesh_nodes"):
-        vals = [(_f(s.get(key)), s) for s in summaries if math.isfinite(_f(s.get(key)))]
-        nan = sum(1 for s in summaries if s.get(key) not in ("", None) and not math.isfinite(_f(s.get(key))))
-        if not vals:
-            continue
-        v, s = max(vals, key=lambda t: t[0])
-        extra = f" (tol {s['tol']})"
-        if key == "max_dEdd_rel":
-            extra += f", allowed there {_f(s['dEdd_rel_allowed_at_max']):.3g}"
-        pr(f"  {key:28s} {v:.3g} at {s['id']}{extra}" + (f"; {nan} case(s) non-finite" if nan else ""))
-    pr("flagged rows (row breaks a pass rule, see row_flags / work_check):")
-    for f in ("bc", "volume", "spread", "nan", "dEdd"):
-        col = f"n_flag_{f}"
-        tot = sum(int(_f(s.get(col)) or 0) for s in summaries if math.isfinite(_f(s.get(col))))
-        ncase = sum(1 for s in summaries if _f(s.get(col)) > 0)
-        pr(f"  {f:8s} {tot} rows in {ncase} cases")
-    bad = [s for s in summaries if s["outcome"] in HARNESS_OUTCOMES or s["outcome"] == "solver_failure"]
-    if bad:
-        pr("defects and solver stops (reproducer: J0, rho, r0, pressure, tol):")
-    for s in bad:
-        what = s.get("error") or s.get("message") or ""
-        pr(f"  {s['outcome']:14s} J0={s['J0']} rho={s['rho']} r0={s['r0']} ({s['r0_label']}) "
-           f"pressure={s['pressure']} tol={s['tol']} t={_f(s['time_s']):.1f}s "
-           f"{s.get('error_type') or ''} {what}"[:400])
 
 
 def _parse_only(items) -> dict:
@@ -537,7 +48,7 @@ def _parse_only(items) -> dict:
     return sel
 
 
-def _selected(case: Case, sel: dict) -> bool:
+def _selected(case: stress.Case, sel: dict) -> bool:
     for key, vals in sel.items():
         v = getattr(case, key if key != "r0" else "r0_label")
         if isinstance(v, float):
@@ -550,9 +61,6 @@ def _selected(case: Case, sel: dict) -> bool:
 
 def _write_meta(path: Path, args, n_cases: int) -> None:
     """Which code ran: the package path, its git commit and whether the tree had local changes."""
-    import json
-    import subprocess
-
     import membrane_cli
 
     pkg = Path(membrane_cli.__file__).resolve().parent
@@ -569,7 +77,7 @@ def _write_meta(path: Path, args, n_cases: int) -> None:
     path.write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
 
 
-def main(argv=None) -> int:
+def _arguments(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--timeout", type=float, default=600.0, help="wall-time cap per case, s")
@@ -580,50 +88,54 @@ def main(argv=None) -> int:
     ap.add_argument("--all-rows", action="store_true", help="write every state to stress_rows.csv")
     ap.add_argument("--report-only", action="store_true", help="print the report of the existing CSV")
     ap.add_argument("--list", action="store_true", help="list the cases and exit")
-    args = ap.parse_args(argv)
+    return ap.parse_args(argv)
 
+
+def main(argv=None) -> int:
+    args = _arguments(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     case_csv, rows_csv = args.out / "stress_matrix.csv", args.out / "stress_rows.csv"
     if args.report_only:
-        report(read_summaries(case_csv))
+        stress.report(stress.read_summaries(case_csv))
         return 0
     sel = _parse_only(args.only)
-    cases = [c for c in matrix_cases() if _selected(c, sel)]
+    cases = [c for c in stress.matrix_cases() if _selected(c, sel)]
     if args.list:
         for c in cases:
             print(c.id)
         print(f"{len(cases)} cases", file=sys.stderr)
         return 0
-    done = {s["id"] for s in read_summaries(case_csv)} if args.resume else set()
+    done = {s["id"] for s in stress.read_summaries(case_csv)} if args.resume else set()
     # loose tolerances first: the whole matrix's shape shows early, the slow 1e-8 cases last
     todo = sorted((c for c in cases if c.id not in done), key=lambda c: -c.tol)
     _write_meta(args.out / "stress_meta.json", args, len(cases))
     print(f"{len(cases)} cases selected, {len(todo)} to run, {args.workers} workers, cap {args.timeout:g} s",
           file=sys.stderr, flush=True)
-    cw = _Appender(case_csv, CASE_COLUMNS, append=args.resume)
-    rw = _Appender(rows_csv, ROW_COLUMNS, append=args.resume)
+    # NaN as "nan": a non-finite worst diagnostic must stay distinguishable from a missing one
+    cw = AppendTable(case_csv, stress.CASE_COLUMNS, append=args.resume, nan="nan")
+    rw = AppendTable(rows_csv, stress.ROW_COLUMNS, append=args.resume, nan="nan")
     t0 = time.perf_counter()
     n_done = 0
 
     def on_done(case, summary, recs):
         nonlocal n_done
         n_done += 1
-        cw.add(summary)
+        cw.append(summary)
         for rec in recs:
             if args.all_rows or rec["flags"]:
-                rw.add(rec)
+                rw.append(rec)
         print(f"[{n_done}/{len(todo)} {time.perf_counter() - t0:.0f}s] {case.id}: {summary['outcome']}"
-              f" d={_f(summary.get('stop_d_bar')):.4g} rows={summary.get('n_rows', '')}"
-              f" flagged={summary.get('n_flagged_rows', '')} {_f(summary.get('time_s')):.1f}s",
+              f" d={stress.number(summary.get('stop_d_bar')):.4g} rows={summary.get('n_rows', '')}"
+              f" flagged={summary.get('n_flagged_rows', '')} {stress.number(summary.get('time_s')):.1f}s",
               file=sys.stderr, flush=True)
 
     try:
-        run_pool(todo, workers=args.workers, timeout=args.timeout, on_done=on_done)
+        stress.run_pool(todo, workers=args.workers, timeout=args.timeout, on_done=on_done)
     finally:
         cw.close()
         rw.close()
     wanted = {c.id for c in cases}
-    report([s for s in read_summaries(case_csv) if s["id"] in wanted])
+    stress.report([s for s in stress.read_summaries(case_csv) if s["id"] in wanted])
     return 0
 
 

@@ -1,13 +1,15 @@
-"""The Python API: one function per job, each mirrored by a CLI command.
+"""The Python API, the one public Python surface: one function per job, each mirrored by a command.
 
-=======================  ======================================  ==========================
-function                 returns                                 CLI
-=======================  ======================================  ==========================
-:func:`indent`           ``list[IndentResult]``, one per case    ``membrane indent``
-:func:`penetration_energy`  ``{"formula", "table", "skipped"}``   ``membrane penetration-energy``
-:func:`critical_inflation`  ``{"formula", "crossover_J0", "table",  ``membrane critical-inflation``
-                         "pressure_table", "warnings"}``
-=======================  ======================================  ==========================
+==========================  =======================================  =================================
+function                    returns                                  CLI
+==========================  =======================================  =================================
+:func:`indent`              ``list[IndentResult]``, one per case     ``membrane indent``
+:func:`penetration_energy`  ``{"formula", "table", "skipped"}``      ``membrane penetration-energy``
+:func:`critical_inflation`  ``{"formula", "crossover_J0", "table",   ``membrane critical-inflation``
+                            "pressure_table", "warnings"}``
+:func:`failure_map`         the map's rows (``list[dict]``)          ``membrane failure-map``
+:func:`resume`              ``(exit_code, payload)``                 ``membrane failure-map --resume``
+==========================  =======================================  =================================
 
 Each takes a spec (a model from :mod:`membrane_cli.specs`, or a dict of its fields) and/or the
 same options as keywords, validated by the same rules as the CLI flags::
@@ -15,19 +17,26 @@ same options as keywords, validated by the same rules as the CLI flags::
     from membrane_cli import api
     results = api.indent(J0=15, rho=[0.1, 0.5], until=0.3)
     table = api.penetration_energy(J0=[2, 5], rho="0:1:0.1")["table"]   # columns -> lists
+    rows = api.failure_map(J0=5, rho=[0.1, 0.5], r0="1.1:1.5:0.1", workers=2)
 
-Nothing here writes files; run folders are :mod:`membrane_cli.jobs`.  The numerical core is
-imported lazily, so importing this module stays cheap.
+Nothing here writes files except :func:`resume`, which finishes an interrupted map in its own
+run folder (the folder is the map's state); run folders come from :mod:`membrane_cli.runner`.
+The method of ``indent`` is picked here: ``collocation`` is the core's continuation,
+``shooting`` the thesis's baseline (:mod:`membrane_cli.baselines.shooting_path`).  The
+numerical code is imported lazily, so importing this module stays cheap.
 """
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from membrane_cli.specs import (
     CriticalInflationSpec,
+    FailureMapSpec,
     IndentSpec,
     PenetrationEnergySpec,
     RunSpec,
@@ -80,17 +89,18 @@ def cases(spec: IndentSpec) -> list[Case]:
     return [Case(J0, rho, r0, spec.material) for J0, rho, r0 in spec.cases()]
 
 
-def _run_indentation(material, *, method: str = "collocation", **kwargs):
-    """The path method of ``method``: the core's continuation, or the thesis's shooting baseline
-    (looked up here so tests can substitute a fake)."""
-    if method == "shooting":
-        from membrane_cli.baselines.shooting_path import run_indentation_shooting
-
-        keep = ("r0", "rho", "pressure", "until", "stop_on_energy", "profiles_at", "on_state")
-        return run_indentation_shooting(material, **{k: kwargs[k] for k in keep if k in kwargs})
+def _run_indentation(material, **kwargs):
+    """The core's continuation (looked up here so tests can substitute a fake)."""
     from membrane_cli.core.continuation import run_indentation
 
     return run_indentation(material, **kwargs)
+
+
+def _run_indentation_shooting(material, **kwargs):
+    """The thesis's shooting baseline (looked up here so tests can substitute a fake)."""
+    from membrane_cli.baselines.shooting_path import run_indentation_shooting
+
+    return run_indentation_shooting(material, **kwargs)
 
 
 def indent_case(spec: IndentSpec, case: Case, *, on_state: Callable[[dict], None] | None = None):
@@ -98,19 +108,11 @@ def indent_case(spec: IndentSpec, case: Case, *, on_state: Callable[[dict], None
     from membrane_cli.core.materials import make_material
 
     material = make_material(spec.material, case.J0)
-    return _run_indentation(
-        material,
-        r0=case.r0,
-        rho=case.rho,
-        pressure=spec.pressure,
-        until=spec.until,
-        stop_on_energy=spec.stop_on_energy,
-        stop_at_shank=spec.stop_at_shank,
-        profiles_at=tuple(spec.profiles_at),
-        tol=spec.tol,
-        method=spec.method,
-        on_state=on_state,
-    )
+    common = dict(r0=case.r0, rho=case.rho, pressure=spec.pressure, until=spec.until,
+                  stop_on_energy=spec.stop_on_energy, profiles_at=tuple(spec.profiles_at), on_state=on_state)
+    if spec.method == "shooting":
+        return _run_indentation_shooting(material, **common)
+    return _run_indentation(material, tol=spec.tol, stop_at_shank=spec.stop_at_shank, **common)
 
 
 def indent(spec: IndentSpec | Mapping[str, Any] | None = None, /, *,
@@ -159,19 +161,11 @@ def penetration_energy(spec: PenetrationEnergySpec | Mapping[str, Any] | None = 
     J0 = np.array([p[0] for p in pairs], float)
     rho = np.array([p[1] for p in pairs], float)
     table: dict[str, list] = {"J0": J0.tolist(), "rho": rho.tolist()}
-    table["E_p_over_AG"] = _energy_column(pen, J0, rho, "corrected")
-    table["E_p_thesis_over_AG"] = _energy_column(pen, J0, rho, "thesis")
-    if spec.formula == "quadrature":
-        table["E_p_quadrature_over_AG"] = _energy_column(pen, J0, rho, "quadrature")
+    for formula in ("corrected", "thesis") + (("quadrature",) if spec.formula == "quadrature" else ()):
+        table[formula_column(formula)] = np.asarray(pen.penetration_energy(J0, rho, formula=formula), float).tolist()
     kept = set(pairs)
     skipped = [(a, b) for a in spec.J0 for b in spec.rho if (a, b) not in kept]
     return {"formula": spec.formula, "table": table, "skipped": skipped}
-
-
-def _energy_column(pen, J0, rho, formula: str) -> list[float]:
-    import numpy as np
-
-    return np.asarray(pen.penetration_energy(J0, rho, formula=formula), float).tolist()
 
 
 def formula_column(formula: str) -> str:
@@ -194,11 +188,20 @@ def critical_inflation(spec: CriticalInflationSpec | Mapping[str, Any] | None = 
                     over the r0 grid for each ``pressure_J0``
     warnings        requested r0 beyond the pressure maximum (unstable under pressure control)
     """
+    from membrane_cli.core import critical as crit
+
+    spec = _as_spec(CriticalInflationSpec, spec, options)
+    crossover = {rho: crit.crossover_J0(rho=rho, formula=spec.formula) for rho in spec.rho}
+    ptab, warnings = _pressure_table(spec)
+    return {"formula": spec.formula, "crossover_J0": crossover, "table": _critical_table(spec),
+            "pressure_table": ptab, "warnings": warnings}
+
+
+def _critical_table(spec: CriticalInflationSpec) -> dict[str, list]:
     import numpy as np
 
     from membrane_cli.core import critical as crit
 
-    spec = _as_spec(CriticalInflationSpec, spec, options)
     table: dict[str, list] = {k: [] for k in CRITICAL_COLUMNS}
     for rho in spec.rho:
         J0s = [J0 for J0, r in spec.pairs() if r == rho]
@@ -211,7 +214,13 @@ def critical_inflation(spec: CriticalInflationSpec | Mapping[str, Any] | None = 
                 "r0_pmax": np.atleast_1d(r_max).tolist(), "p_max": np.atleast_1d(p_max).tolist()}
         for k in CRITICAL_COLUMNS:
             table[k] += cols[k]
-    crossover = {rho: crit.crossover_J0(rho=rho, formula=spec.formula) for rho in spec.rho}
+    return table
+
+
+def _pressure_table(spec: CriticalInflationSpec) -> tuple[dict[str, list], list[str]]:
+    import numpy as np
+
+    from membrane_cli.core import critical as crit
 
     r0_grid = np.asarray(spec.r0_grid(), float)
     ptab: dict[str, list] = {k: [] for k in PRESSURE_COLUMNS}
@@ -228,5 +237,46 @@ def critical_inflation(spec: CriticalInflationSpec | Mapping[str, Any] | None = 
                 f"J0 = {J0:g}: r0 = {', '.join(f'{v:g}' for v in r0_grid[beyond])} beyond the inflation-pressure "
                 f"maximum p R/G = {p_max:.6g} at r0/R = {r0_at_max:.6g} (unstable under pressure control)"
             )
-    return {"formula": spec.formula, "crossover_J0": crossover, "table": table,
-            "pressure_table": ptab, "warnings": warnings}
+    return ptab, warnings
+
+
+# --------------------------------------------------------------------------------------------
+# failure map
+# --------------------------------------------------------------------------------------------
+
+
+def failure_map(spec: FailureMapSpec | Mapping[str, Any] | None = None, /, **options) -> list[dict[str, Any]]:
+    """The map's rows (columns ``commands.failure_cases.COLUMNS``, sorted by J0, rho, r0), without files.
+
+    Takes the fields of :class:`~membrane_cli.specs.FailureMapSpec` as a spec, a dict or keywords
+    (``failure_map(J0=5, rho=[0.1, 0.5], r0="1.1:1.5:0.1", workers=2)``); the cases run on
+    ``workers`` processes (every core by default) or on the Dask ``scheduler``.
+    """
+    from membrane_cli.commands import failure_cases as fc
+    from membrane_cli.parallel import WorkerLost, default_workers, execute
+
+    spec = _as_spec(FailureMapSpec, spec, options)
+    kw = dict(tol=spec.tol, path_tol=spec.path_tol, energy_formula=spec.energy_formula, keep_rows=False)
+    tasks = [((J0, rho, r0), kw) for J0, rho, r0 in spec.cases()]
+    rows = []
+    with contextlib.closing(execute(tasks, fc.solve_case, workers=spec.workers or default_workers(),
+                                    scheduler=spec.scheduler, preload=fc.WORKER_MODULES)) as results:
+        for args, result in results:
+            if isinstance(result, BaseException):
+                raise WorkerLost(f"{case_name(*args)} lost with its worker: {result}") from result
+            rows.append(result["row"])
+    return fc.sort_rows(rows)
+
+
+def resume(run_dir: str | Path, *, workers: int | str | None = None, scheduler: str | None = None,
+           figures: bool | None = None, json_out: bool = False, quiet: bool = False) -> tuple[int, dict]:
+    """Finish the interrupted map of ``run_dir`` in that folder; return ``(exit_code, payload)``.
+
+    The physics comes from ``run_dir/spec.json``; ``workers`` / ``scheduler`` (either replaces
+    both) and ``figures`` may change.  Raises :class:`~membrane_cli.errors.SpecError` before any
+    work when the folder is not a failure-map run folder or its run is still going.
+    """
+    from membrane_cli.commands.failure_map import resume as resume_map
+
+    return resume_map(run_dir, workers=workers, scheduler=scheduler, figures=figures, json_out=json_out,
+                      quiet=quiet)

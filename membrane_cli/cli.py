@@ -1,12 +1,18 @@
-"""The ``membrane`` command line: thin typer commands over :mod:`membrane_cli.jobs`.
+"""The ``membrane`` command line: typer only, options -> spec dicts -> the runner.
 
 Each command collects the flags the user gave (``None`` means "not given": the spec file's value,
-then the model's default, applies), builds the spec with :func:`build_spec` and hands it to
-:func:`membrane_cli.jobs.run_job`.  Nothing heavy is imported at module level: ``membrane --help``
-and ``membrane --version`` must not import scipy, pandas or matplotlib (a test checks).
+then the model's default, applies), builds the spec with :func:`build_spec` and hands it with its
+job (:func:`membrane_cli.commands.job_for`) to :func:`membrane_cli.runner.run_job`.  Nothing heavy
+is imported at module level: ``membrane --help`` and ``membrane --version`` must not import
+scipy, pandas or matplotlib (a test checks).
 
-Adding a command: a spec model (``specs.register``), a job (``jobs.job(name)``), and here a
-function taking the shared option types below and calling :func:`_run`.
+Adding a command: a spec model in :mod:`membrane_cli.specs.models` (listed in ``SPECS``), a job
+module in :mod:`membrane_cli.commands` (listed in ``commands.JOBS``), and here a function taking
+the shared option types below and calling :func:`_run`.
+
+The option blocks of the commands look alike (``--J0``, ``--rho``, ... and the output options):
+typer reads each command's options from its own signature, so they are declared per command, each
+with its own default and help text; the shared ones are the ``*Opt`` types below.
 """
 
 from __future__ import annotations
@@ -56,16 +62,9 @@ def _output_flags(out, figures, fmt) -> dict[str, Any]:
     return {"out": out, "figures": figures, "format": fmt}
 
 
-def _register_commands() -> None:
-    """Import the command modules that register their own spec and job (``failure-map``)."""
-    import membrane_cli.failure_map  # noqa: F401
-
-
 def build_spec(command: str, spec_file: Path | None, flags: dict[str, Any]):
     """The validated spec: model defaults < spec file < flags given on the command line."""
     from membrane_cli.specs import SPECS, spec_from_file, validate
-
-    _register_commands()
 
     given = {k: v for k, v in flags.items() if v is not None}
     if spec_file is not None:
@@ -74,9 +73,18 @@ def build_spec(command: str, spec_file: Path | None, flags: dict[str, Any]):
 
 
 def _fail(msg: str, code: int = 2):
-    from membrane_cli.jobs import error
+    from membrane_cli.runner import error
 
     error(msg)
+    raise typer.Exit(code)
+
+
+def _run_spec(spec, *, json_out: bool, quiet: bool) -> None:
+    """Run a validated spec in a new run folder and exit with the job's code."""
+    from membrane_cli import runner
+    from membrane_cli.commands import job_for
+
+    code, _ = runner.run_job(spec, job_for(spec.command), argv=list(sys.argv), json_out=json_out, quiet=quiet)
     raise typer.Exit(code)
 
 
@@ -88,10 +96,7 @@ def _run(command: str, spec_file: Path | None, flags: dict[str, Any], *, json_ou
         spec = build_spec(command, spec_file, flags)
     except SpecError as exc:
         _fail(str(exc))
-    from membrane_cli.jobs import run_job
-
-    code, _ = run_job(spec, argv=list(sys.argv), json_out=json_out, quiet=quiet)
-    raise typer.Exit(code)
+    _run_spec(spec, json_out=json_out, quiet=quiet)
 
 
 def _version(value: bool) -> None:
@@ -238,7 +243,7 @@ def critical_inflation(
 
 
 # --------------------------------------------------------------------------------------------
-# membrane failure-map (spec, job and figures in membrane_cli/failure_map.py)
+# membrane failure-map (job: membrane_cli/commands/failure_map.py)
 # --------------------------------------------------------------------------------------------
 
 
@@ -296,8 +301,8 @@ def failure_map(
         if extra:
             _fail(f"'resume' takes the map's options from RUN_DIR/spec.json; only --workers, --scheduler, "
                   f"--no-figures, --json and --quiet may be given with it: {', '.join(extra)}")
+        from membrane_cli.commands.failure_map import resume as resume_map
         from membrane_cli.errors import MembraneError
-        from membrane_cli.failure_map import resume as resume_map
 
         try:
             code, _ = resume_map(resume, workers=workers, scheduler=scheduler, figures=figures, argv=list(sys.argv),
@@ -326,15 +331,11 @@ def run(
     from membrane_cli.errors import SpecError
     from membrane_cli.specs import spec_from_file
 
-    _register_commands()
     try:
         spec = spec_from_file(spec_file, None, {} if out is None else {"out": out})
     except SpecError as exc:
         _fail(str(exc))
-    from membrane_cli.jobs import run_job
-
-    code, _ = run_job(spec, argv=list(sys.argv), json_out=json_out, quiet=quiet)
-    raise typer.Exit(code)
+    _run_spec(spec, json_out=json_out, quiet=quiet)
 
 
 @app.command("reproduce")
@@ -351,40 +352,14 @@ def reproduce(
 
     Figures follow the stored spec unless --no-figures (the verdict compares tables only).
     """
-    import json
-
+    from membrane_cli.commands.reproduce import reproduce as reproduce_run
     from membrane_cli.errors import SpecError
-    from membrane_cli.jobs import compare_tables, reproduce_rtol, run_job
-    from membrane_cli.specs import spec_from_file
 
-    _register_commands()
-    spec_path = Path(run_dir) / "spec.json"
-    if not spec_path.is_file():
-        _fail(f"'RUN_DIR' must be a run folder holding spec.json: {str(run_dir)!r}")
     try:
-        overrides = {"out": out if out is not None else str(Path(run_dir).parent)}
-        if figures is not None:
-            overrides["figures"] = figures
-        spec = spec_from_file(spec_path, None, overrides)
+        code = reproduce_run(run_dir, out=out, figures=figures, argv=list(sys.argv), json_out=json_out, quiet=quiet)
     except SpecError as exc:
         _fail(str(exc))
-    code, payload = run_job(spec, argv=list(sys.argv), json_out=False, quiet=True)
-    new_dir = payload.get("run_dir")
-    if code not in (0, 3) or new_dir is None:  # the rerun itself failed: say how, keep its code
-        _fail(f"the rerun did not complete (exit {code}){': ' + new_dir if new_dir else ''}", code or 1)
-    rtol = reproduce_rtol(spec)
-    compared, mismatches = compare_tables(Path(run_dir), Path(new_dir), rtol)
-    verdict = "match" if not mismatches else "mismatch"
-    if json_out:
-        print(json.dumps({"verdict": verdict, "original": str(Path(run_dir).resolve()), "run_dir": new_dir,
-                          "rtol": rtol, "tables": compared, "mismatches": mismatches}))
-    elif not quiet:
-        if mismatches:
-            print(f"MISMATCH: {mismatches[0]}" + (f" (+{len(mismatches) - 1} more)" if len(mismatches) > 1 else "")
-                  + f" [rtol {rtol:g}; new run {new_dir}]")
-        else:
-            print(f"MATCH: {len(compared)} table(s) agree within rtol {rtol:g} [new run {new_dir}]")
-    raise typer.Exit(0 if not mismatches else 1)
+    raise typer.Exit(code)
 
 
 # --------------------------------------------------------------------------------------------
@@ -411,8 +386,8 @@ def benchmark(
     Median wall time and error per setting (collocation tol 1e-3..1e-10, shooting n_div
     250..20000) on the scenes of issue 6; prints the table and the speed-up at matched error.
     """
-    from membrane_cli.benchmark import SCENES, profile_core
-    from membrane_cli.benchmark import run as run_benchmark
+    from membrane_cli.devtools.benchmark import SCENES, profile_core
+    from membrane_cli.devtools.benchmark import run as run_benchmark
 
     names = [s.strip() for s in scenes.split(",")] if scenes else None
     bad = [s for s in names or [] if s not in SCENES]

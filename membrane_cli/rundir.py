@@ -1,4 +1,4 @@
-"""Run folders: ``runs/<UTC time>-<command>-<case id>/`` that never overwrite (NOTES.md).
+"""Run folders: ``runs/<UTC time>-<command>-<case id>/`` that never overwrite (README, "Run folders").
 
 Layout::
 

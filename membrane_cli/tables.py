@@ -3,12 +3,14 @@
 Numbers are written at full precision (Python's shortest round-trip repr), missing values as an
 empty field, so ``pandas.read_csv`` gives back exactly the floats the solver produced.
 
-Two ways of writing a case table:
+Two ways of writing a table:
 
-* :class:`StreamingTable` appends one row per converged state *as the solver produces it* and
-  flushes, so an interrupted run leaves a valid partial table (arrival order);
-* :func:`write_table` rewrites a finished table from the result (path order) with pandas, through
-  a temporary file and an atomic rename.
+* :class:`AppendTable` appends one row at a time *as the work produces it* and flushes, so an
+  interrupted run leaves a valid partial table: a case table of ``membrane indent`` (one row per
+  converged state), ``tables/failure_map.csv`` (one row per finished case, fsynced) and the
+  stress matrix's CSV files all use it;
+* :func:`write_table` rewrites a finished table (path order, sorted) with pandas, through a
+  temporary file and an atomic rename.
 """
 
 from __future__ import annotations
@@ -26,34 +28,52 @@ from membrane_cli.errors import OutputError
 PROFILE_COLUMNS: tuple[str, ...] = ("phi", "u", "h", "lam", "mu", "J", "T1", "T2", "p_c", "region")
 
 
-def _cell(v: Any) -> Any:
-    """A value as the csv module should write it: NaN/None empty, numpy scalars as Python."""
+def cell(v: Any, nan: str = "") -> Any:
+    """A value as the csv module should write it: None and NaN as ``nan``, numpy scalars as Python."""
     if v is None:
         return ""
     if hasattr(v, "item") and not isinstance(v, (str, bytes)):
         v = v.item()
     if isinstance(v, float) and not math.isfinite(v):
-        return "" if math.isnan(v) else repr(v)
+        return nan if math.isnan(v) else repr(v)
     return v
 
 
-class StreamingTable:
-    """Append rows to a CSV as they arrive; every row is flushed so the file is always valid.
+class AppendTable:
+    """A CSV written row by row; every row is flushed, so the file is always a valid table.
 
-    A write failure (disk full, folder removed) is kept in :attr:`error` as well as raised, so a
-    caller whose callback exceptions may be swallowed can still tell (:meth:`check`).
+    Parameters
+    ----------
+    path, columns
+        The file and its columns, in order (other keys of a row are ignored).
+    append : bool
+        Continue an existing non-empty file (its header is kept); otherwise the file is written
+        anew with a header.
+    fsync : bool
+        Also ``os.fsync`` every row: a row reported done then survives a crash of the machine.
+    nan : str
+        How NaN is written: empty (missing, the rule of the run tables) or e.g. ``"nan"`` where a
+        non-finite value must stay distinguishable from a missing one.
+
+    A write failure (disk full, folder removed) is kept in :attr:`error` as well as raised (as
+    :class:`~membrane_cli.errors.OutputError`), so a caller whose callback exceptions may be
+    swallowed can still tell (:meth:`check`).
     """
 
-    def __init__(self, path: Path, columns: Sequence[str]):
+    def __init__(self, path: Path, columns: Sequence[str], *, append: bool = False, fsync: bool = False,
+                 nan: str = ""):
         self.path = Path(path)
         self.columns = tuple(columns)
+        self.fsync, self.nan = fsync, nan
         self.error: OutputError | None = None
         self.n_rows = 0
         try:
-            self._fh = open(self.path, "w", newline="", encoding="utf-8")
+            resume = append and self.path.exists() and self.path.stat().st_size > 0
+            self._fh = open(self.path, "a" if resume else "w", newline="", encoding="utf-8")
             self._writer = csv.DictWriter(self._fh, fieldnames=self.columns, extrasaction="ignore")
-            self._writer.writeheader()
-            self._fh.flush()
+            if not resume:
+                self._writer.writeheader()
+                self._fh.flush()
         except OSError as exc:
             raise OutputError(f"cannot write {str(self.path)!r}: {exc}") from exc
 
@@ -61,15 +81,17 @@ class StreamingTable:
         if self.error is not None:
             raise self.error
         try:
-            self._writer.writerow({k: _cell(row.get(k)) for k in self.columns})
+            self._writer.writerow({k: cell(row.get(k), self.nan) for k in self.columns})
             self._fh.flush()
+            if self.fsync:
+                os.fsync(self._fh.fileno())
             self.n_rows += 1
         except OSError as exc:
             self.error = OutputError(f"cannot write {str(self.path)!r}: {exc}")
             raise self.error from exc
 
     def check(self) -> None:
-        """Raise the write error met during streaming, if any."""
+        """Raise the write error met while appending, if any."""
         if self.error is not None:
             raise self.error
 

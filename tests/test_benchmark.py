@@ -5,7 +5,7 @@ from __future__ import annotations
 import csv
 import math
 
-from membrane_cli.benchmark import CSV_COLUMNS, Point, speedups, time_at_error
+from membrane_cli.devtools.benchmark_points import CSV_COLUMNS, Point, speedups, time_at_error
 
 
 def _pt(method, value, err, t):

@@ -31,12 +31,23 @@ def test_every_combination_is_a_case(fake_core, invoke, tmp_path):
 
 
 def test_options_pass_through(fake_core, invoke, tmp_path):
-    """pressure, until, stop-on-energy, profiles-at, tol and method reach the core unchanged."""
+    """pressure, until, stop-on-energy, profiles-at and tol reach the core unchanged."""
     r = invoke("indent", "--pressure", "constant", "--until", "0.3", "--stop-on-energy", "--profiles-at", "0.1,0.2",
-               "--tol", "1e-4", "--method", "shooting", "--r0", "2", "--out", tmp_path, "--no-figures")
+               "--tol", "1e-4", "--r0", "2", "--out", tmp_path, "--no-figures")
     assert r.exit_code == 0, r.stderr
     (call,) = fake_core.calls
-    assert call == dict(J0=15.0, r0=2.0, rho=0.5, pressure="constant", until=0.3, tol=1e-4, method="shooting",
+    assert call == dict(J0=15.0, r0=2.0, rho=0.5, pressure="constant", until=0.3, tol=1e-4, method="collocation",
+                        stop_on_energy=True, profiles_at=(0.1, 0.2))
+
+
+def test_method_shooting_reaches_the_baseline(fake_core, invoke, tmp_path):
+    """--method shooting runs the thesis's baseline with pressure, until, stop-on-energy and profiles-at."""
+    r = invoke("indent", "--pressure", "constant", "--until", "0.3", "--stop-on-energy", "--profiles-at", "0.1,0.2",
+               "--method", "shooting", "--tol", "1e-6", "--no-stop-at-shank", "--r0", "2", "--out", tmp_path,
+               "--no-figures")
+    assert r.exit_code == 0, r.stderr
+    (call,) = fake_core.calls
+    assert call == dict(J0=15.0, r0=2.0, rho=0.5, pressure="constant", until=0.3, tol=1e-6, method="shooting",
                         stop_on_energy=True, profiles_at=(0.1, 0.2))
 
 

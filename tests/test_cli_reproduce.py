@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from conftest import run_folders
-from membrane_cli.jobs import reproduce_rtol
+from membrane_cli.commands.reproduce import reproduce_rtol
 from membrane_cli.specs import IndentSpec, PenetrationEnergySpec
 
 

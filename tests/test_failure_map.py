@@ -10,7 +10,9 @@ from pathlib import Path
 import pytest
 
 from conftest import run_folders
-from membrane_cli import failure_map as fm
+from membrane_cli.commands import failure_cases as fc
+from membrane_cli.commands import failure_map as fm
+from membrane_cli.specs import FailureMapSpec
 from membrane_cli.core.results import Event, IndentResult, Stop
 
 #: a real case meeting all three failures (energy corrected at d = 0, printed, then local) and one
@@ -26,7 +28,7 @@ def _same(rows_a, rows_b):
 
 
 def _table(run: Path):
-    rows, torn = fm.read_rows(run / "tables" / fm.TABLE)
+    rows, torn = fc.read_rows(run / "tables" / fc.TABLE)
     assert torn == 0
     return rows
 
@@ -42,7 +44,7 @@ def fake_case(J0, rho, r0, *, tol, path_tol, energy_formula, keep_rows=False):
     events = [Event("energy_failure", rho / 4, "corrected"), Event("local_failure", d_local, None, True)]
     res = IndentResult(params={}, rows=[], events=events, stop=Stop("local_failure", d_local, "fake"), profiles={},
                        E_p=None, E_p_thesis=None, p0=1.0, timings={"n_solves": int(100 * r0)})
-    return {"row": fm.case_row(J0, rho, r0, res, energy_formula, 0.001), "rows": None}
+    return {"row": fc.case_row(J0, rho, r0, res, energy_formula, 0.001), "rows": None}
 
 
 def slow_last_first(J0, rho, r0, **kw):
@@ -111,7 +113,7 @@ def test_small_map_matches_indent(real_map):
         assert None not in (row["d_local_bar"], row["d_energy_bar"], row["d_energy_thesis_bar"])
         assert row["stop_reason"] == res.stop.reason
         assert row["stop_d_bar"] == pytest.approx(res.stop.d_bar, abs=1e-6)
-        d_fail, mode = fm.governing(row["d_local_bar"], row["d_energy_bar"], row["stop_reason"])
+        d_fail, mode = fc.governing(row["d_local_bar"], row["d_energy_bar"], row["stop_reason"])
         assert (row["d_fail_bar"], row["mode"]) == (d_fail, mode) and row["n_solves"] > 0
 
 
@@ -125,7 +127,7 @@ def test_inflated_sphere_decides_without_a_solve(real_map):
     assert _same(_table(run), json.loads(r.stdout)["rows"])
     assert (run / "figures" / "fig4_17_failure_map_J5.png").is_file()
     assert (run / "figures" / "failure_map_formulas.png").is_file()
-    assert not [p for p in (run / "tables").iterdir() if p.name != fm.TABLE]  # no per-case tables
+    assert not [p for p in (run / "tables").iterdir() if p.name != fc.TABLE]  # no per-case tables
 
 
 def test_process_pool_and_dask_give_identical_rows(real_map, tmp_path, invoke):
@@ -166,12 +168,12 @@ def test_case_without_failure_is_recorded_with_its_stop():
     res = IndentResult(params={}, rows=[], events=[Event("bottomed_out", 0.97, None, True)],
                        stop=Stop("bottomed_out", 0.97, "the indenter reached the support"), profiles={},
                        E_p=None, E_p_thesis=None, p0=1.0, timings={"n_solves": 40})
-    row = fm.case_row(15.0, 1.0, 1.05, res, "corrected", 1.0)
+    row = fc.case_row(15.0, 1.0, 1.05, res, "corrected", 1.0)
     assert (row["d_local_bar"], row["d_energy_bar"], row["d_fail_bar"], row["mode"]) == (None, None, None, "none")
     assert (row["stop_reason"], row["stop_d_bar"]) == ("bottomed_out", 0.97)
     failed = IndentResult(params={}, rows=[], events=[], stop=Stop("solver_failure", 0.2, "no convergence"),
                           profiles={}, E_p=None, E_p_thesis=None, p0=1.0)
-    assert fm.case_row(5.0, 0.1, 1.1, failed, "corrected", 1.0)["mode"] == "unknown"
+    assert fc.case_row(5.0, 0.1, 1.1, failed, "corrected", 1.0)["mode"] == "unknown"
 
 
 def test_governing_failure_follows_the_formula():
@@ -180,10 +182,10 @@ def test_governing_failure_follows_the_formula():
               Event("local_failure", 0.6, None, True)]
     res = IndentResult(params={}, rows=[], events=events, stop=Stop("local_failure", 0.6), profiles={},
                        E_p=None, E_p_thesis=None, p0=1.0)
-    assert fm.case_row(5, 1, 1.7, res, "corrected", 0)["mode"] == "energy"
-    assert (fm.case_row(5, 1, 1.7, res, "thesis", 0)["d_fail_bar"], fm.case_row(5, 1, 1.7, res, "thesis", 0)["mode"]) \
+    assert fc.case_row(5, 1, 1.7, res, "corrected", 0)["mode"] == "energy"
+    assert (fc.case_row(5, 1, 1.7, res, "thesis", 0)["d_fail_bar"], fc.case_row(5, 1, 1.7, res, "thesis", 0)["mode"]) \
         == (0.4, "energy")
-    assert fm.governing(0.0, 0.0, "local_failure") == (0.0, "local")
+    assert fc.governing(0.0, 0.0, "local_failure") == (0.0, "local")
 
 
 # --------------------------------------------------------------------------------------------
@@ -210,7 +212,7 @@ def test_resume_after_an_interrupted_map(monkeypatch, invoke, tmp_path):
     assert r.exit_code == 130
     (run,) = run_folders(tmp_path / "cut")
     assert json.loads((run / "manifest.json").read_text())["status"] == "INTERRUPTED"
-    table = run / "tables" / fm.TABLE
+    table = run / "tables" / fc.TABLE
     assert len(_table(run)) == 5
     with open(table, "a") as fh:
         fh.write("10.0,0.5,1.3,0.07")  # a line torn by a crash of the machine
@@ -236,7 +238,7 @@ def test_crashed_worker_loses_no_finished_case(monkeypatch, invoke, tmp_path):
     assert json.loads((run / "manifest.json").read_text())["status"] == "FAILED"
     kept = _table(run)
     reported = json.loads(r.stdout)["rows"]  # every case the parent saw finish
-    assert kept and _same(sorted(kept, key=fm._key), fm.sort_rows(reported))
+    assert kept and _same(sorted(kept, key=fc.row_key), fc.sort_rows(reported))
     assert all(x["r0"] != 1.3 for x in kept)
     resumed = Counting()
     monkeypatch.setattr(fm, "CASE_FUNCTION", resumed)
@@ -264,14 +266,14 @@ def test_reproduce_matches_a_map(monkeypatch, invoke, tmp_path):
     r = invoke("failure-map", *FAKE, "--workers", "1", "--out", tmp_path)
     assert r.exit_code == 0, r.stderr
     r = invoke("reproduce", run_folders(tmp_path)[0], "--json")
-    assert r.exit_code == 0 and json.loads(r.stdout)["tables"] == [fm.TABLE], r.stdout + r.stderr
+    assert r.exit_code == 0 and json.loads(r.stdout)["tables"] == [fc.TABLE], r.stdout + r.stderr
 
 
 def test_default_grid_is_the_thesis_grid_for_one_J0():
     """Defaults: J0 = 5, the thesis's five rho/R, r0 from 1.05 in steps of 0.05 below the printed critical inflation."""
     from membrane_cli.core.critical import critical_inflation
 
-    spec = fm.FailureMapSpec()
+    spec = FailureMapSpec()
     cases = spec.cases()
     assert {c[0] for c in cases} == {5.0} and sorted({c[1] for c in cases}) == [0.01, 0.1, 0.2, 0.5, 1.0]
     for rho in spec.rho:

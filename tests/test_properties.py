@@ -119,7 +119,7 @@ def tripwire(monkeypatch):
         calls.append(kw)
         raise AssertionError("an invalid spec reached the solver")
 
-    monkeypatch.setattr("membrane_cli.jobs.run_job", trip)
+    monkeypatch.setattr("membrane_cli.runner.run_job", trip)
     monkeypatch.setattr("membrane_cli.api._run_indentation", trip)
     monkeypatch.setattr("membrane_cli.core.continuation.run_indentation", trip)
     return calls

@@ -1,11 +1,11 @@
-"""Stress subset of issue 7 (marker ``stress``): the corners of the matrix in benchmarks/stress_matrix.py.
+"""Stress subset of issue 7 (marker ``stress``): the corners of the matrix of membrane_cli/devtools/stress.py.
 
 Corners: the smallest and largest J0 (1.05, 200), the smallest rho (0.01) and rho at its maximum
 min(J0 - 1, 1), r0 near 1 (1.01) and at the inflation-pressure maximum, both pressure modes, at
 the loose tolerance 1e-3; and the tight tolerance 1e-8 at the corners that reach far into the
 path (rho at its maximum).  Cases run two at a time in forked processes with a wall-time cap, as
 in the full matrix (``.venv/bin/python benchmarks/stress_matrix.py``), and are judged by the same
-rules (imported from that script, so the rules are one):
+rules (imported from that module, so the rules are one):
 
 * every case ends in a located physical stop or a named solver stop with a message: no exception,
   no timeout, no crashed worker;
@@ -18,33 +18,17 @@ Run only these with ``.venv/bin/pytest -q -m stress``; CI runs them with the res
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import pytest
 
 from membrane_cli.core.results import STOP_REASONS
+from membrane_cli.devtools import stress as sm
 
 pytestmark = pytest.mark.stress
 
 #: per-case wall-time cap of the subset, s (the slowest corner takes ~1 min on one core)
 CAP_S = 240.0
-
-
-def _load_matrix():
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "stress_matrix.py"
-    if "stress_matrix" in sys.modules:
-        return sys.modules["stress_matrix"]
-    spec = importlib.util.spec_from_file_location("stress_matrix", path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["stress_matrix"] = mod  # dataclasses and pickling look the module up by name
-    spec.loader.exec_module(mod)
-    return mod
-
-
-sm = _load_matrix()
 
 
 def subset_cases():

@@ -1,22 +1,16 @@
-"""Figures, drawn from a run folder's CSV tables only (the tables are the source of truth).
+"""``membrane indent`` figures: one per thesis figure against d/(2 r0), and the deformed shapes.
 
-matplotlib is imported inside the functions, with the Agg backend, so importing this module is
-free and no display is needed.  Axis labels use the thesis's symbols (mathtext); file names carry
-the thesis's figure numbers (``fig4_06_lambda_0.png`` is Fig. 4.6).
-
-indent               one figure per thesis figure against d/(2 r0), cases overlaid, events
-                     marked: 4.2-4.12 (volume-controlled) or 4.2-4.10 with 4.13-4.15
-                     (constant pressure: volume, energy and dilation ratios); deformed shapes
-                     at the profile displacements with indenter and support to scale
-penetration-energy   Fig. 2.8: E_p/(A G) against rho/R per J0, both formulas and their limits
-critical-inflation   Fig. 4.16: critical inflation against J0 by mode; the inflation pressure
+Volume-controlled runs get Figs. 4.2-4.12, constant-pressure runs 4.2-4.10 and 4.13-4.15; cases
+are overlaid and events marked (a marker per kind; the printed-formula energy failure hollow).
+A figure whose column is empty in every case (E/E_p of the neo-Hookean material) is not drawn.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from membrane_cli.specs import CriticalInflationSpec, IndentSpec, PenetrationEnergySpec, case_name
+from membrane_cli.figures.style import pyplot, save
+from membrane_cli.specs import IndentSpec, case_name
 
 X_LABEL = r"$d/(2r_0)$"
 
@@ -45,21 +39,6 @@ _CONSTANT = [
 #: marker per event kind (the event column may hold "kind" or "kind:formula", ";"-joined)
 _MARKERS = {"local_failure": "X", "energy_failure": "o", "wrinkling": "s", "contact_loss": "v",
             "shank_contact": "^", "bottomed_out": "D", "profile": "|"}
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path: Path) -> Path:
-    fig.savefig(path, dpi=150, bbox_inches="tight")
-    _plt().close(fig)
-    return path
 
 
 def _case_labels(spec: IndentSpec) -> dict[str, str]:
@@ -95,7 +74,7 @@ def indent_figures(run_dir: Path, spec: IndentSpec, case_ids: list[str]) -> list
     """Every indentation figure of a run folder; returns the files written."""
     from membrane_cli.tables import read_table
 
-    plt = _plt()
+    plt = pyplot()
     run_dir = Path(run_dir)
     tables, figs = run_dir / "tables", run_dir / "figures"
     labels = _case_labels(spec)
@@ -136,7 +115,7 @@ def indent_figures(run_dir: Path, spec: IndentSpec, case_ids: list[str]) -> list
         ax.grid(True, alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=8)
-        written.append(_save(fig, figs / f"{stem}.{spec.format}"))
+        written.append(save(fig, figs / f"{stem}.{spec.format}"))
     for J0, rho, r0 in spec.cases():
         cid = case_name(J0, rho, r0, spec.material)
         profiles = sorted(tables.glob(f"{cid}_profile_*.csv"), key=lambda p: float(p.stem.rsplit("_", 1)[1]))
@@ -151,7 +130,7 @@ def _shapes(path: Path, profiles: list[Path], rho: float, r0: float, label: str)
 
     from membrane_cli.tables import read_table
 
-    plt = _plt()
+    plt = pyplot()
     n = len(profiles)
     ncol = min(n, 3)
     nrow = -(-n // ncol)
@@ -185,81 +164,4 @@ def _shapes(path: Path, profiles: list[Path], rho: float, r0: float, label: str)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     fig.suptitle(label, fontsize=10)
-    return _save(fig, path)
-
-
-def penetration_figure(run_dir: Path, spec: PenetrationEnergySpec) -> Path:
-    """Fig. 2.8: E_p/(A G) against rho/R for each J0, corrected (solid) and printed (dashed)."""
-    from membrane_cli.tables import read_table
-
-    plt = _plt()
-    run_dir = Path(run_dir)
-    df = read_table(run_dir / "tables" / "penetration_energy.csv")
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    for k, (J0, g) in enumerate(df.groupby("J0", sort=False)):
-        color = f"C{k % 10}"
-        ax.plot(g["rho"], g["E_p_over_AG"], "-", color=color, label=rf"$J_0={J0:g}$")
-        ax.plot(g["rho"], g["E_p_thesis_over_AG"], "--", color=color)
-        if "E_p_quadrature_over_AG" in g:
-            step = max(1, len(g) // 12)
-            ax.plot(g["rho"][::step], g["E_p_quadrature_over_AG"][::step], "o", mfc="none", color=color, ms=4)
-    ax.axhline(0.0, color="0.3", lw=0.8, ls=":")
-    ax.axhline(1.0, color="0.3", lw=0.8, ls=":")
-    ax.plot([], [], "-", color="0.3", label="corrected (integral 2.212)")
-    ax.plot([], [], "--", color="0.3", label="printed closed form (2.227)")
-    ax.plot([], [], ":", color="0.3", label=r"limits $\bar{\rho}\to 0$: 0 and 1 (2.233)")
-    if "E_p_quadrature_over_AG" in df:
-        ax.plot([], [], "o", mfc="none", color="0.3", label="quadrature of 2.212")
-    ax.set_xlabel(r"$\bar{\rho}=\rho/R$")
-    ax.set_ylabel(r"$E_p/(AG)$")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    return _save(fig, run_dir / "figures" / f"fig2_08_penetration_energy.{spec.format}")
-
-
-def critical_figures(run_dir: Path, spec: CriticalInflationSpec) -> list[Path]:
-    """Fig. 4.16 (critical inflation by mode) and the inflation pressure p R/G against r0/R."""
-    import numpy as np
-
-    from membrane_cli.tables import read_table
-
-    plt = _plt()
-    run_dir = Path(run_dir)
-    df = read_table(run_dir / "tables" / "critical_inflation.csv")
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    mode_color = {"local": "C0", "energy": "C3"}
-    for k, (rho, g) in enumerate(df.groupby("rho", sort=False)):
-        J0 = g["J0"].to_numpy(float)
-        r0c = g["r0_crit"].to_numpy(float)
-        modes = g["mode"].astype(str).to_numpy()
-        rlabel = r"$\bar{\rho}\to 0$" if rho == 0 else rf"$\bar{{\rho}}={rho:g}$"
-        for mode in ("local", "energy"):
-            y = np.where(modes == mode, r0c, np.nan)
-            ax.plot(J0, y, "-", color=mode_color[mode], lw=2.0 - 0.4 * k,
-                    label=f"{mode} failure, {rlabel}" if np.isfinite(y).any() else None)
-        change = np.flatnonzero(modes[1:] != modes[:-1])
-        for i in change:
-            ax.axvline(0.5 * (J0[i] + J0[i + 1]), color="0.5", lw=0.8, ls="--")
-        if k == 0:
-            ax.plot(J0, g["r0_local"], ":", color=mode_color["local"], lw=0.8, label=r"$r_0/R=\sqrt{J_0}$")
-            ax.plot(J0, g["r0_energy"], ":", color=mode_color["energy"], lw=0.8, label=r"$E(r_0)=E_p$")
-    ax.set_xlabel(r"$J_0$")
-    ax.set_ylabel(r"$r_0/R$")
-    ax.set_title(f"critical inflation ({spec.formula} E_p)", fontsize=10)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    out = [_save(fig, run_dir / "figures" / f"fig4_16_critical_inflation.{spec.format}")]
-
-    pt = read_table(run_dir / "tables" / "inflation_pressure.csv")
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    for k, (J0, g) in enumerate(pt.groupby("J0", sort=False)):
-        ax.plot(g["r0"], g["p"], "-", color=f"C{k % 10}", label=rf"$J_0={J0:g}$")
-        i = int(np.nanargmax(g["p"].to_numpy(float)))
-        ax.plot(g["r0"].iloc[i], g["p"].iloc[i], "o", color=f"C{k % 10}", ms=5)
-    ax.plot([], [], "o", color="0.3", label="maximum (tabulated)")
-    ax.set_xlabel(r"$r_0/R$")
-    ax.set_ylabel(r"$p_f R/G$")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    out.append(_save(fig, run_dir / "figures" / f"inflation_pressure.{spec.format}"))
-    return out
+    return save(fig, path)

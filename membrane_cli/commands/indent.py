@@ -1,0 +1,133 @@
+"""``membrane indent``: every case of the spec from first contact to its first terminal stop.
+
+Each case's states are appended to ``tables/<case>.csv`` as the solver produces them (an
+interrupt leaves a valid partial table), then the finished table is rewritten in path order with
+the profiles beside it; the manifest records each case's stop, events and files; the figures
+(:mod:`membrane_cli.figures.indent`) are drawn from the tables at the end.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from membrane_cli import api, tables
+from membrane_cli.rundir import RunFolder
+from membrane_cli.runner import EXIT_OK, EXIT_SOLVER, UI
+from membrane_cli.specs import IndentSpec, fmt
+
+
+def stop_dict(result, columns) -> dict[str, Any]:
+    """The stop with every table column at the stop (the stop's row, else the last row)."""
+    row = result.stop.row or (result.rows[-1] if result.rows else {})
+    out = {"reason": result.stop.reason, "d_bar": result.stop.d_bar, "message": result.stop.message}
+    out.update({c: row.get(c) for c in columns if c != "d_bar"})
+    return out
+
+
+def profile_name(case_id: str, d_bar: float) -> str:
+    """File name of a case's profile table at ``d_bar``."""
+    return f"{case_id}_profile_{float(d_bar)!r}.csv"
+
+
+def _write_profiles(run: RunFolder, case_id: str, result) -> dict:
+    """Each profile as ``tables/<case>_profile_<d_bar>.csv``; {repr(d_bar): path}."""
+    profiles = {}
+    for d_bar, prof in sorted(result.profiles.items()):
+        p = run.tables / profile_name(case_id, d_bar)
+        tables.write_table(p, {k: list(v) if hasattr(v, "__len__") else v for k, v in prof.items()},
+                           [c for c in tables.PROFILE_COLUMNS if c in prof])
+        profiles[repr(float(d_bar))] = p
+    return profiles
+
+
+def _solve(spec: IndentSpec, case, run: RunFolder, ui: UI, payload: dict, label: str):
+    """Run one case, streaming its states to its table; an interrupt records the partial case."""
+    from membrane_cli.core.results import ALL_COLUMNS
+
+    table_path = run.tables / f"{case.id}.csv"
+    stream = tables.AppendTable(table_path, ALL_COLUMNS)
+    bar = ui.task(label, spec.until if spec.until is not None else 1.0)
+
+    def on_state(row):
+        stream.append(row)  # flushed: an interrupt leaves a valid partial table
+        bar.update(row.get("d_bar"), f"d/(2r0)={row.get('d_bar', float('nan')):.4g}")
+        ui.debug(f"{case.id} state d_bar={row.get('d_bar')} event={row.get('event') or ''}")
+
+    base = {"id": case.id, **case.as_dict(), "pressure": spec.pressure, "material": spec.material,
+            "table": str(table_path.resolve())}
+    try:
+        result = api.indent_case(spec, case, on_state=on_state)
+    except KeyboardInterrupt:
+        stream.close()
+        partial = {**base, "stop": None, "partial": True, "n_rows": stream.n_rows}
+        payload["cases"].append(partial)
+        run.add_case({**partial, "table": run.relative(table_path)})
+        raise
+    stream.close()
+    stream.check()  # a write failure the core may have swallowed
+    tables.write_table(table_path, result.rows, ALL_COLUMNS)  # path order
+    return result, base, bar, table_path
+
+
+def indent_job(spec: IndentSpec, run: RunFolder, ui: UI, payload: dict):
+    from membrane_cli.core.results import ALL_COLUMNS
+
+    payload["cases"] = []
+    all_cases = api.cases(spec)
+    solver_failures = 0
+    for i, case in enumerate(all_cases, 1):
+        t0 = time.perf_counter()
+        result, base, bar, table_path = _solve(spec, case, run, ui, payload, f"[{i}/{len(all_cases)}] {case.id}")
+        profiles = _write_profiles(run, case.id, result)
+        stop = stop_dict(result, ALL_COLUMNS)
+        elapsed = time.perf_counter() - t0
+        bar.finish(f"{stop['reason']} at {stop['d_bar']:.6g}")
+        if stop["reason"] == "solver_failure":
+            solver_failures += 1
+        record = {
+            **base, "stop": stop, "events": [e.as_dict() for e in result.events],
+            "profiles": {k: str(v.resolve()) for k, v in profiles.items()},
+            "E_p": result.E_p, "E_p_thesis": result.E_p_thesis, "p0": result.p0,
+            "warnings": list(result.warnings), "n_rows": len(result.rows), "timings": dict(result.timings),
+        }
+        payload["cases"].append(record)
+        run.add_case({**record, "stop": {k: stop[k] for k in ("reason", "d_bar", "message")},
+                      "table": run.relative(table_path),
+                      "profiles": {k: run.relative(v) for k, v in profiles.items()}})
+        for w in result.warnings:
+            ui.warn(f"{case.id}: {w}")
+        msg = f"{case.id}: {stop['reason']} at d/(2 r0) = {stop['d_bar']:.6g} ({len(result.rows)} states, {elapsed:.2f} s)"
+        if stop["reason"] == "solver_failure" and stop["message"]:
+            msg += f": {stop['message']}"
+        ui.news(msg)
+    if spec.figures:
+        from membrane_cli.figures.indent import indent_figures
+
+        written = indent_figures(run.path, spec, [c["id"] for c in payload["cases"]])
+        ui.debug(f"figures: {', '.join(p.name for p in written)}")
+    return (EXIT_SOLVER if solver_failures else EXIT_OK), (lambda: _summary(spec, payload))
+
+
+def _summary(spec: IndentSpec, payload: dict):
+    """The per-case table, then one line of events per case (long; kept out of the table)."""
+    from rich.console import Group
+    from rich.table import Table
+    from rich.text import Text
+
+    ratio = "E_over_Ep" if spec.energy_formula == "corrected" else "E_over_Ep_thesis"
+    t = Table(title=f"membrane indent ({spec.pressure} pressure, E_p {spec.energy_formula})")
+    for col in ("case", "stop"):
+        t.add_column(col, no_wrap=True)  # scripts and eyes look for these whole
+    for col in ("d/(2r0)", "E/E_p", "max J/J0", "F/(G r0)"):
+        t.add_column(col, justify="right", no_wrap=True)
+    lines = []
+    for c in payload["cases"]:
+        s = c["stop"]
+        t.add_row(c["id"], s["reason"], fmt(s["d_bar"], ".6g"), fmt(s.get(ratio)), fmt(s.get("J_max_over_J0")),
+                  fmt(s.get("F_bar")))
+        events = ", ".join(
+            f"{e['kind']}{':' + e['formula'] if e.get('formula') else ''} at {e['d_bar']:.6g}" for e in c["events"]
+        )
+        lines.append(Text(f"{c['id']} events: {events or 'none'}"))
+    return Group(t, *lines)

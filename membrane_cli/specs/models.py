@@ -1,0 +1,397 @@
+"""Run specifications: one frozen pydantic model per command, validated once, at the edge.
+
+Every command's options are one model (:class:`IndentSpec`, :class:`PenetrationEnergySpec`,
+:class:`CriticalInflationSpec`, :class:`FailureMapSpec`); the CLI flags, a spec file
+(``membrane run``, ``--spec``) and the Python API (:mod:`membrane_cli.api`) all go through the
+same model, so a value is checked by one rule whichever way it arrives.  The core trusts what
+passes.
+
+Symbols (thesis numbering): ``J0`` the Varga parameter (2.111), ``rho`` = rho/R the indenter
+radius, ``r0`` = r0/R the inflation (3.2), ``d_bar`` = d/(2 r0) the indenter displacement
+(Fig. 4.1), E_p the penetration energy (2.212, domain 2.232: rho/R <= min(J0 - 1, 1), the rule of
+:func:`membrane_cli.core.penetration.in_domain`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, ClassVar, Literal
+
+from pydantic import BaseModel, ConfigDict, StrictBool, model_validator
+
+from membrane_cli.core.penetration import in_domain, rho_max
+from membrane_cli.errors import SpecError
+from membrane_cli.specs.values import (
+    address_field,
+    check_each,
+    g,
+    int_field,
+    no_repeats,
+    normalise_keys,
+    number_field,
+    optional_number_field,
+    parse_range,
+    read_spec_file,
+    validate,
+    values_field,
+)
+
+
+class RunSpec(BaseModel):
+    """Options every command shares: where the run folder goes and which figures it gets."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    #: CLI command name, also the ``command`` key of a spec file
+    command: str
+    out: str = "runs"
+    figures: StrictBool = True
+    format: Literal["png", "pdf", "svg"] = "png"
+
+    def notes(self) -> list[str]:
+        """Warnings about admissible but questionable input (printed, stored in the manifest)."""
+        return []
+
+    def case_id(self) -> str:
+        """Short id of the run's cases for the run-folder name."""
+        return "run"
+
+
+def _check_rho_in_domain(J0s, rhos) -> None:
+    """Every (J0, rho) pair in the domain 2.232 (the indentation commands need E_p for each)."""
+    for J0, rho in itertools.product(J0s, rhos):
+        if not in_domain(rho, J0):
+            raise ValueError(f"'rho' must be <= min(J0 - 1, 1) = {g(rho_max(J0))} for J0 = {g(J0)}: {g(rho)}")
+
+
+# --------------------------------------------------------------------------------------------
+# membrane indent
+# --------------------------------------------------------------------------------------------
+
+
+class IndentSpec(RunSpec):
+    """``membrane indent``: continuation from first contact to the first terminal stop."""
+
+    command: Literal["indent"] = "indent"
+    J0: values_field("J0") = (15.0,)
+    rho: values_field("rho") = (0.5,)
+    r0: values_field("r0") = (1.5,)
+    pressure: Literal["volume", "constant"] = "volume"
+    material: Literal["varga", "neo-hookean"] = "varga"
+    until: optional_number_field("until") = None
+    stop_on_energy: StrictBool = False
+    stop_at_shank: StrictBool = False
+    energy_formula: Literal["corrected", "thesis"] = "corrected"
+    profiles_at: values_field("profiles_at", allow_empty=True) = ()
+    tol: number_field("tol") = 1e-6
+    method: Literal["collocation", "shooting"] = "collocation"
+
+    @model_validator(mode="after")
+    def _rules(self):
+        check_each("J0", self.J0, lambda x: x > 1.0, "> 1")
+        check_each("rho", self.rho, lambda x: x > 0.0, "> 0")
+        check_each("r0", self.r0, lambda x: x > 1.0, "> 1 (an uninflated membrane is slack)")
+        for name in ("J0", "rho", "r0"):
+            no_repeats(name, getattr(self, name))
+        if self.until is not None and not 0.0 < self.until < 1.0:
+            raise ValueError(f"'until' must be in (0, 1) (it is d/(2 r0)): {g(self.until)}")
+        check_each("profiles_at", self.profiles_at, lambda x: 0.0 < x < 1.0, "in (0, 1) (it is d/(2 r0))")
+        if not 0.0 < self.tol <= 0.1:
+            raise ValueError(f"'tol' must be in (0, 0.1]: {g(self.tol)}")
+        if self.material == "varga":  # the Varga energy always needs E_p (energy failure, E/E_p columns)
+            _check_rho_in_domain(self.J0, self.rho)
+        return self
+
+    def notes(self) -> list[str]:
+        out = []
+        if self.until is not None:
+            late = [d for d in self.profiles_at if d > self.until]
+            if late:
+                out.append(f"'profiles_at' values beyond 'until' = {g(self.until)} will not be reached: "
+                           + ", ".join(g(d) for d in late))
+        if self.material != "varga" and self.J0 != (15.0,):
+            out.append(f"'J0' is not used by the {self.material} material")
+        if self.material == "varga":
+            out += self._inflation_notes()
+        return out
+
+    def _inflation_notes(self) -> list[str]:
+        """r0 already at local failure, or (constant pressure) at or past the pressure maximum."""
+        from membrane_cli.core.critical import pressure_maximum  # the one formula (3.12)
+
+        out = []
+        for J0 in self.J0:
+            failed = [r for r in self.r0 if r * r >= J0]
+            if failed:
+                out.append(f"'r0' >= sqrt(J0) = {math.sqrt(J0):.6g} for J0 = {g(J0)}: "
+                           + ", ".join(g(r) for r in failed)
+                           + " (the inflated sphere already meets local failure: the case stops at d = 0)")
+            if self.pressure == "constant":
+                r_max = pressure_maximum(J0)[0]
+                past = [r for r in self.r0 if r >= r_max * (1 - 1e-9) and r * r < J0]
+                if past:
+                    out.append(f"'r0' at or beyond the inflation-pressure maximum r0 = {r_max:.6g} for J0 = {g(J0)}: "
+                               + ", ".join(g(r) for r in past)
+                               + " (under constant pressure the inflated sphere is unstable there; first contact "
+                               "may not converge)")
+        return out
+
+    def cases(self) -> list[tuple[float, float, float]]:
+        """Every combination (J0, rho, r0), J0 slowest; one J0 only for materials without it."""
+        J0s = self.J0 if self.material == "varga" else self.J0[:1]
+        return list(itertools.product(J0s, self.rho, self.r0))
+
+    def case_id(self) -> str:
+        cases = self.cases()
+        if len(cases) == 1:
+            return case_name(*cases[0], material=self.material)
+        return f"{len(cases)}cases-{spec_hash(self)}"
+
+
+# --------------------------------------------------------------------------------------------
+# membrane penetration-energy, membrane critical-inflation (closed forms)
+# --------------------------------------------------------------------------------------------
+
+
+class _ClosedFormSpec(RunSpec):
+    """What the two closed-form commands share: each rho must fit at least one J0's domain 2.232;
+    the (J0, rho) pairs outside it are skipped with a note."""
+
+    def pairs(self) -> list[tuple[float, float]]:
+        """(J0, rho) pairs inside the domain 2.232, J0 slowest."""
+        return [(J0, rho) for J0, rho in itertools.product(self.J0, self.rho) if in_domain(rho, J0)]
+
+    def _check_rho_domain(self) -> None:
+        widest = max(self.J0)
+        for rho in self.rho:
+            if not in_domain(rho, widest):
+                raise ValueError(f"'rho' must be <= min(J0 - 1, 1) = {g(rho_max(widest))} for J0 = {g(widest)}: "
+                                 f"{g(rho)}")
+
+    def notes(self) -> list[str]:
+        out = []
+        for J0 in self.J0:
+            n = sum(1 for rho in self.rho if not in_domain(rho, J0))
+            if n:
+                out.append(f"J0 = {g(J0)}: {n} rho value(s) above min(J0 - 1, 1) = {g(rho_max(J0))} skipped")
+        if len(out) > 5:  # a long J0 grid would print a wall; the count says enough
+            out = out[:3] + [f"... and {len(out) - 3} more J0 values with skipped rho"]
+        return out
+
+    def case_id(self) -> str:
+        return f"{self.formula}-{spec_hash(self)}"
+
+
+class PenetrationEnergySpec(_ClosedFormSpec):
+    """``membrane penetration-energy``: E_p/(A G) against rho/R and J0 (section 2.6, Fig. 2.8)."""
+
+    command: Literal["penetration-energy"] = "penetration-energy"
+    # Fig. 2.8's caption does not list its J0; 2, 5, 10, 15 is the thesis's J0 set (4.9, 4.16, 4.18).
+    J0: values_field("J0") = (2.0, 5.0, 10.0, 15.0)
+    # rho = 0 is the limit rho -> 0 (2.233); each J0 keeps the part of the range in its domain 2.232
+    rho: values_field("rho") = tuple(parse_range("0:1:0.01", "rho"))
+    formula: Literal["corrected", "thesis", "quadrature"] = "corrected"
+
+    @model_validator(mode="after")
+    def _rules(self):
+        check_each("J0", self.J0, lambda x: x > 1.0, "> 1")
+        check_each("rho", self.rho, lambda x: x >= 0.0, ">= 0 (0 is the limit rho -> 0)")
+        no_repeats("J0", self.J0)
+        no_repeats("rho", self.rho)
+        self._check_rho_domain()
+        return self
+
+
+class CriticalInflationSpec(_ClosedFormSpec):
+    """``membrane critical-inflation``: the inflation at which failure is immediate (4.0.4)."""
+
+    command: Literal["critical-inflation"] = "critical-inflation"
+    J0: values_field("J0") = tuple(parse_range("1.1:20:0.01", "J0"))
+    #: rho = 0 is the limit rho -> 0 of section 4.0.4
+    rho: values_field("rho") = (0.0,)
+    formula: Literal["corrected", "thesis"] = "corrected"
+    #: r0 values of the inflation-pressure table; None: a grid 1:3:0.01 and no warnings
+    r0: values_field("r0") | None = None
+    #: J0 values of the inflation-pressure table (the thesis's J0 set, 4.18)
+    pressure_J0: values_field("pressure_J0") = (2.0, 5.0, 10.0, 15.0)
+
+    DEFAULT_R0_GRID: ClassVar[str] = "1:3:0.01"
+
+    @model_validator(mode="after")
+    def _rules(self):
+        check_each("J0", self.J0, lambda x: x > 1.0, "> 1")
+        check_each("pressure_J0", self.pressure_J0, lambda x: x > 1.0, "> 1")
+        check_each("rho", self.rho, lambda x: x >= 0.0, ">= 0 (0 is the limit rho -> 0)")
+        if self.r0 is not None:
+            check_each("r0", self.r0, lambda x: x >= 1.0, ">= 1")
+        for name in ("J0", "rho", "pressure_J0"):
+            no_repeats(name, getattr(self, name))
+        self._check_rho_domain()
+        return self
+
+    def r0_grid(self) -> tuple[float, ...]:
+        return self.r0 if self.r0 is not None else tuple(parse_range(self.DEFAULT_R0_GRID, "r0"))
+
+
+# --------------------------------------------------------------------------------------------
+# membrane failure-map
+# --------------------------------------------------------------------------------------------
+
+
+def critical_r0(J0: float, rho: float) -> float:
+    """The printed formula's critical inflation (core/critical.py), where the thesis's curves reach d = 0."""
+    from membrane_cli.core.critical import critical_inflation
+
+    return float(critical_inflation(J0, rho, formula="thesis")["r0_crit"])
+
+
+def auto_r0(J0: float, rho: float, step: float) -> tuple[float, ...]:
+    """The failure map's default r0 grid: 1 + step, 1 + 2 step, ... strictly below :func:`critical_r0`.
+
+    The printed E_p (2.227) is where the thesis's curves reach d = 0 (Figs. 4.16-4.20); with the
+    corrected E_p energy failure is immediate from a smaller inflation on, which the map shows as
+    d_fail_bar = 0.
+    """
+    r_crit = critical_r0(J0, rho)
+    out = []
+    k = 1
+    while True:
+        r0 = float(f"{1.0 + k * step:.12g}")
+        if r0 >= r_crit * (1.0 - 1e-12):
+            break
+        out.append(r0)
+        k += 1
+    return tuple(out)
+
+
+class FailureMapSpec(RunSpec):
+    """``membrane failure-map``: failure displacement and mode against inflation (4.0.5)."""
+
+    command: Literal["failure-map"] = "failure-map"
+    J0: values_field("J0") = (5.0,)
+    rho: values_field("rho") = (0.01, 0.1, 0.2, 0.5, 1.0)
+    #: None: per (J0, rho), :func:`auto_r0`
+    r0: values_field("r0") | None = None
+    r0_step: number_field("r0_step") = 0.05
+    energy_formula: Literal["corrected", "thesis"] = "corrected"
+    #: measured (README, "membrane failure-map"): with tol 1e-6 the located failure displacements
+    #: are within 1e-8 of a tol = path_tol = 1e-8 reference for path_tol 1e-2, 1e-3 and 1e-4; on
+    #: the thesis's whole grid path_tol 1e-2 was the fastest and the only one with no spurious stop
+    tol: number_field("tol") = 1e-6
+    path_tol: number_field("path_tol") = 1e-2
+    #: execution only (results do not depend on them): None = every core; 1 = in this process
+    workers: int_field("workers") = None
+    scheduler: address_field("scheduler") = None
+    keep_tables: StrictBool = False
+
+    #: fields that choose how the map is computed, not what it is (left out of the run's hash)
+    EXECUTION: ClassVar[frozenset] = frozenset({"workers", "scheduler", "out", "figures", "format"})
+
+    @model_validator(mode="after")
+    def _rules(self):
+        check_each("J0", self.J0, lambda x: x > 1.0, "> 1")
+        check_each("rho", self.rho, lambda x: x > 0.0, "> 0")
+        if self.r0 is not None:
+            check_each("r0", self.r0, lambda x: x > 1.0, "> 1 (an uninflated membrane is slack)")
+        for name in ("J0", "rho") + (("r0",) if self.r0 is not None else ()):
+            no_repeats(name, getattr(self, name))
+        _check_rho_in_domain(self.J0, self.rho)
+        if not 0.0 < self.r0_step <= 1.0:
+            raise ValueError(f"'r0_step' must be in (0, 1]: {g(self.r0_step)}")
+        if not 0.0 < self.tol <= 0.1:
+            raise ValueError(f"'tol' must be in (0, 0.1]: {g(self.tol)}")
+        if not self.tol <= self.path_tol <= 0.1:
+            raise ValueError(f"'path_tol' must be in [tol, 0.1] = [{g(self.tol)}, 0.1]: {g(self.path_tol)}")
+        self._check_execution()
+        if self.r0 is None:
+            for J0, rho in itertools.product(self.J0, self.rho):
+                if not auto_r0(J0, rho, self.r0_step):
+                    raise ValueError(
+                        f"'r0' default grid must not be empty: for J0 = {g(J0)}, rho = {g(rho)} the critical "
+                        f"inflation {g(critical_r0(J0, rho))} is not above 1 + r0_step = {g(1 + self.r0_step)} "
+                        f"(give --r0 or a smaller --r0-step)")
+        return self
+
+    def _check_execution(self) -> None:
+        if self.workers is not None and self.workers < 1:
+            raise ValueError(f"'workers' must be >= 1: {self.workers}")
+        if self.scheduler is not None:
+            import importlib.util
+
+            if importlib.util.find_spec("distributed") is None:
+                raise ValueError(f"'scheduler' needs Dask distributed (pip install 'membrane[cluster]'): "
+                                 f"{self.scheduler!r}")
+
+    def notes(self) -> list[str]:
+        out = []
+        if self.scheduler is not None and self.workers is not None:
+            out.append(f"'workers' = {self.workers} is not used: the cases go to the scheduler {self.scheduler}")
+        if self.r0 is not None and self.r0_step != 0.05:
+            out.append("'r0_step' is not used: 'r0' is given")
+        return out
+
+    def cases(self) -> list[tuple[float, float, float]]:
+        """Every case (J0, rho, r0), sorted; the r0 grid of the default is per (J0, rho)."""
+        out = []
+        for J0, rho in itertools.product(sorted(self.J0), sorted(self.rho)):
+            r0s = self.r0 if self.r0 is not None else auto_r0(J0, rho, self.r0_step)
+            out.extend((J0, rho, r0) for r0 in sorted(r0s))
+        return out
+
+    def case_id(self) -> str:
+        J0 = f"J{g(self.J0[0])}-" if len(self.J0) == 1 else ""
+        return f"{J0}{len(self.cases())}cases-{spec_hash(self, exclude=self.EXECUTION)}"
+
+
+#: command name -> spec model; ``membrane run`` and ``membrane reproduce`` dispatch through this
+SPECS: dict[str, type[RunSpec]] = {
+    model.model_fields["command"].default: model
+    for model in (IndentSpec, PenetrationEnergySpec, CriticalInflationSpec, FailureMapSpec)
+}
+
+
+# --------------------------------------------------------------------------------------------
+# names, hashes, spec files
+# --------------------------------------------------------------------------------------------
+
+
+def case_name(J0: float | None, rho: float, r0: float, material: str = "varga") -> str:
+    """File-name-safe case id, e.g. ``J15_rho0.5_r1.5`` (``nh_rho0.5_r1.5`` for neo-Hookean)."""
+    head = f"J{g(J0)}" if material == "varga" else "nh"
+    return f"{head}_rho{g(rho)}_r{g(r0)}"
+
+
+def spec_hash(spec: BaseModel, exclude=frozenset({"out", "figures", "format"})) -> str:
+    """8 hex digits identifying a spec's physics (output options, or ``exclude``, left out)."""
+    data = spec.model_dump(mode="json", exclude=set(exclude))
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:8]
+
+
+def spec_from_file(path: str | Path, command: str | None = None, overrides: Mapping[str, Any] = ()) -> RunSpec:
+    """The spec in a file, with ``overrides`` (flags given on the command line) taking precedence.
+
+    ``command`` is the command the file is used with (``--spec``); ``None`` for ``membrane run``,
+    where the file's ``command`` key picks it.
+    """
+    data = normalise_keys(read_spec_file(path), source=str(path))
+    file_command = data.get("command")
+    if command is None:
+        if file_command is None:
+            raise SpecError(f"{path}: 'command' is required (one of {', '.join(SPECS)})")
+        command = file_command
+    elif file_command is not None and file_command != command:
+        raise SpecError(f"{path}: 'command' is {file_command!r} but the file is used with {command!r}")
+    if not isinstance(command, str) or command not in SPECS:  # a list or table is unhashable
+        raise SpecError(f"{path}: 'command' must be one of {', '.join(SPECS)}: {command!r}")
+    data = {**data, **normalise_keys(dict(overrides)), "command": command}
+    return validate(SPECS[command], data, source=str(path))
+
+
+def dump_spec(spec: RunSpec) -> dict[str, Any]:
+    """The spec as plain JSON data (tuples as lists), the content of ``spec.json``."""
+    return spec.model_dump(mode="json")

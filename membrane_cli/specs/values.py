@@ -1,0 +1,327 @@
+"""Values at the edge: numbers, lists and ranges, field types, messages, spec files and validation.
+
+Lists and ranges
+----------------
+Wherever a list of numbers goes, ``"0.1,0.2,0.5"`` and ``"start:stop:step"`` (inclusive of
+``stop``) are accepted, and may be mixed: ``"0.01,0.1:0.5:0.1"``.  A range includes ``stop`` when
+``(stop - start) / step`` is within 1e-9 (relative) of an integer, so ``0:1:0.1`` has 11 values
+although ``1 / 0.1`` is not exactly 10 in binary; values are rounded to 12 significant digits so
+they print as typed.  A zero or negative step, or ``stop < start``, is rejected.
+
+Messages
+--------
+Rejections are one line naming the parameter, the rule and the value, e.g.
+``'rho' must be <= min(J0 - 1, 1) = 0.5 for J0 = 1.5: 0.7``; :func:`validate` turns pydantic's
+error report into a :class:`~membrane_cli.errors.SpecError` with that line.
+
+Numbers for people: :func:`g` in messages (12 digits, as typed), :func:`fmt` in summaries and
+progress lines (``"-"`` for a missing or non-finite value).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated, Any
+
+from pydantic import BaseModel, BeforeValidator, ValidationError
+
+from membrane_cli.errors import SpecError
+
+#: a range may not expand to more values than this (a typo like 0:1:1e-9 would eat the memory)
+MAX_RANGE_VALUES = 1_000_000
+#: relative slack for "stop is on the grid"
+GRID_RTOL = 1e-9
+
+
+# --------------------------------------------------------------------------------------------
+# numbers as text
+# --------------------------------------------------------------------------------------------
+
+
+def clean(x: float) -> float:
+    """Round to 12 significant digits: 0.1 + 2 * 0.1 prints as 0.3, as typed."""
+    return float(f"{x:.12g}")
+
+
+def g(x: float) -> str:
+    """A number as a person would write it in a message (12 significant digits)."""
+    return f"{x:.12g}"
+
+
+def fmt(x: Any, spec: str = ".4g") -> str:
+    """A number in a summary or progress line; ``"-"`` when it is missing or not finite."""
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    return format(x, spec)
+
+
+# --------------------------------------------------------------------------------------------
+# parsing numbers, lists and ranges
+# --------------------------------------------------------------------------------------------
+
+
+def parse_number(value: Any, name: str) -> float:
+    """A finite float from a number or numeric text; anything else is rejected naming ``name``."""
+    if isinstance(value, bool):  # bool is an int subclass: True must not pass as 1.0
+        raise ValueError(f"'{name}' must be a number: {value!r}")
+    if isinstance(value, (int, float)):
+        x = float(value)
+    elif isinstance(value, str):
+        text = value.strip()
+        try:
+            x = float(text)
+        except ValueError:
+            raise ValueError(f"'{name}' must be a number: {value!r}") from None
+    else:
+        raise ValueError(f"'{name}' must be a number: {value!r}")
+    if not math.isfinite(x):
+        raise ValueError(f"'{name}' must be a finite number: {value!r}")
+    return x
+
+
+def parse_range(text: str, name: str) -> list[float]:
+    """Expand ``"start:stop:step"`` inclusive of ``stop`` (see the module docstring)."""
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise ValueError(f"'{name}' range must be start:stop:step: {text!r}")
+    start, stop, step = (parse_number(p, name) for p in parts)
+    if step <= 0:
+        raise ValueError(f"'{name}' range step must be > 0: {text!r}")
+    if stop < start:
+        raise ValueError(f"'{name}' range must have stop >= start: {text!r}")
+    n_float = (stop - start) / step
+    if not n_float < MAX_RANGE_VALUES:  # also inf: 0:1e308:1e-308 would overflow round()
+        raise ValueError(f"'{name}' range must have at most {MAX_RANGE_VALUES} values: {text!r}")
+    n = round(n_float)
+    if abs(n_float - n) > GRID_RTOL * max(1.0, abs(n_float)):
+        n = math.floor(n_float)  # stop is not on the grid: the last value is below it
+        hits_stop = False
+    else:
+        hits_stop = True
+    if n + 1 > MAX_RANGE_VALUES:
+        raise ValueError(f"'{name}' range must have at most {MAX_RANGE_VALUES} values: {text!r}")
+    values = [clean(start + i * step) for i in range(n + 1)]
+    if hits_stop:
+        values[-1] = stop
+    return values
+
+
+def parse_values(value: Any, name: str, *, allow_empty: bool = False) -> tuple[float, ...]:
+    """A tuple of finite floats from a number, a list, or text with commas and ranges."""
+    if isinstance(value, str):
+        items: list[Any] = [s.strip() for s in value.split(",")]
+        if value.strip() == "":
+            items = []
+    elif isinstance(value, (list, tuple)):
+        items = list(value)
+    else:
+        items = [value]
+    out: list[float] = []
+    for item in items:
+        if isinstance(item, str) and ":" in item:
+            out.extend(parse_range(item.strip(), name))
+        elif isinstance(item, str) and item == "":
+            raise ValueError(f"'{name}' has an empty item: {value!r}")
+        else:
+            out.append(parse_number(item, name))
+    if not out and not allow_empty:
+        raise ValueError(f"'{name}' must not be empty: {value!r}")
+    return tuple(out)
+
+
+# --------------------------------------------------------------------------------------------
+# field types and rules.  BeforeValidator runs our parser first, so "0.1,0.2", [0.1, "0.2"] and
+# 0.1 all work and text or NaN gets a message naming the field.
+# --------------------------------------------------------------------------------------------
+
+
+def values_field(name: str, allow_empty: bool = False):
+    """A tuple of floats: one number, a list, or text with commas and ranges."""
+    return Annotated[tuple[float, ...], BeforeValidator(lambda v: parse_values(v, name, allow_empty=allow_empty))]
+
+
+def number_field(name: str):
+    """One finite float (a number or numeric text)."""
+    return Annotated[float, BeforeValidator(lambda v: parse_number(v, name))]
+
+
+def optional_number_field(name: str):
+    """One finite float, or None."""
+    return Annotated[float | None, BeforeValidator(lambda v: None if v is None else parse_number(v, name))]
+
+
+def int_field(name: str):
+    """A whole number (``2``, ``"2"``, ``2.0``), or None."""
+
+    def parse(v):
+        if v is None:
+            return None
+        x = parse_number(v, name)
+        if x != int(x):
+            raise ValueError(f"'{name}' must be a whole number: {v!r}")
+        return int(x)
+
+    return Annotated[int | None, BeforeValidator(parse)]
+
+
+def address_field(name: str):
+    """A non-empty network address such as ``tcp://host:8786``, or None."""
+
+    def parse(v):
+        if v is None:
+            return None
+        if not isinstance(v, str) or not v.strip():
+            raise ValueError(f"'{name}' must be a non-empty address such as tcp://host:8786: {v!r}")
+        return v.strip()
+
+    return Annotated[str | None, BeforeValidator(parse)]
+
+
+def check_each(name: str, values, ok, rule: str) -> None:
+    """Raise ``'name' must be <rule>: <value>`` for the first value that is not ``ok``."""
+    for x in values:
+        if not ok(x):
+            raise ValueError(f"'{name}' must be {rule}: {g(x)}")
+
+
+def no_repeats(name: str, values) -> None:
+    """Each value of a case list makes a case, so a repeated one is an error."""
+    seen = set()
+    for x in values:
+        if x in seen:
+            raise ValueError(f"'{name}' must not repeat a value (each is a case): {g(x)}")
+        seen.add(x)
+
+
+# --------------------------------------------------------------------------------------------
+# validation: pydantic's report as one line
+# --------------------------------------------------------------------------------------------
+
+
+def _describe(err: dict) -> str:
+    """One pydantic error as 'name', rule, value."""
+    loc = ".".join(str(p) for p in err.get("loc", ()))
+    kind = err.get("type", "")
+    value = err.get("input")
+    if kind == "value_error":  # our own rules: the message already names the field
+        return str(err["msg"]).removeprefix("Value error, ")
+    if kind == "extra_forbidden":
+        return f"unknown key '{loc}'"
+    if kind == "missing":
+        return f"'{loc}' is required"
+    if kind == "literal_error":
+        expected = err.get("ctx", {}).get("expected", "")
+        return f"'{loc}' must be one of {expected}: {value!r}"
+    if kind.startswith("bool"):
+        return f"'{loc}' must be true or false: {value!r}"
+    if kind.startswith("string"):
+        return f"'{loc}' must be text: {value!r}"
+    return f"'{loc}' {err.get('msg', 'is invalid').lower()}: {value!r}"
+
+
+def normalise_keys(data: Mapping[str, Any], *, source: str = "") -> dict[str, Any]:
+    """Keys with hyphens as underscores; a key given both ways (``energy-formula`` and
+    ``energy_formula``) is rejected rather than one value silently winning."""
+    out: dict[str, Any] = {}
+    spelt: dict[str, str] = {}
+    for k, v in data.items():
+        key = str(k).replace("-", "_")
+        if key in out:
+            msg = f"'{key}' is given twice (as '{spelt[key]}' and '{k}')"
+            raise SpecError(f"{source}: {msg}" if source else msg)
+        out[key], spelt[key] = v, str(k)
+    return out
+
+
+def validate(model: type[BaseModel], data: Mapping[str, Any], *, source: str = "") -> BaseModel:
+    """Validate ``data`` into ``model`` or raise :class:`SpecError` with a one-line message.
+
+    Keys may be spelt with hyphens (``energy-formula``) as on the command line, but not both ways.
+    """
+    keys = normalise_keys(data, source=source)
+    try:
+        spec = model.model_validate(keys)
+    except ValidationError as exc:
+        errors = exc.errors()
+        msg = _describe(errors[0])
+        if errors[0].get("type") == "extra_forbidden":
+            known = ", ".join(k for k in model.model_fields)
+            msg += f" (known keys: {known})"
+        if len(errors) > 1:
+            msg += f" (and {len(errors) - 1} more problem(s))"
+        raise SpecError(f"{source}: {msg}" if source else msg) from None
+    return spec
+
+
+# --------------------------------------------------------------------------------------------
+# spec files
+# --------------------------------------------------------------------------------------------
+
+
+def _no_duplicate_pairs(pairs):
+    """JSON objects without repeated keys (json.loads would silently keep the last one)."""
+    out = {}
+    for k, v in pairs:
+        if k in out:
+            raise ValueError(f"duplicate key {k!r}")
+        out[k] = v
+    return out
+
+
+def _yaml_load(text: str):
+    """yaml.safe_load, but a repeated key is an error (TOML's rule) instead of the last one winning."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    def mapping(loader, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = loader.construct_object(key_node, deep=deep)
+            try:
+                repeated = key in seen
+            except TypeError:  # an unhashable key: construct_mapping reports it with its place
+                continue
+            if repeated:
+                raise yaml.constructor.ConstructorError(
+                    "while constructing a mapping", node.start_mark, f"found duplicate key {key!r}",
+                    key_node.start_mark)
+            seen.add(key)
+        return loader.construct_mapping(node, deep=deep)
+
+    Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, mapping)
+    return yaml.load(text, Loader=Loader)  # noqa: S506 - a SafeLoader subclass
+
+
+def read_spec_file(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML, JSON or YAML spec file into a dict; malformed files give the parse location."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".toml", ".json", ".yaml", ".yml"):
+        raise SpecError(f"spec file must end in .toml, .json, .yaml or .yml: {str(path)!r}")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SpecError(f"spec file not found: {str(path)!r}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"spec file cannot be read: {str(path)!r}: {exc}") from None
+    try:
+        if suffix == ".toml":
+            import tomllib
+
+            data = tomllib.loads(text)
+        elif suffix == ".json":
+            data = json.loads(text, object_pairs_hook=_no_duplicate_pairs)
+        else:
+            data = _yaml_load(text)
+    except Exception as exc:  # each parser has its own error type; all carry a location
+        kind = {".toml": "TOML", ".json": "JSON"}.get(suffix, "YAML")
+        detail = " ".join(str(exc).split())  # YAML messages span lines; keep one
+        raise SpecError(f"{path}: malformed {kind}: {detail}") from None
+    if not isinstance(data, dict):
+        raise SpecError(f"{path}: a spec file must hold a table of keys, not {type(data).__name__}")
+    return data
