@@ -111,6 +111,7 @@ def indent_case(spec: IndentSpec, case: Case, *, on_state: Callable[[dict], None
     common = dict(r0=case.r0, rho=case.rho, pressure=spec.pressure, until=spec.until,
                   stop_on_energy=spec.stop_on_energy, profiles_at=tuple(spec.profiles_at), on_state=on_state)
     if spec.method == "shooting":
+        # the spec admits tol and stop_at_shank only at their defaults here (IndentSpec.COLLOCATION_ONLY)
         return _run_indentation_shooting(material, **common)
     return _run_indentation(material, tol=spec.tol, stop_at_shank=spec.stop_at_shank, **common)
 

@@ -51,6 +51,15 @@ def test_method_shooting_reaches_the_baseline(fake_core, invoke, tmp_path):
                         stop_on_energy=True, profiles_at=(0.1, 0.2))
 
 
+@pytest.mark.parametrize("flag, value", [("--tol", "1e-4"), ("--stop-at-shank", None)])
+def test_method_shooting_rejects_collocation_options(fake_core, invoke, tmp_path, flag, value):
+    """--tol and --stop-at-shank are not options of the baseline: exit 2 naming the option, no run folder."""
+    r = invoke("indent", "--method", "shooting", flag, *([value] if value else []), "--out", tmp_path)
+    assert r.exit_code == 2 and fake_core.calls == [] and run_folders(tmp_path) == []
+    (line,) = r.stderr.splitlines()
+    assert flag in line and "'shooting'" in line, line
+
+
 def test_case_table_has_the_stable_columns_in_path_order(fake_core, invoke, tmp_path):
     """tables/<case>.csv has ALL_COLUMNS in order, one row per state, and the event column."""
     r = invoke("indent", "--profiles-at", "0.12", "--out", tmp_path, "--no-figures")

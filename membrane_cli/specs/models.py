@@ -91,6 +91,11 @@ class IndentSpec(RunSpec):
     tol: number_field("tol") = 1e-6
     method: Literal["collocation", "shooting"] = "collocation"
 
+    #: options of the collocation core that the thesis's shooting baseline does not take (its
+    #: Newton tolerance is its own; it has no shank model and always ends at shank contact):
+    #: with method "shooting" they must stay at their defaults rather than be silently dropped
+    COLLOCATION_ONLY: ClassVar[tuple[str, ...]] = ("tol", "stop_at_shank")
+
     @model_validator(mode="after")
     def _rules(self):
         check_each("J0", self.J0, lambda x: x > 1.0, "> 1")
@@ -103,6 +108,13 @@ class IndentSpec(RunSpec):
         check_each("profiles_at", self.profiles_at, lambda x: 0.0 < x < 1.0, "in (0, 1) (it is d/(2 r0))")
         if not 0.0 < self.tol <= 0.1:
             raise ValueError(f"'tol' must be in (0, 0.1]: {g(self.tol)}")
+        if self.method == "shooting":
+            for name in self.COLLOCATION_ONLY:
+                default = type(self).model_fields[name].default
+                if getattr(self, name) != default:
+                    raise ValueError(f"'{name}' must stay at its default {default!r} with method 'shooting' (the "
+                                     f"thesis's baseline does not take --{name.replace('_', '-')}): "
+                                     f"{getattr(self, name)!r}")
         if self.material == "varga":  # the Varga energy always needs E_p (energy failure, E/E_p columns)
             _check_rho_in_domain(self.J0, self.rho)
         return self
