@@ -215,6 +215,17 @@ def test_parse_errors_carry_a_location(tmp_path):
             read_spec_file(_write(tmp_path, name, text))
 
 
+def test_toml_falls_back_to_tomli(tmp_path, monkeypatch):
+    """Without tomllib (Python 3.10) a TOML spec is read with its backport tomli, not rejected."""
+    import sys
+    import tomllib
+
+    monkeypatch.setitem(sys.modules, "tomllib", None)  # import tomllib raises ImportError
+    monkeypatch.setitem(sys.modules, "tomli", tomllib)  # the backport has the same interface
+    spec = spec_from_file(_write(tmp_path, "s.toml", 'command = "indent"\nrho = [0.1, 0.2]\ntol = 1e-4\n'))
+    assert spec.rho == (0.1, 0.2) and spec.tol == 1e-4
+
+
 def test_command_mismatch_with_spec_flag(tmp_path):
     """A file for one command cannot be used with --spec of another."""
     p = _write(tmp_path, "s.json", '{"command": "penetration-energy"}')

@@ -297,6 +297,15 @@ def _yaml_load(text: str):
     return yaml.load(text, Loader=Loader)  # noqa: S506 - a SafeLoader subclass
 
 
+def _toml_loads(text: str) -> dict:
+    """tomllib (Python >= 3.11), else its backport tomli (declared for Python 3.10)."""
+    try:
+        import tomllib
+    except ImportError:
+        import tomli as tomllib
+    return tomllib.loads(text)
+
+
 def read_spec_file(path: str | Path) -> dict[str, Any]:
     """Parse a TOML, JSON or YAML spec file into a dict; malformed files give the parse location."""
     path = Path(path)
@@ -311,9 +320,7 @@ def read_spec_file(path: str | Path) -> dict[str, Any]:
         raise SpecError(f"spec file cannot be read: {str(path)!r}: {exc}") from None
     try:
         if suffix == ".toml":
-            import tomllib
-
-            data = tomllib.loads(text)
+            data = _toml_loads(text)
         elif suffix == ".json":
             data = json.loads(text, object_pairs_hook=_no_duplicate_pairs)
         else:
