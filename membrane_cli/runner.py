@@ -11,6 +11,10 @@ command (:mod:`membrane_cli.commands`) contributes a *job function*
   what it finished;
 * ``summary`` is ``None`` or a callable returning a rich renderable for stdout.
 
+A job's floating-point warnings (numpy's "invalid value encountered" in a trial solve that the
+continuation then rejects and retries) are routine and never reach the user; with ``quiet``
+nothing but errors reaches stderr.
+
 Exit codes
 ----------
 0 every case reached a physical stop or its requested end; 1 an internal error (traceback in
@@ -20,9 +24,11 @@ run.log); 2 bad input, before any work; 3 a case ended in ``solver_failure`` (it
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import sys
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -177,6 +183,18 @@ def check_manifest_written(run: RunFolder, status: str) -> None:
 JobFunction = Callable[[RunSpec, RunFolder, UI, dict], tuple[int, Callable | None]]
 
 
+@contextlib.contextmanager
+def quiet_numerics(quiet: bool):
+    """Floating-point warnings of trial solves silenced; with ``quiet`` every warning."""
+    import numpy as np
+
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        if quiet:
+            warnings.simplefilter("ignore")
+        yield
+
+
 def _sigterm_as_interrupt() -> Callable[[], None]:
     """Treat SIGTERM (a scheduler or ``kill``) like Ctrl-C so the manifest says INTERRUPTED.
 
@@ -259,7 +277,7 @@ def run_job(spec: RunSpec, job: JobFunction, *, argv: list[str] | None = None, j
     summary = None
     restore_sigterm = _sigterm_as_interrupt()
     try:
-        with run:
+        with run, quiet_numerics(quiet):
             code, summary = job(spec, run, ui, payload)
             check_outputs(run)  # COMPLETED is never written over a missing table
         check_manifest_written(run, COMPLETED)

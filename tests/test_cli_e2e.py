@@ -61,3 +61,20 @@ def test_real_reproduce_matches(real_run, invoke):
     assert obj["verdict"] == "match" and obj["rtol"] == pytest.approx(1e-2)
     assert "J15_rho0.5_r1.5.csv" in obj["tables"]
     assert not any((Path(obj["run_dir"]) / "figures").iterdir())
+
+
+def test_trial_solve_warnings_never_reach_stderr(tmp_path):
+    """J0 = 200, rho = 0.01, r0 = 1.01 meets numpy RuntimeWarnings in trial solves (and ends in a
+    first-contact solver_failure, exit 3): with --quiet stderr stays empty, and without it no
+    warning of numpy reaches it either."""
+    import os
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "membrane_cli", "indent", "--J0", "200", "--rho", "0.01", "--r0", "1.01",
+           "--until", "0.001", "--no-figures", "--out", str(tmp_path)]
+    env = {**os.environ, "PYTHONWARNINGS": "default"}  # nothing hidden by the interpreter's own filters
+    quiet = subprocess.run([*cmd, "--quiet"], capture_output=True, text=True, timeout=300, env=env)
+    assert quiet.returncode in (0, 3) and quiet.stderr == "", quiet.stderr
+    loud = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
+    assert loud.returncode == quiet.returncode and "Warning" not in loud.stderr, loud.stderr

@@ -98,6 +98,8 @@ def solve_case(J0: float, rho: float, r0: float, *, tol: float, path_tol: float,
     exception of the core is recorded as a ``solver_failure`` of this case (its message says it
     was an internal error) so one bad case does not end a map of hundreds.
     """
+    import numpy as np
+
     from membrane_cli.core.continuation import run_indentation
     from membrane_cli.core.materials import make_material
     from membrane_cli.core.results import IndentResult, Stop
@@ -106,7 +108,7 @@ def solve_case(J0: float, rho: float, r0: float, *, tol: float, path_tol: float,
     try:
         # overflow in a trial solve that the continuation then rejects and retries: routine, and
         # from many workers at once it would bury the progress bar; what fails is in the row
-        with warnings.catch_warnings():
+        with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             res = run_indentation(make_material("varga", J0), r0=r0, rho=rho, pressure="volume", tol=tol,
                                   path_tol=path_tol, dense=keep_rows)
