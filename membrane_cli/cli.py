@@ -39,7 +39,9 @@ app = typer.Typer(
 
 # --------------------------------------------------------------------------------------------
 # shared options (numbers are taken as text and parsed by the spec, so lists, ranges, NaN and
-# typos all get the same one-line message naming the parameter)
+# typos all get the same one-line message naming the parameter).  The commands' option blocks
+# below look alike on purpose: typer reads a command's options from its own signature, each with
+# its own default and help text, so they are declared per command (``duplicates`` lists them).
 # --------------------------------------------------------------------------------------------
 
 

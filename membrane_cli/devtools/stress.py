@@ -49,10 +49,8 @@ R0_VALUES = (1.01, 1.1, 1.5, "pmax", 2.0, 3.0)
 PRESSURES = ("volume", "constant")
 TOLS = (1e-3, 1e-6, 1e-8)
 
-#: the core's stop reasons, and the outcomes this harness adds (each a defect)
+#: the outcomes this harness adds to the core's stop reasons (core.results.STOP_REASONS), each a defect
 HARNESS_OUTCOMES = ("exception", "timeout", "crash")
-PHYSICAL_STOPS = ("local_failure", "energy_failure", "wrinkling", "contact_loss", "shank_contact",
-                  "bottomed_out", "end_reached")
 
 # --- pass rules for a converged row (see row_flags) ---------------------------------------------
 #: bc_residual and volume_error are boundary conditions solved with bc_tol = tol: <= tol * slack
