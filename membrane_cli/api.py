@@ -89,18 +89,22 @@ def cases(spec: IndentSpec) -> list[Case]:
     return [Case(J0, rho, r0, spec.material) for J0, rho, r0 in spec.cases()]
 
 
-def _run_indentation(material, **kwargs):
-    """The core's continuation (looked up here so tests can substitute a fake)."""
+def _run_indentation(material, *, method: str = "collocation", **kwargs):
+    """The path method of ``method``: the core's continuation, or the thesis's shooting baseline
+    (looked up here so tests can substitute a fake).
+
+    The baseline takes no ``tol`` or ``stop_at_shank`` (its Newton tolerance is its own; it
+    always ends at shank contact): :class:`~membrane_cli.specs.IndentSpec` admits them with
+    method ``shooting`` only at their defaults, so leaving them out here drops nothing asked for.
+    """
+    if method == "shooting":
+        from membrane_cli.baselines.shooting_path import run_indentation_shooting
+
+        keep = ("r0", "rho", "pressure", "until", "stop_on_energy", "profiles_at", "on_state")
+        return run_indentation_shooting(material, **{k: kwargs[k] for k in keep if k in kwargs})
     from membrane_cli.core.continuation import run_indentation
 
     return run_indentation(material, **kwargs)
-
-
-def _run_indentation_shooting(material, **kwargs):
-    """The thesis's shooting baseline (looked up here so tests can substitute a fake)."""
-    from membrane_cli.baselines.shooting_path import run_indentation_shooting
-
-    return run_indentation_shooting(material, **kwargs)
 
 
 def indent_case(spec: IndentSpec, case: Case, *, on_state: Callable[[dict], None] | None = None):
@@ -108,12 +112,19 @@ def indent_case(spec: IndentSpec, case: Case, *, on_state: Callable[[dict], None
     from membrane_cli.core.materials import make_material
 
     material = make_material(spec.material, case.J0)
-    common = dict(r0=case.r0, rho=case.rho, pressure=spec.pressure, until=spec.until,
-                  stop_on_energy=spec.stop_on_energy, profiles_at=tuple(spec.profiles_at), on_state=on_state)
-    if spec.method == "shooting":
-        # the spec admits tol and stop_at_shank only at their defaults here (IndentSpec.COLLOCATION_ONLY)
-        return _run_indentation_shooting(material, **common)
-    return _run_indentation(material, tol=spec.tol, stop_at_shank=spec.stop_at_shank, **common)
+    return _run_indentation(
+        material,
+        r0=case.r0,
+        rho=case.rho,
+        pressure=spec.pressure,
+        until=spec.until,
+        stop_on_energy=spec.stop_on_energy,
+        stop_at_shank=spec.stop_at_shank,
+        profiles_at=tuple(spec.profiles_at),
+        tol=spec.tol,
+        method=spec.method,
+        on_state=on_state,
+    )
 
 
 def indent(spec: IndentSpec | Mapping[str, Any] | None = None, /, *,

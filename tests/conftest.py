@@ -79,13 +79,9 @@ class FakeCore:
 
 @pytest.fixture
 def fake_core(monkeypatch):
-    """Replace the continuation and the shooting baseline with :class:`FakeCore` where the API
-    looks them up (a call through the baseline is recorded with ``method="shooting"``)."""
-    import functools
-
+    """Replace the continuation with :class:`FakeCore` where the API looks it up."""
     fake = FakeCore()
     monkeypatch.setattr("membrane_cli.api._run_indentation", fake)
-    monkeypatch.setattr("membrane_cli.api._run_indentation_shooting", functools.partial(fake, method="shooting"))
     return fake
 
 
