@@ -328,7 +328,7 @@ class _Run:
             if stop is not None:
                 return stop
         if self.dense:
-            self.rec.emit(cur.row)
+            self.rec.emit(cur.row, cur.state)
         return None
 
     def predict(self):
@@ -376,7 +376,7 @@ class _Run:
             if stop is not None:
                 return stop
         if self.dense:
-            self.rec.emit(new.row)
+            self.rec.emit(new.row, new.state)
         self.prev, self.cur, self.g_cur = cur, new, g_new
         self.ds = new_ds if new_ds > 0 else (self.ds or 1e-6)
         fac = 0.9 * math.sqrt(self.target_err / max(err, 1e-12))
@@ -402,7 +402,7 @@ class _Run:
             if isinstance(stop, Stop):
                 return stop
         if self.dense:
-            self.rec.emit(new.row)
+            self.rec.emit(new.row, new.state)
         self.prev, self.cur, self.g_cur = None, new, g_new
         self.restart = (control, direction, 10.0 * dsig)
         return None
@@ -450,11 +450,11 @@ class _Run:
         if kind == "profile":
             rec.profiles[self.P.profiles_at[int(sub)]] = profile(pt.state)
             row["event"] = "profile"
-            rec.emit(row)
+            rec.emit(row, pt.state)
             return None
         if kind == R.END_REACHED:
             row["event"] = R.END_REACHED
-            rec.emit(row)
+            rec.emit(row, pt.state)
             return Stop(R.END_REACHED, pt.d_bar, ev.STOP_TEXT[R.END_REACHED], row)
         formula = sub or None
         if kind == R.ENERGY_FAILURE:
@@ -462,7 +462,7 @@ class _Run:
         terminal = ev.is_terminal(key, self.stop_on_energy, self.stop_at_shank)
         row["event"] = kind if formula is None else f"{kind}:{formula}"
         rec.events.append(Event(kind, pt.d_bar, formula, terminal, False, row))
-        rec.emit(row)
+        rec.emit(row, pt.state)
         if kind == R.SHANK_CONTACT and not terminal:
             return _Switch(pt)
         if terminal:
@@ -491,7 +491,7 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
                     on_state: Callable[[dict], None] | None = None,
                     path_tol: float | None = None, dense: bool = True, max_nodes: int = 20000,
                     first_d_bar: float = 1e-4, max_steps: int = 2000,
-                    stop_at_shank: bool = False) -> IndentResult:
+                    stop_at_shank: bool = False, keep_states: bool = False) -> IndentResult:
     """Indent one case from the inflated sphere to its first terminal stop.
 
     Parameters
@@ -520,10 +520,14 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
         End the run when the contact reaches the cap's equator (the three-region model's limit).
         By default the run goes on with the four-region model (membrane on the cylinder) and
         records ``shank_contact`` as a non-terminal event.
+    keep_states : bool
+        Keep each row's converged :class:`~membrane_cli.core.bvp.State` in ``result.states``
+        (memory only, no solve), so profiles can be evaluated afterwards at any computed state
+        (:func:`~membrane_cli.core.bvp.profile`) or solved between two of them.
     """
     path_tol = tol if path_tol is None else path_tol
     P = Continuation(material, r0, rho, pressure, path_tol, max_nodes, until, profiles_at)
-    rec = PathRecord(on_state, profiles_at)
+    rec = PathRecord(on_state, profiles_at, keep_states)
 
     def result(stop: Stop) -> IndentResult:
         return rec.result(stop, params=dict(J0=material.J_limit, rho=rho, r0=r0,

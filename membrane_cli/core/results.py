@@ -133,6 +133,9 @@ class IndentResult:
     p0: float
     warnings: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
+    #: with ``keep_states``: the converged state of each row, parallel to ``rows`` (None where a
+    #: row has none: the analytic sphere at d = 0); else None.  Not output: profiles on demand.
+    states: list[Any] | None = field(default=None, repr=False)
 
     @property
     def failure(self) -> dict[str, dict[str, Any]]:
@@ -178,8 +181,9 @@ class PathRecord:
     """
 
     def __init__(self, on_state: Callable[[dict], None] | None = None,
-                 profiles_at: Sequence[float] = ()):
+                 profiles_at: Sequence[float] = (), keep_states: bool = False):
         self.rows: list[dict[str, Any]] = []
+        self.states: list[Any] | None = [] if keep_states else None
         self.events: list[Event] = []
         self.profiles: dict[float, dict[str, Any]] = {}
         self.warnings: list[str] = []
@@ -188,8 +192,10 @@ class PathRecord:
         self.profiles_at = [float(v) for v in profiles_at]
         self.t_start = time.perf_counter()
 
-    def emit(self, row: dict[str, Any]) -> None:
+    def emit(self, row: dict[str, Any], state: Any = None) -> None:
         self.rows.append(row)
+        if self.states is not None:
+            self.states.append(state)
         if self.on_state is not None:
             self.on_state(row)
 
@@ -204,4 +210,4 @@ class PathRecord:
                        n_rows=len(self.rows))
         return IndentResult(params=params, rows=self.rows, events=self.events, stop=stop,
                             profiles=self.profiles, E_p=E_p, E_p_thesis=E_p_thesis, p0=p0,
-                            warnings=self.warnings, timings=timings)
+                            warnings=self.warnings, timings=timings, states=self.states)
