@@ -1,0 +1,75 @@
+"""`membrane collect`: one table of every case's summary row from indent and failure-map run folders."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import pytest
+
+from membrane_cli.commands.collect import COLUMNS, collect, to_csv
+from membrane_cli.errors import SpecError
+from membrane_cli.summary import SUMMARY_COLUMNS
+
+MAP_HEADER = ("J0,rho,r0,d_local_bar,d_energy_bar,d_energy_thesis_bar,d_fail_bar,mode,stop_reason,stop_d_bar,"
+              "n_solves,time_s,stop_message\n")
+
+
+def _folder(tmp_path, name, command, status="COMPLETED", cases=()):
+    run = tmp_path / name
+    (run / "tables").mkdir(parents=True)
+    (run / "manifest.json").write_text(json.dumps({"command": command, "status": status, "cases": list(cases)}))
+    return run
+
+
+def _indent_run(tmp_path, name="indent-a"):
+    run = _folder(tmp_path, name, "indent")
+    rows = [{"case": "J15_rho0.5_r1.5", "J0": 15, "rho": 0.5, "r0": 1.5, "pressure": "volume", "material": "varga",
+             "stop_reason": "local_failure", "stop_d_bar": 0.664031, "mode_corrected": "energy",
+             "d_fail_corrected_bar": 0.0, "mode_thesis": "local", "d_fail_thesis_bar": 0.664031}]
+    with open(run / "tables" / "summary.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=SUMMARY_COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    return run
+
+
+def test_indent_and_map_folders_in_one_table(tmp_path):
+    """Rows in the order of the folders given, each with run_dir, command and status in front."""
+    a = _indent_run(tmp_path)
+    m = _folder(tmp_path, "map", "failure-map")
+    (m / "tables" / "failure_map.csv").write_text(
+        MAP_HEADER + "5,0.5,1.1,0.97,0.3,,0.3,energy,local_failure,0.97,12,1.5,\n"
+        "5,0.5,1.2,0.9,0.2,0.8,0.2,energy,local_fail")  # a line torn by a crash
+    rows = collect([a, m])
+    assert [r["command"] for r in rows] == ["indent", "failure-map"]
+    assert rows[0]["run_dir"] == str(a) and rows[0]["mode_corrected"] == "energy" and rows[0]["d_fail_corrected_bar"] == 0.0
+    assert rows[1]["case"] == "J5_rho0.5_r1.1" and rows[1]["mode_thesis"] == "local"
+    assert rows[1]["d_fail_thesis_bar"] == 0.97
+    table = list(csv.DictReader(io.StringIO(to_csv(rows))))
+    assert tuple(table[0]) == COLUMNS and len(table) == 2
+
+
+def test_old_indent_folder_read_from_its_manifest(tmp_path):
+    """A folder without tables/summary.csv: stops and events from the manifest, failure by the core's rule."""
+    case = {"id": "J15_rho0.5_r1.5", "J0": 15.0, "rho": 0.5, "r0": 1.5, "pressure": "volume", "material": "varga",
+            "stop": {"reason": "local_failure", "d_bar": 0.664, "message": ""},
+            "events": [{"kind": "energy_failure", "formula": "corrected", "d_bar": 0.0},
+                       {"kind": "local_failure", "formula": None, "d_bar": 0.664}]}
+    partial = {"id": "J15_rho0.5_r2", "stop": None, "partial": True}
+    run = _folder(tmp_path, "old", "indent", status="INTERRUPTED", cases=[case, partial])
+    notes = []
+    (row,) = collect([run], note=notes.append)
+    assert row["status"] == "INTERRUPTED" and row["mode_corrected"] == "energy" and row["mode_thesis"] == "local"
+    assert "1 unfinished case" in notes[0]
+
+
+def test_other_commands_are_left_out_and_non_folders_rejected(tmp_path):
+    """A penetration-energy folder is noted and skipped; a path without manifest.json is bad input."""
+    a = _indent_run(tmp_path)
+    pe = _folder(tmp_path, "pe", "penetration-energy")
+    notes = []
+    assert len(collect([a, pe], note=notes.append)) == 1 and "has no cases" in notes[0]
+    with pytest.raises(SpecError, match="'RUN_DIR' must be a run folder"):
+        collect([a, tmp_path / "nothing"])
