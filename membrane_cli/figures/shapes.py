@@ -1,0 +1,148 @@
+"""The deformed membrane: meridians at a few displacements and at the stop, to scale.
+
+:func:`draw_shape` draws one profile into a given Axes (the CLI's panels and
+:meth:`membrane_cli.results.IndentResult.plot_shape` share it): the meridian mirrored about the
+axis and coloured by the areal dilation J/J0 (or the meridional tension), the indenter (a
+cylinder of radius rho with its hemispherical cap, tip at the profile's pole height), the support
+plane, the inflated sphere dotted for reference, and the failure site marked when the state is a
+local failure.  :func:`shape_figure` puts several profiles of one case side by side on one common
+axis scale, so the panels compare at a glance, with one colour bar.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from membrane_cli.figures.look import footnote, panel_size, parameters, pyplot, save
+
+#: what the membrane can be coloured by: column, label (J is divided by J0 when there is one)
+COLOR_BY = {"J": (r"areal dilation $J/J_0$", r"areal dilation $J$"),
+            "T1": (r"meridional tension $T_1/G$", r"meridional tension $T_1/G$")}
+REGION_NAMES = {1: "cap", 4: "shank", 2: "free", 3: "support"}
+
+
+@dataclass
+class Panel:
+    """One profile of a shape figure: its displacement, arrays, and what it is."""
+
+    d_bar: float
+    profile: Mapping[str, Any]
+    tag: str = ""  # e.g. "local failure (stop)"
+    failure_phi_bar: float | None = None  # phi/pi of the failure site, marked
+
+
+def _arrays(prof: Mapping[str, Any]):
+    import numpy as np
+
+    order = np.argsort(np.asarray(prof["phi"], float), kind="stable")
+    return {k: np.asarray(prof[k])[order] for k in prof}
+
+
+def color_values(prof: Mapping[str, Any], color_by: str, J0: float | None):
+    import numpy as np
+
+    v = np.asarray(prof[color_by], float)
+    return v / J0 if color_by == "J" and J0 else v
+
+
+def limits(panels: Sequence[Panel], rho: float, r0: float) -> tuple[float, float, float]:
+    """(half width, bottom, top) that hold every panel's membrane and indenter, one scale for all."""
+    import numpy as np
+
+    u_max = max(float(np.nanmax(np.asarray(p.profile["u"], float))) for p in panels)
+    h_max = max(float(np.nanmax(np.asarray(p.profile["h"], float))) for p in panels)
+    top = max(h_max, 2.0 * r0) + max(0.35 * r0, 1.5 * rho)  # the indenter's shank shows above
+    width = max(1.1 * u_max, 1.8 * rho, 1.15 * r0)
+    return width, -0.07 * top, top
+
+
+def draw_shape(ax, prof: Mapping[str, Any], *, rho: float, r0: float, J0: float | None = None,
+               color_by: str = "J", d_bar: float | None = None, failure_phi_bar: float | None = None,
+               lims: tuple[float, float, float] | None = None, norm=None, cmap: str = "viridis",
+               tag: str = "", labels: bool = True):
+    """Draw one profile into ``ax``; returns the coloured LineCollection (for a colour bar)."""
+    import numpy as np
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import Normalize
+
+    p = _arrays(prof)
+    u, h = p["u"].astype(float), p["h"].astype(float)
+    c = color_values(p, color_by, J0)
+    width, bottom, top = lims or limits([Panel(d_bar or 0.0, prof)], rho, r0)
+    h_d = float(h[0])  # phi = 0 is the pole under the indenter's tip
+    # inflated sphere, resting on the support, for reference
+    t = np.linspace(0.0, 2 * np.pi, 241)
+    ax.plot(r0 * np.cos(t), r0 + r0 * np.sin(t), ls=":", color="0.55", lw=0.8, zorder=1)
+    # indenter: the cap (radius rho, centre h_d + rho) and the shank up to the top of the panel
+    a = np.linspace(np.pi, 2 * np.pi, 91)
+    cx, cy = rho * np.cos(a), h_d + rho + rho * np.sin(a)
+    ax.fill(np.concatenate([cx, [rho, -rho]]), np.concatenate([cy, [top, top]]), color="0.82", zorder=2, lw=0)
+    ax.plot(cx, cy, color="0.25", lw=1.0, zorder=2)
+    ax.plot([-rho, -rho], [h_d + rho, top], color="0.25", lw=1.0, zorder=2)
+    ax.plot([rho, rho], [h_d + rho, top], color="0.25", lw=1.0, zorder=2)
+    # support
+    ax.fill_between([-width, width], [0.0, 0.0], [bottom, bottom], color="0.82", hatch="///",
+                    edgecolor="0.55", lw=0, zorder=2)
+    ax.axhline(0.0, color="0.25", lw=1.0, zorder=2)
+    # the membrane, both halves, coloured
+    norm = norm or Normalize(float(np.nanmin(c)), float(np.nanmax(c)))
+    lc = None
+    for sign in (1.0, -1.0):
+        pts = np.column_stack([sign * u, h]).reshape(-1, 1, 2)
+        seg = np.concatenate([pts[:-1], pts[1:]], axis=1)
+        lc = LineCollection(seg, cmap=cmap, norm=norm, linewidths=2.4, zorder=4, capstyle="round")
+        lc.set_array(0.5 * (c[:-1] + c[1:]))
+        ax.add_collection(lc)
+    if failure_phi_bar is not None:
+        phi = np.asarray(p["phi"], float)
+        uf, hf = np.interp(failure_phi_bar * np.pi, phi, u), np.interp(failure_phi_bar * np.pi, phi, h)
+        ax.plot([uf, -uf] if uf > 0 else [uf], [hf, hf] if uf > 0 else [hf], "*", ms=13, mfc="red", mec="k",
+                mew=0.6, zorder=6, clip_on=False)
+        ax.annotate(r"local failure, $J = J_0$", xy=(uf, hf), xytext=(8, -14), textcoords="offset points",
+                    fontsize="x-small", color="darkred", zorder=7)
+    ax.set_xlim(-width, width)
+    ax.set_ylim(bottom, top)
+    ax.set_aspect("equal")
+    ax.grid(False)
+    if labels:
+        ax.set_xlabel(r"radius $u/R$")
+        ax.set_ylabel(r"height $h/R$")
+    if d_bar is not None:
+        ax.set_title(rf"$d/(2r_0) = {d_bar:.6g}$" + (f"\n{tag}" if tag else ""), fontsize="small")
+    return lc
+
+
+def shape_figure(path: Path, panels: Sequence[Panel], *, rho: float, r0: float, J0: float | None,
+                 pressure: str = "volume", material: str = "varga", color_by: str = "J") -> Path:
+    """The panels of one case side by side (up to 4 a row), one axis scale, one colour bar."""
+    import numpy as np
+    from matplotlib.colors import Normalize
+
+    plt = pyplot()
+    n = len(panels)
+    ncol = min(n, 4)
+    nrow = -(-n // ncol)
+    w, h = panel_size(ncol, nrow, aspect=0.85)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(w + 0.9, h * 1.05), squeeze=False, sharex=True, sharey=True,
+                             layout="constrained")
+    lims = limits(panels, rho, r0)
+    values = np.concatenate([color_values(_arrays(p.profile), color_by, J0) for p in panels])
+    norm = Normalize(float(np.nanmin(values)), float(np.nanmax(values)))
+    lc = None
+    for i, (ax, p) in enumerate(zip(axes.flat, panels)):
+        lc = draw_shape(ax, p.profile, rho=rho, r0=r0, J0=J0, color_by=color_by, d_bar=p.d_bar,
+                        failure_phi_bar=p.failure_phi_bar, lims=lims, norm=norm, tag=p.tag, labels=False)
+        if i % ncol == 0:
+            ax.set_ylabel(r"height $h/R$")
+        if i // ncol == nrow - 1:
+            ax.set_xlabel(r"radius $u/R$")
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    label = COLOR_BY[color_by][0 if J0 else 1]
+    fig.colorbar(lc, ax=axes.ravel().tolist(), label=label, shrink=0.85)
+    fig.suptitle(parameters(J0=J0, rho=rho, r0=r0, pressure=pressure, material=material), fontsize="medium")
+    footnote(axes.flat[min(n, ncol) - 1], "to scale; dotted: the inflated sphere; grey: indenter and support")
+    return save(fig, path)
