@@ -282,26 +282,17 @@ class IndentResult(CoreIndentResult):
         indenter and the support to scale, coloured by J/J0 (``color_by="J"``) or the meridional
         tension (``"T1"``); returns the Axes."""
         from membrane_cli.figures.paths import pyplot
-        from membrane_cli.figures.shapes import draw_shape
+        from membrane_cli.figures.shapes import draw_shape, site_of
 
         if ax is None:
             _, ax = pyplot().subplots()
         at_stop = d_bar is None
         prof = self.stop_profile_arrays() if at_stop else self.profile_arrays(d_bar)
         p = self.params
-        row = self.rows[self._stop_index()] if at_stop and self.rows else None
+        site = site_of(self.stop.reason, prof, self.rows[self._stop_index()]) if at_stop and self.rows else None
         draw_shape(ax, prof, rho=p["rho"], r0=p["r0"], J0=p.get("J0"), color_by=color_by,
-                   d_bar=float(self.stop.d_bar if at_stop else d_bar),
-                   failure_phi_bar=_failure_site(self, row) if at_stop else None)
+                   d_bar=float(self.stop.d_bar if at_stop else d_bar), site=site)
         return ax
-
-
-def _failure_site(res: IndentResult, row) -> float | None:
-    """phi/pi of the local failure (max J = J0) when the stop is one, else None."""
-    if row is None or res.stop.reason != "local_failure":
-        return None
-    v = row.get("phi_J_max_bar")
-    return None if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
 
 
 def sphere_profile(material, r0: float, n: int = 200) -> dict[str, Any]:

@@ -18,6 +18,29 @@ from typing import Any
 
 from membrane_cli.figures.look import footnote, panel_size, parameters, pyplot, save
 
+#: the text at each kind of site
+SITE_TEXT = {"local_failure": r"local failure, $J = J_0$", "wrinkling": r"wrinkling onset, $T_2 = 0$"}
+
+
+def site_of(stop_reason: str, prof: Mapping[str, Any], row: Mapping[str, Any] | None) -> tuple[float, str] | None:
+    """Where the stop happens on the membrane: max J for local failure (the row's phi_J_max_bar),
+    the least hoop tension in the free membrane for wrinkling; None for other stops."""
+    import math
+
+    import numpy as np
+
+    if stop_reason == "local_failure" and row is not None:
+        v = row.get("phi_J_max_bar")
+        if v is not None and not (isinstance(v, float) and math.isnan(v)):
+            return float(v), SITE_TEXT[stop_reason]
+    if stop_reason == "wrinkling" and "T2" in prof:
+        region = np.asarray(prof["region"])
+        free = region == 2
+        if free.any():
+            T2 = np.where(free, np.asarray(prof["T2"], float), np.inf)
+            return float(np.asarray(prof["phi"], float)[int(np.argmin(T2))] / np.pi), SITE_TEXT[stop_reason]
+    return None
+
 #: what the membrane can be coloured by: column, label (J is divided by J0 when there is one)
 COLOR_BY = {"J": (r"areal dilation $J/J_0$", r"areal dilation $J$"),
             "T1": (r"meridional tension $T_1/G$", r"meridional tension $T_1/G$")}
@@ -31,7 +54,7 @@ class Panel:
     d_bar: float
     profile: Mapping[str, Any]
     tag: str = ""  # e.g. "local failure (stop)"
-    failure_phi_bar: float | None = None  # phi/pi of the failure site, marked
+    site: tuple[float, str] | None = None  # (phi/pi, what happens there), marked with a star
 
 
 def _arrays(prof: Mapping[str, Any]):
@@ -60,10 +83,15 @@ def limits(panels: Sequence[Panel], rho: float, r0: float) -> tuple[float, float
 
 
 def draw_shape(ax, prof: Mapping[str, Any], *, rho: float, r0: float, J0: float | None = None,
-               color_by: str = "J", d_bar: float | None = None, failure_phi_bar: float | None = None,
+               color_by: str = "J", d_bar: float | None = None, site: tuple[float, str] | None = None,
                lims: tuple[float, float, float] | None = None, norm=None, cmap: str = "viridis",
-               tag: str = "", labels: bool = True):
-    """Draw one profile into ``ax``; returns the coloured LineCollection (for a colour bar)."""
+               tag: str = "", labels: bool = True, zoom: bool | None = None):
+    """Draw one profile into ``ax``; returns the coloured LineCollection (for a colour bar).
+
+    ``site``: (phi/pi, text) of the failure or wrinkling site, starred.  ``zoom``: an inset
+    magnifying the contact with the indenter (default: when the indenter is small, rho < 0.15 r0,
+    and the contact would be a few pixels wide).
+    """
     import numpy as np
     from matplotlib.collections import LineCollection
     from matplotlib.colors import Normalize
@@ -96,13 +124,8 @@ def draw_shape(ax, prof: Mapping[str, Any], *, rho: float, r0: float, J0: float 
         lc = LineCollection(seg, cmap=cmap, norm=norm, linewidths=2.4, zorder=4, capstyle="round")
         lc.set_array(0.5 * (c[:-1] + c[1:]))
         ax.add_collection(lc)
-    if failure_phi_bar is not None:
-        phi = np.asarray(p["phi"], float)
-        uf, hf = np.interp(failure_phi_bar * np.pi, phi, u), np.interp(failure_phi_bar * np.pi, phi, h)
-        ax.plot([uf, -uf] if uf > 0 else [uf], [hf, hf] if uf > 0 else [hf], "*", ms=13, mfc="red", mec="k",
-                mew=0.6, zorder=6, clip_on=False)
-        ax.annotate(r"local failure, $J = J_0$", xy=(uf, hf), xytext=(8, -14), textcoords="offset points",
-                    fontsize="x-small", color="darkred", zorder=7)
+    if site is not None:
+        _star(ax, p, site)
     ax.set_xlim(-width, width)
     ax.set_ylim(bottom, top)
     ax.set_aspect("equal")
@@ -112,7 +135,43 @@ def draw_shape(ax, prof: Mapping[str, Any], *, rho: float, r0: float, J0: float 
         ax.set_ylabel(r"height $h/R$")
     if d_bar is not None:
         ax.set_title(rf"$d/(2r_0) = {d_bar:.6g}$" + (f"\n{tag}" if tag else ""), fontsize="small")
+    ax.set_xlim(-width, width)
+    if zoom is None:
+        zoom = rho < 0.15 * r0
+    if zoom:
+        _zoom(ax, prof, rho=rho, r0=r0, J0=J0, color_by=color_by, site=site, norm=norm, cmap=cmap, h_d=h_d)
     return lc
+
+
+def _star(ax, p, site, ms: float = 11) -> None:
+    import numpy as np
+
+    phi_bar, text = site
+    phi = np.asarray(p["phi"], float)
+    u, h = np.asarray(p["u"], float), np.asarray(p["h"], float)
+    uf, hf = float(np.interp(phi_bar * np.pi, phi, u)), float(np.interp(phi_bar * np.pi, phi, h))
+    xs, ys = ([uf, -uf], [hf, hf]) if uf > 1e-9 else ([0.0], [hf])
+    ax.plot(xs, ys, "*", ms=ms, mfc="red", mec="k", mew=0.6, zorder=6, clip_on=False, ls="none")
+    if text:
+        ax.annotate(text, xy=(xs[0], hf), xytext=(7, -12), textcoords="offset points", fontsize="x-small",
+                    color="darkred", zorder=7)
+
+
+def _zoom(ax, prof, *, rho, r0, J0, color_by, site, norm, cmap, h_d) -> None:
+    """An inset in the empty inside of the membrane, magnifying the tip: +-4 rho about it."""
+    half = 4.0 * rho
+    inset = ax.inset_axes([0.27, 0.1, 0.46, 0.46])
+    draw_shape(inset, prof, rho=rho, r0=r0, J0=J0, color_by=color_by, site=None, norm=norm, cmap=cmap,
+               lims=(half, h_d - 1.5 * half, h_d + 1.5 * half), labels=False, zoom=False)
+    if site is not None:
+        _star(inset, _arrays(prof), (site[0], ""), ms=9)
+    inset.set_xlim(-half, half)
+    inset.set_ylim(h_d - 0.8 * half, h_d + 1.2 * half)
+    inset.set_xticks([])
+    inset.set_yticks([])
+    width = ax.get_xlim()[1]
+    inset.set_title(f"the tip, {0.46 * width / half:.1f}x", fontsize="xx-small", pad=2)
+    ax.indicate_inset_zoom(inset, edgecolor="0.4")
 
 
 def shape_figure(path: Path, panels: Sequence[Panel], *, rho: float, r0: float, J0: float | None,
@@ -134,7 +193,7 @@ def shape_figure(path: Path, panels: Sequence[Panel], *, rho: float, r0: float, 
     lc = None
     for i, (ax, p) in enumerate(zip(axes.flat, panels)):
         lc = draw_shape(ax, p.profile, rho=rho, r0=r0, J0=J0, color_by=color_by, d_bar=p.d_bar,
-                        failure_phi_bar=p.failure_phi_bar, lims=lims, norm=norm, tag=p.tag, labels=False)
+                        site=p.site, lims=lims, norm=norm, tag=p.tag, labels=False)
         if i % ncol == 0:
             ax.set_ylabel(r"height $h/R$")
         if i // ncol == nrow - 1:
