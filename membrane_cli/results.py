@@ -161,19 +161,21 @@ class IndentResult(CoreIndentResult):
 
     def stop_profile_arrays(self) -> dict[str, Any]:
         i = self._stop_index()
-        if self.states is not None and 0 <= i < len(self.states) and self.states[i] is not None:
+        if self._stop_state() is not None:
             from membrane_cli.core.bvp import profile
 
-            return profile(self.states[i])
+            return profile(self._stop_state())
         if self.stop.d_bar == 0.0 or not self.rows or self.rows[i].get("continuation") == "exact":
             return sphere_profile(self._material(), self.params["r0"])
         return self._stop_profile_by_rerun()
 
-    def shape_profiles(self, fractions: Sequence[float] = SHAPE_FRACTIONS) -> list[tuple[float, dict, str]]:
+    def shape_profiles(self, fractions: Sequence[float] = SHAPE_FRACTIONS, *,
+                       solve: bool = True) -> list[tuple[float, dict, str]]:
         """The states of the default shape figure: the kept states nearest to these fractions of
         the stop's displacement, every requested profile (``profiles_at``), and the stop; as
-        ``(d_bar, profile, tag)`` in path order (no solve: kept states are evaluated).  Only the
-        stop (the inflated sphere) when the run stopped at d = 0."""
+        ``(d_bar, profile, tag)`` in path order.  Kept states are evaluated (no solve); without
+        them (the shooting baseline) the stop's profile needs the path again, which ``solve=False``
+        (the CLI) skips.  Only the stop (the inflated sphere) when the run stopped at d = 0."""
         stop_d = float(self.stop.d_bar)
         out: dict[float, tuple[dict, str]] = {}
         if stop_d > 0.0:
@@ -182,9 +184,16 @@ class IndentResult(CoreIndentResult):
                     out[d] = (prof, "")
         for d, prof in self.profiles.items():
             out[float(d)] = (dict(prof), "requested")
-        tag = self.stop.reason.replace("_", " ") + " (stop)"
-        out[stop_d] = (self.stop_profile_arrays(), tag)
+        if solve or self._stop_state() is not None or stop_d == 0.0:
+            tag = self.stop.reason.replace("_", " ") + " (stop)"
+            out[stop_d] = (self.stop_profile_arrays(), tag)
         return [(d, prof, t) for d, (prof, t) in sorted(out.items())]
+
+    def _stop_state(self):
+        i = self._stop_index()
+        if self.states is not None and 0 <= i < len(self.states):
+            return self.states[i]
+        return None
 
     def state_profiles(self, targets) -> dict[float, dict[str, Any]]:
         """Profiles of the kept states nearest to each displacement of ``targets`` (no solve;

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from membrane_cli.figures.look import (
+from membrane_cli.figures.style import (
     footnote,
     legend,
     parameters,

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from membrane_cli.figures.look import footnote, panel_size, parameters, pyplot, save
+from membrane_cli.figures.style import footnote, panel_size, parameters, pyplot, save
 
 #: the text at each kind of site
 SITE_TEXT = {"local_failure": r"local failure, $J = J_0$", "wrinkling": r"wrinkling onset, $T_2 = 0$"}

@@ -1,8 +1,34 @@
-"""What every figure shares: pyplot on the Agg backend (imported on first use), and saving."""
+"""What every figure shares: pyplot on the Agg backend, saving, and one look for all commands.
+
+One look, so figures from different runs sit side by side in a paper:
+
+* :func:`context` applies the run's ``figure_size`` (inches), ``font_size`` (points) and a
+  matplotlib ``style`` file (``--figure-size``, ``--font-size``, ``--style``) to every figure
+  drawn inside it; the style file is applied first, so the two options win over it;
+* :func:`legend`: one legend style (no frame, small type, the parameters written as ratios:
+  ``rho/R``, ``r0/R``, ``J0``, never a mix of bars and ratios);
+* :func:`parameters`: the constant parameters of a figure in one line (its title);
+* :func:`threshold`: a horizontal line at a failure threshold with its meaning written on it;
+* :func:`footnote`: a small line under the axes (how the curves were drawn);
+* :func:`pyplot` (imported on first use, Agg backend: no display needed) and :func:`save`.
+
+matplotlib is imported by the functions, never with this module.
+"""
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+
+#: figure size of a one-panel figure, inches (a column of a two-column paper is about 3.5 in)
+DEFAULT_SIZE = (6.0, 4.2)
+#: every legend in every figure
+LEGEND_KW = dict(frameon=False, fontsize="small", handlelength=1.8, borderaxespad=0.4)
+#: mathtext of each parameter, as ratios
+SYMBOLS = {"J0": r"$J_0$", "rho": r"$\rho/R$", "r0": r"$r_0/R$"}
+PRESSURE_WORDS = {"volume": r"volume-controlled ($V = V_0$)",
+                  "constant": r"constant pressure ($p = p_0$, permeable)"}
 
 
 def pyplot():
@@ -15,8 +41,96 @@ def pyplot():
     return plt
 
 
+@contextlib.contextmanager
+def context(figure_size: Sequence[float] | None = None, font_size: float | None = None,
+            style: str | Path | None = None) -> Iterator[None]:
+    """rcParams for the figures drawn inside: a style file, then the size and font options."""
+    plt = pyplot()
+    rc = {"figure.figsize": tuple(figure_size) if figure_size else DEFAULT_SIZE,
+          "axes.grid": True, "grid.alpha": 0.3, "legend.frameon": False,
+          "savefig.bbox": "tight"}
+    if font_size:
+        rc.update({"font.size": float(font_size)})
+    with contextlib.ExitStack() as stack:
+        if style:
+            stack.enter_context(plt.style.context(str(style)))
+        stack.enter_context(plt.rc_context(rc))
+        yield
+
+
+def panel_size(ncols: int, nrows: int = 1, aspect: float | None = None) -> tuple[float, float]:
+    """Size of a figure of ``ncols x nrows`` panels, each as wide as the one-panel figure's height
+    times ``aspect`` (default: square-ish panels for shapes)."""
+    plt = pyplot()
+    w, h = plt.rcParams["figure.figsize"]
+    a = 1.0 if aspect is None else aspect
+    return (min(h * a, w) * ncols, h * nrows)
+
+
+#: a legend with more entries than this goes outside the Axes, to the right (it would hide curves)
+LEGEND_INSIDE_MAX = 5
+
+
+def legend(ax, handles=None, labels=None, **kw):
+    """The one legend style: inside ("best") when short, outside on the right when long;
+    ``None`` when the Axes has nothing labelled."""
+    if handles is None:
+        handles, labels = ax.get_legend_handles_labels()
+    if not handles:
+        return None
+    where = (dict(loc="best") if len(handles) <= LEGEND_INSIDE_MAX
+             else dict(loc="upper left", bbox_to_anchor=(1.01, 1.0)))
+    return ax.legend(handles, labels, **{**LEGEND_KW, **where, **kw})
+
+
+def value(x: float) -> str:
+    """A parameter value as a person writes it (``0.5``, ``1.05``, ``15``)."""
+    return f"{float(x):.6g}"
+
+
+def parameters(*, J0=None, rho=None, r0=None, pressure: str | None = None, material: str = "varga",
+               extra: Sequence[str] = ()) -> str:
+    r"""``$J_0 = 15$, $\rho/R = 0.5$, $r_0/R = 1.5$, volume-controlled ($V = V_0$)``: the given
+    (constant) parameters of a figure, for its title."""
+    parts = []
+    if material != "varga":
+        parts.append(material)
+    elif J0 is not None:
+        parts.append(rf"$J_0 = {value(J0)}$")
+    if rho is not None:
+        parts.append(rf"$\rho/R = {value(rho)}$")
+    if r0 is not None:
+        parts.append(rf"$r_0/R = {value(r0)}$")
+    if pressure:
+        parts.append(PRESSURE_WORDS.get(pressure, pressure))
+    parts += list(extra)
+    return ", ".join(parts)
+
+
+def case_label(vary: Sequence[str], *, J0=None, rho=None, r0=None, material: str = "varga") -> str:
+    """A legend label naming only the parameters in ``vary`` (those that differ between cases)."""
+    vals = {"J0": J0, "rho": rho, "r0": r0}
+    parts = []
+    for k in ("J0", "rho", "r0"):
+        if k in vary and vals[k] is not None and not (k == "J0" and material != "varga"):
+            parts.append(rf"{SYMBOLS[k][:-1]} = {value(vals[k])}$")
+    return ", ".join(parts)
+
+
+def threshold(ax, y: float, text: str, *, color: str = "0.35") -> None:
+    """A dotted line at ``y`` across the Axes, named in the legend (a label written on the line
+    would sit under the markers of the cases that start or end there)."""
+    ax.axhline(y, color=color, lw=1.0, ls=":", zorder=1, label=text)
+
+
+def footnote(ax, text: str) -> None:
+    """A small grey line under the Axes' x label, flush right (how its curves were drawn)."""
+    ax.annotate(text, xy=(1.0, 0.0), xycoords=("axes fraction", ax.xaxis.label), xytext=(0, -3),
+                textcoords="offset points", ha="right", va="top", fontsize="xx-small", color="0.45")
+
+
 def save(fig, path: Path, dpi: int = 150) -> Path:
-    """Write ``fig`` to ``path`` (tight bounding box), close it, return the path."""
+    """Write ``fig`` (tight bounding box), close it, return the path."""
     fig.savefig(path, dpi=dpi, bbox_inches="tight")
     pyplot().close(fig)
-    return path
+    return Path(path)
