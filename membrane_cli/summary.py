@@ -36,25 +36,16 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
 #: the two E_p formulas in words, as the README names them
 FORMULA_NAMES = {"corrected": "corrected E_p", "thesis": "printed E_p"}
 
-#: significant digits of every number in a summary, a sentence or a progress line
-DIGITS = 6
-
 #: a displacement this close outside [0, 1] is rounding, not physics
 _D_SLACK = 1e-9
 
 
-def num(x: Any, digits: int = DIGITS) -> str:
-    """A number as every summary prints it: ``digits`` significant digits, ``-`` if missing."""
-    if x is None or isinstance(x, bool):
-        return "-" if x is None else str(x)
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return str(x)
-    if not math.isfinite(v):
-        return "-"
-    out = f"{v:.{digits}g}"
-    return "0" if out == "-0" else out
+def num(x: Any) -> str:
+    """A number as every summary prints it (:func:`membrane_cli.specs.values.fmt`: 6 significant
+    digits, ``-`` if missing)."""
+    from membrane_cli.specs.values import fmt
+
+    return fmt(x)
 
 
 def clean_d_bar(x: Any) -> float | None:

@@ -211,6 +211,7 @@ def test_resume_after_an_interrupted_map(monkeypatch, invoke, tmp_path):
     r = invoke("failure-map", *FAKE, "--workers", "1", "--out", tmp_path / "cut")
     assert r.exit_code == 130
     (run,) = run_folders(tmp_path / "cut")
+    assert f"finish it with: membrane failure-map --resume {run}" in r.stderr  # the message names the command
     assert json.loads((run / "manifest.json").read_text())["status"] == "INTERRUPTED"
     table = run / "tables" / fc.TABLE
     assert len(_table(run)) == 5
@@ -270,16 +271,31 @@ def test_reproduce_matches_a_map(monkeypatch, invoke, tmp_path):
 
 
 def test_default_grid_is_the_thesis_grid_for_one_J0():
-    """Defaults: J0 = 5, the thesis's five rho/R, r0 from 1.05 in steps of 0.05 below the printed critical inflation."""
+    """--energy-formula thesis: J0 = 5, the thesis's five rho/R, r0 from 1.05 in steps of 0.05 below the
+    printed critical inflation (the thesis's grid)."""
     from membrane_cli.core.critical import critical_inflation
 
-    spec = FailureMapSpec()
+    spec = FailureMapSpec(energy_formula="thesis")
     cases = spec.cases()
     assert {c[0] for c in cases} == {5.0} and sorted({c[1] for c in cases}) == [0.01, 0.1, 0.2, 0.5, 1.0]
     for rho in spec.rho:
         r0s = [c[2] for c in cases if c[1] == rho]
         crit = critical_inflation(5.0, rho, formula="thesis")["r0_crit"]
         assert r0s[0] == 1.05 and r0s[-1] < crit <= r0s[-1] + 0.05 + 1e-12
+
+
+def test_default_grid_follows_the_energy_formula():
+    """Corrected E_p (the default): each curve's grid ends below its own critical inflation, with at least 4
+    values (a finer step where 0.05 would leave fewer: rho = 0.01 fails at d = 0 from r0 = 1.0031 on)."""
+    from membrane_cli.core.critical import critical_inflation
+
+    spec = FailureMapSpec()
+    for rho in spec.rho:
+        r0s = [c[2] for c in spec.cases() if c[1] == rho]
+        crit = critical_inflation(5.0, rho, formula="corrected")["r0_crit"]
+        step = r0s[1] - r0s[0]
+        assert len(r0s) >= 4 and r0s[-1] < crit <= r0s[-1] + step + 1e-12, (rho, r0s, crit)
+    assert [c[2] for c in spec.cases() if c[1] == 1.0][:2] == [1.05, 1.1]
 
 
 # --------------------------------------------------------------------------------------------
@@ -295,7 +311,6 @@ def test_default_grid_is_the_thesis_grid_for_one_J0():
     (("--workers", "1.5"), "'workers' must be a whole number"),
     (("--tol", "1e-6", "--path-tol", "1e-7"), "'path_tol' must be in [tol, 0.1]"),
     (("--energy-formula", "printed"), "'energy_formula' must be one of"),
-    (("--J0", "1.01", "--rho", "0.005"), "'r0' default grid must not be empty"),
 ])
 def test_bad_input_exits_2_before_any_work(monkeypatch, invoke, tmp_path, args, message):
     """Bad values are rejected with a message naming parameter, rule and value, and no run folder."""

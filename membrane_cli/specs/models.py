@@ -37,6 +37,7 @@ from membrane_cli.specs.values import (
     optional_number_field,
     parse_range,
     read_spec_file,
+    text_field,
     validate,
     values_field,
 )
@@ -52,6 +53,32 @@ class RunSpec(BaseModel):
     out: str = "runs"
     figures: StrictBool = True
     format: Literal["png", "pdf", "svg"] = "png"
+    #: a one-panel figure's (width, height) in inches (panels of shape figures scale with it)
+    figure_size: values_field("figure_size") | None = None
+    #: base font size of every figure, points
+    font_size: optional_number_field("font_size") = None
+    #: a matplotlib style file (``.mplstyle``) or style name, applied before the two above
+    style: text_field("style") = None
+
+    #: how the results are shown, not what they are: left out of the run's hash
+    OUTPUT: ClassVar[frozenset] = frozenset({"out", "figures", "format", "figure_size", "font_size", "style"})
+
+    @model_validator(mode="after")
+    def _figure_rules(self):
+        if self.figure_size is not None:
+            if len(self.figure_size) != 2:
+                raise ValueError(f"'figure_size' must be two numbers, width,height in inches: "
+                                 f"{','.join(g(x) for x in self.figure_size)}")
+            check_each("figure_size", self.figure_size, lambda x: 0.5 <= x <= 50.0, "in [0.5, 50] inches")
+        if self.font_size is not None and not 1.0 <= self.font_size <= 72.0:
+            raise ValueError(f"'font_size' must be in [1, 72] points: {g(self.font_size)}")
+        if self.style is not None:
+            _check_style(self.style)
+        return self
+
+    def figure_options(self) -> dict[str, Any]:
+        """The figure options for :func:`membrane_cli.figures.style.context`."""
+        return {"figure_size": self.figure_size, "font_size": self.font_size, "style": self.style}
 
     def notes(self) -> list[str]:
         """Warnings about admissible but questionable input (printed, stored in the manifest)."""
@@ -60,6 +87,19 @@ class RunSpec(BaseModel):
     def case_id(self) -> str:
         """Short id of the run's cases for the run-folder name."""
         return "run"
+
+
+def _check_style(style: str) -> None:
+    """A style file that exists, or the name of one of matplotlib's styles."""
+    if style.endswith(".mplstyle") or "/" in style or "\\" in style:
+        if not Path(style).is_file():
+            raise ValueError(f"'style' must be a matplotlib style file that exists: {style!r}")
+        return
+    import matplotlib.style
+
+    if style not in matplotlib.style.available:
+        raise ValueError(f"'style' must be a .mplstyle file or one of matplotlib's styles "
+                         f"({', '.join(sorted(matplotlib.style.available)[:6])}, ...): {style!r}")
 
 
 def _check_rho_in_domain(J0s, rhos) -> None:
@@ -159,10 +199,12 @@ class IndentSpec(RunSpec):
         return list(itertools.product(J0s, self.rho, self.r0))
 
     def case_id(self) -> str:
+        """``J15_rho0.5_r1.5`` (one case) or ``4cases-<hash>``, with ``-constant`` under constant
+        pressure, so the folder name says which problem it holds."""
         cases = self.cases()
-        if len(cases) == 1:
-            return case_name(*cases[0], material=self.material)
-        return f"{len(cases)}cases-{spec_hash(self)}"
+        head = case_name(*cases[0], material=self.material) if len(cases) == 1 else f"{len(cases)}cases"
+        tail = "-constant" if self.pressure == "constant" else ""
+        return f"{head}{tail}" if len(cases) == 1 else f"{head}{tail}-{spec_hash(self)}"
 
 
 # --------------------------------------------------------------------------------------------
@@ -255,30 +297,41 @@ class CriticalInflationSpec(_ClosedFormSpec):
 # --------------------------------------------------------------------------------------------
 
 
-def critical_r0(J0: float, rho: float) -> float:
-    """The printed formula's critical inflation (core/critical.py), where the thesis's curves reach d = 0."""
+def critical_r0(J0: float, rho: float, formula: str = "thesis") -> float:
+    """The critical inflation under ``formula`` (core/critical.py): where the map's curves reach d = 0."""
     from membrane_cli.core.critical import critical_inflation
 
-    return float(critical_inflation(J0, rho, formula="thesis")["r0_crit"])
+    return float(critical_inflation(J0, rho, formula=formula)["r0_crit"])
 
 
-def auto_r0(J0: float, rho: float, step: float) -> tuple[float, ...]:
-    """The failure map's default r0 grid: 1 + step, 1 + 2 step, ... strictly below :func:`critical_r0`.
+#: the fewest r0 values of a default grid below the critical inflation (the step is refined to get them)
+MIN_GRID_POINTS = 4
 
-    The printed E_p (2.227) is where the thesis's curves reach d = 0 (Figs. 4.16-4.20); with the
-    corrected E_p energy failure is immediate from a smaller inflation on, which the map shows as
-    d_fail_bar = 0.
+
+def auto_r0(J0: float, rho: float, step: float, formula: str = "thesis") -> tuple[float, ...]:
+    """The failure map's default r0 grid: 1 + step, 1 + 2 step, ... strictly below the critical
+    inflation under ``formula`` (:func:`critical_r0`), beyond which failure is at d = 0.
+
+    Under the corrected E_p the critical inflation of a small indenter is close to 1 (1.0031 for
+    J0 = 5, rho = 0.01): where ``step`` leaves fewer than :data:`MIN_GRID_POINTS` values below it,
+    the step is refined (to two significant digits) so that every curve is drawn.
     """
-    r_crit = critical_r0(J0, rho)
-    out = []
-    k = 1
-    while True:
-        r0 = float(f"{1.0 + k * step:.12g}")
-        if r0 >= r_crit * (1.0 - 1e-12):
-            break
-        out.append(r0)
-        k += 1
-    return tuple(out)
+    r_crit = critical_r0(J0, rho, formula)
+
+    def grid(h: float) -> tuple[float, ...]:
+        out = []
+        k = 1
+        while True:
+            r0 = float(f"{1.0 + k * h:.12g}")
+            if r0 >= r_crit * (1.0 - 1e-12):
+                return tuple(out)
+            out.append(r0)
+            k += 1
+
+    out = grid(step)
+    if len(out) < MIN_GRID_POINTS and r_crit > 1.0:
+        out = grid(float(f"{(r_crit - 1.0) / (MIN_GRID_POINTS + 1):.2g}"))
+    return out
 
 
 class FailureMapSpec(RunSpec):
@@ -287,7 +340,7 @@ class FailureMapSpec(RunSpec):
     command: Literal["failure-map"] = "failure-map"
     J0: values_field("J0") = (5.0,)
     rho: values_field("rho") = (0.01, 0.1, 0.2, 0.5, 1.0)
-    #: None: per (J0, rho), :func:`auto_r0`
+    #: None: per (J0, rho), :func:`auto_r0` under ``energy_formula``
     r0: values_field("r0") | None = None
     r0_step: number_field("r0_step") = 0.05
     energy_formula: Literal["corrected", "thesis"] = "corrected"
@@ -301,8 +354,8 @@ class FailureMapSpec(RunSpec):
     scheduler: address_field("scheduler") = None
     keep_tables: StrictBool = False
 
-    #: fields that choose how the map is computed, not what it is (left out of the run's hash)
-    EXECUTION: ClassVar[frozenset] = frozenset({"workers", "scheduler", "out", "figures", "format"})
+    #: fields that choose how the map is computed or shown, not what it is (left out of the run's hash)
+    EXECUTION: ClassVar[frozenset] = RunSpec.OUTPUT | {"workers", "scheduler"}
 
     @model_validator(mode="after")
     def _rules(self):
@@ -322,11 +375,11 @@ class FailureMapSpec(RunSpec):
         self._check_execution()
         if self.r0 is None:
             for J0, rho in itertools.product(self.J0, self.rho):
-                if not auto_r0(J0, rho, self.r0_step):
+                if not auto_r0(J0, rho, self.r0_step, self.energy_formula):
                     raise ValueError(
                         f"'r0' default grid must not be empty: for J0 = {g(J0)}, rho = {g(rho)} the critical "
-                        f"inflation {g(critical_r0(J0, rho))} is not above 1 + r0_step = {g(1 + self.r0_step)} "
-                        f"(give --r0 or a smaller --r0-step)")
+                        f"inflation {g(critical_r0(J0, rho, self.energy_formula))} is not above 1 "
+                        f"(give --r0)")
         return self
 
     def _check_execution(self) -> None:
@@ -351,7 +404,7 @@ class FailureMapSpec(RunSpec):
         """Every case (J0, rho, r0), sorted; the r0 grid of the default is per (J0, rho)."""
         out = []
         for J0, rho in itertools.product(sorted(self.J0), sorted(self.rho)):
-            r0s = self.r0 if self.r0 is not None else auto_r0(J0, rho, self.r0_step)
+            r0s = self.r0 if self.r0 is not None else auto_r0(J0, rho, self.r0_step, self.energy_formula)
             out.extend((J0, rho, r0) for r0 in sorted(r0s))
         return out
 
@@ -378,7 +431,7 @@ def case_name(J0: float | None, rho: float, r0: float, material: str = "varga") 
     return f"{head}_rho{g(rho)}_r{g(r0)}"
 
 
-def spec_hash(spec: BaseModel, exclude=frozenset({"out", "figures", "format"})) -> str:
+def spec_hash(spec: BaseModel, exclude=RunSpec.OUTPUT) -> str:
     """8 hex digits identifying a spec's physics (output options, or ``exclude``, left out)."""
     data = spec.model_dump(mode="json", exclude=set(exclude))
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:8]

@@ -51,11 +51,22 @@ def g(x: float) -> str:
     return f"{x:.12g}"
 
 
-def fmt(x: Any, spec: str = ".4g") -> str:
-    """A number in a summary or progress line; ``"-"`` when it is missing or not finite."""
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+#: significant digits of every number in a summary, a message of a result or a progress line
+DIGITS = 6
+
+
+def fmt(x: Any, spec: str = f".{DIGITS}g") -> str:
+    """A number in a summary or progress line, all alike (6 significant digits); ``"-"`` when it
+    is missing or not finite."""
+    if x is None:
         return "-"
-    return format(x, spec)
+    if isinstance(x, bool) or not isinstance(x, (int, float)) and not hasattr(x, "__float__"):
+        return str(x)
+    v = float(x)
+    if not math.isfinite(v):
+        return "-"
+    out = format(v, spec)
+    return "0" if out == "-0" else out
 
 
 # --------------------------------------------------------------------------------------------
@@ -175,6 +186,19 @@ def address_field(name: str):
             return None
         if not isinstance(v, str) or not v.strip():
             raise ValueError(f"'{name}' must be a non-empty address such as tcp://host:8786: {v!r}")
+        return v.strip()
+
+    return Annotated[str | None, BeforeValidator(parse)]
+
+
+def text_field(name: str):
+    """A non-empty string, or None."""
+
+    def parse(v):
+        if v is None:
+            return None
+        if not isinstance(v, str) or not v.strip():
+            raise ValueError(f"'{name}' must be non-empty text: {v!r}")
         return v.strip()
 
     return Annotated[str | None, BeforeValidator(parse)]
