@@ -1,23 +1,29 @@
 """The Python API, the one public Python surface: one function per job, each mirrored by a command.
 
-==========================  =======================================  =================================
-function                    returns                                  CLI
-==========================  =======================================  =================================
-:func:`indent`              ``list[IndentResult]``, one per case     ``membrane indent``
-:func:`penetration_energy`  ``{"formula", "table", "skipped"}``      ``membrane penetration-energy``
-:func:`critical_inflation`  ``{"formula", "crossover_J0", "table",   ``membrane critical-inflation``
-                            "pressure_table", "warnings"}``
-:func:`failure_map`         the map's rows (``list[dict]``)          ``membrane failure-map``
-:func:`resume`              ``(exit_code, payload)``                 ``membrane failure-map --resume``
-==========================  =======================================  =================================
+==========================  ==========================================  =================================
+function                    returns                                     CLI
+==========================  ==========================================  =================================
+:func:`indent`              ``list[IndentResult]``, one per case        ``membrane indent``
+:func:`penetration_energy`  ``{"formula", "table", "skipped"}``         ``membrane penetration-energy``
+:func:`critical_inflation`  a DataFrame (``attrs``: ``crossover_J0``,   ``membrane critical-inflation``
+                            ``pressure_table``, ``warnings``)
+:func:`failure_map`         a DataFrame, one row per case               ``membrane failure-map``
+:func:`resume`              ``(exit_code, payload)``                    ``membrane failure-map --resume``
+==========================  ==========================================  =================================
 
-Each takes a spec (a model from :mod:`membrane_cli.specs`, or a dict of its fields) and/or the
-same options as keywords, validated by the same rules as the CLI flags::
+Each takes named keyword options (``help(api.indent)`` lists them with their defaults) and/or a
+spec (a model from :mod:`membrane_cli.specs`, or a dict of its fields) that the options given
+override, validated by the same rules as the CLI flags; a key that is not an option is rejected
+with the function's own keys::
 
     from membrane_cli import api
-    results = api.indent(J0=15, rho=[0.1, 0.5], until=0.3)
+    (res,) = api.indent(J0=15, rho=0.5, r0=1.5)
+    res.failure, res.to_frame(), res.profile(0.3), res.plot("F_bar", ax=ax)
     table = api.penetration_energy(J0=[2, 5], rho="0:1:0.1")["table"]   # columns -> lists
-    rows = api.failure_map(J0=5, rho=[0.1, 0.5], r0="1.1:1.5:0.1", workers=2)
+    df = api.failure_map(J0=5, rho=[0.1, 0.5], r0="1.1:1.5:0.1", workers=2)
+
+Quantities are nondimensional (R = 1, G = 1): ``rho`` is rho/R, ``r0`` is r0/R, ``d_bar`` is
+d/(2 r0), forces F/(G r0), energies E/(A G) with A = 4 pi R^2.
 
 Nothing here writes files except :func:`resume`, which finishes an interrupted map in its own
 run folder (the folder is the map's state); run folders come from :mod:`membrane_cli.runner`.
@@ -29,11 +35,14 @@ numerical code is imported lazily, so importing this module stays cheap.
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Callable, Mapping
+import functools
+import inspect
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from membrane_cli.errors import SpecError
 from membrane_cli.specs import (
     CriticalInflationSpec,
     FailureMapSpec,
@@ -50,6 +59,45 @@ PENETRATION_COLUMNS = ("J0", "rho", "E_p_over_AG", "E_p_thesis_over_AG")
 CRITICAL_COLUMNS = ("J0", "rho", "r0_crit", "mode", "r0_local", "r0_energy", "r0_pmax", "p_max")
 #: columns of the inflation-pressure table: p R/G (3.12), r0^2/J0, stored energy, r0 > r0_pmax
 PRESSURE_COLUMNS = ("J0", "r0", "p", "J_over_J0", "E_over_AG", "beyond_max")
+
+
+#: keyword options of the API functions that are not spec fields (hooks), passed on as they are
+_HOOKS = ("on_state",)
+
+
+def _keywords(model: type[RunSpec]):
+    """Give an API function named keyword parameters and check the keys against them.
+
+    The decorated function is written with its options as keyword-only parameters with their
+    defaults (the model's), so ``help()``, ``inspect.signature`` and tab completion show them.
+    The wrapper takes the options actually given, rejects any key that is not one of them (the
+    message lists the function's own keys, not the run folder's ``out``, ``figures``, ...),
+    validates spec + given options into one ``model`` by the CLI's rules (given options override
+    the spec's fields) and calls the function with that spec and its hooks: its body reads the
+    spec, not its keyword parameters.
+    """
+
+    def deco(fn):
+        params = inspect.signature(fn).parameters.values()
+        names = tuple(p.name for p in params if p.kind is p.KEYWORD_ONLY)
+
+        def check(keys, where: str = "") -> None:
+            for k in keys:
+                if str(k).replace("-", "_") not in names or (where and k in _HOOKS):
+                    raise SpecError(f"unknown key '{k}'{where} (known keys: "
+                                    f"{', '.join(n for n in names if not where or n not in _HOOKS)})")
+
+        @functools.wraps(fn)
+        def wrapper(spec: RunSpec | Mapping[str, Any] | None = None, /, **options):
+            check(options)
+            if isinstance(spec, Mapping):
+                check([k for k in spec if k != "command"], " in the spec")
+            hooks = {k: options.pop(k) for k in _HOOKS if k in options}
+            return fn(_as_spec(model, spec, options), **hooks)
+
+        return wrapper
+
+    return deco
 
 
 def _as_spec(model: type[RunSpec], spec: RunSpec | Mapping[str, Any] | None, options: Mapping[str, Any]):
@@ -107,44 +155,94 @@ def _run_indentation(material, *, method: str = "collocation", **kwargs):
     return run_indentation(material, **kwargs)
 
 
-def indent_case(spec: IndentSpec, case: Case, *, on_state: Callable[[dict], None] | None = None):
-    """Run one case of ``spec``; ``on_state(row)`` sees every converged state as it arrives."""
+def indent_case(spec: IndentSpec, case: Case, *, on_state: Callable[[dict], None] | None = None,
+                keep_states: bool = True):
+    """Run one case of ``spec``; ``on_state(row)`` sees every converged state as it arrives.
+
+    Returns an :class:`~membrane_cli.results.IndentResult`.  ``keep_states``: the core keeps each
+    row's converged state (memory, no solve) for profiles on demand and the shape figure (the
+    baseline keeps none).  ``stop_on_energy`` ends the run at the energy failure under
+    ``spec.energy_formula``.
+    """
     from membrane_cli.core.materials import make_material
+    from membrane_cli.results import IndentResult
 
     material = make_material(spec.material, case.J0)
-    return _run_indentation(
+    stop_on_energy = spec.energy_formula if spec.stop_on_energy else False
+    res = _run_indentation(
         material,
         r0=case.r0,
         rho=case.rho,
         pressure=spec.pressure,
         until=spec.until,
-        stop_on_energy=spec.stop_on_energy,
+        stop_on_energy=stop_on_energy,
         stop_at_shank=spec.stop_at_shank,
         profiles_at=tuple(spec.profiles_at),
         tol=spec.tol,
         method=spec.method,
         on_state=on_state,
+        keep_states=keep_states,
     )
+    options = dict(until=spec.until, stop_on_energy=stop_on_energy, stop_at_shank=spec.stop_at_shank)
+    return IndentResult.from_core(res, energy_formula=spec.energy_formula, method=spec.method,
+                                  run_options=options)
 
 
+@_keywords(IndentSpec)
 def indent(spec: IndentSpec | Mapping[str, Any] | None = None, /, *,
-           on_state: Callable[[Case, dict], None] | None = None, **options):
-    """Indent every case of the spec from first contact to its first terminal stop.
+           J0: float | Sequence[float] | str = 15.0,
+           rho: float | Sequence[float] | str = 0.5,
+           r0: float | Sequence[float] | str = 1.5,
+           pressure: str = "volume",
+           material: str = "varga",
+           until: float | None = None,
+           stop_on_energy: bool = False,
+           stop_at_shank: bool = False,
+           energy_formula: str = "corrected",
+           profiles_at: Sequence[float] | str = (),
+           tol: float = 1e-6,
+           method: str = "collocation",
+           on_state: Callable[[Case, dict], None] | None = None):
+    """Indent every case from first contact to its first terminal stop (``membrane indent``).
+
+    Quantities are nondimensional: R = 1, G = 1 (the reference radius and the membrane modulus);
+    see the README, "Physical units".
 
     Parameters
     ----------
     spec : IndentSpec or dict, optional
-        The run spec; keyword ``options`` (the fields of :class:`~membrane_cli.specs.IndentSpec`:
-        ``J0``, ``rho``, ``r0``, ``pressure``, ``until``, ...) override it.
+        A spec to start from; the keyword options given override its fields.
+    J0, rho, r0 : number, list or text (``"0.1,0.2"``, ``"1.1:1.5:0.1"``)
+        Varga parameter J0 > 1 (J0 = max areal dilation J at local failure), indenter radius
+        rho/R in (0, min(J0 - 1, 1)], inflation r0/R > 1.  Every combination is a case, J0 slowest.
+    pressure : {"volume", "constant"}
+        V = V0 (fluid-filled), or p = p0 (a permeable membrane, thesis 4.0.3).
+    material : {"varga", "neo-hookean"}
+    until : float, optional
+        End at d/(2 r0) = ``until`` (stop ``end_reached``).
+    stop_on_energy : bool
+        End at the energy failure E = E_p under ``energy_formula``, as the thesis does.
+    stop_at_shank : bool
+        End when the contact reaches the cap's equator.
+    energy_formula : {"corrected", "thesis"}
+        The E_p the results speak of first (``repr``, :meth:`IndentResult.plot`) and that
+        ``stop_on_energy`` stops at; every result carries both (``failure``, the E/E_p columns).
+    profiles_at : list of float
+        Displacements d/(2 r0) where a state is solved exactly and its profile kept
+        (:meth:`IndentResult.profile` computes any other on demand).
+    tol : float
+        Solver tolerance in (0, 0.1].
+    method : {"collocation", "shooting"}
+        The core, or the thesis's RK4 shooting baseline.
     on_state : callable, optional
         ``on_state(case, row)`` for every converged state, in arrival order.
 
     Returns
     -------
     list of IndentResult
-        One per case, in the order of :func:`cases`.
+        One per case (:func:`cases` order): ``res.failure``, ``res.to_frame()``,
+        ``res.profile(d_bar)``, ``res.profile_at_stop()``, ``res.plot(...)``.
     """
-    spec = _as_spec(IndentSpec, spec, options)
     out = []
     for case in cases(spec):
         hook = None if on_state is None else (lambda row, c=case: on_state(c, row))
@@ -157,8 +255,15 @@ def indent(spec: IndentSpec | Mapping[str, Any] | None = None, /, *,
 # --------------------------------------------------------------------------------------------
 
 
-def penetration_energy(spec: PenetrationEnergySpec | Mapping[str, Any] | None = None, /, **options) -> dict:
-    """E_p/(A G) of 2.212 for every admissible (J0, rho) pair, under both closed forms.
+@_keywords(PenetrationEnergySpec)
+def penetration_energy(spec: PenetrationEnergySpec | Mapping[str, Any] | None = None, /, *,
+                       J0: float | Sequence[float] | str = (2.0, 5.0, 10.0, 15.0),
+                       rho: float | Sequence[float] | str = "0:1:0.01",
+                       formula: str = "corrected") -> dict:
+    """E_p/(A G) of 2.212 for every admissible (J0, rho) pair, under both closed forms
+    (``membrane penetration-energy``; A = 4 pi R^2, G the membrane modulus).
+
+    ``rho`` = 0 is the limit rho -> 0; a pair outside the domain rho <= min(J0 - 1, 1) is skipped.
 
     Returns ``{"formula", "table", "skipped"}``: ``table`` maps column name to list
     (:data:`PENETRATION_COLUMNS`, plus ``E_p_quadrature_over_AG`` when the formula is
@@ -168,7 +273,6 @@ def penetration_energy(spec: PenetrationEnergySpec | Mapping[str, Any] | None = 
 
     from membrane_cli.core import penetration as pen
 
-    spec = _as_spec(PenetrationEnergySpec, spec, options)
     pairs = spec.pairs()
     J0 = np.array([p[0] for p in pairs], float)
     rho = np.array([p[1] for p in pairs], float)
@@ -186,23 +290,42 @@ def formula_column(formula: str) -> str:
             "quadrature": "E_p_quadrature_over_AG"}[formula]
 
 
-def critical_inflation(spec: CriticalInflationSpec | Mapping[str, Any] | None = None, /, **options) -> dict:
-    """Critical inflation r0/R of immediate failure for each (J0, rho) (section 4.0.4, Fig. 4.16).
+@_keywords(CriticalInflationSpec)
+def critical_inflation(spec: CriticalInflationSpec | Mapping[str, Any] | None = None, /, *,
+                       J0: float | Sequence[float] | str = "1.1:20:0.01",
+                       rho: float | Sequence[float] | str = 0.0,
+                       formula: str = "corrected",
+                       r0: float | Sequence[float] | str | None = None,
+                       pressure_J0: float | Sequence[float] | str = (2.0, 5.0, 10.0, 15.0)):
+    """Critical inflation r0/R of immediate failure for each (J0, rho) as a DataFrame
+    (``membrane critical-inflation``, section 4.0.4, Fig. 4.16).
 
-    Returns ``{"formula", "crossover_J0", "table", "pressure_table", "warnings"}``:
+    Columns :data:`CRITICAL_COLUMNS`: ``mode`` is ``local`` (r0/R = sqrt(J0): the inflated sphere
+    already reaches J = J0) or ``energy`` (its energy already equals E_p under ``formula``),
+    whichever comes first; ``r0_pmax``, ``p_max`` the inflation-pressure maximum of that J0.
+    ``rho`` = 0 is the limit rho -> 0.  ``df.attrs`` holds
 
-    table           :data:`CRITICAL_COLUMNS`; ``mode`` is ``local`` (r0/R = sqrt(J0)) or
-                    ``energy`` (inflated energy = E_p), whichever comes first; ``r0_pmax``,
-                    ``p_max`` the inflation-pressure maximum of that J0
+    formula         the E_p formula
     crossover_J0    ``{rho: J0 or None}``, where the governing mode changes for J0 in (1, 1000]
                     (None: one mode governs throughout)
-    pressure_table  :data:`PRESSURE_COLUMNS`, the inflated sphere (p R/G of 3.12, J/J0, E/(A G))
-                    over the r0 grid for each ``pressure_J0``
+    pressure_table  a DataFrame (:data:`PRESSURE_COLUMNS`): the inflated sphere (p R/G of 3.12,
+                    J/J0, E/(A G)) over the ``r0`` grid (default 1:3:0.01) for each ``pressure_J0``
     warnings        requested r0 beyond the pressure maximum (unstable under pressure control)
     """
+    import pandas as pd
+
+    res = critical_inflation_data(spec)
+    df = pd.DataFrame(res["table"], columns=list(CRITICAL_COLUMNS))
+    df.attrs.update(formula=res["formula"], crossover_J0=res["crossover_J0"], warnings=res["warnings"],
+                    pressure_table=pd.DataFrame(res["pressure_table"], columns=list(PRESSURE_COLUMNS)))
+    return df
+
+
+def critical_inflation_data(spec: CriticalInflationSpec) -> dict:
+    """What :func:`critical_inflation` returns, as plain data (the command's job writes it):
+    ``{"formula", "crossover_J0", "table", "pressure_table", "warnings"}``, tables as column dicts."""
     from membrane_cli.core import critical as crit
 
-    spec = _as_spec(CriticalInflationSpec, spec, options)
     crossover = {rho: crit.crossover_J0(rho=rho, formula=spec.formula) for rho in spec.rho}
     ptab, warnings = _pressure_table(spec)
     return {"formula": spec.formula, "crossover_J0": crossover, "table": _critical_table(spec),
@@ -257,19 +380,33 @@ def _pressure_table(spec: CriticalInflationSpec) -> tuple[dict[str, list], list[
 # --------------------------------------------------------------------------------------------
 
 
-def failure_map(spec: FailureMapSpec | Mapping[str, Any] | None = None, /, **options) -> list[dict[str, Any]]:
-    """The map's rows (columns ``commands.failure_cases.COLUMNS``, sorted by J0, rho, r0), without files.
+@_keywords(FailureMapSpec)
+def failure_map(spec: FailureMapSpec | Mapping[str, Any] | None = None, /, *,
+                J0: float | Sequence[float] | str = 5.0,
+                rho: float | Sequence[float] | str = (0.01, 0.1, 0.2, 0.5, 1.0),
+                r0: float | Sequence[float] | str | None = None,
+                r0_step: float = 0.05,
+                energy_formula: str = "corrected",
+                tol: float = 1e-6,
+                path_tol: float = 1e-2,
+                workers: int | None = None,
+                scheduler: str | None = None):
+    """The failure map as a DataFrame, without files (``membrane failure-map``, 4.0.5).
 
-    Takes the fields of :class:`~membrane_cli.specs.FailureMapSpec` as a spec, a dict or keywords
-    (``failure_map(J0=5, rho=[0.1, 0.5], r0="1.1:1.5:0.1", workers=2)``); the cases run on
-    ``workers`` processes (every core by default) or on the Dask ``scheduler``.
+    One row per case (J0, rho/R, r0/R), sorted, columns ``commands.failure_cases.COLUMNS``: the
+    located local failure ``d_local_bar`` and energy failures ``d_energy_bar`` (corrected E_p),
+    ``d_energy_thesis_bar`` (printed), the governing ``d_fail_bar`` and ``mode`` under
+    ``energy_formula``, and the path's stop.  ``r0`` None: per (J0, rho), 1 + r0_step, ... below
+    the critical inflation under ``energy_formula``.  The cases run on ``workers`` processes
+    (every core by default) or on the Dask ``scheduler``.  ``df.attrs["energy_formula"]``.
     """
+    import pandas as pd
+
     from membrane_cli.commands import failure_cases as fc
     from membrane_cli.parallel import WorkerLost, default_workers, execute
 
-    spec = _as_spec(FailureMapSpec, spec, options)
     kw = dict(tol=spec.tol, path_tol=spec.path_tol, energy_formula=spec.energy_formula, keep_rows=False)
-    tasks = [((J0, rho, r0), kw) for J0, rho, r0 in spec.cases()]
+    tasks = [((J0_, rho_, r0_), kw) for J0_, rho_, r0_ in spec.cases()]
     rows = []
     with contextlib.closing(execute(tasks, fc.solve_case, workers=spec.workers or default_workers(),
                                     scheduler=spec.scheduler, preload=fc.WORKER_MODULES)) as results:
@@ -277,7 +414,9 @@ def failure_map(spec: FailureMapSpec | Mapping[str, Any] | None = None, /, **opt
             if isinstance(result, BaseException):
                 raise WorkerLost(f"{case_name(*args)} lost with its worker: {result}") from result
             rows.append(result["row"])
-    return fc.sort_rows(rows)
+    df = pd.DataFrame(fc.sort_rows(rows), columns=list(fc.COLUMNS))
+    df.attrs["energy_formula"] = spec.energy_formula
+    return df
 
 
 def resume(run_dir: str | Path, *, workers: int | str | None = None, scheduler: str | None = None,

@@ -47,7 +47,7 @@ class FakeCore:
 
     def __call__(self, material, *, r0, rho, pressure="volume", until=None, stop_on_energy=False,
                  profiles_at=(), tol=1e-6, method="collocation", on_state=None,
-                 stop_at_shank=False):
+                 stop_at_shank=False, keep_states=False):
         J0 = getattr(material, "J0", 15.0)
         self.calls.append(dict(J0=J0, r0=r0, rho=rho, pressure=pressure, until=until, tol=tol, method=method,
                                stop_on_energy=stop_on_energy, profiles_at=tuple(profiles_at)))

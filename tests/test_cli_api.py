@@ -48,5 +48,7 @@ def test_penetration_energy_table_dict():
 
 def test_critical_inflation_crossover_by_rho():
     """api.critical_inflation reports the crossover per rho: about 2.146 printed, none corrected."""
-    assert api.critical_inflation(J0="2:3:0.5", formula="thesis")["crossover_J0"][0.0] == pytest.approx(2.1462, abs=1e-4)
-    assert api.critical_inflation(J0="2:3:0.5")["crossover_J0"] == {0.0: None}
+    df = api.critical_inflation(J0="2:3:0.5", formula="thesis")
+    assert list(df.columns) == list(api.CRITICAL_COLUMNS) and len(df) == 3
+    assert df.attrs["crossover_J0"][0.0] == pytest.approx(2.1462, abs=1e-4)
+    assert api.critical_inflation(J0="2:3:0.5").attrs["crossover_J0"] == {0.0: None}
