@@ -27,7 +27,8 @@ def test_every_combination_is_a_case(fake_core, invoke, tmp_path):
     assert [(c["J0"], c["rho"]) for c in fake_core.calls] == [(10, 0.1), (10, 0.2), (15, 0.1), (15, 0.2)]
     (run,) = run_folders(tmp_path)
     names = sorted(p.name for p in (run / "tables").iterdir())
-    assert names == ["J10_rho0.1_r1.5.csv", "J10_rho0.2_r1.5.csv", "J15_rho0.1_r1.5.csv", "J15_rho0.2_r1.5.csv"]
+    assert names == ["J10_rho0.1_r1.5.csv", "J10_rho0.2_r1.5.csv", "J15_rho0.1_r1.5.csv", "J15_rho0.2_r1.5.csv",
+                     "summary.csv"]
 
 
 def test_options_pass_through(fake_core, invoke, tmp_path):
@@ -37,7 +38,7 @@ def test_options_pass_through(fake_core, invoke, tmp_path):
     assert r.exit_code == 0, r.stderr
     (call,) = fake_core.calls
     assert call == dict(J0=15.0, r0=2.0, rho=0.5, pressure="constant", until=0.3, tol=1e-4, method="collocation",
-                        stop_on_energy=True, profiles_at=(0.1, 0.2))
+                        stop_on_energy="corrected", profiles_at=(0.1, 0.2))
 
 
 def test_method_shooting_reaches_the_baseline(fake_core, invoke, tmp_path):
@@ -48,7 +49,15 @@ def test_method_shooting_reaches_the_baseline(fake_core, invoke, tmp_path):
     assert r.exit_code == 0, r.stderr
     (call,) = fake_core.calls
     assert call == dict(J0=15.0, r0=2.0, rho=0.5, pressure="constant", until=0.3, tol=1e-6, method="shooting",
-                        stop_on_energy=True, profiles_at=(0.1, 0.2))
+                        stop_on_energy="corrected", profiles_at=(0.1, 0.2))
+
+
+@pytest.mark.parametrize("formula", ["corrected", "thesis"])
+def test_stop_on_energy_under_the_chosen_formula(fake_core, invoke, tmp_path, formula):
+    """--stop-on-energy stops at the energy failure of the --energy-formula given (the core gets its name)."""
+    r = invoke("indent", "--stop-on-energy", "--energy-formula", formula, "--out", tmp_path, "--no-figures")
+    assert r.exit_code == 0, r.stderr
+    assert fake_core.calls[0]["stop_on_energy"] == formula
 
 
 @pytest.mark.parametrize("flag, value", [("--tol", "1e-4"), ("--stop-at-shank", None)])

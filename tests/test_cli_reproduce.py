@@ -24,7 +24,7 @@ def test_reproduce_matches_a_fresh_run(fresh_run, invoke, fake_core):
     """Rerunning a fresh run's spec gives matching tables: exit 0 and a one-line MATCH verdict."""
     r = invoke("reproduce", fresh_run)
     assert r.exit_code == 0, r.stderr
-    assert r.stdout.startswith("MATCH: 2 table(s)") and r.stdout.count("\n") == 1
+    assert r.stdout.startswith("MATCH: 3 table(s)") and r.stdout.count("\n") == 1  # 2 cases + summary.csv
     assert len(run_folders(fresh_run.parent)) == 2  # a new folder next to the original
     assert len(fake_core.calls) == 4
 

@@ -2,7 +2,11 @@
 
 Each case's states are appended to ``tables/<case>.csv`` as the solver produces them (an
 interrupt leaves a valid partial table), then the finished table is rewritten in path order with
-the profiles beside it; the manifest records each case's stop, events and files; the figures
+the profiles beside it: those asked for (``--profiles-at``) and those of the default shape figure
+(kept states at about 1/3 and 2/3 of the stop's displacement, and the stop itself: evaluated on
+the states the path computed anyway, no extra solve).  Each finished case adds its row to
+``tables/summary.csv`` (the stop and the governing failure under each E_p formula); the manifest
+records each case's stop, failure, events and files; the figures
 (:mod:`membrane_cli.figures.indent`) are drawn from the tables at the end.
 """
 
@@ -15,12 +19,16 @@ from membrane_cli import api, tables
 from membrane_cli.rundir import RunFolder
 from membrane_cli.runner import EXIT_OK, EXIT_SOLVER, UI
 from membrane_cli.specs import IndentSpec, fmt
+from membrane_cli.summary import SUMMARY_COLUMNS, clean_d_bar, clean_failure, summary_row
+
+SUMMARY_TABLE = "summary.csv"
 
 
 def stop_dict(result, columns) -> dict[str, Any]:
-    """The stop with every table column at the stop (the stop's row, else the last row)."""
+    """The stop with every table column at the stop (the stop's row, else the last row); its
+    d_bar clipped to [0, 1] when outside by rounding only."""
     row = result.stop.row or (result.rows[-1] if result.rows else {})
-    out = {"reason": result.stop.reason, "d_bar": result.stop.d_bar, "message": result.stop.message}
+    out = {"reason": result.stop.reason, "d_bar": clean_d_bar(result.stop.d_bar), "message": result.stop.message}
     out.update({c: row.get(c) for c in columns if c != "d_bar"})
     return out
 
@@ -30,15 +38,26 @@ def profile_name(case_id: str, d_bar: float) -> str:
     return f"{case_id}_profile_{float(d_bar)!r}.csv"
 
 
+def _write_profile(run: RunFolder, case_id: str, d_bar: float, prof) -> Any:
+    p = run.tables / profile_name(case_id, d_bar)
+    tables.write_table(p, {k: list(v) if hasattr(v, "__len__") else v for k, v in prof.items()},
+                       [c for c in tables.PROFILE_COLUMNS if c in prof])
+    return p
+
+
 def _write_profiles(run: RunFolder, case_id: str, result) -> dict:
-    """Each profile as ``tables/<case>_profile_<d_bar>.csv``; {repr(d_bar): path}."""
-    profiles = {}
-    for d_bar, prof in sorted(result.profiles.items()):
-        p = run.tables / profile_name(case_id, d_bar)
-        tables.write_table(p, {k: list(v) if hasattr(v, "__len__") else v for k, v in prof.items()},
-                           [c for c in tables.PROFILE_COLUMNS if c in prof])
-        profiles[repr(float(d_bar))] = p
-    return profiles
+    """Each requested profile as ``tables/<case>_profile_<d_bar>.csv``; {repr(d_bar): path}."""
+    return {repr(float(d)): _write_profile(run, case_id, d, prof) for d, prof in sorted(result.profiles.items())}
+
+
+def _write_shapes(run: RunFolder, case_id: str, result, written: dict) -> list[dict]:
+    """The default shape figure's states (:meth:`IndentResult.shape_profiles`) as profile tables
+    (a requested one is not written twice); ``[{"d_bar", "table", "tag"}]`` in path order."""
+    out = []
+    for d, prof, tag in result.shape_profiles(solve=False):  # no extra solve in a run
+        path = written.get(repr(float(d))) or _write_profile(run, case_id, d, prof)
+        out.append({"d_bar": float(d), "table": path, "tag": tag})
+    return out
 
 
 def _solve(spec: IndentSpec, case, run: RunFolder, ui: UI, payload: dict, label: str):
@@ -76,31 +95,43 @@ def indent_job(spec: IndentSpec, run: RunFolder, ui: UI, payload: dict):
     payload["cases"] = []
     all_cases = api.cases(spec)
     solver_failures = 0
-    for i, case in enumerate(all_cases, 1):
-        t0 = time.perf_counter()
-        result, base, bar, table_path = _solve(spec, case, run, ui, payload, f"[{i}/{len(all_cases)}] {case.id}")
-        profiles = _write_profiles(run, case.id, result)
-        stop = stop_dict(result, ALL_COLUMNS)
-        elapsed = time.perf_counter() - t0
-        bar.finish(f"{stop['reason']} at {stop['d_bar']:.6g}")
-        if stop["reason"] == "solver_failure":
-            solver_failures += 1
-        record = {
-            **base, "stop": stop, "events": [e.as_dict() for e in result.events],
-            "profiles": {k: str(v.resolve()) for k, v in profiles.items()},
-            "E_p": result.E_p, "E_p_thesis": result.E_p_thesis, "p0": result.p0,
-            "warnings": list(result.warnings), "n_rows": len(result.rows), "timings": dict(result.timings),
-        }
-        payload["cases"].append(record)
-        run.add_case({**record, "stop": {k: stop[k] for k in ("reason", "d_bar", "message")},
-                      "table": run.relative(table_path),
-                      "profiles": {k: run.relative(v) for k, v in profiles.items()}})
-        for w in result.warnings:
-            ui.warn(f"{case.id}: {w}")
-        msg = f"{case.id}: {stop['reason']} at d/(2 r0) = {stop['d_bar']:.6g} ({len(result.rows)} states, {elapsed:.2f} s)"
-        if stop["reason"] == "solver_failure" and stop["message"]:
-            msg += f": {stop['message']}"
-        ui.news(msg)
+    summary = tables.AppendTable(run.tables / SUMMARY_TABLE, SUMMARY_COLUMNS)  # a row per finished case
+    run.manifest["tables"] = [run.relative(summary.path)]
+    try:
+        for i, case in enumerate(all_cases, 1):
+            t0 = time.perf_counter()
+            result, base, bar, table_path = _solve(spec, case, run, ui, payload, f"[{i}/{len(all_cases)}] {case.id}")
+            profiles = _write_profiles(run, case.id, result)
+            shapes = _write_shapes(run, case.id, result, profiles)
+            result.states = None  # the states' memory is not needed past the shapes
+            stop = stop_dict(result, ALL_COLUMNS)
+            elapsed = time.perf_counter() - t0
+            bar.finish(f"{stop['reason']} at {fmt(stop['d_bar'])}")
+            if stop["reason"] == "solver_failure":
+                solver_failures += 1
+            record = {
+                **base, "stop": stop, "failure": clean_failure(result.failure), "failure_text": result.failure_text(),
+                "events": [e.as_dict() for e in result.events],
+                "profiles": {k: str(v.resolve()) for k, v in profiles.items()},
+                "E_p": result.E_p, "E_p_thesis": result.E_p_thesis, "p0": result.p0,
+                "warnings": list(result.warnings), "n_rows": len(result.rows), "timings": dict(result.timings),
+            }
+            payload["cases"].append(record)
+            summary.append(summary_row(record))
+            run.add_case({**record, "stop": {k: stop[k] for k in ("reason", "d_bar", "message")},
+                          "table": run.relative(table_path),
+                          "profiles": {k: run.relative(v) for k, v in profiles.items()},
+                          "shapes": [{**sh, "table": run.relative(sh["table"])} for sh in shapes]})
+            for w in result.warnings:
+                ui.warn(f"{case.id}: {w}")
+            msg = (f"{case.id}: {stop['reason']} at d/(2 r0) = {fmt(stop['d_bar'])} "
+                   f"({len(result.rows)} states, {elapsed:.2f} s)")
+            if stop["reason"] == "solver_failure" and stop["message"]:
+                msg += f": {stop['message']}"
+            ui.news(msg)
+    finally:
+        summary.close()
+    summary.check()
     if spec.figures:
         from membrane_cli.figures.indent import indent_figures
 
@@ -110,13 +141,14 @@ def indent_job(spec: IndentSpec, run: RunFolder, ui: UI, payload: dict):
 
 
 def _summary(spec: IndentSpec, payload: dict):
-    """The per-case table, then one line of events per case (long; kept out of the table)."""
+    """The per-case table, then per case the governing failure in one sentence and its events."""
     from rich.console import Group
     from rich.table import Table
     from rich.text import Text
 
     ratio = "E_over_Ep" if spec.energy_formula == "corrected" else "E_over_Ep_thesis"
-    t = Table(title=f"membrane indent ({spec.pressure} pressure, E_p {spec.energy_formula})")
+    words = {"corrected": "corrected E_p", "thesis": "printed E_p"}[spec.energy_formula]
+    t = Table(title=f"membrane indent ({spec.pressure} pressure; E/E_p with the {words})")
     for col in ("case", "stop"):
         t.add_column(col, no_wrap=True)  # scripts and eyes look for these whole
     for col in ("d/(2r0)", "E/E_p", "max J/J0", "F/(G r0)"):
@@ -124,10 +156,11 @@ def _summary(spec: IndentSpec, payload: dict):
     lines = []
     for c in payload["cases"]:
         s = c["stop"]
-        t.add_row(c["id"], s["reason"], fmt(s["d_bar"], ".6g"), fmt(s.get(ratio)), fmt(s.get("J_max_over_J0")),
+        t.add_row(c["id"], s["reason"], fmt(s["d_bar"]), fmt(s.get(ratio)), fmt(s.get("J_max_over_J0")),
                   fmt(s.get("F_bar")))
+        lines.append(Text(f"{c['id']}: {c['failure_text']}"))
         events = ", ".join(
-            f"{e['kind']}{':' + e['formula'] if e.get('formula') else ''} at {e['d_bar']:.6g}" for e in c["events"]
-        )
-        lines.append(Text(f"{c['id']} events: {events or 'none'}"))
+            f"{e['kind']}{':' + e['formula'] if e.get('formula') else ''} at {fmt(clean_d_bar(e['d_bar']))}"
+            for e in c["events"])
+        lines.append(Text(f"{c['id']} events: {events or 'none'}", style="dim"))
     return Group(t, *lines)
