@@ -51,6 +51,7 @@ class UI:
     def __init__(self, *, quiet: bool = False, logger=None):
         self.quiet = quiet
         self.logger = logger
+        self.warnings: list[str] = []  #: every warning, for the --json object (also when quiet)
         self.progress = None  #: the rich Progress, or None off a terminal (and when quiet)
         if not quiet and sys.stderr.isatty():
             from rich.console import Console
@@ -78,6 +79,7 @@ class UI:
             self.print(msg)
 
     def warn(self, msg: str) -> None:
+        self.warnings.append(msg)
         if self.logger is not None:
             self.logger.warning(msg)
         if not self.quiet:
@@ -148,6 +150,7 @@ def _listed_outputs(run: RunFolder) -> list[str]:
     for case in m.get("cases") or []:
         paths += [case["table"]] if case.get("table") else []
         paths += list((case.get("profiles") or {}).values())
+        paths += [s["table"] for s in case.get("shapes") or [] if isinstance(s, dict) and s.get("table")]
     fmap = m.get("failure_map") or {}
     paths += [fmap["table"]] if fmap.get("table") else []
     return [p for p in dict.fromkeys(paths) if isinstance(p, str)]
@@ -230,10 +233,17 @@ def _new_folder(spec: RunSpec, argv: list[str] | None, notes: list[str]) -> tupl
         return None, EXIT_OUTPUT
 
 
-def _ended(exc: BaseException, run: RunFolder) -> tuple[str, int, str]:
+def _again(spec: RunSpec, run: RunFolder) -> str:
+    """The command that finishes (failure map: ``--resume``) or repeats an interrupted run."""
+    if spec.command == "failure-map":
+        return f"finish it with: membrane failure-map --resume {run.path}"
+    return f"run it again with: membrane run {run.path / 'spec.json'}"
+
+
+def _ended(exc: BaseException, run: RunFolder, spec: RunSpec) -> tuple[str, int, str]:
     """(status, exit code, message) of a run that ended in ``exc``."""
     if isinstance(exc, KeyboardInterrupt):
-        return INTERRUPTED, EXIT_INTERRUPTED, f"interrupted; partial results kept in {run.path}"
+        return INTERRUPTED, EXIT_INTERRUPTED, f"interrupted; partial results kept in {run.path}; {_again(spec, run)}"
     if isinstance(exc, OSError):  # OutputError included: the folder became unwritable mid-run
         return FAILED, EXIT_OUTPUT, f"output became unwritable: {exc}"
     if isinstance(exc, MembraneError):
@@ -283,12 +293,15 @@ def run_job(spec: RunSpec, job: JobFunction, *, argv: list[str] | None = None, j
         check_manifest_written(run, COMPLETED)
         status = COMPLETED
     except (KeyboardInterrupt, Exception) as exc:  # noqa: BLE001 - every end gets a status, a code, a line
-        status, code, msg = _ended(exc, run)
+        status, code, msg = _ended(exc, run, spec)
         ui.close()
         error(msg)
     finally:
         ui.close()
         restore_sigterm()
-    payload = {"run_dir": str(run.path.resolve()), "status": status, **payload}
+    # every warning of the run (the spec's notes and what the job warned on stderr), also in --json
+    warned = notes + [w for w in payload.get("warnings") or [] if w not in notes]
+    warned += [w for w in ui.warnings if w not in warned]
+    payload = {"run_dir": str(run.path.resolve()), "status": status, **payload, "warnings": warned}
     _print_results(run, status, payload, summary, json_out=json_out, quiet=quiet)
     return code, payload

@@ -37,7 +37,7 @@ def test_signal_mid_run_leaves_interrupted_manifest_and_partial_table(tmp_path, 
     deadline = time.time() + 30
     table = None
     while time.time() < deadline:  # wait until a few rows are on disk
-        tables = list(out.glob("*/tables/*.csv"))
+        tables = list(out.glob("*/tables/J*.csv"))  # the case table (summary.csv gets a row per finished case)
         if tables and len(tables[0].read_text().splitlines()) >= 4:
             table = tables[0]
             break
@@ -47,6 +47,7 @@ def test_signal_mid_run_leaves_interrupted_manifest_and_partial_table(tmp_path, 
     stdout, stderr = p.communicate(timeout=30)
     assert p.returncode == 130, stderr
     assert json.loads(stdout)["status"] == "INTERRUPTED" and "Traceback" not in stderr
+    assert "run it again with: membrane run " in stderr  # the message says how to repeat it
     manifest = json.loads((table.parent.parent / "manifest.json").read_text())
     assert manifest["status"] == "INTERRUPTED" and manifest["cases"][0]["partial"] is True
     df = pd.read_csv(table)

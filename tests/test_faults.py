@@ -199,7 +199,7 @@ def test_signal_to_a_real_run_leaves_interrupted_and_a_valid_table(tmp_path, sig
         deadline = time.monotonic() + 120
         table = None
         while time.monotonic() < deadline and proc.poll() is None:
-            tables = list(tmp_path.glob("*/tables/*.csv"))
+            tables = list(tmp_path.glob("*/tables/J*.csv"))  # the case table, not summary.csv
             if tables and len(tables[0].read_text().splitlines()) >= 4:  # header + 3 states
                 table = tables[0]
                 break
