@@ -33,19 +33,19 @@ def _penetration_summary(spec: PenetrationEnergySpec, table: dict):
     from rich.table import Table
 
     col = api.formula_column(spec.formula)
-    t = Table(title=f"E_p/(A G), {spec.formula} formula (range per J0)")
-    for c in ("J0", "rho", "E_p/(A G)"):
-        t.add_column(c)
+    t = Table(title=f"penetration energy E_p/(A G), A = 4 pi R^2, {spec.formula} formula")
+    for c in ("J0", "rho/R from .. to", "E_p/(A G) at the first rho", "at the last rho"):
+        t.add_column(c, justify="left" if c.startswith(("J0", "rho")) else "right")
     for J0 in dict.fromkeys(table["J0"]):
         idx = [i for i, j in enumerate(table["J0"]) if j == J0]
         lo, hi = idx[0], idx[-1]
-        t.add_row(f"{J0:g}", f"{table['rho'][lo]:g} .. {table['rho'][hi]:g}",
-                  f"{table[col][lo]:.6g} .. {table[col][hi]:.6g}")
+        t.add_row(fmt(J0), f"{fmt(table['rho'][lo])} .. {fmt(table['rho'][hi])}",
+                  fmt(table[col][lo]), fmt(table[col][hi]))
     return t
 
 
 def critical_inflation_job(spec: CriticalInflationSpec, run: RunFolder, ui: UI, payload: dict):
-    res = api.critical_inflation(spec)
+    res = api.critical_inflation_data(spec)
     crit_path = tables.write_table(run.tables / "critical_inflation.csv", res["table"], api.CRITICAL_COLUMNS)
     p_path = tables.write_table(run.tables / "inflation_pressure.csv", res["pressure_table"], api.PRESSURE_COLUMNS)
     crossovers = [{"rho": rho, "crossover_J0": j} for rho, j in res["crossover_J0"].items()]
@@ -74,22 +74,38 @@ def critical_inflation_job(spec: CriticalInflationSpec, run: RunFolder, ui: UI, 
     if spec.figures:
         from membrane_cli.figures.closed_forms import critical_figures
 
+        run.write_manifest()  # the figure marks the located crossovers of the manifest
+
         critical_figures(run.path, spec)
     return EXIT_OK, (lambda: _critical_summary(spec, payload))
 
 
 def _critical_summary(spec: CriticalInflationSpec, payload: dict):
+    """One line per rho: the J0 covered, the governing mode(s), the critical inflation's smallest
+    and largest value (one value when it is the same at every J0, with why when that is r0 = 1),
+    and where the mode changes."""
+    from rich.console import Group
     from rich.table import Table
+    from rich.text import Text
 
-    t = Table(title=f"critical inflation, {spec.formula} formula")
-    for c in ("rho", "J0 range", "mode(s)", "r0_crit range", "crossover J0"):
-        t.add_column(c)
+    words = {"corrected": "corrected E_p (integral 2.212)", "thesis": "printed E_p (closed form 2.227)"}
+    t = Table(title=f"critical inflation r0/R of immediate failure, {words[spec.formula]}")
+    for c in ("rho/R", "J0 from .. to", "governing mode", "r0_crit/R smallest", "r0_crit/R largest",
+              "mode changes at J0"):
+        t.add_column(c, justify="right" if "r0_crit" in c or "changes" in c else "left")
+    notes = []
     for c in payload["crossovers"]:
         rows = [r for r in payload["rows"] if r["rho"] == c["rho"]]
         if not rows:
             continue
-        modes = "/".join(sorted({r["mode"] for r in rows}))
+        modes = sorted({r["mode"] for r in rows})
         r0s = [r["r0_crit"] for r in rows]
-        t.add_row(f"{c['rho']:g}", f"{rows[0]['J0']:g} .. {rows[-1]['J0']:g}", modes,
-                  f"{min(r0s):.6g} .. {max(r0s):.6g}", fmt(c["crossover_J0"], ".10g"))
-    return t
+        lo, hi = min(r0s), max(r0s)
+        rho = "0 (limit)" if c["rho"] == 0 else fmt(c["rho"])
+        change = fmt(c["crossover_J0"]) if c["crossover_J0"] is not None else f"none ({'/'.join(modes)} throughout)"
+        t.add_row(rho, f"{fmt(rows[0]['J0'])} .. {fmt(rows[-1]['J0'])}", "/".join(modes), fmt(lo),
+                  fmt(hi) if hi != lo else "(the same)", change)
+        if hi == lo == 1.0 and modes == ["energy"]:
+            notes.append(f"rho/R = {rho}: r0_crit/R = 1 at every J0: the energy criterion is met by any "
+                         f"inflation, because the {words[spec.formula]} is 0 for a vanishing indenter")
+    return Group(t, *(Text(n) for n in notes))

@@ -80,11 +80,15 @@ def case_row(J0: float, rho: float, r0: float, result, energy_formula: str, time
     stop = result.stop
     fail = result.failure[energy_formula]
     d_fail, mode = fail["d_bar"], fail["mode"]
+    from membrane_cli.summary import clean_d_bar
+
     return {
         "J0": J0, "rho": rho, "r0": r0,
         "d_local_bar": d_local, "d_energy_bar": d_energy, "d_energy_thesis_bar": d_thesis,
         "d_fail_bar": d_fail, "mode": mode,
-        "stop_reason": stop.reason, "stop_d_bar": float(stop.d_bar),
+        # clipped to [0, 1] when outside by rounding only (1.0000000000002 at the support)
+        "stop_d_bar": clean_d_bar(stop.d_bar),
+        "stop_reason": stop.reason,
         "n_solves": int(result.timings.get("n_solves", 0)), "time_s": float(time_s),
         "stop_message": stop.message,
     }

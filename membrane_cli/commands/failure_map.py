@@ -106,8 +106,8 @@ class _Collector:
         self.bar.update(float(self.n_new), f"{self.n_new}/{self.n_todo} cases, ETA {_eta(eta)}")
         d = row["d_fail_bar"]
         msg = (f"[{self.n_before + self.n_new}/{self.n_cases}] {case_name(*args)}: {row['mode']}"
-               + (f" at {d:.6g}" if d is not None else "")
-               + f"; stop {row['stop_reason']} at {row['stop_d_bar']:.6g} ({row['n_solves']} solves, "
+               + (f" at {fmt(d)}" if d is not None else "")
+               + f"; stop {row['stop_reason']} at {fmt(row['stop_d_bar'])} ({row['n_solves']} solves, "
                  f"{row['time_s']:.2f} s)")
         if row["stop_reason"] == "solver_failure":
             msg += f": {row['stop_message']}"
@@ -186,16 +186,19 @@ def _summary(spec: FailureMapSpec, rows: list[dict]):
     from rich.console import Group
     from rich.table import Table
 
-    t = Table(title=f"membrane failure-map (E_p {spec.energy_formula}): failure displacement d/(2 r0)")
-    for col in ("J0", "rho", "r0", "cases", "modes", "d_fail at r0 min .. max", "stops"):
-        t.add_column(col)
+    words = {"corrected": "corrected E_p", "thesis": "printed E_p"}[spec.energy_formula]
+    t = Table(title=f"membrane failure-map ({words}): displacement at failure d/(2 r0)")
+    # two columns, not "a .. b": the first and the last case of the curve, not a range of values
+    for col in ("J0", "rho", "r0 first .. last", "cases", "modes", "d_fail at first r0", "d_fail at last r0",
+                "stops"):
+        t.add_column(col, justify="right" if col.startswith("d_fail") else "left")
     for (J0, rho), group in itertools.groupby(rows, key=lambda r: (r["J0"], r["rho"])):
         rs = list(group)
         modes = Counter(r["mode"] for r in rs)
         stops = Counter(r["stop_reason"] for r in rs)
         t.add_row(g(J0), g(rho), f"{g(rs[0]['r0'])} .. {g(rs[-1]['r0'])}", str(len(rs)),
                   ", ".join(f"{m} {n}" for m, n in sorted(modes.items())),
-                  f"{fmt(rs[0]['d_fail_bar'])} .. {fmt(rs[-1]['d_fail_bar'])}",
+                  fmt(rs[0]["d_fail_bar"]), fmt(rs[-1]["d_fail_bar"]),
                   ", ".join(f"{s} {n}" for s, n in sorted(stops.items())))
     c = Table(title="counts")
     for col in ("mode", "n", "stop_reason", "n"):

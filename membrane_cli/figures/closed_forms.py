@@ -1,11 +1,15 @@
 """Figures of the closed-form commands: Fig. 2.8 (penetration energy), Fig. 4.16 (critical
-inflation by mode) and the inflation pressure p R/G against r0/R (3.12)."""
+inflation by mode) and the inflation pressure p R/G against r0/R (3.12), drawn from the tables.
+
+Every figure takes the run's figure options (``figure_size``, ``font_size``, ``style``) and the
+shared look of :mod:`membrane_cli.figures.style`.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from membrane_cli.figures.style import pyplot, save
+from membrane_cli.figures.style import context, legend, pyplot, save
 from membrane_cli.specs import CriticalInflationSpec, PenetrationEnergySpec
 
 
@@ -13,74 +17,142 @@ def penetration_figure(run_dir: Path, spec: PenetrationEnergySpec) -> Path:
     """Fig. 2.8: E_p/(A G) against rho/R for each J0, corrected (solid) and printed (dashed)."""
     from membrane_cli.tables import read_table
 
-    plt = pyplot()
     run_dir = Path(run_dir)
     df = read_table(run_dir / "tables" / "penetration_energy.csv")
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    for k, (J0, g) in enumerate(df.groupby("J0", sort=False)):
-        color = f"C{k % 10}"
-        ax.plot(g["rho"], g["E_p_over_AG"], "-", color=color, label=rf"$J_0={J0:g}$")
-        ax.plot(g["rho"], g["E_p_thesis_over_AG"], "--", color=color)
-        if "E_p_quadrature_over_AG" in g:
-            step = max(1, len(g) // 12)
-            ax.plot(g["rho"][::step], g["E_p_quadrature_over_AG"][::step], "o", mfc="none", color=color, ms=4)
-    ax.axhline(0.0, color="0.3", lw=0.8, ls=":")
-    ax.axhline(1.0, color="0.3", lw=0.8, ls=":")
-    ax.plot([], [], "-", color="0.3", label="corrected (integral 2.212)")
-    ax.plot([], [], "--", color="0.3", label="printed closed form (2.227)")
-    ax.plot([], [], ":", color="0.3", label=r"limits $\bar{\rho}\to 0$: 0 and 1 (2.233)")
-    if "E_p_quadrature_over_AG" in df:
-        ax.plot([], [], "o", mfc="none", color="0.3", label="quadrature of 2.212")
-    ax.set_xlabel(r"$\bar{\rho}=\rho/R$")
-    ax.set_ylabel(r"$E_p/(AG)$")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    return save(fig, run_dir / "figures" / f"fig2_08_penetration_energy.{spec.format}")
+    with context(**spec.figure_options()):
+        plt = pyplot()
+        fig, ax = plt.subplots()
+        for k, (J0, g) in enumerate(df.groupby("J0", sort=False)):
+            color = f"C{k % 10}"
+            ax.plot(g["rho"], g["E_p_over_AG"], "-", color=color, label=rf"$J_0 = {J0:g}$")
+            ax.plot(g["rho"], g["E_p_thesis_over_AG"], "--", color=color)
+            if "E_p_quadrature_over_AG" in g:
+                step = max(1, len(g) // 12)
+                ax.plot(g["rho"][::step], g["E_p_quadrature_over_AG"][::step], "o", mfc="none", color=color, ms=4)
+        ax.axhline(0.0, color="0.3", lw=0.8, ls=":")
+        ax.axhline(1.0, color="0.3", lw=0.8, ls=":")
+        ax.plot([], [], "-", color="0.3", label="corrected (integral 2.212)")
+        ax.plot([], [], "--", color="0.3", label="printed closed form (2.227)")
+        ax.plot([], [], ":", color="0.3", label=r"limits $\rho/R \to 0$: 0 and 1 (2.233)")
+        if "E_p_quadrature_over_AG" in df:
+            ax.plot([], [], "o", mfc="none", color="0.3", label="quadrature of 2.212")
+        ax.set_xlabel(r"indenter radius $\rho/R$")
+        ax.set_ylabel(r"penetration energy $E_p/(AG)$, $A = 4\pi R^2$")
+        legend(ax)
+        return save(fig, run_dir / "figures" / f"fig2_08_penetration_energy.{spec.format}")
+
+
+#: the E_p formulas in a title
+FORMULA_TITLE = {"corrected": r"corrected $E_p$ (integral 2.212)", "thesis": r"printed $E_p$ (closed form 2.227)"}
+
+
+def _rho_label(rho):
+    return r"$\rho/R \to 0$" if rho == 0 else rf"$\rho/R = {rho:g}$"
 
 
 def critical_figures(run_dir: Path, spec: CriticalInflationSpec) -> list[Path]:
-    """Fig. 4.16 (critical inflation by mode) and the inflation pressure p R/G against r0/R."""
+    """Fig. 4.16 (critical inflation by mode) and the inflation pressure p R/G against r0/R.
+
+    Fig. 4.16: the governing critical inflation per rho (solid; dashed beyond the
+    inflation-pressure maximum, reachable under volume control only), the other criterion dotted
+    where it does not govern, the pressure maximum, and the located J0 where the mode changes
+    (from the manifest's ``crossovers``).  The pressure figure: p R/G of 3.12 per J0, solid up to
+    the pressure maximum (located, o), dashed beyond it (unstable at fixed pressure) and dotted
+    beyond local failure r0/R = sqrt(J0) (X).
+    """
+    with context(**spec.figure_options()):
+        return _critical_figures(Path(run_dir), spec.formula, spec.format)
+
+
+def _critical_figures(run_dir: Path, formula: str, fmt: str) -> list[Path]:
+    import json
+
     import numpy as np
 
+    from membrane_cli.core.critical import pressure_maximum
     from membrane_cli.tables import read_table
 
+    crossovers = {}
+    try:  # the located crossover J0 of each rho (the table's J0 grid only brackets it)
+        for c in json.loads((Path(run_dir) / "manifest.json").read_text()).get("crossovers") or []:
+            if c.get("crossover_J0") is not None:
+                crossovers.setdefault(float(c["rho"]), []).append(float(c["crossover_J0"]))
+    except (OSError, ValueError):
+        pass
+
     plt = pyplot()
-    run_dir = Path(run_dir)
     df = read_table(run_dir / "tables" / "critical_inflation.csv")
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    fig, ax = plt.subplots()
     mode_color = {"local": "C0", "energy": "C3"}
+    words = {"local": r"local failure ($r_0/R = \sqrt{J_0}$)", "energy": r"energy failure ($E = E_p$)"}
+    first = True
+    any_beyond = False
     for k, (rho, g) in enumerate(df.groupby("rho", sort=False)):
         J0 = g["J0"].to_numpy(float)
         r0c = g["r0_crit"].to_numpy(float)
         modes = g["mode"].astype(str).to_numpy()
-        rlabel = r"$\bar{\rho}\to 0$" if rho == 0 else rf"$\bar{{\rho}}={rho:g}$"
+        pmax = g["r0_pmax"].to_numpy(float)
+        lw = 2.2 - 0.5 * k
         for mode in ("local", "energy"):
             y = np.where(modes == mode, r0c, np.nan)
-            ax.plot(J0, y, "-", color=mode_color[mode], lw=2.0 - 0.4 * k,
-                    label=f"{mode} failure, {rlabel}" if np.isfinite(y).any() else None)
-        change = np.flatnonzero(modes[1:] != modes[:-1])
-        for i in change:
-            ax.axvline(0.5 * (J0[i] + J0[i + 1]), color="0.5", lw=0.8, ls="--")
-        if k == 0:
-            ax.plot(J0, g["r0_local"], ":", color=mode_color["local"], lw=0.8, label=r"$r_0/R=\sqrt{J_0}$")
-            ax.plot(J0, g["r0_energy"], ":", color=mode_color["energy"], lw=0.8, label=r"$E(r_0)=E_p$")
-    ax.set_xlabel(r"$J_0$")
-    ax.set_ylabel(r"$r_0/R$")
-    ax.set_title(f"critical inflation ({spec.formula} E_p)", fontsize=10)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    out = [save(fig, run_dir / "figures" / f"fig4_16_critical_inflation.{spec.format}")]
+            if not np.isfinite(y).any():
+                continue
+            # beyond the inflation-pressure maximum: reachable under volume control only (dashed)
+            stable = np.where(y <= pmax, y, np.nan)
+            unstable = np.where(y > pmax, y, np.nan)
+            ax.plot(J0, stable, "-", color=mode_color[mode], lw=lw,
+                    label=f"{words[mode]}, {_rho_label(rho)}")
+            ax.plot(J0, unstable, "--", color=mode_color[mode], lw=lw)
+            any_beyond |= bool(np.isfinite(unstable).any())
+        for Jc in crossovers.get(float(rho)) or []:
+            ax.axvline(Jc, color="0.5", lw=0.8, ls="-.", zorder=1)
+            ax.annotate(rf"$J_0 = {Jc:.5g}$: the mode changes", xy=(Jc, 0.98), xycoords=("data", "axes fraction"),
+                        xytext=(4, 0), textcoords="offset points", fontsize="x-small", color="0.35", va="top")
+        # the other criterion where it does not govern, for reference
+        for mode, col, text in (("local", "r0_local", r"$r_0/R = \sqrt{J_0}$ where it does not govern"),
+                                ("energy", "r0_energy", r"$E(r_0) = E_p$ where it does not govern")):
+            y = np.where(modes != mode, g[col].to_numpy(float), np.nan)
+            if np.isfinite(y).any():
+                ax.plot(J0, y, ":", color=mode_color[mode], lw=0.9, label=text if first else None)
+        if np.all(r0c <= 1.0 + 1e-12) and np.all(modes == "energy"):
+            ax.annotate(r"any inflation already stores more than $E_p$ (which $\to 0$ as $\rho/R \to 0$)",
+                        xy=(J0.mean(), 1.0), xytext=(0, 6), textcoords="offset points", ha="center",
+                        fontsize="x-small", color=mode_color["energy"])
+        if first:
+            first = False
+            ax.plot(J0, pmax, "-", color="0.55", lw=0.9, label="inflation-pressure maximum")
+    if any_beyond:
+        ax.plot([], [], "--", color="0.3", label="beyond the pressure maximum\n(volume control only)")
+    ax.set_xlabel(r"Varga parameter $J_0$")
+    ax.set_ylabel(r"critical inflation $r_0/R$")
+    ax.set_title(f"inflation of immediate failure, {FORMULA_TITLE[formula]}", fontsize="medium")
+    legend(ax, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    out = [save(fig, run_dir / "figures" / f"fig4_16_critical_inflation.{fmt}")]
 
     pt = read_table(run_dir / "tables" / "inflation_pressure.csv")
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    fig, ax = plt.subplots()
     for k, (J0, g) in enumerate(pt.groupby("J0", sort=False)):
-        ax.plot(g["r0"], g["p"], "-", color=f"C{k % 10}", label=rf"$J_0={J0:g}$")
-        i = int(np.nanargmax(g["p"].to_numpy(float)))
-        ax.plot(g["r0"].iloc[i], g["p"].iloc[i], "o", color=f"C{k % 10}", ms=5)
-    ax.plot([], [], "o", color="0.3", label="maximum (tabulated)")
-    ax.set_xlabel(r"$r_0/R$")
-    ax.set_ylabel(r"$p_f R/G$")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    out.append(save(fig, run_dir / "figures" / f"inflation_pressure.{spec.format}"))
+        color = f"C{k % 10}"
+        r0, p = g["r0"].to_numpy(float), g["p"].to_numpy(float)
+        r_loc = float(np.sqrt(J0))
+        r_max, p_max = (float(v) for v in pressure_maximum(J0))
+        ok = r0 <= min(r_max, r_loc)
+        ax.plot(np.where(ok, r0, np.nan), np.where(ok, p, np.nan), "-", color=color, lw=1.6, label=rf"$J_0 = {J0:g}$")
+        unstable = (r0 >= r_max) & (r0 <= r_loc)
+        ax.plot(np.where(unstable, r0, np.nan), np.where(unstable, p, np.nan), "--", color=color, lw=1.4)
+        failed = r0 >= r_loc
+        ax.plot(np.where(failed, r0, np.nan), np.where(failed, p, np.nan), ":", color=color, lw=1.0)
+        if r_max <= r0.max():
+            ax.plot([r_max], [p_max], "o", color=color, ms=5, mec="0.15", mew=0.5, zorder=5)
+        if r_loc <= r0.max():
+            ax.plot([r_loc], [np.interp(r_loc, r0, p)], "X", color=color, ms=7, mec="0.15", mew=0.5, zorder=5)
+    ax.plot([], [], "o", color="0.3", label="pressure maximum (located)")
+    ax.plot([], [], "--", color="0.3", label="beyond it: unstable at fixed pressure")
+    ax.plot([], [], "X", color="0.3", label=r"local failure, $r_0/R = \sqrt{J_0}$")
+    ax.plot([], [], ":", color="0.3", label="beyond local failure")
+    ax.set_xlabel(r"inflation $r_0/R$")
+    ax.set_ylabel(r"inflation pressure $p R/G$ (3.12)")
+    ax.set_title("the inflated sphere", fontsize="medium")
+    legend(ax, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    out.append(save(fig, run_dir / "figures" / f"inflation_pressure.{fmt}"))
     return out

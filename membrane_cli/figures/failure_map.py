@@ -1,10 +1,15 @@
 """``membrane failure-map`` figures (Figs. 4.17-4.20), drawn from ``tables/failure_map.csv`` only.
 
-Per J0: d_fail/(2 r0) against r0/R under the spec's formula, one curve per rho/R, a marker per
-case by mode (local X, energy o); a case that ended without failure is a hollow marker at its
-stop (indenter at the support D, wrinkling s, shank contact ^, solver failure x).  Then
-``failure_map_formulas``: the governing failure under the corrected (solid) and printed (dashed)
-E_p side by side, one panel per J0.
+Per J0: the displacement at failure d/(2 r0) against the inflation r0/R under the spec's E_p
+formula, one curve per rho/R, a marker per case by mode (local X, energy o); a case that ended
+without failure is a hollow marker at its stop (indenter at the support D, wrinkling s, shank
+contact ^, solver failure x).  A curve is never joined across a change of mode: where the mode
+changes between two cases whose located local and energy failures are both known, the crossing
+of d_local and d_energy is located (linearly between them) and both branches end there
+(hollow diamond); where the failure reaches d = 0 the curve ends at the critical inflation of
+:mod:`membrane_cli.core.critical` (closed form, |), when the mode there is the curve's.  Lines
+between cases are straight (the footnote says so).  Then ``failure_map_formulas``: the
+governing failure under the corrected (solid) and printed (dashed) E_p, one panel per J0.
 """
 
 from __future__ import annotations
@@ -13,104 +18,175 @@ import math
 from pathlib import Path
 
 from membrane_cli.commands.failure_cases import TABLE, governing
-from membrane_cli.figures.style import pyplot, save
+from membrane_cli.figures.style import context, footnote, legend, parameters, pyplot, save
 from membrane_cli.specs import FailureMapSpec
 
 #: thesis figure number of each J0 of 4.18
 THESIS_FIGURES = {5.0: "4_17", 10.0: "4_18", 15.0: "4_19", 2.0: "4_20"}
+MODE_MARKERS = {"local": "X", "energy": "o"}
+STOP_MARKERS = {"bottomed_out": "D", "wrinkling": "s", "shank_contact": "^", "contact_loss": "v",
+                "solver_failure": "x", "end_reached": "|"}
+STOP_WORDS = {"bottomed_out": "indenter at the support", "wrinkling": "wrinkling", "shank_contact": "shank contact",
+              "contact_loss": "contact loss", "solver_failure": "solver failure", "end_reached": "end of the run"}
+FORMULA_WORDS = {"corrected": r"corrected $E_p$ (integral 2.212)", "thesis": r"printed $E_p$ (2.227)"}
+ENERGY_COLUMN = {"corrected": "d_energy_bar", "thesis": "d_energy_thesis_bar"}
 
-_MODE_MARKERS = {"local": "X", "energy": "o"}
-_STOP_MARKERS = {"bottomed_out": "D", "wrinkling": "s", "shank_contact": "^", "contact_loss": "v",
-                 "solver_failure": "x", "end_reached": "|"}
 
-
-def _value(x) -> float | None:
+def _v(x) -> float | None:
     return None if x is None or (isinstance(x, float) and math.isnan(x)) else float(x)
 
 
-def _governing_columns(df, energy_formula: str) -> None:
-    """d_fail_bar and mode recomputed from the located failures under ``energy_formula`` (so a
-    table can be drawn under either formula; for the run's own formula they are its columns)."""
-    import numpy as np
+def branches(g, formula: str, J0: float, rho: float):
+    """Pieces of one curve (rows of one J0 and rho sorted by r0) under ``formula``: a list of
+    ``(r0 list, d list, mode)`` that never joins two cases of different modes, plus the located
+    points ``[(r0, d, kind)]``: where the mode changes (the crossing of d_local and d_energy,
+    interpolated linearly between the two cases) and where d reaches 0 (the critical inflation
+    of core/critical.py, closed form)."""
+    from membrane_cli.core.critical import critical_inflation
 
-    energy = "d_energy_bar" if energy_formula == "corrected" else "d_energy_thesis_bar"
-    chosen = [governing(_value(a), _value(b), s) for a, b, s in zip(df["d_local_bar"], df[energy], df["stop_reason"])]
-    df["d_fail_bar"] = [np.nan if d is None else d for d, _ in chosen]
-    df["mode"] = [m for _, m in chosen]
+    rows = []
+    for r in g.itertuples(index=False):
+        dl, de = _v(r.d_local_bar), _v(getattr(r, ENERGY_COLUMN[formula]))
+        d, mode = governing(dl, de, r.stop_reason)
+        rows.append((float(r.r0), d, mode, dl, de))
+    crit = critical_inflation(J0, rho, formula=formula)
+    r_crit, crit_mode = float(crit["r0_crit"]), str(crit["mode"])
+    pieces, located = [], []
+    cur = None
+    for i, (r0, d, mode, dl, de) in enumerate(rows):
+        if mode not in ("local", "energy"):
+            cur = None
+            continue
+        prev = rows[i - 1] if i and cur is not None else None
+        if prev is not None and prev[2] != mode:
+            # the mode changes between two cases: where d_local = d_energy, linearly
+            pr0, _, pmode, pdl, pde = prev
+            if None not in (pdl, pde, dl, de) and (pdl - pde) * (dl - de) <= 0 and (pdl - pde) != (dl - de):
+                t = (pdl - pde) / ((pdl - pde) - (dl - de))
+                rc, dc = pr0 + t * (r0 - pr0), pdl + t * (dl - pdl)
+                cur[0].append(rc)
+                cur[1].append(dc)
+                located.append((rc, dc, "mode"))
+                cur = ([rc], [dc], mode)
+                pieces.append(cur)
+            else:
+                cur = None
+        if (prev is not None and cur is not None and prev[1] and prev[1] > 0 and d == 0 and prev[0] < r_crit <= r0
+                and prev[2] == mode == crit_mode):
+            cur[0].append(r_crit)
+            cur[1].append(0.0)
+            located.append((r_crit, 0.0, "zero"))
+        if cur is None or cur[2] != mode:
+            cur = ([], [], mode)
+            pieces.append(cur)
+        cur[0].append(r0)
+        cur[1].append(d)
+    # the grid ends below the critical inflation: the curve still reaches d = 0 there
+    if cur is not None and rows and cur[1][-1] and cur[1][-1] > 0 and len(rows) > 1:
+        step = max(b[0] - a[0] for a, b in zip(rows, rows[1:]))
+        if 0 < r_crit - rows[-1][0] <= 1.5 * step:
+            if cur[2] == crit_mode:  # the same mode all the way down: join
+                cur[0].append(r_crit)
+                cur[1].append(0.0)
+            located.append((r_crit, 0.0, "zero"))
+    return pieces, located, rows
 
 
-def _per_J0(plt, J0: float, gJ, spec: FailureMapSpec, figures: Path) -> Path:
-    """Fig. 4.17-4.20 of one J0: the governing failure against r0/R, a curve per rho/R."""
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+def map_axes(ax, gJ, formula: str, J0: float, *, markers: bool = True, ls: str = "-", label: bool = True,
+             colors: dict | None = None) -> set:
+    """One J0's curves (one per rho) of the governing failure under ``formula`` into ``ax``; the
+    kinds of marker drawn, for the legend."""
     seen = set()
     for k, (rho, g) in enumerate(gJ.groupby("rho", sort=True)):
-        color = f"C{k % 10}"
+        color = (colors or {}).get(rho, f"C{k % 10}")
         g = g.sort_values("r0")
-        r0, d = g["r0"].to_numpy(float), g["d_fail_bar"].to_numpy(float)
-        ax.plot(r0, d, "-", color=color, lw=1.4, label=rf"$\bar{{\rho}}={rho:g}$")
-        for mode, marker in _MODE_MARKERS.items():
-            sel = (g["mode"] == mode).to_numpy()
-            if sel.any():
-                ax.plot(r0[sel], d[sel], marker, color=color, ms=6, ls="none")
+        pieces, located, rows = branches(g, formula, J0, rho)
+        first = True
+        for r0s, ds, mode in pieces:
+            ax.plot(r0s, ds, ls, color=color, lw=1.5, label=(rf"$\rho/R = {rho:g}$" if first and label else None))
+            first = False
+        if first and label:  # no failure anywhere on this curve: still in the legend
+            ax.plot([], [], ls, color=color, lw=1.5, label=rf"$\rho/R = {rho:g}$")
+        if not markers:
+            continue
+        for r0, d, mode, _, _ in rows:
+            if mode in MODE_MARKERS:
+                ax.plot([r0], [d], MODE_MARKERS[mode], color=color, ms=6, mec="0.15", mew=0.5, ls="none",
+                        clip_on=False, zorder=5)
                 seen.add(("mode", mode))
-        for _, row in g[g["mode"].isin(["none", "unknown"])].iterrows():
-            marker = _STOP_MARKERS.get(row["stop_reason"], "*")
-            ax.plot(row["r0"], row["stop_d_bar"], marker, mfc="none", mec=color, ms=7, ls="none")
-            seen.add(("stop", row["stop_reason"]))
+        for r in g.itertuples(index=False):
+            d, mode = governing(_v(r.d_local_bar), _v(getattr(r, ENERGY_COLUMN[formula])), r.stop_reason)
+            if mode in ("none", "unknown"):
+                ax.plot([r.r0], [min(float(r.stop_d_bar), 1.0)], STOP_MARKERS.get(r.stop_reason, "*"), mfc="none",
+                        mec=color, ms=7, ls="none", clip_on=False, zorder=5)
+                seen.add(("stop", r.stop_reason))
+        for rc, dc, kind in located:
+            ax.plot([rc], [dc], "d" if kind == "mode" else "|", color=color, mec=color, mfc="white",
+                    ms=7 if kind == "mode" else 12, mew=1.4, ls="none", clip_on=False, zorder=6)
+            seen.add(("located", kind))
+    return seen
+
+
+def legend_entries(ax, seen: set) -> None:
+    """Legend proxies of the markers drawn (grey), after the curves' entries."""
     for kind, name in sorted(seen):
         if kind == "mode":
-            ax.plot([], [], _MODE_MARKERS[name], color="0.3", ls="none", label=f"{name} failure")
-        else:
-            ax.plot([], [], _STOP_MARKERS.get(name, "*"), mfc="none", mec="0.3", ls="none",
-                    label=f"no failure: {name.replace('_', ' ')}")
-    ax.set_xlabel(r"$r_0/R$")
-    ax.set_ylabel(r"$d/(2r_0)$ at failure")
-    ax.set_ylim(-0.03, 1.03)
-    ax.set_title(rf"$J_0={J0:g}$, $E_p$ {spec.energy_formula}", fontsize=10)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # outside: the curves fill the box
-    number = THESIS_FIGURES.get(float(J0))
-    stem = f"fig{number}_failure_map_J{J0:g}" if number else f"failure_map_J{J0:g}"
-    return save(fig, figures / f"{stem}.{spec.format}")
-
-
-def _formulas(plt, df, J0s: list, spec: FailureMapSpec, figures: Path) -> Path:
-    """The same paths, the governing failure under each E_p (fmin skips a missing failure; both
-    missing stays NaN), one panel per J0."""
-    import numpy as np
-
-    fig, axes = plt.subplots(1, len(J0s), figsize=(5.2 * len(J0s), 4.4), squeeze=False)
-    for ax, J0 in zip(axes[0], J0s):
-        gJ = df[df["J0"] == J0]
-        for k, (rho, g) in enumerate(gJ.groupby("rho", sort=True)):
-            g = g.sort_values("r0")
-            color = f"C{k % 10}"
-            local = g["d_local_bar"].to_numpy(float)
-            for col, ls in (("d_energy_bar", "-"), ("d_energy_thesis_bar", "--")):
-                d = np.fmin(local, g[col].to_numpy(float))
-                ax.plot(g["r0"], d, ls, color=color, lw=1.4, label=rf"$\bar{{\rho}}={rho:g}$" if ls == "-" else None)
-        ax.set_title(rf"$J_0={J0:g}$", fontsize=10)
-        ax.set_xlabel(r"$r_0/R$")
-        ax.set_ylim(-0.03, 1.03)
-        ax.grid(True, alpha=0.3)
-    axes[0][0].set_ylabel(r"$d/(2r_0)$ at failure")
-    axes[0][0].plot([], [], "-", color="0.3", label=r"corrected $E_p$ (2.212)")
-    axes[0][0].plot([], [], "--", color="0.3", label=r"printed $E_p$ (2.227)")
-    axes[0][0].legend(fontsize=8)
-    return save(fig, figures / f"failure_map_formulas.{spec.format}")
+            ax.plot([], [], MODE_MARKERS[name], color="0.3", mec="0.15", mew=0.5, ls="none", label=f"{name} failure")
+    for kind, name in sorted(seen):
+        if kind == "stop":
+            ax.plot([], [], STOP_MARKERS.get(name, "*"), mfc="none", mec="0.3", ls="none",
+                    label=f"no failure: {STOP_WORDS.get(name, name)}")
+    if ("located", "mode") in seen:
+        ax.plot([], [], "d", color="0.15", mfc="white", ls="none", label="mode changes (between cases, linear)")
+    if ("located", "zero") in seen:
+        ax.plot([], [], "|", color="0.15", ms=10, ls="none", label=r"$d = 0$ at the critical inflation (closed form)")
 
 
 def map_figures(run_dir: Path, spec: FailureMapSpec) -> list[Path]:
-    """One figure per J0 (Figs. 4.17-4.20) under the chosen formula, and the two formulas compared."""
+    """One figure per J0 (Figs. 4.17-4.20) under the spec's formula, and the two formulas compared."""
+    with context(**spec.figure_options()):
+        return _map_figures(Path(run_dir), spec.energy_formula, spec.format)
+
+
+def _map_figures(run_dir: Path, formula: str, fmt: str) -> list[Path]:
+    from matplotlib.lines import Line2D
+
     from membrane_cli.tables import read_table
 
     plt = pyplot()
-    run_dir = Path(run_dir)
     df = read_table(run_dir / "tables" / TABLE)
-    _governing_columns(df, spec.energy_formula)
-    figures = run_dir / "figures"
-    written = [_per_J0(plt, J0, gJ, spec, figures) for J0, gJ in df.groupby("J0", sort=True)]
+    written = []
+    for J0, gJ in df.groupby("J0", sort=True):
+        fig, ax = plt.subplots()
+        seen = map_axes(ax, gJ, formula, float(J0))
+        legend_entries(ax, seen)
+        ax.set_xlabel(r"inflation $r_0/R$")
+        ax.set_ylabel(r"indenter displacement at failure $d/(2r_0)$")
+        ax.set_ylim(0.0, 1.0)
+        ax.set_title(parameters(J0=J0, pressure="volume") + ", " + FORMULA_WORDS[formula], fontsize="medium")
+        legend(ax, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        number = THESIS_FIGURES.get(float(J0))
+        stem = f"fig{number}_failure_map_J{J0:g}" if number else f"failure_map_J{J0:g}"
+        footnote(ax, "straight lines between the computed cases")
+        written.append(save(fig, run_dir / "figures" / f"{stem}.{fmt}"))
     J0s = sorted(df["J0"].unique())
-    if J0s:
-        written.append(_formulas(plt, df, J0s, spec, figures))
+    if not J0s:
+        return written
+    w, h = plt.rcParams["figure.figsize"]
+    fig, axes = plt.subplots(1, len(J0s), figsize=(0.8 * w * len(J0s) + 2.0, h), squeeze=False, sharey=True)
+    for i, (ax, J0) in enumerate(zip(axes[0], J0s)):
+        gJ = df[df["J0"] == J0]
+        map_axes(ax, gJ, "corrected", float(J0), markers=False, ls="-", label=i == 0)
+        map_axes(ax, gJ, "thesis", float(J0), markers=False, ls="--", label=False)
+        ax.set_title(rf"$J_0 = {J0:g}$", fontsize="medium")
+        ax.set_xlabel(r"inflation $r_0/R$")
+        ax.set_ylim(0.0, 1.0)
+    axes[0][0].set_ylabel(r"indenter displacement at failure $d/(2r_0)$")
+    last = axes[0][-1]
+    h_, l_ = axes[0][0].get_legend_handles_labels()
+    h_ += [Line2D([], [], color="0.3", ls="-"), Line2D([], [], color="0.3", ls="--")]
+    l_ += [FORMULA_WORDS["corrected"], FORMULA_WORDS["thesis"]]
+    legend(last, h_, l_, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.suptitle("governing failure under each penetration energy, volume-controlled", fontsize="medium")
+    written.append(save(fig, run_dir / "figures" / f"failure_map_formulas.{fmt}"))
     return written
