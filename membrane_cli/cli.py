@@ -50,6 +50,18 @@ def _opt(flag: str, help: str, metavar: str | None = None, **kw) -> Any:
 
 
 LIST = "LIST"  # "0.1,0.2" or "start:stop:step" (inclusive), or both mixed
+
+#: the end of every command's --help: what the numbers mean (click keeps \b paragraphs as written)
+UNITS = """\b
+Quantities are nondimensional: lengths in R (the radius of the stress-free
+sphere, R = 1), tensions and moduli in G (the membrane's shear modulus times
+its thickness, G = 1). J0 is the Varga material's limit of areal dilation:
+local failure when J = lam mu reaches J0 (J0 = 15: the membrane's area may grow
+15-fold). rho = rho/R is the indenter radius, r0 = r0/R the inflated radius,
+d/(2 r0) the indenter displacement over the inflated diameter (0: first
+contact, 1: at the support). Outputs: force F/(G r0), pressure p/p0 (p0 the
+inflation pressure) or p R/G, energy E/(A G) with A = 4 pi R^2, E/E_p over the
+penetration energy; see the README, "Physical units"."""
 OutOpt = Annotated[Optional[str], _opt("--out", "Parent folder of the run folder [default: runs].", "DIR")]
 FiguresOpt = Annotated[Optional[bool], _opt("--figures/--no-figures", "Draw figures from the tables [default: on].")]
 FormatOpt = Annotated[Optional[str], _opt("--format", "Figure format [default: png].", "png|pdf|svg")]
@@ -58,10 +70,21 @@ QuietOpt = Annotated[bool, _opt("--quiet", "No progress, messages or summary (er
 SpecOpt = Annotated[
     Optional[Path], _opt("--spec", "Read options from a TOML/JSON/YAML spec file; flags given override it.", "FILE")
 ]
+FigureSizeOpt = Annotated[
+    Optional[str], _opt("--figure-size", "Size of a one-panel figure in inches, WIDTH,HEIGHT [default: 6,4.2].",
+                        "W,H")
+]
+FontSizeOpt = Annotated[Optional[str], _opt("--font-size", "Base font size of the figures, points [default: 10].",
+                                            "PT")]
+StyleOpt = Annotated[
+    Optional[str], _opt("--style", "A matplotlib style file (.mplstyle) or style name, applied before --figure-size "
+                        "and --font-size.", "FILE")
+]
 
 
-def _output_flags(out, figures, fmt) -> dict[str, Any]:
-    return {"out": out, "figures": figures, "format": fmt}
+def _output_flags(out, figures, fmt, figure_size=None, font_size=None, style=None) -> dict[str, Any]:
+    return {"out": out, "figures": figures, "format": fmt, "figure_size": figure_size, "font_size": font_size,
+            "style": style}
 
 
 def build_spec(command: str, spec_file: Path | None, flags: dict[str, Any]):
@@ -128,7 +151,7 @@ def _root(
 # --------------------------------------------------------------------------------------------
 
 
-@app.command("indent")
+@app.command("indent", epilog=UNITS)
 def indent(
     J0: Annotated[Optional[str], _opt("--J0", "Varga parameter(s) J0 > 1 [default: 15].", LIST)] = None,
     rho: Annotated[
@@ -144,7 +167,8 @@ def indent(
         Optional[str], _opt("--until", "End at this d/(2 r0) in (0, 1) [default: the first terminal stop].", "D")
     ] = None,
     stop_on_energy: Annotated[
-        Optional[bool], _opt("--stop-on-energy/--no-stop-on-energy", "End at energy failure, as the thesis does.")
+        Optional[bool], _opt("--stop-on-energy/--no-stop-on-energy",
+                             "End at the energy failure E = E_p under --energy-formula, as the thesis does.")
     ] = None,
     stop_at_shank: Annotated[
         Optional[bool],
@@ -154,11 +178,14 @@ def indent(
     ] = None,
     energy_formula: Annotated[
         Optional[str],
-        _opt("--energy-formula", "E_p used by figures and summary; tables carry both [default: corrected].",
-             "corrected|thesis"),
+        _opt("--energy-formula", "E_p of --stop-on-energy, the figures' E/E_p and markers, and the summary's "
+             "first sentence: corrected (integral 2.212) or thesis (printed 2.227); tables carry both "
+             "[default: corrected].", "corrected|thesis"),
     ] = None,
     profiles_at: Annotated[
-        Optional[str], _opt("--profiles-at", "d/(2 r0) values where states are computed and profiles written.", LIST)
+        Optional[str], _opt("--profiles-at", "d/(2 r0) values where states are computed and profiles written, "
+                            "added to the shape figure (which by default shows about 1/3 and 2/3 of the "
+                            "stop's displacement and the stop).", LIST)
     ] = None,
     tol: Annotated[Optional[str], _opt("--tol", "Solver tolerance in (0, 0.1] [default: 1e-6].", "TOL")] = None,
     method: Annotated[
@@ -168,6 +195,9 @@ def indent(
     out: OutOpt = None,
     figures: FiguresOpt = None,
     fmt: FormatOpt = None,
+    figure_size: FigureSizeOpt = None,
+    font_size: FontSizeOpt = None,
+    style: StyleOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
     spec: SpecOpt = None,
@@ -175,12 +205,14 @@ def indent(
     """Indent the inflated membrane from first contact to its first terminal stop.
 
     Every combination of the --J0, --rho and --r0 lists is a case; all cases go into one run
-    folder, one table each (tables/<case>.csv), overlaid in the figures.
+    folder, one table each (tables/<case>.csv), overlaid in the figures. Each case's stop and
+    its governing failure under each E_p formula are in the summary, in tables/summary.csv and
+    in --json (cases[i].failure); shapes_<case> shows the deformed membrane.
     """
     flags = dict(J0=J0, rho=rho, r0=r0, pressure=pressure, material=material, until=until,
                  stop_on_energy=stop_on_energy, stop_at_shank=stop_at_shank,
                  energy_formula=energy_formula, profiles_at=profiles_at,
-                 tol=tol, method=method, **_output_flags(out, figures, fmt))
+                 tol=tol, method=method, **_output_flags(out, figures, fmt, figure_size, font_size, style))
     _run("indent", spec, flags, json_out=json_out, quiet=quiet)
 
 
@@ -189,7 +221,7 @@ def indent(
 # --------------------------------------------------------------------------------------------
 
 
-@app.command("penetration-energy")
+@app.command("penetration-energy", epilog=UNITS)
 def penetration_energy(
     J0: Annotated[Optional[str], _opt("--J0", "Varga parameter(s) J0 > 1 [default: 2,5,10,15].", LIST)] = None,
     rho: Annotated[
@@ -203,16 +235,19 @@ def penetration_energy(
     out: OutOpt = None,
     figures: FiguresOpt = None,
     fmt: FormatOpt = None,
+    figure_size: FigureSizeOpt = None,
+    font_size: FontSizeOpt = None,
+    style: StyleOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
     spec: SpecOpt = None,
 ) -> None:
     """Tabulate the penetration energy E_p/(A G) against rho/R and J0 (thesis 2.6, Fig. 2.8)."""
-    flags = dict(J0=J0, rho=rho, formula=formula, **_output_flags(out, figures, fmt))
+    flags = dict(J0=J0, rho=rho, formula=formula, **_output_flags(out, figures, fmt, figure_size, font_size, style))
     _run("penetration-energy", spec, flags, json_out=json_out, quiet=quiet)
 
 
-@app.command("critical-inflation")
+@app.command("critical-inflation", epilog=UNITS)
 def critical_inflation(
     J0: Annotated[Optional[str], _opt("--J0", "Varga parameter(s) J0 > 1 [default: 1.1:20:0.01].", LIST)] = None,
     rho: Annotated[
@@ -231,6 +266,9 @@ def critical_inflation(
     out: OutOpt = None,
     figures: FiguresOpt = None,
     fmt: FormatOpt = None,
+    figure_size: FigureSizeOpt = None,
+    font_size: FontSizeOpt = None,
+    style: StyleOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
     spec: SpecOpt = None,
@@ -240,7 +278,7 @@ def critical_inflation(
     Also tabulates the inflation pressure p R/G (3.12) against r0/R with its maximum.
     """
     flags = dict(J0=J0, rho=rho, formula=formula, r0=r0, pressure_J0=pressure_J0,
-                 **_output_flags(out, figures, fmt))
+                 **_output_flags(out, figures, fmt, figure_size, font_size, style))
     _run("critical-inflation", spec, flags, json_out=json_out, quiet=quiet)
 
 
@@ -249,7 +287,7 @@ def critical_inflation(
 # --------------------------------------------------------------------------------------------
 
 
-@app.command("failure-map")
+@app.command("failure-map", epilog=UNITS)
 def failure_map(
     J0: Annotated[Optional[str], _opt("--J0", "Varga parameter(s) J0 > 1 [default: 5].", LIST)] = None,
     rho: Annotated[
@@ -257,8 +295,8 @@ def failure_map(
     ] = None,
     r0: Annotated[
         Optional[str],
-        _opt("--r0", "Inflations r0/R > 1 [default: 1 + r0-step, ... below the printed E_p's critical inflation, "
-             "per J0 and rho].", LIST),
+        _opt("--r0", "Inflations r0/R > 1 [default: 1 + r0-step, 1 + 2 r0-step, ... below the critical inflation "
+             "under --energy-formula, per J0 and rho, with a finer step where that leaves fewer than 4].", LIST),
     ] = None,
     r0_step: Annotated[Optional[str], _opt("--r0-step", "Step of the default r0 grid [default: 0.05].", "STEP")] = None,
     energy_formula: Annotated[
@@ -285,6 +323,9 @@ def failure_map(
     out: OutOpt = None,
     figures: FiguresOpt = None,
     fmt: FormatOpt = None,
+    figure_size: FigureSizeOpt = None,
+    font_size: FontSizeOpt = None,
+    style: StyleOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
     spec: SpecOpt = None,
@@ -298,7 +339,8 @@ def failure_map(
     if resume is not None:
         given = {"--J0": J0, "--rho": rho, "--r0": r0, "--r0-step": r0_step, "--energy-formula": energy_formula,
                  "--tol": tol, "--path-tol": path_tol, "--keep-tables": keep_tables, "--out": out,
-                 "--format": fmt, "--spec": spec}
+                 "--format": fmt, "--figure-size": figure_size, "--font-size": font_size, "--style": style,
+                 "--spec": spec}
         extra = [k for k, v in given.items() if v is not None]
         if extra:
             _fail(f"'resume' takes the map's options from RUN_DIR/spec.json; only --workers, --scheduler, "
@@ -313,7 +355,8 @@ def failure_map(
             _fail(str(exc), exc.exit_code)
         raise typer.Exit(code)
     flags = dict(J0=J0, rho=rho, r0=r0, r0_step=r0_step, energy_formula=energy_formula, tol=tol, path_tol=path_tol,
-                 workers=workers, scheduler=scheduler, keep_tables=keep_tables, **_output_flags(out, figures, fmt))
+                 workers=workers, scheduler=scheduler, keep_tables=keep_tables,
+                 **_output_flags(out, figures, fmt, figure_size, font_size, style))
     _run("failure-map", spec, flags, json_out=json_out, quiet=quiet)
 
 
@@ -322,14 +365,32 @@ def failure_map(
 # --------------------------------------------------------------------------------------------
 
 
-@app.command("run")
+@app.command("run", epilog=UNITS)
 def run(
     spec_file: Annotated[Path, typer.Argument(metavar="SPEC", help="TOML, JSON or YAML spec with a 'command' key.")],
     out: OutOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
-    """Run a spec file; its 'command' key picks the command (indent, penetration-energy, ...)."""
+    """Run a spec file; its 'command' key picks the command and the other keys are its options.
+
+    \b
+    Keys (the options' Python names, hyphens allowed; lists as arrays or as
+    text such as "0.1,0.2" or "1.1:1.5:0.1"):
+    command = "indent": J0, rho, r0, pressure, material, until, stop_on_energy,
+        stop_at_shank, energy_formula, profiles_at, tol, method
+    command = "penetration-energy": J0, rho, formula
+    command = "critical-inflation": J0, rho, formula, r0, pressure_J0
+    command = "failure-map": J0, rho, r0, r0_step, energy_formula, tol,
+        path_tol, workers, scheduler, keep_tables
+    every command: out, figures, format, figure_size, font_size, style
+    \b
+    Example (indent.toml):
+        command = "indent"
+        J0 = 15
+        rho = [0.1, 0.5]
+        energy_formula = "thesis"
+    """
     from membrane_cli.errors import SpecError
     from membrane_cli.specs import spec_from_file
 
@@ -346,13 +407,16 @@ def reproduce(
     out: Annotated[
         Optional[str], _opt("--out", "Parent of the new run folder [default: RUN_DIR's parent].", "DIR")
     ] = None,
-    figures: FiguresOpt = None,
+    figures: Annotated[
+        Optional[bool], _opt("--figures/--no-figures", "Draw the figures [default: as the stored spec says].")
+    ] = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
     """Rerun a run folder's spec into a new folder and compare the tables (exit 0 match, 1 not).
 
-    Figures follow the stored spec unless --no-figures (the verdict compares tables only).
+    The verdict compares the tables only (to 100 x the spec's tolerance); figures are drawn as
+    the stored spec says unless --figures or --no-figures is given.
     """
     from membrane_cli.commands.reproduce import reproduce as reproduce_run
     from membrane_cli.errors import SpecError
@@ -362,6 +426,49 @@ def reproduce(
     except SpecError as exc:
         _fail(str(exc))
     raise typer.Exit(code)
+
+
+# --------------------------------------------------------------------------------------------
+# membrane collect (no run folder: it reads them)
+# --------------------------------------------------------------------------------------------
+
+
+@app.command("collect", epilog=UNITS)
+def collect(
+    run_dirs: Annotated[list[Path], typer.Argument(metavar="RUN_DIR...", help="indent and failure-map run folders.",
+                                                   show_default=False)],
+    out: Annotated[Optional[Path], _opt("--out", "Write the CSV to FILE [default: stdout].", "FILE")] = None,
+    quiet: QuietOpt = False,
+) -> None:
+    """One CSV of every case's summary row from any number of run folders.
+
+    \b
+    Columns: run_dir, command, status, then those of tables/summary.csv:
+    case, J0, rho, r0, pressure, material, stop_reason, stop_d_bar,
+    mode_corrected, d_fail_corrected_bar, mode_thesis, d_fail_thesis_bar
+    (the governing failure under each E_p formula: mode local, energy, none or
+    unknown; d_fail empty unless local or energy). Folders of other commands are
+    left out with a note on stderr; a path that is not a run folder is bad input
+    (exit 2). A shell loop over runs ends in one table:
+        membrane collect runs/*-indent-* --out cases.csv
+    """
+    from membrane_cli.commands.collect import collect as collect_rows
+    from membrane_cli.commands.collect import to_csv, write
+    from membrane_cli.errors import MembraneError
+
+    def note(msg: str) -> None:
+        if not quiet:
+            print(f"note: {msg}", file=sys.stderr)
+
+    try:
+        text = to_csv(collect_rows(run_dirs, note=note))
+        if out is None:
+            sys.stdout.write(text)
+        else:
+            write(text, out)
+            note(f"{text.count(chr(10)) - 1} case(s) written to {out}")
+    except MembraneError as exc:
+        _fail(str(exc), exc.exit_code)
 
 
 # --------------------------------------------------------------------------------------------
@@ -386,7 +493,20 @@ def benchmark(
     """Work-precision study: the collocation core against the thesis's RK4 shooting baseline.
 
     Median wall time and error per setting (collocation tol 1e-3..1e-10, shooting n_div
-    250..20000) on the scenes of issue 6; prints the table and the speed-up at matched error.
+    250..20000) on the scenes below; prints the table and the speed-up at matched error.
+
+    \b
+    Scenes (volume-controlled unless said; d/(2 r0) of the timed state):
+      a        J0 = 15, rho = 0.5, r0 = 1.5, one state at d/(2 r0) = 0.3
+      b        the same case, the whole run from first contact to local
+               failure (the core only: the baseline has no shank model)
+      b_shank  the same case, first contact to shank contact (both methods)
+      c        permeable (constant pressure) J0 = 10, rho = 0.1, r0 = 1.5,
+               one state at d/(2 r0) = 0.2
+      d        J0 = 5, rho = 0.01, r0 = 1.2, one state at d/(2 r0) = 0.04
+               (a small indenter: a thin contact layer)
+    A single state is timed as one continuation step, a solve from the converged
+    state 0.01 before it.
     """
     from membrane_cli.devtools.benchmark import SCENES, profile_core
     from membrane_cli.devtools.benchmark import run as run_benchmark
