@@ -90,8 +90,10 @@ class IndentResult(CoreIndentResult):
             for f in (self.energy_formula,) + tuple(k for k in self.failure if k != self.energy_formula):
                 v = self.failure[f]
                 where = f" at {num(clean_d_bar(v['d_bar']))}" if v["d_bar"] is not None else ""
-                fails.append(f"{FORMULA_NAMES[f]}: {v['mode']}{where}")
-        return f"IndentResult({head}: {stop}; {len(self.rows)} states" + "".join(f"; {t}" for t in fails) + ")"
+                fails.append(f"{v['mode']}{where} ({FORMULA_NAMES[f]})")
+        failure = f"; failure: {', '.join(fails)}" if fails else ""
+        n = len(self.rows)
+        return f"IndentResult({head}, {stop}, {n} state{'' if n == 1 else 's'}{failure})"
 
     def _repr_pretty_(self, printer, cycle) -> None:  # IPython: the same short text, not every row
         printer.text(repr(self))
@@ -270,28 +272,36 @@ class IndentResult(CoreIndentResult):
         return profile(states[-1])
 
     # --- figures ------------------------------------------------------------------------------
-    def plot(self, y: str = "F_bar", ax=None, *, label: str | None = None, events: bool = True, **line_kw):
+    def plot(self, y: str = "F_bar", ax=None, *, label: str | None = None, events: bool = True,
+             title: bool = True, legend: bool = True, **line_kw):
         """Draw column ``y`` against d/(2 r0) into ``ax`` (a new figure if None) as the CLI draws
-        it (labels, thresholds, event markers under ``energy_formula``); returns the Axes.
+        it (labels, thresholds, event markers under ``energy_formula``, the parameters as the
+        title, the legend); returns the Axes.  Call it again on the same Axes to overlay cases
+        (``label`` names each; ``title=False``, ``legend=False`` leave those to you).
 
         ``y``: a column of :meth:`to_frame`, or ``"E_over_Ep"`` for the chosen formula's ratio.
         """
-        from membrane_cli.figures.paths import CaseCurve, draw_quantity, pyplot
+        from membrane_cli.figures.paths import CaseCurve, draw_quantity, finish_legend, pyplot, title as params
 
         if ax is None:
             _, ax = pyplot().subplots()
         p = self.params
         curve = CaseCurve(label=label or "", frame=self.to_frame(), pressure=p.get("pressure", "volume"),
-                          material=self.material_name, J0=p.get("J0"), rho=p["rho"], r0=p["r0"])
+                          material=self.material_name, J0=p.get("J0"), rho=p["rho"], r0=p["r0"],
+                          stop_reason=self.stop.reason)
         draw_quantity(ax, [curve], y, energy_formula=self.energy_formula, events=events, line_kw=line_kw)
+        if title:
+            ax.set_title(params([curve]), fontsize="medium")
+        if legend:
+            finish_legend(ax)
         return ax
 
-    def plot_shape(self, d_bar: float | None = None, ax=None, *, color_by: str = "J"):
+    def plot_shape(self, d_bar: float | None = None, ax=None, *, color_by: str = "J", colorbar: bool = True):
         """Draw the deformed meridian at ``d_bar`` (default: the stop) into ``ax`` with the
         indenter and the support to scale, coloured by J/J0 (``color_by="J"``) or the meridional
-        tension (``"T1"``); returns the Axes."""
+        tension (``"T1"``), with its colour bar; returns the Axes."""
         from membrane_cli.figures.paths import pyplot
-        from membrane_cli.figures.shapes import draw_shape, site_of
+        from membrane_cli.figures.shapes import COLOR_BY, draw_shape, site_of
 
         if ax is None:
             _, ax = pyplot().subplots()
@@ -299,8 +309,11 @@ class IndentResult(CoreIndentResult):
         prof = self.stop_profile_arrays() if at_stop else self.profile_arrays(d_bar)
         p = self.params
         site = site_of(self.stop.reason, prof, self.rows[self._stop_index()]) if at_stop and self.rows else None
-        draw_shape(ax, prof, rho=p["rho"], r0=p["r0"], J0=p.get("J0"), color_by=color_by,
-                   d_bar=float(self.stop.d_bar if at_stop else d_bar), site=site)
+        tag = self.stop.reason.replace("_", " ") + " (stop)" if at_stop else ""
+        lc = draw_shape(ax, prof, rho=p["rho"], r0=p["r0"], J0=p.get("J0"), color_by=color_by,
+                        d_bar=float(self.stop.d_bar if at_stop else d_bar), site=site, tag=tag)
+        if colorbar:
+            ax.figure.colorbar(lc, ax=ax, label=COLOR_BY[color_by][0 if p.get("J0") else 1], shrink=0.85)
         return ax
 
 
