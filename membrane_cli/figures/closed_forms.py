@@ -83,44 +83,59 @@ def _critical_figures(run_dir: Path, formula: str, fmt: str) -> list[Path]:
     plt = pyplot()
     df = read_table(run_dir / "tables" / "critical_inflation.csv")
     fig, ax = plt.subplots()
+    groups = list(df.groupby("rho", sort=False))
+    # one rho (the thesis's rho -> 0): the mode by colour; several: the rho by colour, the mode by width
+    by_rho = len(groups) > 1
     mode_color = {"local": "C0", "energy": "C3"}
+    width = {"local": 2.6, "energy": 1.3} if by_rho else {"local": 2.2, "energy": 2.2}
     words = {"local": r"local failure ($r_0/R = \sqrt{J_0}$)", "energy": r"energy failure ($E = E_p$)"}
     first = True
     any_beyond = False
-    for k, (rho, g) in enumerate(df.groupby("rho", sort=False)):
+    n_changes = 0
+    for k, (rho, g) in enumerate(groups):
         J0 = g["J0"].to_numpy(float)
         r0c = g["r0_crit"].to_numpy(float)
         modes = g["mode"].astype(str).to_numpy()
         pmax = g["r0_pmax"].to_numpy(float)
-        lw = 2.2 - 0.5 * k
+        rho_color = f"C{k % 10}"
         for mode in ("local", "energy"):
             y = np.where(modes == mode, r0c, np.nan)
             if not np.isfinite(y).any():
                 continue
+            color = rho_color if by_rho else mode_color[mode]
             # beyond the inflation-pressure maximum: reachable under volume control only (dashed)
             stable = np.where(y <= pmax, y, np.nan)
             unstable = np.where(y > pmax, y, np.nan)
-            ax.plot(J0, stable, "-", color=mode_color[mode], lw=lw,
-                    label=f"{words[mode]}, {_rho_label(rho)}")
-            ax.plot(J0, unstable, "--", color=mode_color[mode], lw=lw)
+            label = _rho_label(rho) if by_rho else f"{words[mode]}, {_rho_label(rho)}"
+            ax.plot(J0, stable, "-", color=color, lw=width[mode], label=None if by_rho and mode == "energy" and
+                    np.isfinite(np.where(modes == "local", r0c, np.nan)).any() else label)
+            ax.plot(J0, unstable, "--", color=color, lw=width[mode])
             any_beyond |= bool(np.isfinite(unstable).any())
         for Jc in crossovers.get(float(rho)) or []:
-            ax.axvline(Jc, color="0.5", lw=0.8, ls="-.", zorder=1)
-            ax.annotate(rf"$J_0 = {Jc:.5g}$: the mode changes", xy=(Jc, 0.98), xycoords=("data", "axes fraction"),
-                        xytext=(4, 0), textcoords="offset points", fontsize="x-small", color="0.35", va="top")
-        # the other criterion where it does not govern, for reference
-        for mode, col, text in (("local", "r0_local", r"$r_0/R = \sqrt{J_0}$ where it does not govern"),
-                                ("energy", "r0_energy", r"$E(r_0) = E_p$ where it does not govern")):
-            y = np.where(modes != mode, g[col].to_numpy(float), np.nan)
-            if np.isfinite(y).any():
-                ax.plot(J0, y, ":", color=mode_color[mode], lw=0.9, label=text if first else None)
+            ax.axvline(Jc, color=rho_color if by_rho else "0.5", lw=0.8, ls="-.", zorder=1)
+            ax.annotate(rf"$J_0 = {Jc:.5g}$: the mode changes" + (f" ({_rho_label(rho)})" if by_rho else ""),
+                        xy=(Jc, 0.98 - 0.05 * n_changes), xycoords=("data", "axes fraction"), xytext=(4, 0),
+                        textcoords="offset points", fontsize="x-small", va="top",
+                        color=rho_color if by_rho else "0.35")
+            n_changes += 1
+        # the other criterion where it does not govern, for reference (the first rho only)
+        if first:
+            for mode, col, text in (("local", "r0_local", r"$r_0/R = \sqrt{J_0}$ where it does not govern"),
+                                    ("energy", "r0_energy", r"$E(r_0) = E_p$ where it does not govern")):
+                yref = np.where(modes != mode, g[col].to_numpy(float), np.nan)
+                if np.isfinite(yref).any():
+                    ax.plot(J0, yref, ":", color=rho_color if by_rho else mode_color[mode], lw=0.9,
+                            label=text + (f", {_rho_label(rho)}" if by_rho else ""))
         if np.all(r0c <= 1.0 + 1e-12) and np.all(modes == "energy"):
             ax.annotate(r"any inflation already stores more than $E_p$ (which $\to 0$ as $\rho/R \to 0$)",
                         xy=(J0.mean(), 1.0), xytext=(0, 6), textcoords="offset points", ha="center",
-                        fontsize="x-small", color=mode_color["energy"])
+                        fontsize="x-small", color=rho_color if by_rho else mode_color["energy"])
         if first:
             first = False
             ax.plot(J0, pmax, "-", color="0.55", lw=0.9, label="inflation-pressure maximum")
+    if by_rho:
+        ax.plot([], [], "-", color="0.3", lw=width["local"], label="thick: local failure governs")
+        ax.plot([], [], "-", color="0.3", lw=width["energy"], label="thin: energy failure governs")
     if any_beyond:
         ax.plot([], [], "--", color="0.3", label="beyond the pressure maximum\n(volume control only)")
     ax.set_xlabel(r"Varga parameter $J_0$")
