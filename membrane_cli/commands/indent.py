@@ -70,7 +70,7 @@ def _solve(spec: IndentSpec, case, run: RunFolder, ui: UI, payload: dict, label:
 
     def on_state(row):
         stream.append(row)  # flushed: an interrupt leaves a valid partial table
-        bar.update(row.get("d_bar"), f"d/(2r0)={row.get('d_bar', float('nan')):.4g}")
+        bar.update(row.get("d_bar"), f"d/(2r0)={fmt(row.get('d_bar'))}")
         ui.debug(f"{case.id} state d_bar={row.get('d_bar')} event={row.get('event') or ''}")
 
     base = {"id": case.id, **case.as_dict(), "pressure": spec.pressure, "material": spec.material,
