@@ -185,8 +185,10 @@ def shape_figure(path: Path, panels: Sequence[Panel], *, rho: float, r0: float, 
     ncol = min(n, 4)
     nrow = -(-n // ncol)
     w, h = panel_size(ncol, nrow, aspect=0.85)
+    # no constrained layout: it draws the figure several times over to place the panels; the
+    # colour bar takes its room from the panels and the tight bounding box trims the margins
     fig, axes = plt.subplots(nrow, ncol, figsize=(w + 0.9, h * 1.05), squeeze=False, sharex=True, sharey=True,
-                             layout="constrained")
+                             gridspec_kw=dict(wspace=0.08, hspace=0.25))
     lims = limits(panels, rho, r0)
     values = np.concatenate([color_values(_arrays(p.profile), color_by, J0) for p in panels])
     norm = Normalize(float(np.nanmin(values)), float(np.nanmax(values)))
@@ -201,7 +203,7 @@ def shape_figure(path: Path, panels: Sequence[Panel], *, rho: float, r0: float, 
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     label = COLOR_BY[color_by][0 if J0 else 1]
-    fig.colorbar(lc, ax=axes.ravel().tolist(), label=label, shrink=0.85)
+    fig.colorbar(lc, ax=axes.ravel().tolist(), label=label, shrink=0.85, pad=0.02, fraction=0.04)
     fig.suptitle(parameters(J0=J0, rho=rho, r0=r0, pressure=pressure, material=material), fontsize="medium")
     footnote(axes.flat[min(n, ncol) - 1], "to scale; dotted: the inflated sphere; grey: indenter and support")
     return save(fig, path)

@@ -25,10 +25,9 @@ from pathlib import Path
 DEFAULT_SIZE = (6.0, 4.2)
 #: every legend in every figure
 LEGEND_KW = dict(frameon=False, fontsize="small", handlelength=1.8, borderaxespad=0.4)
-#: mathtext of each parameter, as ratios
-SYMBOLS = {"J0": r"$J_0$", "rho": r"$\rho/R$", "r0": r"$r_0/R$"}
-PRESSURE_WORDS = {"volume": r"volume-controlled ($V = V_0$)",
-                  "constant": r"constant pressure ($p = p_0$, permeable)"}
+#: each parameter as a ratio, in Unicode (cheaper to draw than mathtext, typeset the same)
+SYMBOLS = {"J0": "J₀", "rho": "ρ/R", "r0": "r₀/R"}
+PRESSURE_WORDS = {"volume": "volume-controlled (V = V₀)", "constant": "constant pressure (p = p₀, permeable)"}
 
 
 def pyplot():
@@ -90,17 +89,21 @@ def value(x: float) -> str:
 
 def parameters(*, J0=None, rho=None, r0=None, pressure: str | None = None, material: str = "varga",
                extra: Sequence[str] = ()) -> str:
-    r"""``$J_0 = 15$, $\rho/R = 0.5$, $r_0/R = 1.5$, volume-controlled ($V = V_0$)``: the given
-    (constant) parameters of a figure, for its title."""
+    """``J₀ = 15, ρ/R = 0.5, r₀/R = 1.5, volume-controlled (V = V₀)``: the given (constant)
+    parameters of a figure, for its title.
+
+    Unicode, not mathtext: the symbols are typeset all the same, and a mathtext title costs a
+    fifth of a figure's drawing time (measured: 0.03 of 0.16 s), twice over with a tight box.
+    """
     parts = []
     if material != "varga":
         parts.append(material)
     elif J0 is not None:
-        parts.append(rf"$J_0 = {value(J0)}$")
+        parts.append(f"J₀ = {value(J0)}")
     if rho is not None:
-        parts.append(rf"$\rho/R = {value(rho)}$")
+        parts.append(f"ρ/R = {value(rho)}")
     if r0 is not None:
-        parts.append(rf"$r_0/R = {value(r0)}$")
+        parts.append(f"r₀/R = {value(r0)}")
     if pressure:
         parts.append(PRESSURE_WORDS.get(pressure, pressure))
     parts += list(extra)
@@ -113,7 +116,7 @@ def case_label(vary: Sequence[str], *, J0=None, rho=None, r0=None, material: str
     parts = []
     for k in ("J0", "rho", "r0"):
         if k in vary and vals[k] is not None and not (k == "J0" and material != "varga"):
-            parts.append(rf"{SYMBOLS[k][:-1]} = {value(vals[k])}$")
+            parts.append(f"{SYMBOLS[k]} = {value(vals[k])}")
     return ", ".join(parts)
 
 
