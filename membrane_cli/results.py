@@ -24,7 +24,6 @@ pandas and matplotlib are imported when a method needs them, not with this modul
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Sequence
 from typing import Any
 

@@ -146,11 +146,12 @@ def error(msg: str) -> None:
 def _listed_outputs(run: RunFolder) -> list[str]:
     """Every table the manifest points to (relative to the run folder)."""
     m = run.manifest
-    paths = list(m.get("tables") or [])
+    paths = []  # the cases' own tables first: a message names the first one missing
     for case in m.get("cases") or []:
         paths += [case["table"]] if case.get("table") else []
         paths += list((case.get("profiles") or {}).values())
         paths += [s["table"] for s in case.get("shapes") or [] if isinstance(s, dict) and s.get("table")]
+    paths += list(m.get("tables") or [])
     fmap = m.get("failure_map") or {}
     paths += [fmap["table"]] if fmap.get("table") else []
     return [p for p in dict.fromkeys(paths) if isinstance(p, str)]

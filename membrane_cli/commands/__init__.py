@@ -7,6 +7,8 @@
 ``failure-map``             :mod:`~membrane_cli.commands.failure_map`; its worker side (one
                             case, the table's rows) :mod:`~membrane_cli.commands.failure_cases`
 ``reproduce``               :mod:`~membrane_cli.commands.reproduce` (reruns the others)
+``collect``                 :mod:`~membrane_cli.commands.collect` (reads run folders; no job, no
+                            run folder of its own)
 ==========================  ===============================================================
 
 A job is ``job(spec, run, ui, payload) -> (exit_code, summary)`` (see :mod:`membrane_cli.runner`);
