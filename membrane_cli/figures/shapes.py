@@ -19,12 +19,13 @@ from typing import Any
 from membrane_cli.figures.style import footnote, panel_size, parameters, pyplot, save
 
 #: the text at each kind of site
-SITE_TEXT = {"local_failure": r"local failure, $J = J_0$", "wrinkling": r"wrinkling onset, $T_2 = 0$"}
+SITE_TEXT = {"local_failure": r"local failure, $J = J_0$", "wrinkling": "wrinkling onset (a tension reaches 0)"}
 
 
 def site_of(stop_reason: str, prof: Mapping[str, Any], row: Mapping[str, Any] | None) -> tuple[float, str] | None:
     """Where the stop happens on the membrane: max J for local failure (the row's phi_J_max_bar),
-    the least hoop tension in the free membrane for wrinkling; None for other stops."""
+    the least principal tension in the free membrane for wrinkling (the core's ``min_tension``);
+    None for other stops."""
     import math
 
     import numpy as np
@@ -37,8 +38,9 @@ def site_of(stop_reason: str, prof: Mapping[str, Any], row: Mapping[str, Any] | 
         region = np.asarray(prof["region"])
         free = region == 2
         if free.any():
-            T2 = np.where(free, np.asarray(prof["T2"], float), np.inf)
-            return float(np.asarray(prof["phi"], float)[int(np.argmin(T2))] / np.pi), SITE_TEXT[stop_reason]
+            T = np.minimum(np.asarray(prof["T1"], float), np.asarray(prof["T2"], float))
+            T = np.where(free, T, np.inf)
+            return float(np.asarray(prof["phi"], float)[int(np.argmin(T))] / np.pi), SITE_TEXT[stop_reason]
     return None
 
 #: what the membrane can be coloured by: column, label (J is divided by J0 when there is one)
@@ -152,9 +154,11 @@ def _star(ax, p, site, ms: float = 11) -> None:
     uf, hf = float(np.interp(phi_bar * np.pi, phi, u)), float(np.interp(phi_bar * np.pi, phi, h))
     xs, ys = ([uf, -uf], [hf, hf]) if uf > 1e-9 else ([0.0], [hf])
     ax.plot(xs, ys, "*", ms=ms, mfc="red", mec="k", mew=0.6, zorder=6, clip_on=False, ls="none")
-    if text:
-        ax.annotate(text, xy=(xs[0], hf), xytext=(7, -12), textcoords="offset points", fontsize="x-small",
-                    color="darkred", zorder=7)
+    if text:  # off the pole: written towards the inside, from the left star, so it stays in the panel
+        left = uf > 1e-9
+        ax.annotate(text, xy=(-uf if left else 0.0, hf), xytext=(7 if not left else 9, -12),
+                    textcoords="offset points", fontsize="x-small", color="darkred", zorder=7,
+                    ha="left")
 
 
 def _zoom(ax, prof, *, rho, r0, J0, color_by, site, norm, cmap, h_d) -> None:
