@@ -9,11 +9,20 @@ J0         Varga parameter, J0 > 1 (2.111); also the local-failure dilation (2.7
 w          strain energy per unit reference area (2.79, 2.117)
 w_l, w_m   partial derivatives: the Piola (reference-length) tensions (2.118, 2.119)
 w_ll ...   second and third partial derivatives (2.120-2.122)
+mu*        natural width: the hoop stretch at which the hoop tension vanishes, w_m(lam, mu*) = 0
+w*         relaxed energy of a hoop-wrinkled membrane, w*(lam) = w(lam, mu*(lam)) (Pipkin)
+N1         its meridional Piola tension dw*/dlam = w_l(lam, mu*) (the w_m term vanishes)
 =========  ==================================================================
 
 A material is a small frozen object with vectorised methods.  ``second(lam, mu)`` gives the
 tensions and the second derivatives in one pass, because the ODE right-hand side needs all five
 at every node; ``third`` gives what the analytic Jacobian of (2.173) needs.
+
+Tension-field theory (docs/tension_field.md): where the hoop tension would be compressive the
+membrane wrinkles; there the hoop tension is zero, the material's hoop stretch is mu*(lam) and the
+energy is w*(lam).  ``mu_star`` is closed-form for both materials; ``relaxed(lam)`` gives
+(N1, N1', N1'') by the chain rule through w_m(lam, mu*(lam)) = 0, so it holds for any material
+with ``mu_star``.
 """
 
 from __future__ import annotations
@@ -45,6 +54,42 @@ class Material:
         """Return ``(w_l, w_m)``, the Piola tensions."""
         w_l, w_m, *_ = self.second(lam, mu)
         return w_l, w_m
+
+    def mu_star(self, lam):  # pragma: no cover - interface
+        """Natural width mu*(lam): the root of w_m(lam, mu) = 0."""
+        raise NotImplementedError
+
+    def mu_star_derivatives(self, lam):
+        """Return ``(mu*, dmu*/dlam, d2mu*/dlam2)``.
+
+        Differentiating w_m(lam, mu*(lam)) = 0 once and twice:
+        w_lm + w_mm m' = 0 and w_llm + 2 w_lmm m' + w_mmm m'^2 + w_mm m'' = 0.
+        """
+        m = self.mu_star(lam)
+        _, _, _, w_lm, w_mm = self.second(lam, m)
+        _, w_llm, w_lmm, w_mmm = self.third(lam, m)
+        m1 = -w_lm / w_mm
+        m2 = -(w_llm + 2.0 * w_lmm * m1 + w_mmm * m1 * m1) / w_mm
+        return m, m1, m2
+
+    def w_relaxed(self, lam):
+        """Relaxed (wrinkled) energy w*(lam) = w(lam, mu*(lam))."""
+        return self.w(lam, self.mu_star(lam))
+
+    def relaxed(self, lam):
+        """Return ``(N1, N1', N1'')``: dw*/dlam and its next two derivatives.
+
+        N1 = w_l(lam, mu*) because w_m(lam, mu*) = 0; N1' = w_ll + w_lm m' = w_ll - w_lm^2/w_mm
+        (positive where w is convex: the relaxed membrane is stable in stretch);
+        N1'' = w_lll + 2 w_llm m' + w_lmm m'^2 + w_lm m''.
+        """
+        m, m1, m2 = self.mu_star_derivatives(lam)
+        w_l, _, w_ll, w_lm, _ = self.second(lam, m)
+        w_lll, w_llm, w_lmm, _ = self.third(lam, m)
+        N1 = w_l
+        N1p = w_ll + w_lm * m1
+        N1pp = w_lll + 2.0 * w_llm * m1 + w_lmm * m1 * m1 + w_lm * m2
+        return N1, N1p, N1pp
 
     def inflation_pressure(self, r0):
         """Pressure p R / G holding the sphere inflated to r0/R (tau' = 1 in 2.174 with lam = mu)."""
@@ -78,6 +123,10 @@ class Varga(Material):
         w_lm = c + 0.0 * lam
         return w_l, w_m, w_ll, w_lm, w_mm
 
+    def mu_star(self, lam):
+        """w_m = 2 [1 + (lam - J0/mu) / (J0 - 1)] = 0 gives mu* = J0 / (J0 - 1 + lam)."""
+        return self.J0 / (self.J0 - 1.0 + lam)
+
     def third(self, lam, mu):
         c = 2.0 / (self.J0 - 1.0)
         zero = 0.0 * lam
@@ -101,6 +150,10 @@ class NeoHookean(Material):
         w_mm = 1.0 + 3.0 * il**2 * im**4
         w_lm = 2.0 * il**3 * im**3
         return w_l, w_m, w_ll, w_lm, w_mm
+
+    def mu_star(self, lam):
+        """w_m = mu - lam^-2 mu^-3 = 0 gives mu* = lam^(-1/2) (uniaxial tension)."""
+        return 1.0 / np.sqrt(lam)
 
     def third(self, lam, mu):
         il, im = 1.0 / lam, 1.0 / mu
