@@ -63,6 +63,25 @@ region  phi(s)                    states                  contact
 1 cap   s phi_s                   lam, mu, tau, v         tau' = -lam / rho, ends at tau = -pi/2
 S shank phi_s + s (phi_c1-phi_s)  lam, h, v               u = rho, tau = -pi/2
 ======  ========================  ======================  =================================
+
+A hoop-wrinkled zone (tension-field theory, docs/tension_field.md)
+-----------------------------------------------------------------
+With ``wrinkled=True`` the free membrane is split at two more unknown angles
+phi_c1 < phi_w1 < phi_w2 < phi_c2 into a taut part, the wrinkled zone W and a taut outer part O,
+each on the graded map of its own ends and each with the free region's states (lam, mu, tau, h,
+v).  In W the hoop tension is zero and the energy is the relaxed w*(lam) = w(lam, mu*(lam)), so
+(2.173) and (2.174) become
+
+    lam' = -N1 cos(phi) / (N1' sin(phi)),     tau' = lam mu p / N1,     N1 = dw*/dlam,
+
+where mu = u / sin(phi) is the *geometric* hoop stretch of the mean surface (below mu*(lam); the
+wrinkles take up the difference) and still obeys (2.172).  All five states are continuous at
+phi_w1 and phi_w2, and at each edge mu = mu*(lam) (the hoop tension of the taut side vanishes
+there): two more conditions for the two more unknowns.  The zone edges are parametrised so that
+their order can not flip during Newton iterations (a zone born with zero width would otherwise
+turn inside out):
+
+    phi_w1 = phi_c1 + (phi_c2 - phi_c1) expit(z1),   phi_w2 = phi_w1 + (phi_c2 - phi_w1) expit(z2).
 """
 
 from __future__ import annotations
@@ -82,13 +101,25 @@ class Layout:
 
     cap: tuple  # lam, mu, tau, v
     shank: tuple | None  # lam, h, v
-    free: tuple  # lam, mu, tau, h, v
+    free: tuple  # lam, mu, tau, h, v  (from phi_c1: to phi_c2, or to phi_w1 when wrinkled)
     base: tuple  # lam, mu
     n: int
+    zone: tuple | None = None  # wrinkled zone [phi_w1, phi_w2]: lam, mu, tau, h, v
+    outer: tuple | None = None  # taut free membrane [phi_w2, phi_c2]: lam, mu, tau, h, v
+
+    @property
+    def last_free(self) -> tuple:
+        """The free-membrane region that ends at phi_c2 (force, volume, support conditions)."""
+        return self.free if self.outer is None else self.outer
 
 
 LAYOUT3 = Layout((0, 1, 2, 3), None, (4, 5, 6, 7, 8), (9, 10), 11)
 LAYOUT4 = Layout((0, 1, 2, 3), (4, 5, 6), (7, 8, 9, 10, 11), (12, 13), 14)
+#: with a wrinkled zone in the free membrane (without and with the shank)
+LAYOUT3W = Layout((0, 1, 2, 3), None, (4, 5, 6, 7, 8), (19, 20), 21,
+                  zone=(9, 10, 11, 12, 13), outer=(14, 15, 16, 17, 18))
+LAYOUT4W = Layout((0, 1, 2, 3), (4, 5, 6), (7, 8, 9, 10, 11), (22, 23), 24,
+                  zone=(12, 13, 14, 15, 16), outer=(17, 18, 19, 20, 21))
 
 # State layout of the three-region problem (indices into y, shape (N_STATES, m)).
 LAM1, MU1, TAU1, V1 = LAYOUT3.cap
@@ -105,9 +136,11 @@ class Problem:
     control   ``"d"``: tip height ``h_d`` prescribed; ``"lambda_0"``: pole stretch ``lam0``
               prescribed and ``h_d`` unknown (passes the near-vertical rise of lam0 at failure)
     shank     four regions (membrane on the cylinder, see the module docstring)
+    wrinkled  a hoop-wrinkled zone [phi_w1, phi_w2] inside the free membrane
 
     Unknown parameters, in order: logit(phi_s/pi) (shank only), logit(phi_c1/pi),
-    logit(phi_c2/pi), then p (volume mode), then h_d (lambda_0 mode).  The logits keep
+    logit(phi_c2/pi), then z1, z2 of the zone edges (wrinkled only, see the module docstring),
+    then p (volume mode), then h_d (lambda_0 mode).  The logits keep
     0 < phi_s < phi_c1 < phi_c2 < pi through every Newton iterate (the free-region map needs it)
     and resolve contact angles near the poles in relative terms.
     """
@@ -121,10 +154,13 @@ class Problem:
     lam0: float = 1.0  # used when control == "lambda_0"
     p_fixed: float = 0.0  # used when pressure == "constant"
     shank: bool = False
+    wrinkled: bool = False
 
     # --- parameter bookkeeping -------------------------------------------------------------
     @property
     def layout(self) -> Layout:
+        if self.wrinkled:
+            return LAYOUT4W if self.shank else LAYOUT3W
         return LAYOUT4 if self.shank else LAYOUT3
 
     @property
@@ -140,12 +176,17 @@ class Problem:
         return 3 if self.shank else 2
 
     @property
+    def n_zone(self) -> int:
+        return 2 if self.wrinkled else 0
+
+    @property
     def n_params(self) -> int:
-        return self.n_edges + (self.pressure == "volume") + (self.control == "lambda_0")
+        return (self.n_edges + self.n_zone + (self.pressure == "volume")
+                + (self.control == "lambda_0"))
 
     @property
     def i_p(self) -> int | None:
-        return self.n_edges if self.pressure == "volume" else None
+        return self.n_edges + self.n_zone if self.pressure == "volume" else None
 
     @property
     def i_hd(self) -> int | None:
@@ -165,11 +206,41 @@ class Problem:
         _, a, b, p, h_d = self.edges(params)
         return a, b, p, h_d
 
-    def pack(self, phi_c1, phi_c2, p, h_d, phi_s=None) -> np.ndarray:
+    def zone_edges(self, params):
+        """Return ``(phi_w1, phi_w2)`` of the wrinkled zone (None without one)."""
+        if not self.wrinkled:
+            return None
+        return self._zone_chain(params)[:2]
+
+    def _zone_chain(self, params):
+        """phi_w1, phi_w2 and their derivatives with respect to phi_c1 (a), phi_c2 (b), z1, z2.
+
+        Returns ``(w1, w2, d)`` with ``d[(edge, var)]``, edge in "w1", "w2", var in "a", "b",
+        "z1", "z2"; a and b are the angles themselves (their logits are applied later).
+        """
+        _, a, b, _, _ = self.edges(params)
+        z1, z2 = (float(v) for v in params[self.n_edges: self.n_edges + 2])
+        q1, q2 = float(_expit(z1)), float(_expit(z2))
+        w1 = a + (b - a) * q1
+        w2 = w1 + (b - w1) * q2
+        d = {("w1", "a"): 1.0 - q1, ("w1", "b"): q1, ("w1", "z1"): (b - a) * q1 * (1.0 - q1),
+             ("w1", "z2"): 0.0}
+        for v in ("a", "b", "z1"):
+            d[("w2", v)] = (1.0 - q2) * d[("w1", v)]
+        d[("w2", "b")] += q2
+        d[("w2", "z2")] = (b - w1) * q2 * (1.0 - q2)
+        return w1, w2, d
+
+    def pack(self, phi_c1, phi_c2, p, h_d, phi_s=None, phi_w=None) -> np.ndarray:
+        """Unknown-parameter vector; ``phi_w = (phi_w1, phi_w2)`` when wrinkled."""
         out = []
         if self.shank:
             out.append(float(_logit(phi_s / PI)))
         out += [float(_logit(phi_c1 / PI)), float(_logit(phi_c2 / PI))]
+        if self.wrinkled:
+            w1, w2 = phi_w
+            out += [float(_logit((w1 - phi_c1) / (phi_c2 - phi_c1))),
+                    float(_logit((w2 - w1) / (phi_c2 - w1)))]
         if self.pressure == "volume":
             out.append(p)
         if self.control == "lambda_0":
@@ -295,6 +366,43 @@ class Problem:
         return f, (J, {"start": D_a * g + D * g_phi * phi_a, "end": D_b * g + D * g_phi * phi_b,
                        "p": d_p})
 
+    def _zone(self, s, y, a, b, p, jac):
+        """Hoop-wrinkled zone on the graded map from phi_w1 to phi_w2: T2 = 0, energy w*(lam).
+
+        lam' = -N1 cos(phi) / (N1' sin(phi)) ((N1 sin phi)' = 0: (2.190) with w_mu = 0),
+        tau' = lam mu p / N1 ((2.174) with w_mu = 0), mu the geometric hoop stretch (2.172).
+        """
+        lam, mu, tau = y[0], y[1], y[2]
+        phi, D = free_map(s, a, b)
+        S, C = np.sin(phi), np.cos(phi)
+        ct, st = np.cos(tau), np.sin(tau)
+        N1, N1p, N1pp = self.material.relaxed(lam)
+        kV = PI / self.V0
+        L = -N1 * C / (N1p * S)
+        M = (lam * ct - mu * C) / S
+        T = lam * mu * p / N1
+        u2 = (mu * S) ** 2
+        g = np.array([L, M, T, -lam * st, kV * u2 * lam * st])
+        f = D * g
+        if not jac:
+            return f, None
+        J = np.zeros((5, 5, s.size))
+        J[0, 0] = -D * (C / S) * (1.0 - N1 * N1pp / N1p**2)
+        J[1, 0], J[1, 1], J[1, 2] = D * ct / S, -D * C / S, -D * lam * st / S
+        J[2, 0], J[2, 1] = D * (mu * p - T * N1p) / N1, D * lam * p / N1
+        J[3, 0], J[3, 2] = -D * st, -D * lam * ct
+        J[4, 0] = D * kV * u2 * st
+        J[4, 1] = D * kV * 2.0 * mu * S**2 * lam * st
+        J[4, 2] = D * kV * u2 * lam * ct
+        zero = 0.0 * s
+        g_phi = np.array([N1 / (N1p * S**2), mu - M * C / S, zero, zero,
+                          kV * 2.0 * mu**2 * S * C * lam * st])
+        phi_a, phi_b, D_a, D_b = free_map_derivatives(s, a, b, phi)
+        d_p = np.zeros_like(g)
+        d_p[2] = D * lam * mu / N1
+        return f, (J, {"start": D_a * g + D * g_phi * phi_a, "end": D_b * g + D * g_phi * phi_b,
+                       "p": d_p})
+
     def _base(self, s, y, b, jac):
         """On the support, integrated from the pole phi = pi: phi = pi - s c, c = pi - phi_c2."""
         lam, mu = y[0], y[1]
@@ -326,9 +434,19 @@ class Problem:
         if self.shank:
             f, j = self._shank(s, y[list(lay.shank)], phs, a, jac)
             out.append((lay.shank, f, j, {"start": 0, "end": 1}))
-        f, j = self._free(s, y[list(lay.free)], a, b, p, jac)
-        out.append((lay.free, f, j, {"start": self.n_edges - 2, "end": self.n_edges - 1,
-                                     "p": self.i_p}))
+        c1, c2 = self.n_edges - 2, self.n_edges - 1
+        if self.wrinkled:
+            # zone edges enter as named columns "w1", "w2"; jac() applies their chain rule
+            w1, w2 = self.zone_edges(params)
+            f, j = self._free(s, y[list(lay.free)], a, w1, p, jac)
+            out.append((lay.free, f, j, {"start": c1, "end": "w1", "p": self.i_p}))
+            f, j = self._zone(s, y[list(lay.zone)], w1, w2, p, jac)
+            out.append((lay.zone, f, j, {"start": "w1", "end": "w2", "p": self.i_p}))
+            f, j = self._free(s, y[list(lay.outer)], w2, b, p, jac)
+            out.append((lay.outer, f, j, {"start": "w2", "end": c2, "p": self.i_p}))
+        else:
+            f, j = self._free(s, y[list(lay.free)], a, b, p, jac)
+            out.append((lay.free, f, j, {"start": c1, "end": c2, "p": self.i_p}))
         f, j = self._base(s, y[list(lay.base)], b, jac)
         out.append((lay.base, f, j, {"start": self.n_edges - 1}))
         return out
@@ -345,12 +463,25 @@ class Problem:
         n, k, m = self.n_states, self.n_params, s.size
         J = np.zeros((n, n, m))
         P = np.zeros((n, k, m))
+        Pw = {"w1": np.zeros((n, m)), "w2": np.zeros((n, m))}  # d f / d phi_w1, d phi_w2
         for idx, _, (Jr, dE), cols in self._regions(s, y, params, True):
             ix = np.array(idx)
             J[ix[:, None], ix[None, :]] = Jr
             for key, col in cols.items():
-                if col is not None and key in dE:
+                if col is None or key not in dE:
+                    continue
+                if isinstance(col, str):
+                    Pw[col][ix] += dE[key]
+                else:
                     P[ix, col] += dE[key]
+        if self.wrinkled:
+            # phi_w1, phi_w2 depend on phi_c1, phi_c2, z1, z2 (module docstring)
+            _, _, d = self._zone_chain(params)
+            cols = {"a": self.n_edges - 2, "b": self.n_edges - 1, "z1": self.n_edges,
+                    "z2": self.n_edges + 1}
+            for (edge, var), dv in d.items():
+                if dv != 0.0:
+                    P[:, cols[var]] += Pw[edge] * dv
         # the contact angles are logits: d phi / d z = phi (pi - phi) / pi
         e = PI * _expit(np.asarray(params[: self.n_edges], dtype=float))
         P[:, : self.n_edges] *= (e * (PI - e) / PI)[None, :, None]
@@ -362,6 +493,7 @@ class Problem:
         phs, a, b, p, h_d = self.edges(params)
         c_lam, c_mu, c_tau, c_v = lay.cap
         f_lam, f_mu, f_tau, f_h, f_v = lay.free
+        o_lam, o_mu, o_tau, o_h, o_v = lay.last_free
         b_lam, b_mu = lay.base
         r = [
             ya[c_tau],  # tau(0) = 0 (2.181)
@@ -391,15 +523,24 @@ class Problem:
                 ya[f_v] - yb[c_v],
             ]
         r += [
-            yb[b_lam] - yb[f_lam],  # continuity at phi_c2
-            yb[b_mu] - yb[f_mu],
-            yb[f_tau] - PI,  # flat on the support (2.186)
-            yb[f_h],  # at the support (2.185)
+            yb[b_lam] - yb[o_lam],  # continuity at phi_c2
+            yb[b_mu] - yb[o_mu],
+            yb[o_tau] - PI,  # flat on the support (2.186)
+            yb[o_h],  # at the support (2.185)
         ]
         if self.pressure == "volume":
-            r.append(yb[f_v] - 1.0)  # V = V0 (2.156)
+            r.append(yb[o_v] - 1.0)  # V = V0 (2.156)
         if self.control == "lambda_0":
             r.append(ya[c_lam] - self.lam0)
+        if self.wrinkled:
+            # all five states continuous at both zone edges, and the hoop tension zero there:
+            # the geometric hoop stretch equals the natural width mu*(lam)
+            mu_star = self.material.mu_star
+            z = lay.zone
+            r += [ya[zi] - yb[fi] for zi, fi in zip(z, lay.free)]
+            r.append(ya[z[1]] - mu_star(ya[z[0]]))
+            r += [ya[oi] - yb[zi] for oi, zi in zip(lay.outer, z)]
+            r.append(yb[z[1]] - mu_star(yb[z[0]]))
         return np.array(r)
 
     def bc_jac(self, ya, yb, params):
@@ -412,6 +553,7 @@ class Problem:
         P = np.zeros((nb, k))
         c_lam, c_mu, c_tau, c_v = lay.cap
         f_lam, f_mu, f_tau, f_h, f_v = lay.free
+        o_lam, o_mu, o_tau, o_h, o_v = lay.last_free
         b_lam, b_mu = lay.base
         A[0, c_tau] = 1.0
         A[1, c_mu], A[1, c_lam] = 1.0, -1.0
@@ -443,17 +585,30 @@ class Problem:
             i_h = 7
             A[8, f_v], B[8, c_v] = 1.0, -1.0
             i = 9
-        B[i, b_lam], B[i, f_lam] = 1.0, -1.0
-        B[i + 1, b_mu], B[i + 1, f_mu] = 1.0, -1.0
-        B[i + 2, f_tau] = 1.0
-        B[i + 3, f_h] = 1.0
+        B[i, b_lam], B[i, o_lam] = 1.0, -1.0
+        B[i + 1, b_mu], B[i + 1, o_mu] = 1.0, -1.0
+        B[i + 2, o_tau] = 1.0
+        B[i + 3, o_h] = 1.0
         i += 4
         if self.pressure == "volume":
-            B[i, f_v] = 1.0
+            B[i, o_v] = 1.0
             i += 1
         if self.control == "lambda_0":
             A[i, c_lam] = 1.0
             P[i_h, self.i_hd] = -1.0
+            i += 1
+        if self.wrinkled:
+            dmu_star = lambda lam: self.material.mu_star_derivatives(lam)[1]  # noqa: E731
+            z = lay.zone
+            for zi, fi in zip(z, lay.free):
+                A[i, zi], B[i, fi] = 1.0, -1.0
+                i += 1
+            A[i, z[1]], A[i, z[0]] = 1.0, -dmu_star(ya[z[0]])
+            i += 1
+            for oi, zi in zip(lay.outer, z):
+                A[i, oi], B[i, zi] = 1.0, -1.0
+                i += 1
+            B[i, z[1]], B[i, z[0]] = 1.0, -dmu_star(yb[z[0]])
         return A, B, P
 
 
