@@ -4,6 +4,10 @@
 ``measure`` turns a converged solution into the thesis's scaled outputs (4.1-4.7, 4.11-4.13) and
 the diagnostics (first-integral spread, volume error, boundary residual, contact pressures,
 tensions, clearance).
+
+In a hoop-wrinkled zone (region code ``WRINKLED``, ``Problem(wrinkled=True)``) the membrane
+carries the relaxed tensions (N1(lam), 0) and the relaxed energy w*(lam); its material hoop
+stretch is mu*(lam), while the ``mu`` of a region dict stays the geometric u / sin(phi).
 """
 
 from __future__ import annotations
@@ -93,6 +97,12 @@ def solve_state(problem: Problem, x, y, params, *, tol: float = 1e-6, max_nodes:
         raise SolveFailure(3, f"converged to an unphysical state (phi_c1 = {a:.6g}, phi_c2 = {b:.6g})")
     lay = problem.layout
     stretch_rows = [lay.cap[0], lay.cap[1], lay.free[0], lay.free[1], lay.base[0], lay.base[1]]
+    if problem.wrinkled:
+        stretch_rows += [lay.zone[0], lay.zone[1], lay.outer[0], lay.outer[1]]
+        w1, w2 = problem.zone_edges(res.p)
+        if not (a < w1 < w2 < b):
+            raise SolveFailure(3, f"converged to a degenerate wrinkled zone (phi_w1 = {w1:.6g}, "
+                                  f"phi_w2 = {w2:.6g})")
     if np.any(res.y[stretch_rows] <= 0.0):
         raise SolveFailure(3, "converged to a state with a non-positive stretch")
     return State(problem, res.x, res.y, res.p, res.sol, float(np.max(res.rms_residuals)), dt,
@@ -126,15 +136,16 @@ def pruned_mesh(state: State, keep_below: float = 0.02) -> np.ndarray:
 # ------------------------------------------------------------------------------------------
 # measurements
 
-#: region codes in tables and profiles
-CAP, FREE, BASE, SHANK = 1, 2, 3, 4
+#: region codes in tables and profiles (WRINKLED: the hoop-wrinkled part of the free membrane)
+CAP, FREE, BASE, SHANK, WRINKLED = 1, 2, 3, 4, 5
 
 
 def regions_at(state: State, x, y) -> list[dict]:
     """Per-region arrays at mapped points x with states y (shape (n, len(x))), in path order.
 
     Each dict holds ``region`` (code), ``s``, ``phi``, ``sin`` (from the pole distance near
-    phi = pi), ``dphi`` (|dphi/ds|), ``lam``, ``mu``, ``tau``, ``h``, ``u``.
+    phi = pi), ``dphi`` (|dphi/ds|), ``lam``, ``mu`` (geometric, u / sin phi), ``tau``, ``h``,
+    ``u``.  A wrinkled state has three free-membrane dicts in path order: FREE, WRINKLED, FREE.
     """
     pr = state.problem
     lay = pr.layout
@@ -152,9 +163,15 @@ def regions_at(state: State, x, y) -> list[dict]:
         out.append(dict(region=SHANK, s=x, phi=phi, sin=S, dphi=np.full_like(x, a - phs),
                         lam=y[lay.shank[0]], mu=pr.rho / S, tau=np.full_like(x, -PI / 2),
                         h=y[lay.shank[1]]))
-    phi, D = free_map(x, a, b)
-    out.append(dict(region=FREE, s=x, phi=phi, sin=np.sin(phi), dphi=D, lam=y[lay.free[0]],
-                    mu=y[lay.free[1]], tau=y[lay.free[2]], h=y[lay.free[3]]))
+    if pr.wrinkled:
+        w1, w2 = pr.zone_edges(state.params)
+        pieces = ((FREE, lay.free, a, w1), (WRINKLED, lay.zone, w1, w2), (FREE, lay.outer, w2, b))
+    else:
+        pieces = ((FREE, lay.free, a, b),)
+    for code, rows, lo, hi in pieces:
+        phi, D = free_map(x, lo, hi)
+        out.append(dict(region=code, s=x, phi=phi, sin=np.sin(phi), dphi=D, lam=y[rows[0]],
+                        mu=y[rows[1]], tau=y[rows[2]], h=y[rows[3]]))
     c = PI - b
     out.append(dict(region=BASE, s=x, phi=PI - x * c, sin=np.sin(x * c), dphi=np.full_like(x, c),
                     lam=y[lay.base[0]], mu=y[lay.base[1]], tau=np.full_like(x, PI),
@@ -173,6 +190,29 @@ def region_arrays(state: State, n_extra: int = 0) -> list[dict]:
     return regions_at(state, x, state.y)
 
 
+def piola_tensions(material, reg: dict):
+    """Piola tensions (meridional, hoop) the membrane carries in a region: (w_l, w_m) where it
+    is taut, (N1(lam), 0) in a wrinkled zone."""
+    if reg["region"] == WRINKLED:
+        N1 = material.relaxed(reg["lam"])[0]
+        return N1, np.zeros_like(N1)
+    return material.tensions(reg["lam"], reg["mu"])
+
+
+def material_mu(material, reg: dict):
+    """Hoop stretch of the material: mu*(lam) in a wrinkled zone, the geometric mu elsewhere."""
+    if reg["region"] == WRINKLED:
+        return material.mu_star(reg["lam"])
+    return reg["mu"]
+
+
+def energy_density(material, reg: dict):
+    """Strain energy per reference area: w*(lam) in a wrinkled zone, w(lam, mu) elsewhere."""
+    if reg["region"] == WRINKLED:
+        return material.w_relaxed(reg["lam"])
+    return material.w(reg["lam"], reg["mu"])
+
+
 def contact_pressure(state: State, reg: dict) -> np.ndarray:
     """Contact pressure p_c from (2.169): on the cap with tau' = -lam/rho, on the shank
     p + w_mu / (lam rho), p on the support, 0 on the free membrane."""
@@ -181,7 +221,7 @@ def contact_pressure(state: State, reg: dict) -> np.ndarray:
     code = reg["region"]
     if code == BASE:
         return np.full_like(reg["phi"], p)
-    if code == FREE:
+    if code in (FREE, WRINKLED):
         return np.zeros_like(reg["phi"])
     lam, mu, tau, S = reg["lam"], reg["mu"], reg["tau"], reg["sin"]
     w_l, w_m = pr.material.tensions(lam, mu)
@@ -193,7 +233,7 @@ def contact_pressure(state: State, reg: dict) -> np.ndarray:
 
 
 def _refine_extremum(state: State, i_region: int, s_best: float, func, sign: float):
-    """Refine an extremum of ``func(lam, mu)`` near mesh node ``s_best`` of a region on the
+    """Refine an extremum of ``func(region dict)`` near mesh node ``s_best`` of a region on the
     cubic interpolant (bounded scalar search over the two neighbouring intervals).
 
     ``sign`` = +1 for a maximum, -1 for a minimum.  Returns ``(value, phi)``.  Node values alone
@@ -206,18 +246,21 @@ def _refine_extremum(state: State, i_region: int, s_best: float, func, sign: flo
 
     def at(sv):
         reg = regions_at(state, np.array([sv]), state.sol(np.array([sv])))[i_region]
-        return float(func(reg["lam"], reg["mu"])[0]), float(reg["phi"][0])
+        return float(np.asarray(func(reg))[0]), float(reg["phi"][0])
 
     res = minimize_scalar(lambda sv: -sign * at(sv)[0], bounds=(lo, hi), method="bounded",
                           options={"xatol": 1e-12})
     return at(float(res.x))
 
 
-def _extremum(state: State, regs: list[dict], func, sign: float):
-    """Extremum of ``func(lam, mu)`` over all regions: best node, then refined."""
+def _extremum(state: State, regs: list[dict], func, sign: float, skip=()):
+    """Extremum of ``func(region dict)`` over all regions (but those with codes in ``skip``):
+    best node, then refined."""
     best_v, best_phi, best = -np.inf, 0.0, (0, 0.0)
     for k, reg in enumerate(regs):
-        v = sign * func(reg["lam"], reg["mu"])
+        if reg["region"] in skip:
+            continue
+        v = sign * np.asarray(func(reg))
         i = int(np.argmax(v))
         if v[i] > best_v:
             best_v, best_phi, best = float(v[i]), float(reg["phi"][i]), (k, reg["s"][i])
@@ -240,30 +283,37 @@ def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: fl
     y = state.y
     regs = region_arrays(state)
 
-    u_c2 = y[lay.free[1], -1] * np.sin(b)
+    u_c2 = y[lay.last_free[1], -1] * np.sin(b)
     F = p * PI * u_c2**2
     E = stored_energy(state)
-    V = y[lay.free[4], -1]
+    V = y[lay.last_free[4], -1]
 
-    # max J and min tension over phi, wherever they are (refined on the interpolant)
-    J_max, phi_J = _extremum(state, regs, lambda l, m: l * m, 1.0)
+    # max J and min tension over phi, wherever they are (refined on the interpolant); J is the
+    # material's dilation (lam mu*(lam) in a wrinkled zone: local failure is a material limit)
+    J_max, phi_J = _extremum(state, regs, lambda r: r["lam"] * material_mu(mat, r), 1.0)
     J0 = mat.J_limit
-    min_T = min(_extremum(state, regs, lambda l, m: mat.tensions(l, m)[0], -1.0)[0],
-                _extremum(state, regs, lambda l, m: mat.tensions(l, m)[1], -1.0)[0])
+    # the tensions the membrane carries: the hoop tension of a wrinkled zone is zero by
+    # construction and not a minimum to look for (its taut neighbours reach 0 at the edges)
+    min_T1 = _extremum(state, regs, lambda r: piola_tensions(mat, r)[0], -1.0)[0]
+    min_T2 = _extremum(state, regs, lambda r: piola_tensions(mat, r)[1], -1.0, skip=(WRINKLED,))[0]
+    min_T = min(min_T1, min_T2)
 
     # contact pressures, first integral, clearance
     min_pc = np.inf
     for reg in regs:
         if reg["region"] != FREE:
             min_pc = min(min_pc, float(np.min(contact_pressure(state, reg))))
-    free = next(r for r in regs if r["region"] == FREE)
-    w_l, _ = mat.tensions(free["lam"], free["mu"])
-    I = PI * p * free["u"] ** 2 - 2.0 * PI * w_l * free["sin"] * np.sin(free["tau"])
+    frees = [r for r in regs if r["region"] in (FREE, WRINKLED)]  # path order
+    # the first integral holds through a wrinkled zone too (2.193 needs only 2.190 and 2.174,
+    # both of which hold with the relaxed tensions), so it spans the whole free membrane
+    I = np.concatenate([PI * p * r["u"] ** 2
+                        - 2.0 * PI * piola_tensions(mat, r)[0] * r["sin"] * np.sin(r["tau"])
+                        for r in frees])
     # relative to the size of its terms (>= F): near first contact F -> 0 while the two terms
     # stay O(1) and cancel, so a spread relative to F would measure absolute error / F
-    scale = float(np.max(PI * abs(p) * free["u"] ** 2))
+    scale = float(max(np.max(PI * abs(p) * r["u"] ** 2) for r in frees))
     spread = float((I.max() - I.min()) / scale) if scale > 0 else float("nan")
-    min_gap = _clearance(state, free, h_d, rho)
+    min_gap = _clearance(state, regs, h_d, rho)
 
     bc_res = float(np.max(np.abs(pr.bc(y[:, 0], y[:, -1], state.params))))
     row = {
@@ -301,8 +351,34 @@ def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: fl
         "continuation": pr.control,
         "event": "",
     }
+    row.update(wrinkle_measures(state, regs, min_T1, min_T2))
     return {k: (float(v) if isinstance(v, (np.floating, np.integer)) and k != "mesh_nodes" else v)
             for k, v in row.items()}
+
+
+def wrinkle_measures(state: State, regs: list[dict], min_T1: float, min_T2: float) -> dict:
+    """Zone edges, wrinkled area and the tension-field checks of one state.
+
+    ``wrinkle_phi1_bar``, ``wrinkle_phi2_bar`` (phi/pi of the zone's edges, NaN without one),
+    ``wrinkled_area_pct`` (share of the reference area, 0 without one),
+    ``min_meridional_tension`` and ``min_hoop_tension`` (smallest Piola tensions the membrane
+    carries; the hoop one over the taut regions only), and ``wrinkle_margin``: max over the zone
+    of mu / mu*(lam) - 1, which tension-field theory needs <= 0 (0 at the edges; NaN without a
+    zone).
+    """
+    pr = state.problem
+    out = {"min_meridional_tension": min_T1, "min_hoop_tension": min_T2}
+    if not pr.wrinkled:
+        out.update(wrinkle_phi1_bar=float("nan"), wrinkle_phi2_bar=float("nan"),
+                   wrinkled_area_pct=0.0, wrinkle_margin=float("nan"))
+        return out
+    w1, w2 = pr.zone_edges(state.params)
+    zone = next(r for r in regs if r["region"] == WRINKLED)
+    ratio = zone["mu"] / pr.material.mu_star(zone["lam"]) - 1.0
+    out.update(wrinkle_phi1_bar=w1 / PI, wrinkle_phi2_bar=w2 / PI,
+               wrinkled_area_pct=100.0 * (np.cos(w1) - np.cos(w2)) / 2.0,
+               wrinkle_margin=float(np.max(ratio)))
+    return out
 
 
 # Gauss-Legendre nodes and weights on [0, 1], 4 points: exact for degree 7, so the quadrature
@@ -318,10 +394,10 @@ def stored_energy(state: State) -> float:
     h = np.diff(x)
     s = (x[:-1, None] + h[:, None] * _GL_X[None, :]).ravel()
     wts = (h[:, None] * _GL_W[None, :]).ravel()
-    w = state.problem.material.w
+    mat = state.problem.material
     total = 0.0
     for reg in regions_at(state, s, state.sol(s)):
-        total += np.dot(wts, w(reg["lam"], reg["mu"]) * reg["sin"] * reg["dphi"])
+        total += np.dot(wts, energy_density(mat, reg) * reg["sin"] * reg["dphi"])
     return float(0.5 * total)
 
 
@@ -332,46 +408,66 @@ def _gap(u, h, h_d, rho):
     return np.minimum(gap_ind, h)
 
 
-def _clearance(state: State, free: dict, h_d: float, rho: float) -> float:
+def _clearance(state: State, regs: list[dict], h_d: float, rho: float) -> float:
     """Smallest clearance of the free membrane to indenter and support (< 0: interpenetration).
 
-    The free region leaves both contacts tangentially, so the clearance is 0 at its two ends and
-    grows quadratically; the end nodes are excluded.  The smallest nodal value is refined on the
-    interpolant (as max J is), so the event function does not follow the node placement.
+    The free membrane leaves both contacts tangentially, so the clearance is 0 at its two ends
+    (phi_c1, phi_c2) and grows quadratically; those end nodes are excluded.  The smallest nodal
+    value is refined on the interpolant (as max J is), so the event function does not follow the
+    node placement.  A wrinkled state's free membrane is three regions (taut, zone, taut).
     """
-    g = _gap(free["u"][1:-1], free["h"][1:-1], h_d, rho)
-    if g.size == 0:
+    ks = [j for j, r in enumerate(regs) if r["region"] in (FREE, WRINKLED)]
+    best = (np.inf, None, None)
+    for n_k, k in enumerate(ks):
+        r = regs[k]
+        g = _gap(r["u"], r["h"], h_d, rho)
+        lo_i = 1 if n_k == 0 else 0
+        hi_i = g.size - 1 if n_k == len(ks) - 1 else g.size
+        if hi_i <= lo_i:
+            continue
+        i = lo_i + int(np.argmin(g[lo_i:hi_i]))
+        if g[i] < best[0]:
+            best = (float(g[i]), k, i)
+    g_min, k, i = best
+    if k is None:
         return float("inf")
-    i = int(np.argmin(g))
-    if g[i] > 1e-3 * rho:
-        return float(g[i])  # far from any contact: the nodal value is enough (a third of a
-        #                     failure-map path's time went into refining it)
-    x = free["s"]
-    lo, hi = x[i], x[i + 2]  # the two intervals around interior node i + 1
-    k = next(j for j, r in enumerate(regions_at(state, x[:1], state.y[:, :1]))
-             if r["region"] == FREE)
+    if g_min > 1e-3 * rho:
+        return g_min  # far from any contact: the nodal value is enough (a third of a
+        #               failure-map path's time went into refining it)
+    x = regs[k]["s"]
+    lo, hi = x[max(i - 1, 0)], x[min(i + 1, x.size - 1)]  # the two intervals around node i
 
     def at(sv):
         reg = regions_at(state, np.array([sv]), state.sol(np.array([sv])))[k]
         return float(_gap(reg["u"], reg["h"], h_d, rho)[0])
 
     res = minimize_scalar(at, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
-    return float(min(g[i], res.fun))
+    return float(min(g_min, res.fun))
 
 
 def profile(state: State, n: int = 200) -> dict:
-    """Profiles along the whole meridian: phi, u, h, lam, mu, J, Cauchy tensions, p_c, region."""
+    """Profiles along the whole meridian: phi, u, h, lam, mu, J, Cauchy tensions, p_c, region.
+
+    ``mu`` is the geometric hoop stretch u / sin(phi); ``mu_star`` the natural width mu*(lam)
+    (where the hoop tension would vanish); ``wrinkled`` marks the hoop-wrinkled zone (region 5),
+    where ``J`` is the material's dilation lam mu*(lam) and T1 = N1 / mu is the meridional force
+    per unit length of the mean surface's parallel circle (u T1 = N1 sin(phi)).
+    """
     pr = state.problem
     s = np.linspace(0.0, 1.0, n)
-    cols = {k: [] for k in ("phi", "u", "h", "lam", "mu", "J", "T1", "T2", "p_c", "region")}
+    cols = {k: [] for k in ("phi", "u", "h", "lam", "mu", "J", "T1", "T2", "p_c", "region",
+                            "mu_star", "wrinkled")}
     ys = state.sol(s)
     tmp = State(pr, s, ys, state.params, state.sol, state.rms_max, 0.0)
+    mat = pr.material
     for reg in region_arrays(tmp):
-        order = slice(None) if reg["region"] != 3 else slice(None, None, -1)
-        w_l, w_m = pr.material.tensions(reg["lam"], reg["mu"])
+        order = slice(None) if reg["region"] != BASE else slice(None, None, -1)
+        w_l, w_m = piola_tensions(mat, reg)
         vals = dict(phi=reg["phi"], u=reg["u"], h=reg["h"], lam=reg["lam"], mu=reg["mu"],
-                    J=reg["lam"] * reg["mu"], T1=w_l / reg["mu"], T2=w_m / reg["lam"],
-                    p_c=contact_pressure(tmp, reg), region=np.full(n, reg["region"]))
+                    J=reg["lam"] * material_mu(mat, reg), T1=w_l / reg["mu"],
+                    T2=w_m / reg["lam"], p_c=contact_pressure(tmp, reg),
+                    region=np.full(n, reg["region"]), mu_star=mat.mu_star(reg["lam"]),
+                    wrinkled=np.full(n, reg["region"] == WRINKLED))
         for k, v in vals.items():
             cols[k].append(np.asarray(v)[order])
     return {k: np.concatenate(v) for k, v in cols.items()}

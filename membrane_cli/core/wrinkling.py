@@ -1,0 +1,97 @@
+"""Birth of a hoop-wrinkled zone: from a taut state to the zone model's first guess.
+
+The zone model (``Problem(wrinkled=True)``, docs/tension_field.md) splits the free membrane at
+phi_w1 < phi_w2.  It is singular at zero width (both edge conditions mu = mu*(lam) then coincide),
+so a run enters it a small step past the located onset, the way it enters the shank model a small
+step past shank contact.  The guess for that first zone state comes from the *taut* model solved
+at the same step: past onset its hoop tension is negative on an interval, and that interval is
+where the zone opens (its width grows like the square root of the step, because the hoop tension
+has a quadratic minimum at onset).
+
+Symbols: phi_c1, phi_c2 (contact edges), phi_w1, phi_w2 (zone edges), w_m the hoop Piola tension
+(materials.py), z(phi) the free-region map of :func:`~membrane_cli.core.model.free_map`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .bvp import State
+from .model import LAYOUT3W, LAYOUT4W, _z, free_map
+
+
+def _free_s(phi, a, b):
+    """Mapped coordinate s of angle phi on the free region [a, b] (inverse of ``free_map``)."""
+    return (_z(phi) - _z(a)) / (_z(b) - _z(a))
+
+
+def negative_hoop_interval(state: State, n: int = 20001):
+    """Where the hoop tension of a taut state's free membrane is negative.
+
+    Returns ``(phi_lo, phi_hi, phi_min)``: the ends of the interval of w_m < 0 that holds the
+    minimum of w_m, sampled on ``n`` points of the interpolant, and the sampled minimum's angle;
+    ``(None, None, phi_min)`` when w_m >= 0 everywhere.
+    """
+    pr = state.problem
+    lay = pr.layout
+    _, a, b, _, _ = pr.edges(state.params)
+    s = np.linspace(0.0, 1.0, n)
+    ys = state.sol(s)
+    phi = free_map(s, a, b)[0]
+    w_m = pr.material.tensions(ys[lay.free[0]], ys[lay.free[1]])[1]
+    i = int(np.argmin(w_m))
+    if w_m[i] >= 0.0:
+        return None, None, float(phi[i])
+    lo = i
+    while lo > 0 and w_m[lo - 1] < 0.0:
+        lo -= 1
+    hi = i
+    while hi < n - 1 and w_m[hi + 1] < 0.0:
+        hi += 1
+    # the sampled ends lie inside the interval: widen by half a sample on each side
+    lo_phi = 0.5 * (phi[max(lo - 1, 0)] + phi[lo])
+    hi_phi = 0.5 * (phi[hi] + phi[min(hi + 1, n - 1)])
+    return float(lo_phi), float(hi_phi), float(phi[i])
+
+
+def split_free(state: State, w1: float, w2: float, x=None):
+    """States of the wrinkled layout on mesh ``x`` (default: the state's mesh), from a taut state.
+
+    Cap, shank and support rows are copied; the free membrane's interpolant is resampled onto the
+    three sub-regions [phi_c1, w1], [w1, w2], [w2, phi_c2], each on the graded map of its own ends.
+    Returns ``y`` of shape (n_states of the wrinkled layout, len(x)).
+    """
+    pr = state.problem
+    lay = pr.layout
+    if lay.zone is not None:
+        raise ValueError("split_free needs a taut state")
+    lw = LAYOUT4W if pr.shank else LAYOUT3W
+    x = state.x if x is None else np.asarray(x, float)
+    _, a, b, _, _ = pr.edges(state.params)
+    y_x = state.sol(x)
+    y = np.empty((lw.n, x.size))
+    pairs = [(lay.cap, lw.cap), (lay.base, lw.base)]
+    if pr.shank:
+        pairs.append((lay.shank, lw.shank))
+    for src, dst in pairs:
+        y[list(dst)] = y_x[list(src)]
+    for rows, lo, hi in ((lw.free, a, w1), (lw.zone, w1, w2), (lw.outer, w2, b)):
+        s_free = np.clip(_free_s(free_map(x, lo, hi)[0], a, b), 0.0, 1.0)
+        y[list(rows)] = state.sol(s_free)[list(lay.free)]
+    return y
+
+
+def zone_guess(taut_past_onset: State, min_width: float = 1e-6):
+    """Zone edges and states for the first wrinkled solve, from the taut model past onset.
+
+    Returns ``(x, y, (phi_w1, phi_w2))``.  With no negative hoop tension (a step too short to
+    sample), a zone ``min_width`` wide (in phi) is put at the hoop tension's minimum.
+    """
+    lo, hi, at = negative_hoop_interval(taut_past_onset)
+    if lo is None or hi - lo < min_width:
+        lo, hi = at - 0.5 * min_width, at + 0.5 * min_width
+    _, a, b, _, _ = taut_past_onset.problem.edges(taut_past_onset.params)
+    lo, hi = max(lo, a + 1e-3 * (b - a)), min(hi, b - 1e-3 * (b - a))
+    x = taut_past_onset.x
+    return x, split_free(taut_past_onset, lo, hi, x), (lo, hi)
+
