@@ -307,7 +307,7 @@ def test_wrinkling_location_does_not_depend_on_the_path_tolerance():
     """Event functions are refined on the interpolant, so located events do not jitter with
     the mesh: wrinkling of J0 = 1.5, rho = 0.5, r0 = 1.1 (permeable) at two path tolerances."""
     d = [run_indentation(Varga(1.5), r0=1.1, rho=0.5, pressure="constant", dense=False,
-                         path_tol=pt).stop for pt in (1e-3, 1e-5)]
+                         path_tol=pt, wrinkling="stop").stop for pt in (1e-3, 1e-5)]
     assert [s.reason for s in d] == ["wrinkling", "wrinkling"]
     assert abs(d[0].d_bar - d[1].d_bar) < 1e-7
     assert abs(d[0].row["min_tension"]) < 1e-9

@@ -301,7 +301,7 @@ def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: fl
     # contact pressures, first integral, clearance
     min_pc = np.inf
     for reg in regs:
-        if reg["region"] != FREE:
+        if reg["region"] not in (FREE, WRINKLED):
             min_pc = min(min_pc, float(np.min(contact_pressure(state, reg))))
     frees = [r for r in regs if r["region"] in (FREE, WRINKLED)]  # path order
     # the first integral holds through a wrinkled zone too (2.193 needs only 2.190 and 2.174,
@@ -360,7 +360,7 @@ def wrinkle_measures(state: State, regs: list[dict], min_T1: float, min_T2: floa
     """Zone edges, wrinkled area and the tension-field checks of one state.
 
     ``wrinkle_phi1_bar``, ``wrinkle_phi2_bar`` (phi/pi of the zone's edges, NaN without one),
-    ``wrinkled_area_pct`` (share of the reference area, 0 without one),
+    ``wrinkled_area_pct`` (share of the reference area, NaN without one),
     ``min_meridional_tension`` and ``min_hoop_tension`` (smallest Piola tensions the membrane
     carries; the hoop one over the taut regions only), and ``wrinkle_margin``: max over the zone
     of mu / mu*(lam) - 1, which tension-field theory needs <= 0 (0 at the edges; NaN without a
@@ -370,7 +370,7 @@ def wrinkle_measures(state: State, regs: list[dict], min_T1: float, min_T2: floa
     out = {"min_meridional_tension": min_T1, "min_hoop_tension": min_T2}
     if not pr.wrinkled:
         out.update(wrinkle_phi1_bar=float("nan"), wrinkle_phi2_bar=float("nan"),
-                   wrinkled_area_pct=0.0, wrinkle_margin=float("nan"))
+                   wrinkled_area_pct=float("nan"), wrinkle_margin=float("nan"))
         return out
     w1, w2 = pr.zone_edges(state.params)
     zone = next(r for r in regs if r["region"] == WRINKLED)

@@ -13,7 +13,10 @@ within a step is located by the Illinois variant of regula falsi on the step's c
 each trial a BVP solve, so events are exact states and not "the last step before".
 
 When the contact edge reaches the cap's equator the run switches to the four-region model
-(membrane on the cylinder, :mod:`membrane_cli.core.model`) and goes on.
+(membrane on the cylinder, :mod:`membrane_cli.core.model`) and goes on.  When the hoop tension
+reaches zero (wrinkling onset) the run, with ``wrinkling="relax"``, switches the same way to the
+model with a hoop-wrinkled zone (tension-field theory, docs/tension_field.md) and goes on to the
+real failure; a meridional tension reaching zero stays terminal (``slack_meridian``).
 """
 
 from __future__ import annotations
@@ -29,9 +32,10 @@ from . import events as ev
 from . import results as R
 from .bvp import COARSE_TOL, SolveFailure, State, measure, profile, pruned_mesh, solve_state
 from .materials import Material
-from .model import LAYOUT3, LAYOUT4, PI, Problem
+from .model import LAYOUT3, LAYOUT3W, LAYOUT4, LAYOUT4W, PI, Problem, _expit, _logit
 from .results import Event, IndentResult, PathRecord, Stop
 from .sphere import first_contact_edges, penetration_energies, sphere_events, sphere_guess, sphere_row
+from .wrinkling import edge_slopes, merge_free, zone_guess
 
 #: longest continuation step, in the arclength of (d/(2 r0), lam(0)/r0): a long step can cross
 #: several events, or one and back, unseen
@@ -56,12 +60,17 @@ class Continuation:
     """One case's solves, rows and event functions (the path's state between steps).
 
     ``until`` and ``profiles_at`` are the displacements the run lands on; ``shank`` is True once
-    the contact has reached the shank (four-region model).
+    the contact has reached the shank (four-region model), ``wrinkled`` once a hoop-wrinkled
+    zone has opened (``wrinkling="relax"``; ``"stop"`` ends the run at onset instead).
     """
 
     def __init__(self, material: Material, r0: float, rho: float, pressure: str, tol: float,
-                 max_nodes: int, until: float | None = None, profiles_at: Sequence[float] = ()):
+                 max_nodes: int, until: float | None = None, profiles_at: Sequence[float] = (),
+                 wrinkling: str = "relax"):
         self.material, self.r0, self.rho, self.pressure = material, r0, rho, pressure
+        self.wrinkling = wrinkling
+        self.wrinkled = False
+        self.closing_watched = False  # the zone has been wide enough to watch it close
         self.tol, self.max_nodes = tol, max_nodes
         self.until, self.profiles_at = until, [float(v) for v in profiles_at]
         self.p0 = float(material.inflation_pressure(r0))
@@ -76,7 +85,7 @@ class Continuation:
     def problem(self, control: str, value: float) -> Problem:
         r0 = self.r0
         kw = dict(material=self.material, r0=r0, rho=self.rho, pressure=self.pressure,
-                  control=control, p_fixed=self.p0, shank=self.shank)
+                  control=control, p_fixed=self.p0, shank=self.shank, wrinkled=self.wrinkled)
         if control == "d":
             kw["h_d"] = 2.0 * r0 * (1.0 - value)
         else:
@@ -86,7 +95,7 @@ class Continuation:
     def solve(self, control: str, value: float, x, y, params, tol: float | None = None,
               cold: bool = False) -> Point:
         """Solve at ``control = value`` from guess mesh x, states y, full params
-        (phi_c1, phi_c2, p, h_d, phi_s).
+        (phi_c1, phi_c2, p, h_d, phi_s, phi_w1, phi_w2).
 
         ``cold``: the guess is rough (first contact, model switch): solve in two passes.  A
         warm start from the predictor goes straight to the tolerance; if that fails it is
@@ -108,6 +117,11 @@ class Continuation:
         finally:
             self.n_solves += 1
             self.solve_time += time.perf_counter() - t0
+        if pr.wrinkled and min(edge_slopes(st)) < 0.0:
+            # a zero-width zone at a zero of a compressed taut hoop solves the zone model too
+            # (wrinkling.edge_slopes): not the physical branch, so the step is cut and retried
+            raise SolveFailure(3, "converged to a spurious wrinkled zone (compressed hoop next "
+                                  "to its edge)")
         # a prescribed displacement is reported exactly as asked (not via 1 - h_d / (2 r0),
         # which rounds 0.1 to 0.09999999999999998 and would miss an exact --until)
         d_bar = float(value) if control == "d" else 1.0 - st.h_d / (2.0 * self.r0)
@@ -134,24 +148,70 @@ class Continuation:
         """
         st = pt.state
         x, y3 = st.x, st.y
-        y4 = np.empty((LAYOUT4.n, x.size))
-        for r3, r4 in ((LAYOUT3.cap, LAYOUT4.cap), (LAYOUT3.free, LAYOUT4.free),
-                       (LAYOUT3.base, LAYOUT4.base)):
+        l3, l4 = (LAYOUT3W, LAYOUT4W) if self.wrinkled else (LAYOUT3, LAYOUT4)
+        y4 = np.empty((l4.n, x.size))
+        pairs = [(l3.cap, l4.cap), (l3.free, l4.free), (l3.base, l4.base)]
+        if self.wrinkled:
+            pairs += [(l3.zone, l4.zone), (l3.outer, l4.outer)]
+        for r3, r4 in pairs:
             y4[list(r4)] = y3[list(r3)]
-        a, b, p, h_d = st.problem.unpack(st.params)
+        full = full_params(pt)
+        a = full[0]
         eps = 1e-3 * a
-        lam_e = y3[LAYOUT3.cap[0], -1]
-        s_lam, s_h, s_v = LAYOUT4.shank
+        lam_e = y3[l3.cap[0], -1]
+        s_lam, s_h, s_v = l4.shank
         y4[s_lam] = lam_e
-        y4[s_h] = h_d + self.rho + x * eps * lam_e
-        y4[s_v] = y3[LAYOUT3.cap[3], -1]
+        y4[s_h] = full[3] + self.rho + x * eps * lam_e
+        y4[s_v] = y3[l3.cap[3], -1]
         self.shank = True
-        return self.solve(control, target, x, y4, (a + eps, b, p, h_d, a), cold=True)
+        full[0], full[4] = a + eps, a
+        return self.solve(control, target, x, y4, full, cold=True)
+
+    def to_wrinkled(self, pt: Point, control: str, target: float) -> Point:
+        """Switch to the zone model at a located wrinkling onset and step past it.
+
+        The zone model is singular at zero width, so its first state sits a small step past the
+        onset.  The taut model solved at that step has a negative hoop tension on an interval
+        ~ sqrt(step) wide: that interval and the taut states are the zone model's guess
+        (:func:`~membrane_cli.core.wrinkling.zone_guess`).
+        """
+        idx = pruned_mesh(pt.state)
+        taut = self.solve(control, target, pt.state.x[idx], pt.state.y[:, idx], full_params(pt))
+        x, y, (w1, w2) = zone_guess(taut.state)
+        full = full_params(taut)
+        full[5], full[6] = w1, w2
+        self.wrinkled, self.closing_watched = True, False
+        try:
+            return self.solve(control, target, x, y, full, cold=True)
+        except SolveFailure:
+            self.wrinkled = False
+            raise
+
+    def to_taut(self, pt: Point, control: str, target: float) -> Point:
+        """Back to the taut model where the wrinkled zone has closed, a small step past it."""
+        x = pt.state.x
+        y = merge_free(pt.state, x)
+        full = full_params(pt)
+        full[5] = full[6] = np.nan
+        self.wrinkled = False
+        try:
+            return self.solve(control, target, x, y, full, cold=True)
+        except SolveFailure:
+            self.wrinkled = True
+            raise
 
     # --- event functions (> 0 before the event, <= 0 at and after it) -----------------------
     def event_functions(self, row: dict) -> dict[str, float]:
         g = ev.failure_functions(row, self.material.J_limit is not None)
-        g[R.WRINKLING] = row["min_tension"] / self.T0
+        if self.wrinkled:
+            # the zone model holds while the meridians stay taut (a zone's T2 = 0 is no event),
+            # the zone stays inside the free membrane and has not closed
+            g[R.SLACK_MERIDIAN] = row["min_meridional_tension"] / self.T0
+            g.update(ev.wrinkle_functions(row, self.closing_watched))
+        else:
+            # onset located as with wrinkling="stop": min of both tensions; which one reached
+            # zero decides between the zone model and a slack meridian (_Run.emit_event)
+            g[R.WRINKLING] = row["min_tension"] / self.T0
         g[R.CONTACT_LOSS] = row["min_contact_pressure"] / self.p0
         if not self.shank:
             g[R.SHANK_CONTACT] = ev.shank_function(row)
@@ -162,25 +222,35 @@ class Continuation:
 
 # --- guesses between states --------------------------------------------------------------------
 def convert_params(full, pr: Problem) -> np.ndarray:
-    """Pack a full (phi_c1, phi_c2, p, h_d[, phi_s]) guess into ``pr``'s parameter vector."""
+    """Pack a full (phi_c1, phi_c2, p, h_d[, phi_s[, phi_w1, phi_w2]]) guess into ``pr``'s
+    parameter vector."""
     full = np.asarray(full, dtype=float)
-    return pr.pack(*full[:4], phi_s=full[4] if full.size > 4 else None)
+    phi_w = (full[5], full[6]) if pr.wrinkled else None
+    return pr.pack(*full[:4], phi_s=full[4] if full.size > 4 else None, phi_w=phi_w)
 
 
 def full_params(pt: Point) -> np.ndarray:
-    """(phi_c1, phi_c2, p, h_d, phi_s) of a converged point, whatever its modes (phi_s is NaN
-    without the shank)."""
-    phs, a, b, p, h_d = pt.state.problem.edges(pt.state.params)
-    return np.array([a, b, p, h_d, np.nan if phs is None else phs], dtype=float)
+    """(phi_c1, phi_c2, p, h_d, phi_s, phi_w1, phi_w2) of a converged point, whatever its modes
+    (phi_s is NaN without the shank, the zone edges NaN without a wrinkled zone)."""
+    pr = pt.state.problem
+    phs, a, b, p, h_d = pr.edges(pt.state.params)
+    w1, w2 = pr.zone_edges(pt.state.params) or (np.nan, np.nan)
+    return np.array([a, b, p, h_d, np.nan if phs is None else phs, w1, w2], dtype=float)
 
 
 _ANGLES = (0, 1, 4)  # the entries of full_params that are angles in (0, pi)
 
 
 def _logit_full(v):
+    """Full params in the coordinates the solver sees: contact angles as logits, zone edges as
+    the nested z1, z2 of :class:`~membrane_cli.core.model.Problem` (so an extrapolated zone
+    keeps phi_c1 < phi_w1 < phi_w2 < phi_c2)."""
     z = np.array(v, dtype=float)
     for i in _ANGLES:
         z[i] = np.log(v[i] / (PI - v[i]))
+    if z.size > 5 and np.isfinite(v[5]):
+        a, b, w1, w2 = v[0], v[1], v[5], v[6]
+        z[5], z[6] = _logit((w1 - a) / (b - a)), _logit((w2 - w1) / (b - w1))
     return z
 
 
@@ -188,6 +258,10 @@ def _unlogit_full(z):
     v = np.array(z, dtype=float)
     for i in _ANGLES:
         v[i] = PI / (1 + np.exp(-z[i]))
+    if v.size > 5 and np.isfinite(z[5]):
+        a, b = v[0], v[1]
+        v[5] = a + (b - a) * _expit(z[5])
+        v[6] = v[5] + (b - v[5]) * _expit(z[6])
     return v
 
 
@@ -284,9 +358,11 @@ def _polish(f, sig, sa, ga, sb, gb, xtol, key, tol) -> float:
 
 @dataclass
 class _Switch:
-    """Returned by :meth:`_Run.record` when the run goes on with the shank model."""
+    """Returned by :meth:`_Run.record` when the run goes on with another model: ``kind`` is
+    ``shank_contact`` (four-region model) or ``wrinkling`` (zone model)."""
 
     point: Point
+    kind: str = R.SHANK_CONTACT
 
 
 # --- one run --------------------------------------------------------------------------------
@@ -323,8 +399,9 @@ class _Run:
         if crossed:
             stop = self.record(None, cur, crossed, self.g_cur)
             if isinstance(stop, _Switch):
-                return Stop(R.SHANK_CONTACT, cur.d_bar,
-                            "contact reached the shank at first contact", cur.row)
+                what = ("contact reached the shank" if stop.kind == R.SHANK_CONTACT
+                        else "the hoop tension was already compressive")
+                return Stop(stop.kind, cur.d_bar, f"{what} at first contact", cur.row)
             if stop is not None:
                 return stop
         if self.dense:
@@ -372,35 +449,53 @@ class _Run:
         if crossed:
             stop = self.record(cur, new, crossed, self.g_cur, control)
             if isinstance(stop, _Switch):
-                return self.enter_shank(stop.point, new, control, direction)
+                return self.enter(stop, new, control, direction)
             if stop is not None:
                 return stop
         if self.dense:
             self.rec.emit(new.row, new.state)
+        if self.P.wrinkled and not self.P.closing_watched \
+                and ev.zone_width(new.row) > ev.UNWRINKLE_ARMED:
+            self.P.closing_watched = True
+            g_new = self.P.event_functions(new.row)
         self.prev, self.cur, self.g_cur = cur, new, g_new
         self.ds = new_ds if new_ds > 0 else (self.ds or 1e-6)
         fac = 0.9 * math.sqrt(self.target_err / max(err, 1e-12))
         self.h = min(new_ds * min(3.0, max(0.25, fac)), MAX_STEP)
         return None
 
-    def enter_shank(self, sw: Point, new: Point, control: str, direction: float) -> Stop | None:
-        """Contact reached the shank at ``sw``: go on with the four-region model from there.
+    def enter(self, switch: _Switch, new: Point, control: str, direction: float) -> Stop | None:
+        """A located event changes the model at ``switch.point``: go on with the four-region
+        model (shank contact) or the zone model (wrinkling onset) from there.
 
-        The first four-region state sits just past the contact (a shank 1e-3 phi_c1 long in the
-        guess), so no event can hide between the two models.
+        The first state of the new model sits just past the event (1e-4 of the step that crossed
+        it; a shank 1e-3 phi_c1 long, or a zone ~sqrt of that step wide, in the guess), so no
+        event can hide between the two models.
         """
+        sw = switch.point
+        g_sw = self.P.event_functions(sw.row)
         dsig = 1e-4 * abs(new.coordinate(control) - self.cur.coordinate(control))
+        target = sw.coordinate(control) + direction * dsig
+        to, what = {R.SHANK_CONTACT: (self.P.to_shank, "entering contact with the shank"),
+                    R.WRINKLING: (self.P.to_wrinkled, "opening the wrinkled zone"),
+                    R.UNWRINKLING: (self.P.to_taut, "closing the wrinkled zone")}[switch.kind]
         try:
-            new = self.P.to_shank(sw, control, sw.coordinate(control) + direction * dsig)
+            new = to(sw, control, target)
         except SolveFailure as exc:
-            return Stop(R.SOLVER_FAILURE, sw.d_bar,
-                        f"entering contact with the shank: {exc.message}", dict(sw.row))
-        g_sw, g_new = self.P.event_functions(sw.row), self.P.event_functions(new.row)
+            return Stop(R.SOLVER_FAILURE, sw.d_bar, f"{what}: {exc.message}", dict(sw.row))
+        g_new = self.P.event_functions(new.row)
+        if switch.kind == R.UNWRINKLING:
+            # the taut state next to a just-closed zone has a hoop tension ~0 (a zone 1e-5
+            # wide has just gone): a new onset is a later sign change, not this one
+            g_sw = dict(g_sw, **{R.WRINKLING: g_new[R.WRINKLING]})
         crossed = self.new_crossings(g_sw, g_new)
-        if crossed:  # within 1e-4 of a step of the contact: recorded at that state
+        if crossed:  # within 1e-4 of a step of the switch: recorded at that state
             stop = self.record(None, new, crossed, g_sw)
             if isinstance(stop, Stop):
                 return stop
+            if isinstance(stop, _Switch):  # the other switch, right after this one
+                self.cur = new
+                return self.enter(stop, new, control, direction)
         if self.dense:
             self.rec.emit(new.row, new.state)
         self.prev, self.cur, self.g_cur = None, new, g_new
@@ -431,8 +526,9 @@ class _Run:
                 except (SolveFailure, ValueError, ZeroDivisionError) as exc:
                     return Stop(R.SOLVER_FAILURE, a.d_bar, f"locating {key}: {exc}", dict(a.row))
             located.append((key, pt))
-            if a is not None and ev.is_terminal(key, self.stop_on_energy):
-                end = pt
+            if a is not None and (ev.is_terminal(key, self.stop_on_energy)
+                                  or key == R.UNWRINKLING):
+                end = pt  # past it the run ends, or another model holds
         sgn = 1.0 if a is None or b.coordinate(control) > a.coordinate(control) else -1.0
         located.sort(key=lambda t: sgn * t[1].coordinate(control))
         for key, pt in located:
@@ -460,11 +556,16 @@ class _Run:
         if kind == R.ENERGY_FAILURE:
             rec.recorded_energy.add(key)
         terminal = ev.is_terminal(key, self.stop_on_energy, self.stop_at_shank)
+        if kind == R.WRINKLING and self.P.wrinkling == "relax":
+            if row["min_meridional_tension"] <= row["min_hoop_tension"]:
+                kind = R.SLACK_MERIDIAN  # the meridian, not the hoop, lost its tension
+            else:
+                terminal = False
         row["event"] = kind if formula is None else f"{kind}:{formula}"
         rec.events.append(Event(kind, pt.d_bar, formula, terminal, False, row))
         rec.emit(row, pt.state)
-        if kind == R.SHANK_CONTACT and not terminal:
-            return _Switch(pt)
+        if kind in (R.SHANK_CONTACT, R.WRINKLING, R.UNWRINKLING) and not terminal:
+            return _Switch(pt, kind)
         if terminal:
             return Stop(kind, pt.d_bar, ev.STOP_TEXT.get(kind, kind), row)
         return None
@@ -491,7 +592,8 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
                     on_state: Callable[[dict], None] | None = None,
                     path_tol: float | None = None, dense: bool = True, max_nodes: int = 20000,
                     first_d_bar: float = 1e-4, max_steps: int = 2000,
-                    stop_at_shank: bool = False, keep_states: bool = False) -> IndentResult:
+                    stop_at_shank: bool = False, keep_states: bool = False,
+                    wrinkling: str = "relax") -> IndentResult:
     """Indent one case from the inflated sphere to its first terminal stop.
 
     Parameters
@@ -524,15 +626,21 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
         Keep each row's converged :class:`~membrane_cli.core.bvp.State` in ``result.states``
         (memory only, no solve), so profiles can be evaluated afterwards at any computed state
         (:func:`~membrane_cli.core.bvp.profile`) or solved between two of them.
+    wrinkling : {"relax", "stop"}
+        At wrinkling onset (hoop tension zero, located and recorded as ``wrinkling``): go on
+        with a hoop-wrinkled zone (tension-field theory) to the first terminal stop, or end
+        the run there.  A meridional tension reaching zero ends a ``relax`` run as
+        ``slack_meridian``.
     """
     path_tol = tol if path_tol is None else path_tol
-    P = Continuation(material, r0, rho, pressure, path_tol, max_nodes, until, profiles_at)
+    P = Continuation(material, r0, rho, pressure, path_tol, max_nodes, until, profiles_at,
+                     wrinkling=wrinkling)
     rec = PathRecord(on_state, profiles_at, keep_states)
 
     def result(stop: Stop) -> IndentResult:
         return rec.result(stop, params=dict(J0=material.J_limit, rho=rho, r0=r0,
                                             pressure=pressure, material=material.name, tol=tol,
-                                            path_tol=path_tol),
+                                            path_tol=path_tol, wrinkling=wrinkling),
                           E_p=P.E_p, E_p_thesis=P.E_p_thesis, p0=P.p0,
                           timings=dict(solve_s=P.solve_time, n_solves=P.n_solves))
 

@@ -22,13 +22,32 @@ GAP_SLACK = 1e-5
 
 #: event kinds that end a run whenever they are met (energy failure only when asked, shank
 #: contact only with ``stop_at_shank``: by default the four-region model goes on)
-TERMINAL = (R.LOCAL_FAILURE, R.WRINKLING, R.CONTACT_LOSS, R.SHANK_CONTACT, R.BOTTOMED_OUT)
+TERMINAL = (R.LOCAL_FAILURE, R.WRINKLING, R.SLACK_MERIDIAN, R.WRINKLED_CONTACT, R.CONTACT_LOSS,
+            R.SHANK_CONTACT, R.BOTTOMED_OUT)
+
+#: relative gap (of the free membrane's width phi_c2 - phi_c1) at which a wrinkled zone counts as
+#: touching a contact edge.  The zone model cannot be solved with a taut part of zero width (the
+#: zone would have to enter the contact), so the event is located at this small gap instead of at
+#: 0; measured: states with gaps ~1e-7 still converge.
+WRINKLE_GAP = 1e-5
+#: relative width at which a closing zone is handed back to the taut model, and the width a zone
+#: must have reached before (a zone is born ~1e-4 wide, and near zero width its edge slopes drown
+#: in the path tolerance's noise, so closing is watched only for zones that were wide)
+UNWRINKLE_WIDTH = 1e-3
+UNWRINKLE_ARMED = 1e-2
+
+#: what a run does at wrinkling onset: go on with the tension-field zone model, or stop
+WRINKLING_MODES = ("relax", "stop")
 
 #: what each stop means, for the stop message (one table for every path method)
 STOP_TEXT = {
     R.LOCAL_FAILURE: "max J reached J0: local loss of convexity (2.96)",
     R.ENERGY_FAILURE: "stored energy reached the penetration energy",
     R.WRINKLING: "a principal tension reached zero: wrinkling (not modelled)",
+    R.SLACK_MERIDIAN: "the meridional tension reached zero: the membrane is slack (tension-field "
+                      "theory carries no compression in either direction)",
+    R.WRINKLED_CONTACT: "the wrinkled zone reached the edge of a contact region (wrinkles in "
+                        "contact with the indenter or the support are not modelled)",
     R.CONTACT_LOSS: "the contact pressure reached zero inside a contact region",
     R.SHANK_CONTACT: "the contact edge reached the cap's equator: the cylinder would touch",
     R.BOTTOMED_OUT: "the indenter reached the support, or the free membrane touched a rigid body",
@@ -59,6 +78,24 @@ def target_functions(row: dict, until: float | None, profiles_at: Iterable[float
         g[R.END_REACHED] = until - row["d_bar"]
     for i, dp in enumerate(profiles_at):
         g[f"profile:{i}"] = dp - row["d_bar"]
+    return g
+
+
+def zone_width(row: dict) -> float:
+    """Width of the wrinkled zone relative to the free membrane's."""
+    return ((row["wrinkle_phi2_bar"] - row["wrinkle_phi1_bar"])
+            / (row["phi_c2_bar"] - row["phi_c1_bar"]))
+
+
+def wrinkle_functions(row: dict, closing: bool) -> dict[str, float]:
+    """Events of a wrinkled zone: its edge reaching a contact edge (``wrinkled_contact``, at
+    the relative gap :data:`WRINKLE_GAP`) and, when ``closing`` is watched, the zone closing
+    (``unwrinkling``, at the relative width :data:`UNWRINKLE_WIDTH`)."""
+    c1, c2 = row["phi_c1_bar"], row["phi_c2_bar"]
+    w1, w2 = row["wrinkle_phi1_bar"], row["wrinkle_phi2_bar"]
+    g = {R.WRINKLED_CONTACT: min(w1 - c1, c2 - w2) / ((c2 - c1) * WRINKLE_GAP) - 1.0}
+    if closing:
+        g[R.UNWRINKLING] = zone_width(row) / UNWRINKLE_WIDTH - 1.0
     return g
 
 

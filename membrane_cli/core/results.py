@@ -28,6 +28,9 @@ STATE_COLUMNS: tuple[str, ...] = (
     "J_max_over_J0",  # max over phi of lam*mu, / J0 (Fig. 4.12)
     "phi_J_max_bar",  # where that maximum is, / pi
     "V_over_V0",  # enclosed volume / initial volume (Fig. 4.13)
+    "wrinkle_phi1_bar",  # edges of the hoop-wrinkled zone, phi / pi (NaN where there is none)
+    "wrinkle_phi2_bar",
+    "wrinkled_area_pct",  # reference area of the zone, % (NaN where there is none)
 )
 
 #: Diagnostics per converged state, after the outputs.
@@ -38,7 +41,11 @@ DIAGNOSTIC_COLUMNS: tuple[str, ...] = (
     "h_d",  # indenter tip height / R
     "tau_c1",  # tangent angle at the cap's contact edge (shank contact at -pi/2)
     "phi_s_bar",  # cap/shank edge phi_s / pi once the membrane is on the cylinder, else NaN
-    "min_tension",  # min over phi of min(w_lam, w_mu) (wrinkling at 0)
+    "min_tension",  # min over phi of min(w_lam, w_mu) (wrinkling at 0); with a wrinkled zone
+    #                 the tensions carried: w_lam, and w_mu of the taut parts (0 at the edges)
+    "min_meridional_tension",  # min over phi of the meridional Piola tension (slack at 0)
+    "min_hoop_tension",  # min of the hoop Piola tension over the taut membrane
+    "wrinkle_margin",  # max over the zone of mu / mu*(lam) - 1 (<= 0; NaN without a zone)
     "min_contact_pressure",  # min of the contact pressure over both contact regions
     "min_gap",  # min clearance of the free membrane to indenter and support
     "first_integral_spread",  # (max - min) of pi p u^2 - 2 pi w_lam sin(phi) sin(tau) (= F)
@@ -58,6 +65,10 @@ ALL_COLUMNS: tuple[str, ...] = STATE_COLUMNS + DIAGNOSTIC_COLUMNS
 LOCAL_FAILURE = "local_failure"
 ENERGY_FAILURE = "energy_failure"
 WRINKLING = "wrinkling"
+SLACK_MERIDIAN = "slack_meridian"
+WRINKLED_CONTACT = "wrinkled_contact"
+#: the hoop-wrinkled zone closed again (non-terminal: the run goes on with the taut model)
+UNWRINKLING = "unwrinkling"
 CONTACT_LOSS = "contact_loss"
 SHANK_CONTACT = "shank_contact"
 BOTTOMED_OUT = "bottomed_out"
@@ -68,6 +79,8 @@ STOP_REASONS: tuple[str, ...] = (
     LOCAL_FAILURE,
     ENERGY_FAILURE,
     WRINKLING,
+    SLACK_MERIDIAN,
+    WRINKLED_CONTACT,
     CONTACT_LOSS,
     SHANK_CONTACT,
     BOTTOMED_OUT,

@@ -20,8 +20,8 @@ from .results import ALL_COLUMNS, Event, Stop
 
 #: diagnostics that need a profile of the state; a path method that keeps none (the RK4
 #: baseline) reports them as NaN, also on the sphere row
-PROFILE_DIAGNOSTICS = ("min_tension", "min_contact_pressure", "min_gap", "first_integral_spread",
-                       "rms_residual")
+PROFILE_DIAGNOSTICS = ("min_tension", "min_meridional_tension", "min_hoop_tension",
+                       "min_contact_pressure", "min_gap", "first_integral_spread", "rms_residual")
 
 
 def penetration_energies(material: Material, rho: float) -> tuple[float | None, float | None]:
@@ -64,7 +64,9 @@ def sphere_row(material: Material, r0: float, E_p: float | None, E_p_thesis: flo
         E_over_Ep_thesis=E / E_p_thesis if E_p_thesis else math.nan,
         J_max_over_J0=r0**2 / J0 if J0 else math.nan, phi_J_max_bar=0.0, V_over_V0=1.0,
         lambda_0=r0, lambda_pi=r0, p=p0, h_d=2.0 * r0, tau_c1=0.0, phi_s_bar=math.nan,
-        min_tension=float(min(w_l, w_m)), min_contact_pressure=p0,
+        min_tension=float(min(w_l, w_m)), min_meridional_tension=float(w_l),
+        min_hoop_tension=float(w_m), wrinkle_margin=math.nan, wrinkle_phi1_bar=math.nan,
+        wrinkle_phi2_bar=math.nan, wrinkled_area_pct=math.nan, min_contact_pressure=p0,
         min_gap=0.0, first_integral_spread=0.0, volume_error=0.0, bc_residual=0.0,
         rms_residual=0.0, mesh_nodes=0, solve_time_s=0.0, continuation="exact", event="",
     )

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from .bvp import State
-from .model import LAYOUT3W, LAYOUT4W, _z, free_map
+from .model import LAYOUT3, LAYOUT3W, LAYOUT4, LAYOUT4W, _z, free_map
 
 
 def _free_s(phi, a, b):
@@ -95,3 +95,58 @@ def zone_guess(taut_past_onset: State, min_width: float = 1e-6):
     x = taut_past_onset.x
     return x, split_free(taut_past_onset, lo, hi, x), (lo, hi)
 
+
+
+def edge_slopes(state: State) -> tuple[float, float]:
+    """Slopes of the taut sides' hoop tension at the zone edges, pointing away from the zone:
+    ``(-dw_m/dphi at phi_w1 from below, dw_m/dphi at phi_w2 from above)``.
+
+    On a physical zone both are >= 0: the hoop tension of the taut membrane grows from 0 at the
+    edges (it is > 0 outside the zone).  The zone model also has spurious solutions: the taut
+    solution with a zero-width "zone" put at a point where its (partly negative) hoop tension
+    crosses 0 meets every equation and condition.  There one slope is negative, so a
+    continuation step that lands on such a branch is rejected by this test.
+    """
+    pr = state.problem
+    lay = pr.layout
+    _, a, b, p, _ = pr.edges(state.params)
+    w1, w2 = pr.zone_edges(state.params)
+    f = pr.fun(state.x, state.y, state.params)
+    out = []
+    for rows, lo, hi, node, sign in ((lay.free, a, w1, -1, -1.0), (lay.outer, w2, b, 0, 1.0)):
+        D = free_map(state.x[[node]], lo, hi)[1][0]
+        lam, mu = state.y[rows[0], node], state.y[rows[1], node]
+        _, _, _, w_lm, w_mm = pr.material.second(lam, mu)
+        dlam, dmu = f[rows[0], node] / D, f[rows[1], node] / D
+        out.append(float(sign * (w_lm * dlam + w_mm * dmu)))
+    return out[0], out[1]
+
+
+def merge_free(state: State, x=None):
+    """States of the taut layout on mesh ``x`` from a wrinkled state whose zone has closed.
+
+    The inverse of :func:`split_free`: the free membrane [phi_c1, phi_c2] on its graded map is
+    sampled from whichever of the three sub-regions holds each node's angle.
+    """
+    pr = state.problem
+    lw = pr.layout
+    if lw.zone is None:
+        raise ValueError("merge_free needs a wrinkled state")
+    lt = LAYOUT4 if pr.shank else LAYOUT3
+    x = state.x if x is None else np.asarray(x, float)
+    _, a, b, _, _ = pr.edges(state.params)
+    w1, w2 = pr.zone_edges(state.params)
+    y_x = state.sol(x)
+    y = np.empty((lt.n, x.size))
+    pairs = [(lw.cap, lt.cap), (lw.base, lt.base)]
+    if pr.shank:
+        pairs.append((lw.shank, lt.shank))
+    for src, dst in pairs:
+        y[list(dst)] = y_x[list(src)]
+    phi = free_map(x, a, b)[0]
+    for rows, lo, hi, sel in ((lw.free, a, w1, phi <= w1), (lw.zone, w1, w2, (phi > w1) & (phi < w2)),
+                              (lw.outer, w2, b, phi >= w2)):
+        if np.any(sel):
+            s_sub = np.clip(_free_s(phi[sel], lo, hi), 0.0, 1.0)
+            y[np.ix_(list(lt.free), np.flatnonzero(sel))] = state.sol(s_sub)[list(rows)]
+    return y
