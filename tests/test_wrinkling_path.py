@@ -1,0 +1,147 @@
+"""Runs past wrinkling onset (wrinkling="relax"): identical to "stop" before onset, continuous
+through it, the work identity under both pressure modes, tension-field profiles, and cases of the
+thesis grid that used to stop at wrinkling (docs/tension_field.md)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from membrane_cli.core import results as R
+from membrane_cli.core.continuation import Continuation, full_params, run_indentation
+from membrane_cli.core.materials import Varga
+
+EX = dict(J0=5.0, rho=0.2, r0=1.05)
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b
+
+
+@pytest.fixture(scope="module")
+def runs():
+    """The example with wrinkling="stop" and "relax" (to d/(2 r0) = 0.3), dense rows (path
+    tolerance 1e-3, located events at 1e-6)."""
+    kw = dict(r0=EX["r0"], rho=EX["rho"], tol=1e-6, path_tol=1e-3)
+    stop = run_indentation(Varga(EX["J0"]), wrinkling="stop", **kw)
+    relax = run_indentation(Varga(EX["J0"]), wrinkling="relax", until=0.3, **kw)
+    return stop, relax
+
+
+def test_before_onset_identical_to_stop(runs):
+    """Every row up to and including the located onset is the same in both modes (all columns
+    but the wall time), and the onset is the same recorded event."""
+    stop, relax = runs
+    assert stop.stop.reason == R.WRINKLING
+    assert abs(stop.stop.d_bar - 0.248886) < 1e-6
+    n = len(stop.rows)
+    assert len(relax.rows) > n
+    for r_s, r_r in zip(stop.rows, relax.rows[:n]):
+        for k in R.ALL_COLUMNS:
+            if k != "solve_time_s":
+                assert _same(r_s[k], r_r[k]), (k, r_s[k], r_r[k])
+    onset = [e for e in relax.events if e.kind == R.WRINKLING]
+    assert len(onset) == 1 and not onset[0].terminal
+    assert onset[0].d_bar == stop.stop.d_bar
+    assert relax.stop.reason == R.END_REACHED
+    assert all(math.isnan(r["wrinkle_phi1_bar"]) for r in relax.rows[:n])
+
+
+def test_zone_grows_continuously_from_onset(runs):
+    """The zone opens with zero width at the onset and widens monotonically; no output jumps
+    across the switch of models (each change is of the order of the displacement step)."""
+    _, relax = runs
+    rows = relax.rows
+    i0 = next(i for i, r in enumerate(rows) if r["event"] == R.WRINKLING)
+    wr = [r for r in rows[i0 + 1:] if r["event"] != R.END_REACHED]
+    width = np.array([r["wrinkle_phi2_bar"] - r["wrinkle_phi1_bar"] for r in wr])
+    d = np.array([r["d_bar"] for r in wr])
+    assert width[0] < 1e-3 and np.all(np.diff(width) > 0) and width[-1] > 0.02
+    # width ~ sqrt(d - d_w): the zone is born with zero width
+    slope = np.polyfit(np.log(d[:6] - rows[i0]["d_bar"]), np.log(width[:6]), 1)[0]
+    assert 0.35 < slope < 0.65, slope
+    before, at, after = rows[i0 - 1], rows[i0], wr[0]
+    for k in ("F_bar", "E_over_AG", "p_bar", "lambda_0_bar", "lambda_pi_bar", "phi_c1_bar",
+              "phi_c2_bar", "J_max_over_J0", "V_over_V0"):
+        rate = abs(at[k] - before[k]) / (at["d_bar"] - before["d_bar"])
+        jump = abs(after[k] - at[k])
+        assert jump <= 10 * rate * (after["d_bar"] - at["d_bar"]) + 1e-6, (k, jump, rate)
+    assert all(r["wrinkled_area_pct"] > 0 for r in wr)
+
+
+@pytest.mark.parametrize("pressure, ds", [("volume", (0.27, 0.33)), ("constant", (0.24, 0.3))])
+def test_work_equals_energy_change_past_onset(pressure, ds):
+    """dE/dd = F (volume) and dE/dd = F + p0 dV/dd (constant pressure) with the relaxed energy,
+    by central differences at two wrinkled displacements, tol 1e-8."""
+    r0 = EX["r0"]
+    P = Continuation(Varga(EX["J0"]), r0, EX["rho"], pressure, 1e-6, 100000)
+    pt = P.first_contact(1e-3)
+    d = 1e-3
+    while d < 0.19:
+        d = min(0.19, d * 3 if d < 0.02 else d + 0.03)
+        pt = P.solve("d", d, pt.state.x, pt.state.y, full_params(pt))
+    assert not P.wrinkled and pt.row["min_tension"] > 0.0
+    pt = P.to_wrinkled(pt, "d", ds[0])  # onset lies below ds[0] in both modes
+    for d_target in ds:
+        pt = P.solve("d", d_target, pt.state.x, pt.state.y, full_params(pt), tol=1e-8)
+        assert pt.row["wrinkled_area_pct"] > 0.1
+        E, V = [], []
+        h = 1e-3
+        for k in (-2, -1, 1, 2):
+            q = P.solve("d", d_target + k * h, pt.state.x, pt.state.y, full_params(pt), tol=1e-8)
+            E.append(4 * np.pi * q.row["E_over_AG"])
+            V.append(q.row["V_over_V0"] * 4 * np.pi * r0**3 / 3)
+        dd = 2 * r0 * h
+        dE = (E[0] - 8 * E[1] + 8 * E[2] - E[3]) / (12 * dd)
+        dV = (V[0] - 8 * V[1] + 8 * V[2] - V[3]) / (12 * dd)
+        F = pt.row["F_bar"] * r0
+        work = F + (P.p0 * dV if pressure == "constant" else 0.0)
+        assert abs(dE - work) / abs(work) < 1e-6, (d_target, dE, work)
+
+
+def test_profiles_past_onset_mark_the_zone_and_meet_tension_field_theory():
+    """Profiles of a relaxed run: T2 >= 0 and T1 > 0 everywhere, the zone flagged (region 5)
+    with u/sin(phi) <= mu*(lam) inside and = at its edges; the run reaches local failure."""
+    res = run_indentation(Varga(EX["J0"]), r0=EX["r0"], rho=EX["rho"], dense=False,
+                          path_tol=1e-3, tol=1e-7, profiles_at=(0.2, 0.4, 0.7))
+    assert res.stop.reason == R.LOCAL_FAILURE and abs(res.stop.d_bar - 0.718418) < 1e-5
+    assert not res.profiles[0.2]["wrinkled"].any()
+    for dp in (0.4, 0.7):
+        prof = res.profiles[dp]
+        zone = prof["wrinkled"]
+        assert zone.any() and np.all(prof["region"][zone] == 5)
+        assert np.all(prof["T1"] > 0.0) and np.min(prof["T2"]) >= -1e-9
+        ratio = prof["mu"][zone] / prof["mu_star"][zone]
+        assert np.max(ratio) <= 1 + 1e-9 and abs(ratio[0] - 1) < 1e-9 and abs(ratio[-1] - 1) < 1e-9
+    row = next(r for r in res.rows if r["event"] == "profile" and abs(r["d_bar"] - 0.7) < 1e-9)
+    assert row["first_integral_spread"] < 1e-7 and row["wrinkle_margin"] <= 1e-9
+
+
+@pytest.mark.parametrize("J0, rho, r0, reason", [
+    (5.0, 0.2, 1.05, R.LOCAL_FAILURE),  # the issue's example
+    (10.0, 0.1, 1.05, R.LOCAL_FAILURE),
+    (15.0, 0.5, 1.05, R.BOTTOMED_OUT),  # wrinkled on the shank down to the support
+])
+def test_thesis_grid_wrinkling_cases_reach_a_failure(J0, rho, r0, reason):
+    """Cases of the thesis's failure-map grid that stopped at wrinkling (failure-map path
+    method: tol 1e-6, path_tol 1e-2, events only) now reach a named stop past it.
+    benchmarks/wrinkling_grid.py checks all 12."""
+    kw = dict(r0=r0, rho=rho, tol=1e-6, path_tol=1e-2, dense=False)
+    assert run_indentation(Varga(J0), wrinkling="stop", **kw).stop.reason == R.WRINKLING
+    res = run_indentation(Varga(J0), **kw)
+    assert res.stop.reason == reason, res.stop
+    assert [e.kind for e in res.events].count(R.WRINKLING) == 1
+    assert res.stop.row["wrinkled_area_pct"] > 0.0
+
+
+def test_zone_reaching_the_contact_edge_is_a_named_stop():
+    """A zone that grows to the indenter's contact edge (J0 = 5, rho = 0.5, r0 = 1.05, constant
+    pressure) ends the run as wrinkled_contact, located where the taut part is 1e-5 wide."""
+    res = run_indentation(Varga(5.0), r0=1.05, rho=0.5, pressure="constant", dense=False,
+                          path_tol=1e-2)
+    assert res.stop.reason == R.WRINKLED_CONTACT, res.stop
+    row = res.stop.row
+    gap = (row["wrinkle_phi1_bar"] - row["phi_c1_bar"]) / (row["phi_c2_bar"] - row["phi_c1_bar"])
+    assert abs(gap - 1e-5) < 1e-8
