@@ -177,13 +177,15 @@ def indent_case(spec: IndentSpec, case: Case, *, on_state: Callable[[dict], None
         until=spec.until,
         stop_on_energy=stop_on_energy,
         stop_at_shank=spec.stop_at_shank,
+        wrinkling=spec.wrinkling,
         profiles_at=tuple(spec.profiles_at),
         tol=spec.tol,
         method=spec.method,
         on_state=on_state,
         keep_states=keep_states,
     )
-    options = dict(until=spec.until, stop_on_energy=stop_on_energy, stop_at_shank=spec.stop_at_shank)
+    options = dict(until=spec.until, stop_on_energy=stop_on_energy, stop_at_shank=spec.stop_at_shank,
+                   wrinkling=spec.wrinkling)
     return IndentResult.from_core(res, energy_formula=spec.energy_formula, method=spec.method,
                                   run_options=options)
 
@@ -198,6 +200,7 @@ def indent(spec: IndentSpec | Mapping[str, Any] | None = None, /, *,
            until: float | None = None,
            stop_on_energy: bool = False,
            stop_at_shank: bool = False,
+           wrinkling: str = "relax",
            energy_formula: str = "corrected",
            profiles_at: Sequence[float] | str = (),
            tol: float = 1e-6,
@@ -224,6 +227,9 @@ def indent(spec: IndentSpec | Mapping[str, Any] | None = None, /, *,
         End at the energy failure E = E_p under ``energy_formula``, as the thesis does.
     stop_at_shank : bool
         End when the contact reaches the cap's equator.
+    wrinkling : {"relax", "stop"}
+        At wrinkling onset (hoop tension zero, the event ``wrinkling``): go on with a hoop-wrinkled
+        zone (tension-field theory) to the first terminal stop, or end there.
     energy_formula : {"corrected", "thesis"}
         The E_p the results speak of first (``repr``, :meth:`IndentResult.plot`) and that
         ``stop_on_energy`` stops at; every result carries both (``failure``, the E/E_p columns).
@@ -389,6 +395,7 @@ def failure_map(spec: FailureMapSpec | Mapping[str, Any] | None = None, /, *,
                 energy_formula: str = "corrected",
                 tol: float = 1e-6,
                 path_tol: float = 1e-2,
+                wrinkling: str = "relax",
                 workers: int | None = None,
                 scheduler: str | None = None):
     """The failure map as a DataFrame, without files (``membrane failure-map``, 4.0.5).
@@ -396,7 +403,8 @@ def failure_map(spec: FailureMapSpec | Mapping[str, Any] | None = None, /, *,
     One row per case (J0, rho/R, r0/R), sorted, columns ``commands.failure_cases.COLUMNS``: the
     located local failure ``d_local_bar`` and energy failures ``d_energy_bar`` (corrected E_p),
     ``d_energy_thesis_bar`` (printed), the governing ``d_fail_bar`` and ``mode`` under
-    ``energy_formula``, and the path's stop.  ``r0`` None: per (J0, rho), 1 + r0_step, ... below
+    ``energy_formula``, the wrinkling onset ``d_wrinkle_bar`` (``wrinkling="relax"``: the path goes
+    on past it with a tension-field zone; ``"stop"``: it ends there), and the path's stop.  ``r0`` None: per (J0, rho), 1 + r0_step, ... below
     the critical inflation under ``energy_formula``.  The cases run on ``workers`` processes
     (every core by default) or on the Dask ``scheduler``.  ``df.attrs["energy_formula"]``.
     """
@@ -405,7 +413,8 @@ def failure_map(spec: FailureMapSpec | Mapping[str, Any] | None = None, /, *,
     from membrane_cli.commands import failure_cases as fc
     from membrane_cli.parallel import WorkerLost, default_workers, execute
 
-    kw = dict(tol=spec.tol, path_tol=spec.path_tol, energy_formula=spec.energy_formula, keep_rows=False)
+    kw = dict(tol=spec.tol, path_tol=spec.path_tol, energy_formula=spec.energy_formula, keep_rows=False,
+              wrinkling=spec.wrinkling)
     tasks = [((J0_, rho_, r0_), kw) for J0_, rho_, r0_ in spec.cases()]
     rows = []
     with contextlib.closing(execute(tasks, fc.solve_case, workers=spec.workers or default_workers(),

@@ -176,6 +176,11 @@ def indent(
              "End when the contact reaches the cap's equator (three-region model) instead of "
              "going on with the membrane on the cylinder."),
     ] = None,
+    wrinkling: Annotated[
+        Optional[str],
+        _opt("--wrinkling", "At wrinkling onset: go on with a tension-field (hoop-wrinkled) zone, or "
+             "stop there [default: relax].", "relax|stop"),
+    ] = None,
     energy_formula: Annotated[
         Optional[str],
         _opt("--energy-formula", "E_p of --stop-on-energy, the figures' E/E_p and markers, and the summary's "
@@ -210,7 +215,7 @@ def indent(
     in --json (cases[i].failure); shapes_<case> shows the deformed membrane.
     """
     flags = dict(J0=J0, rho=rho, r0=r0, pressure=pressure, material=material, until=until,
-                 stop_on_energy=stop_on_energy, stop_at_shank=stop_at_shank,
+                 stop_on_energy=stop_on_energy, stop_at_shank=stop_at_shank, wrinkling=wrinkling,
                  energy_formula=energy_formula, profiles_at=profiles_at,
                  tol=tol, method=method, **_output_flags(out, figures, fmt, figure_size, font_size, style))
     _run("indent", spec, flags, json_out=json_out, quiet=quiet)
@@ -317,6 +322,11 @@ def failure_map(
     keep_tables: Annotated[
         Optional[bool], _opt("--keep-tables/--no-keep-tables", "Also write each case's path table [default: off].")
     ] = None,
+    wrinkling: Annotated[
+        Optional[str],
+        _opt("--wrinkling", "At wrinkling onset: go on with a tension-field zone to the failure, or stop "
+             "there (the thesis's maps) [default: relax].", "relax|stop"),
+    ] = None,
     resume: Annotated[
         Optional[Path], _opt("--resume", "Finish the interrupted map of this run folder (its spec.json).", "RUN_DIR")
     ] = None,
@@ -338,7 +348,8 @@ def failure_map(
     """
     if resume is not None:
         given = {"--J0": J0, "--rho": rho, "--r0": r0, "--r0-step": r0_step, "--energy-formula": energy_formula,
-                 "--tol": tol, "--path-tol": path_tol, "--keep-tables": keep_tables, "--out": out,
+                 "--tol": tol, "--path-tol": path_tol, "--keep-tables": keep_tables, "--wrinkling": wrinkling,
+                 "--out": out,
                  "--format": fmt, "--figure-size": figure_size, "--font-size": font_size, "--style": style,
                  "--spec": spec}
         extra = [k for k, v in given.items() if v is not None]
@@ -355,7 +366,7 @@ def failure_map(
             _fail(str(exc), exc.exit_code)
         raise typer.Exit(code)
     flags = dict(J0=J0, rho=rho, r0=r0, r0_step=r0_step, energy_formula=energy_formula, tol=tol, path_tol=path_tol,
-                 workers=workers, scheduler=scheduler, keep_tables=keep_tables,
+                 workers=workers, scheduler=scheduler, keep_tables=keep_tables, wrinkling=wrinkling,
                  **_output_flags(out, figures, fmt, figure_size, font_size, style))
     _run("failure-map", spec, flags, json_out=json_out, quiet=quiet)
 
@@ -378,11 +389,11 @@ def run(
     Keys (the options' Python names, hyphens allowed; lists as arrays or as
     text such as "0.1,0.2" or "1.1:1.5:0.1"):
     command = "indent": J0, rho, r0, pressure, material, until, stop_on_energy,
-        stop_at_shank, energy_formula, profiles_at, tol, method
+        stop_at_shank, wrinkling, energy_formula, profiles_at, tol, method
     command = "penetration-energy": J0, rho, formula
     command = "critical-inflation": J0, rho, formula, r0, pressure_J0
     command = "failure-map": J0, rho, r0, r0_step, energy_formula, tol,
-        path_tol, workers, scheduler, keep_tables
+        path_tol, workers, scheduler, keep_tables, wrinkling
     every command: out, figures, format, figure_size, font_size, style
     \b
     Example (indent.toml):

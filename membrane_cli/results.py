@@ -229,9 +229,10 @@ class IndentResult(CoreIndentResult):
                              p.get("tol", 1e-6), 20000)
             a = Point(sa, ra, ra["d_bar"], ra["lambda_0_bar"])
             b = Point(sb, rb, rb["d_bar"], rb["lambda_0_bar"])
-            if sa.problem.shank != sb.problem.shank:  # the model changed between them: the nearer
+            if (sa.problem.shank, sa.problem.wrinkled) != (sb.problem.shank, sb.problem.wrinkled):
+                # the model changed between them: the nearer
                 a = b = a if abs(d_bar - ra["d_bar"]) < abs(d_bar - rb["d_bar"]) else b
-            P.shank = a.state.problem.shank
+            P.shank, P.wrinkled = a.state.problem.shank, a.state.problem.wrinkled
             span = b.d_bar - a.d_bar
             t = (d_bar - b.d_bar) / span if span else 0.0
             try:
@@ -247,7 +248,7 @@ class IndentResult(CoreIndentResult):
         p, o = self.params, self.run_options
         tol = p.get("tol", 1e-6)
         opts = dict(until=o.get("until"), stop_on_energy=o.get("stop_on_energy", False),
-                    stop_at_shank=o.get("stop_at_shank", False))
+                    stop_at_shank=o.get("stop_at_shank", False), wrinkling=o.get("wrinkling", "relax"))
         opts.update(kw)
         return run_indentation(self._material(), r0=p["r0"], rho=p["rho"], pressure=p.get("pressure", "volume"),
                                tol=tol, dense=False, path_tol=max(tol, 1e-3), **opts)

@@ -40,6 +40,7 @@ class FakeCore:
 
     def __init__(self):
         self.calls = []
+        self.wrinkling = []  # the wrinkling= of each call (kept apart: tests compare calls whole)
         self.n_rows = 5
         self.stop_reason = "local_failure"
         self.interrupt_after = None  # raise KeyboardInterrupt after this many on_state calls
@@ -47,10 +48,11 @@ class FakeCore:
 
     def __call__(self, material, *, r0, rho, pressure="volume", until=None, stop_on_energy=False,
                  profiles_at=(), tol=1e-6, method="collocation", on_state=None,
-                 stop_at_shank=False, keep_states=False):
+                 stop_at_shank=False, keep_states=False, wrinkling="relax"):
         J0 = getattr(material, "J0", 15.0)
         self.calls.append(dict(J0=J0, r0=r0, rho=rho, pressure=pressure, until=until, tol=tol, method=method,
                                stop_on_energy=stop_on_energy, profiles_at=tuple(profiles_at)))
+        self.wrinkling.append(wrinkling)
         end = until if until is not None else 0.2
         ds = list(np.linspace(0, end, self.n_rows)) + [d for d in profiles_at if d < end]
         rows = []

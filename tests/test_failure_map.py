@@ -38,7 +38,7 @@ def _table(run: Path):
 # --------------------------------------------------------------------------------------------
 
 
-def fake_case(J0, rho, r0, *, tol, path_tol, energy_formula, keep_rows=False):
+def fake_case(J0, rho, r0, *, tol, path_tol, energy_formula, keep_rows=False, wrinkling="relax"):
     """A deterministic stand-in for solve_case: local failure at 1/(J0 r0), energy at rho/4."""
     d_local = 0.0 if r0 * r0 >= J0 else 1.0 / (J0 * r0)
     events = [Event("energy_failure", rho / 4, "corrected"), Event("local_failure", d_local, None, True)]

@@ -7,9 +7,11 @@ under the printed one (``d_energy_thesis_bar``), each empty where the path ends 
 failure is not terminal on this path, so one path serves both formulas.  The governing failure
 under the chosen ``energy_formula`` is the first of local and energy (``d_fail_bar``, ``mode``;
 local wins ties, as in :mod:`membrane_cli.core.critical`); a path that ends without failure
-(indenter at the support, wrinkling, shank contact) has ``mode = "none"`` and ends where the
-thesis's curves end (``stop_reason``, ``stop_d_bar``), and one that ends in ``solver_failure``
-before any failure has ``mode = "unknown"``.
+(indenter at the support, wrinkling with ``wrinkling="stop"``, shank contact) has
+``mode = "none"`` and ends where the thesis's curves end (``stop_reason``, ``stop_d_bar``), and one
+that ends in ``solver_failure`` before any failure has ``mode = "unknown"``.  By default
+(``wrinkling="relax"``) a membrane that wrinkles goes on with a tension-field zone to its failure;
+the onset is kept in ``d_wrinkle_bar``.
 
 Only the located events are asked of the core (``dense=False``): the path between events runs
 at the loose ``path_tol`` and every event is located at ``tol`` (the measurement behind the
@@ -36,6 +38,7 @@ COLUMNS: tuple[str, ...] = (
     "d_local_bar",  # local failure, max J = J0 (section 2.7); empty if the path ends first
     "d_energy_bar",  # energy failure, E = E_p corrected (2.212)
     "d_energy_thesis_bar",  # energy failure, E = E_p printed (2.227)
+    "d_wrinkle_bar",  # wrinkling onset (hoop tension zero), empty if the membrane never wrinkled
     "d_fail_bar",  # first of local and energy under the chosen formula
     "mode",  # local | energy | none (ended without failure) | unknown (solver failure first)
     "stop_reason",  # the terminal stop of the path (core/results.py STOP_REASONS)
@@ -44,7 +47,7 @@ COLUMNS: tuple[str, ...] = (
     "time_s",  # wall time of the case in its worker
     "stop_message",  # what the core said about the stop (solver failures: what went wrong)
 )
-NUMERIC = ("J0", "rho", "r0", "d_local_bar", "d_energy_bar", "d_energy_thesis_bar", "d_fail_bar",
+NUMERIC = ("J0", "rho", "r0", "d_local_bar", "d_energy_bar", "d_energy_thesis_bar", "d_wrinkle_bar", "d_fail_bar",
            "stop_d_bar", "time_s")
 TABLE = "failure_map.csv"
 MODES = ("local", "energy", "none", "unknown")
@@ -77,6 +80,7 @@ def case_row(J0: float, rho: float, r0: float, result, energy_formula: str, time
     d_local = first("local_failure")
     d_energy = first("energy_failure", "corrected")
     d_thesis = first("energy_failure", "thesis")
+    d_wrinkle = first("wrinkling")
     stop = result.stop
     fail = result.failure[energy_formula]
     d_fail, mode = fail["d_bar"], fail["mode"]
@@ -85,7 +89,7 @@ def case_row(J0: float, rho: float, r0: float, result, energy_formula: str, time
     return {
         "J0": J0, "rho": rho, "r0": r0,
         "d_local_bar": d_local, "d_energy_bar": d_energy, "d_energy_thesis_bar": d_thesis,
-        "d_fail_bar": d_fail, "mode": mode,
+        "d_wrinkle_bar": d_wrinkle, "d_fail_bar": d_fail, "mode": mode,
         # clipped to [0, 1] when outside by rounding only (1.0000000000002 at the support)
         "stop_d_bar": clean_d_bar(stop.d_bar),
         "stop_reason": stop.reason,
@@ -95,7 +99,7 @@ def case_row(J0: float, rho: float, r0: float, result, energy_formula: str, time
 
 
 def solve_case(J0: float, rho: float, r0: float, *, tol: float, path_tol: float, energy_formula: str,
-               keep_rows: bool = False) -> dict[str, Any]:
+               keep_rows: bool = False, wrinkling: str = "relax") -> dict[str, Any]:
     """Indent one case and return ``{"row": map row, "rows": path rows or None}``.
 
     Runs in a worker process (or on a Dask worker): arguments and result are plain data.  An
@@ -115,7 +119,7 @@ def solve_case(J0: float, rho: float, r0: float, *, tol: float, path_tol: float,
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             res = run_indentation(make_material("varga", J0), r0=r0, rho=rho, pressure="volume", tol=tol,
-                                  path_tol=path_tol, dense=keep_rows)
+                                  path_tol=path_tol, dense=keep_rows, wrinkling=wrinkling)
     except Exception as exc:  # noqa: BLE001 - a core bug becomes this case's data, not the map's end
         res = IndentResult(params={}, rows=[], events=[], E_p=None, E_p_thesis=None, p0=float("nan"),
                            stop=Stop("solver_failure", 0.0, f"internal error in the core: {type(exc).__name__}: {exc}"),

@@ -134,7 +134,8 @@ def failure_map_job(spec: FailureMapSpec, run: RunFolder, ui: UI, payload: dict)
     run.write_manifest()
     payload["rows"] = [done[c] for c in cases if c in done]
 
-    kw = dict(tol=spec.tol, path_tol=spec.path_tol, energy_formula=spec.energy_formula, keep_rows=spec.keep_tables)
+    kw = dict(tol=spec.tol, path_tol=spec.path_tol, energy_formula=spec.energy_formula, keep_rows=spec.keep_tables,
+              wrinkling=spec.wrinkling)
     # decided by the inflated sphere (no BVP solve): here, without a round trip to a worker
     immediate = [((J0, rho, r0), kw) for J0, rho, r0 in todo if decided_by_inflation(J0, r0)]
     remote = sorted(((c, kw) for c in todo if not decided_by_inflation(c[0], c[2])),

@@ -126,15 +126,18 @@ class IndentSpec(RunSpec):
     until: optional_number_field("until") = None
     stop_on_energy: StrictBool = False
     stop_at_shank: StrictBool = False
+    #: at wrinkling onset: go on with a tension-field (hoop-wrinkled) zone, or stop there
+    wrinkling: Literal["relax", "stop"] = "relax"
     energy_formula: Literal["corrected", "thesis"] = "corrected"
     profiles_at: values_field("profiles_at", allow_empty=True) = ()
     tol: number_field("tol") = 1e-6
     method: Literal["collocation", "shooting"] = "collocation"
 
     #: options of the collocation core that the thesis's shooting baseline does not take (its
-    #: Newton tolerance is its own; it has no shank model and always ends at shank contact):
-    #: with method "shooting" they must stay at their defaults rather than be silently dropped
-    COLLOCATION_ONLY: ClassVar[tuple[str, ...]] = ("tol", "stop_at_shank")
+    #: Newton tolerance is its own; it has no shank model and always ends at shank contact; it
+    #: does not detect wrinkling): with method "shooting" they must stay at their defaults rather
+    #: than be silently dropped
+    COLLOCATION_ONLY: ClassVar[tuple[str, ...]] = ("tol", "stop_at_shank", "wrinkling")
 
     @model_validator(mode="after")
     def _rules(self):
@@ -353,6 +356,8 @@ class FailureMapSpec(RunSpec):
     workers: int_field("workers") = None
     scheduler: address_field("scheduler") = None
     keep_tables: StrictBool = False
+    #: at wrinkling onset: go on with a tension-field zone (to the failure), or stop there
+    wrinkling: Literal["relax", "stop"] = "relax"
 
     #: fields that choose how the map is computed or shown, not what it is (left out of the run's hash)
     EXECUTION: ClassVar[frozenset] = RunSpec.OUTPUT | {"workers", "scheduler"}
