@@ -70,3 +70,28 @@ def test_failure_map_passes_wrinkling_to_each_case(monkeypatch, invoke, tmp_path
                "--workers", "1", "--no-figures", "--quiet", "--out", tmp_path)
     assert r.exit_code == 0, r.stderr
     assert seen == ["stop", "stop"]
+
+
+def test_shape_figure_shades_the_wrinkled_zone():
+    """The shape panel draws a grey band under the profile's wrinkled zone (region 5), and none
+    for a taut profile."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from membrane_cli.figures.shapes import draw_shape
+
+    phi = np.linspace(0, np.pi, 61)
+    r0 = 1.05
+    region = np.repeat([1, 2, 5, 2, 3], [5, 10, 8, 30, 8])
+    prof = {"phi": phi, "u": r0 * np.sin(phi), "h": r0 * (1 + np.cos(phi)), "lam": np.full(61, r0),
+            "mu": np.full(61, r0), "J": np.full(61, r0**2), "T1": np.ones(61), "T2": np.ones(61),
+            "p_c": np.zeros(61), "region": region}
+    for reg, n_bands in ((region, 1), (np.where(region == 5, 2, region), 0)):
+        fig, ax = plt.subplots()
+        draw_shape(ax, dict(prof, region=reg), rho=0.2, r0=r0, J0=5.0, zoom=False)
+        labels = [ln.get_label() for ln in ax.get_lines()]
+        assert labels.count("wrinkled (hoop tension 0)") == n_bands
+        plt.close(fig)

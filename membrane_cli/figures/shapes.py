@@ -126,6 +126,7 @@ def draw_shape(ax, prof: Mapping[str, Any], *, rho: float, r0: float, J0: float 
         lc = LineCollection(seg, cmap=cmap, norm=norm, linewidths=2.4, zorder=4, capstyle="round")
         lc.set_array(0.5 * (c[:-1] + c[1:]))
         ax.add_collection(lc)
+    _shade_wrinkled(ax, p)
     if site is not None:
         _star(ax, p, site)
     ax.set_xlim(-width, width)
@@ -143,6 +144,22 @@ def draw_shape(ax, prof: Mapping[str, Any], *, rho: float, r0: float, J0: float 
     if zoom:
         _zoom(ax, prof, rho=rho, r0=r0, J0=J0, color_by=color_by, site=site, norm=norm, cmap=cmap, h_d=h_d)
     return lc
+
+
+def _shade_wrinkled(ax, p) -> None:
+    """A grey band under the hoop-wrinkled zone of the meridian (profile region 5: T2 = 0, the
+    mean surface of fine meridional wrinkles, tension-field theory)."""
+    import numpy as np
+
+    if "region" not in p:
+        return
+    zone = np.asarray(p["region"]) == 5
+    if not zone.any():
+        return
+    u, h = np.asarray(p["u"], float), np.asarray(p["h"], float)
+    for sign in (1.0, -1.0):
+        ax.plot(sign * u[zone], h[zone], color="0.35", lw=7.0, alpha=0.35, solid_capstyle="butt",
+                zorder=3, label="wrinkled (hoop tension 0)" if sign > 0 else None)
 
 
 def _star(ax, p, site, ms: float = 11) -> None:
@@ -209,5 +226,8 @@ def shape_figure(path: Path, panels: Sequence[Panel], *, rho: float, r0: float, 
     label = COLOR_BY[color_by][0 if J0 else 1]
     fig.colorbar(lc, ax=axes.ravel().tolist(), label=label, shrink=0.85, pad=0.02, fraction=0.04)
     fig.suptitle(parameters(J0=J0, rho=rho, r0=r0, pressure=pressure, material=material), fontsize="medium")
-    footnote(axes.flat[min(n, ncol) - 1], "to scale; dotted: the inflated sphere; grey: indenter and support")
+    note = "to scale; dotted: the inflated sphere; grey: indenter and support"
+    if any(np.any(np.asarray(p.profile.get("region", ())) == 5) for p in panels):
+        note += "; grey band: wrinkled (hoop tension 0)"
+    footnote(axes.flat[min(n, ncol) - 1], note)
     return save(fig, path)
