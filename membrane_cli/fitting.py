@@ -797,10 +797,10 @@ def fit(data: FitData, *, material: str = "varga", pressure: str = "volume",
         predicted = predicted_failure(full, data, G, material)
         d_last = float(data.d[-1])
         for formula, pf in predicted.items():
-            if pf["failure"] and units.length_to_si(pf["d"], data.length_unit) < d_last * (1 - 1e-9):
+            if pf["d"] is not None and units.length_to_si(pf["d"], data.length_unit) < d_last * (1 - 1e-9):
                 warnings.append(
-                    f"the fitted model predicts {pf['mode']} ({formula} E_p) at d = {pf['d']:.4g} "
-                    f"{data.length_unit}"
+                    f"the fitted model predicts {pf['mode']} failure ({formula} E_p) at d = "
+                    f"{pf['d']:.4g} {data.length_unit}"
                     + (" (already before indentation)" if pf["before_indentation"] else "")
                     + f", before the data's last point d = {data.d_out(d_last):.4g} "
                     f"{data.length_unit}, which the membrane survived")
@@ -827,35 +827,36 @@ def fit(data: FitData, *, material: str = "varga", pressure: str = "volume",
 
 
 def predicted_failure(result, data: FitData, G: float, material: str) -> dict[str, dict[str, Any]]:
-    """Failure of the fitted model for each E_p formula, in the data's units.
+    """Failure of the fitted model under each E_p formula, in the data's units.
 
-    The first of: the energy failure under that formula (an event, recorded whether or not it
-    ends the run), and the path's terminal stop (local failure is formula-independent).  A stop
-    that is no failure criterion (wrinkling, contact loss, bottoming out, a solver failure)
-    gives ``failure: false`` with that stop as ``mode``.
+    The core's governing failure (:attr:`IndentResult.failure`, the rule of ``membrane indent``
+    and the failure map): the first of local failure (formula-independent) and energy failure
+    under that formula, ``mode`` ``local`` or ``energy``; ``none`` when the path ends (wrinkling,
+    contact loss, bottoming out) before either, ``unknown`` after a solver failure; ``d`` and
+    ``F`` None then, and ``stop`` says where the path ended.
     """
     if material != "varga":
         return {}
     out = {}
     stop = result.stop
-    for formula in FORMULAS:
-        ev = next((e for e in result.events if e.kind == "energy_failure"
-                   and e.formula == formula), None)
+    for formula, gov in result.failure.items():
+        mode, d_bar = gov["mode"], gov["d_bar"]
+        ev = None
+        if mode == "local":
+            ev = next(e for e in result.events if e.kind == "local_failure")
+        elif mode == "energy":
+            ev = next(e for e in result.events if e.kind == "energy_failure" and e.formula == formula)
+        rec: dict[str, Any] = {"mode": mode, "d": None, "F": None, "d_bar": d_bar, "F_bar": None,
+                               "before_indentation": bool(ev is not None and ev.before_indentation),
+                               "stop": stop.reason}
         if ev is not None:
-            mode, d_bar, row, before = "energy_failure", ev.d_bar, ev.row, ev.before_indentation
+            F_bar = float(ev.row.get("F_bar", math.nan)) if ev.row else math.nan
+            rec.update(d=data.d_out(2.0 * data.A * d_bar), F=data.F_out(G * data.A * F_bar),
+                       F_bar=F_bar)
         else:
-            mode, d_bar, row = stop.reason, stop.d_bar, stop.row
-            before = d_bar == 0.0
-        F_bar = float(row.get("F_bar", math.nan)) if row else math.nan
-        out[formula] = {
-            "mode": mode, "d": data.d_out(2.0 * data.A * d_bar),
-            "F": data.F_out(G * data.A * F_bar), "d_bar": d_bar, "F_bar": F_bar,
-            "failure": mode in ("energy_failure", "local_failure"),
-            "before_indentation": bool(before),
-        }
-        if mode not in ("energy_failure", "local_failure"):
-            out[formula]["message"] = (f"the model stops with '{mode}' before any failure "
-                                       f"criterion is met: {stop.message}")
+            rec["message"] = (f"no failure criterion is met before the path ends with "
+                              f"'{stop.reason}' at d/(2 r0) = {stop.d_bar:.6g}: {stop.message}")
+        out[formula] = rec
     return out
 
 

@@ -127,12 +127,12 @@ def test_noise_free_data_give_the_parameters_back():
                           path_tol=1e-3)
     assert ref.stop.reason == "local_failure"
     pf = res.predicted_failure
-    assert pf["thesis"]["mode"] == "local_failure"
+    assert pf["thesis"]["mode"] == "local"
     assert pf["thesis"]["d_bar"] == pytest.approx(ref.stop.d_bar, rel=1e-4)
     assert pf["thesis"]["d"] == pytest.approx(2 * A_SI * pf["thesis"]["d_bar"])
     assert pf["thesis"]["F"] == pytest.approx(0.05 * A_SI * ref.stop.row["F_bar"], rel=1e-3)
     # corrected E_p/(A G) = 0.07 is below the inflated sphere's energy: failure before indentation
-    assert pf["corrected"]["mode"] == "energy_failure"
+    assert pf["corrected"]["mode"] == "energy"
     assert pf["corrected"]["before_indentation"] and pf["corrected"]["d"] == 0.0
     assert any("corrected E_p" in w and "before indentation" in w for w in res.warnings)
 
