@@ -9,6 +9,7 @@ function                    returns                                     CLI
                             ``pressure_table``, ``warnings``)
 :func:`failure_map`         a DataFrame, one row per case               ``membrane failure-map``
 :func:`resume`              ``(exit_code, payload)``                    ``membrane failure-map --resume``
+:func:`fit`                 :class:`~membrane_cli.fitting.FitResult`    ``membrane fit DATA.csv``
 ==========================  ==========================================  =================================
 
 Each takes named keyword options (``help(api.indent)`` lists them with their defaults) and/or a
@@ -21,6 +22,8 @@ with the function's own keys::
     res.failure, res.to_frame(), res.profile(0.3), res.plot("F_bar", ax=ax)
     table = api.penetration_energy(J0=[2, 5], rho="0:1:0.1")["table"]   # columns -> lists
     df = api.failure_map(J0=5, rho=[0.1, 0.5], r0="1.1:1.5:0.1", workers=2)
+    fit = api.fit(data="curve.csv", length_unit="um", force_unit="nN", indenter_radius=2,
+                  inflated_radius=10, fix={"J0": 10})      # fit.parameters["G"]["ci95"]
 
 Quantities are nondimensional (R = 1, G = 1): ``rho`` is rho/R, ``r0`` is r0/R, ``d_bar`` is
 d/(2 r0), forces F/(G r0), energies E/(A G) with A = 4 pi R^2.
@@ -46,6 +49,7 @@ from membrane_cli.errors import SpecError
 from membrane_cli.specs import (
     CriticalInflationSpec,
     FailureMapSpec,
+    FitSpec,
     IndentSpec,
     PenetrationEnergySpec,
     RunSpec,
@@ -62,7 +66,7 @@ PRESSURE_COLUMNS = ("J0", "r0", "p", "J_over_J0", "E_over_AG", "beyond_max")
 
 
 #: keyword options of the API functions that are not spec fields (hooks), passed on as they are
-_HOOKS = ("on_state",)
+_HOOKS = ("on_state", "on_progress")
 
 
 def _keywords(model: type[RunSpec]):
@@ -440,3 +444,54 @@ def resume(run_dir: str | Path, *, workers: int | str | None = None, scheduler: 
 
     return resume_map(run_dir, workers=workers, scheduler=scheduler, figures=figures, json_out=json_out,
                       quiet=quiet)
+
+
+# --------------------------------------------------------------------------------------------
+# fit
+# --------------------------------------------------------------------------------------------
+
+
+def fit_data(spec: FitSpec):
+    """The spec's data file, read and validated: ``(CurveFile, FitData)`` (data units, SI)."""
+    from membrane_cli import fitting
+
+    curve = fitting.read_curve(spec.data, spec.d_column, spec.F_column)
+    n_free = len(fitting.PARAMETERS[spec.material]) - len(spec.fix)
+    data = fitting.prepare_data(curve.d, curve.F, length_unit=spec.length_unit,
+                                force_unit=spec.force_unit, indenter_radius=spec.indenter_radius,
+                                inflated_radius=spec.inflated_radius, n_unknowns=n_free,
+                                d_name=spec.d_column, F_name=spec.F_column)
+    return curve, data
+
+
+@_keywords(FitSpec)
+def fit(spec: FitSpec | Mapping[str, Any] | None = None, /, *,
+        data: str | None = None,
+        d_column: str = "d",
+        F_column: str = "F",
+        length_unit: str | None = None,
+        force_unit: str | None = None,
+        indenter_radius: float | None = None,
+        inflated_radius: float | None = None,
+        pressure: str = "volume",
+        material: str = "varga",
+        fix: Mapping[str, float] | Sequence[str] | str | None = None,
+        tol: float = 1e-4,
+        on_progress: Callable[[str], None] | None = None):
+    """Fit G (and J0, r0 unless fixed) to the force-indentation curve in ``data``, a CSV file
+    (``membrane fit``, issue 15).
+
+    ``length_unit`` (m, mm, um, nm) is that of the indentation column and of both radii,
+    ``force_unit`` (N, mN, uN, nN, pN) that of the force column; ``fix`` holds parameters at a
+    value (``{"J0": 15}``; G in N/m).  Returns a :class:`~membrane_cli.fitting.FitResult`:
+    ``parameters`` (value, ci95, unit), ``correlation``, ``predicted_failure`` per E_p formula,
+    ``warnings``, ``points`` and ``curve`` in the data's units; ``as_dict()`` is the CLI's JSON
+    without the run folder.  ``on_progress(message)`` sees the fit's progress lines.  For arrays
+    instead of a file: :func:`membrane_cli.fitting.prepare_data` and
+    :func:`membrane_cli.fitting.fit`.
+    """
+    from membrane_cli import fitting
+
+    _, fdata = fit_data(spec)
+    return fitting.fit(fdata, material=spec.material, pressure=spec.pressure, fix=spec.fix,
+                       tol=spec.tol, on_progress=on_progress)

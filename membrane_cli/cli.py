@@ -372,6 +372,59 @@ def failure_map(
 
 
 # --------------------------------------------------------------------------------------------
+# membrane fit (job: membrane_cli/commands/fit.py)
+# --------------------------------------------------------------------------------------------
+
+
+@app.command("fit")
+def fit(
+    data: Annotated[
+        Optional[Path], typer.Argument(metavar="DATA.csv", show_default=False,
+                                       help="CSV of indentation and force ('#' lines are comments; other columns ignored).")
+    ] = None,
+    d_column: Annotated[Optional[str], _opt("--d-column", "Column of the indentation [default: d].", "NAME")] = None,
+    F_column: Annotated[Optional[str], _opt("--F-column", "Column of the force [default: F].", "NAME")] = None,
+    length_unit: Annotated[
+        Optional[str], _opt("--length-unit", "Unit of d and of the radii (required).", "m|mm|um|nm")
+    ] = None,
+    force_unit: Annotated[Optional[str], _opt("--force-unit", "Unit of F (required).", "N|mN|uN|nN|pN")] = None,
+    indenter_radius: Annotated[
+        Optional[str], _opt("--indenter-radius", "Radius a of the indenter's cap, in the length unit (required).", "A")
+    ] = None,
+    inflated_radius: Annotated[
+        Optional[str], _opt("--inflated-radius", "Measured radius r0 R of the inflated membrane (required).", "A")
+    ] = None,
+    pressure: Annotated[
+        Optional[str], _opt("--pressure", "volume (V = V0) or constant (permeable, p = p0) [default: volume].",
+                            "volume|constant")
+    ] = None,
+    material: Annotated[Optional[str], _opt("--material", "Strain energy [default: varga].", "varga|neo-hookean")] = None,
+    fix: Annotated[
+        Optional[list[str]], _opt("--fix", "Hold a parameter at a value, e.g. J0=15 (G in N/m); repeatable.", "NAME=VALUE")
+    ] = None,
+    tol: Annotated[Optional[str], _opt("--tol", "Solver tolerance of the model's paths in (0, 0.01] [default: 1e-4].",
+                                       "TOL")] = None,
+    out: OutOpt = None,
+    figures: FiguresOpt = None,
+    fmt: FormatOpt = None,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+    spec: SpecOpt = None,
+) -> None:
+    """Fit the membrane modulus G, J0 and the inflation r0 to a measured force-indentation curve.
+
+    One continuation path per trial parameter set; least squares on the relative force
+    residual; 95% intervals and correlations from the Jacobian; warnings when the data do not
+    identify a parameter; the failure the fitted model predicts under each E_p formula.
+    """
+    flags = dict(data=None if data is None else str(data), d_column=d_column, F_column=F_column,
+                 length_unit=length_unit, force_unit=force_unit, indenter_radius=indenter_radius,
+                 inflated_radius=inflated_radius, pressure=pressure, material=material,
+                 fix=fix or None, tol=tol, **_output_flags(out, figures, fmt))
+    _run("fit", spec, flags, json_out=json_out, quiet=quiet)
+
+
+# --------------------------------------------------------------------------------------------
 # membrane run, membrane reproduce
 # --------------------------------------------------------------------------------------------
 

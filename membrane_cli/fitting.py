@@ -193,6 +193,66 @@ def prepare_data(d: Sequence[float], F: Sequence[float], *, length_unit: str | N
                    length_unit=lu, force_unit=fu)
 
 
+@dataclass(frozen=True)
+class CurveFile:
+    """The two columns of a force-indentation file, as read (the data's units)."""
+
+    path: str
+    d: np.ndarray
+    F: np.ndarray
+    columns: tuple[str, ...]
+
+
+def read_curve(path, d_column: str = "d", F_column: str = "F") -> CurveFile:
+    """Read the indentation and force columns of a CSV file (lines starting with ``#`` are
+    comments; other columns are ignored).
+
+    Raises :class:`SpecError` with one line for a missing or unreadable file, a missing column
+    (naming the columns there are), and a cell that is not a number (its data row, from 1).
+    Empty cells are read as NaN and rejected by :func:`prepare_data`.
+    """
+    import csv
+    from pathlib import Path
+
+    p = Path(path)
+    try:
+        with open(p, newline="", encoding="utf-8-sig") as fh:
+            lines = [ln for ln in fh if ln.strip() and not ln.lstrip().startswith("#")]
+    except FileNotFoundError:
+        raise SpecError(f"'data' file not found: {str(p)!r}") from None
+    except IsADirectoryError:
+        raise SpecError(f"'data' must be a CSV file, not a folder: {str(p)!r}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"'data' file cannot be read: {str(p)!r}: {exc}") from None
+    try:
+        rows = list(csv.reader(lines))
+    except csv.Error as exc:
+        raise SpecError(f"'data' file is not valid CSV: {str(p)!r}: {exc}") from None
+    if not rows:
+        raise SpecError(f"'data' file has no header line: {str(p)!r}")
+    header = [h.strip() for h in rows[0]]
+    idx = {}
+    for opt, name in (("d_column", d_column), ("F_column", F_column)):
+        if name not in header:
+            raise SpecError(f"'{opt}' must name a column of {p.name} (columns: "
+                            f"{', '.join(header)}): {name!r}")
+        idx[opt] = header.index(name)
+    out = {"d_column": [], "F_column": []}
+    for i, row in enumerate(rows[1:], 1):
+        for opt, name in (("d_column", d_column), ("F_column", F_column)):
+            j = idx[opt]
+            cell = row[j].strip() if j < len(row) else ""
+            if cell == "" or cell.lower() in ("nan", "na", "null"):
+                out[opt].append(math.nan)
+                continue
+            try:
+                out[opt].append(float(cell))
+            except ValueError:
+                raise SpecError(f"'{name}' must be a number: {cell!r} in row {i} of {p.name}") from None
+    return CurveFile(str(p), np.array(out["d_column"], dtype=float),
+                     np.array(out["F_column"], dtype=float), tuple(header))
+
+
 def check_fix(fix: Mapping[str, float] | None, material: str, a_over_A: float) -> dict[str, float]:
     """Validate the fixed parameters (names of :data:`PARAMETERS`, values in the domain)."""
     names = PARAMETERS[material]

@@ -6,6 +6,7 @@
 ``critical-inflation``
 ``failure-map``             :mod:`~membrane_cli.commands.failure_map`; its worker side (one
                             case, the table's rows) :mod:`~membrane_cli.commands.failure_cases`
+``fit``                     :mod:`~membrane_cli.commands.fit` (G, J0, r0 from a measured curve)
 ``reproduce``               :mod:`~membrane_cli.commands.reproduce` (reruns the others)
 ``collect``                 :mod:`~membrane_cli.commands.collect` (reads run folders; no job, no
                             run folder of its own)
@@ -22,6 +23,7 @@ JOBS = {
     "penetration-energy": ("membrane_cli.commands.closed_forms", "penetration_energy_job"),
     "critical-inflation": ("membrane_cli.commands.closed_forms", "critical_inflation_job"),
     "failure-map": ("membrane_cli.commands.failure_map", "failure_map_job"),
+    "fit": ("membrane_cli.commands.fit", "fit_job"),
 }
 
 

@@ -12,6 +12,7 @@ from membrane_cli.specs.models import (
     SPECS,
     CriticalInflationSpec,
     FailureMapSpec,
+    FitSpec,
     IndentSpec,
     PenetrationEnergySpec,
     RunSpec,
@@ -32,7 +33,7 @@ from membrane_cli.specs.values import (
 )
 
 __all__ = [
-    "SPECS", "CriticalInflationSpec", "FailureMapSpec", "IndentSpec", "PenetrationEnergySpec", "RunSpec",
+    "SPECS", "CriticalInflationSpec", "FailureMapSpec", "FitSpec", "IndentSpec", "PenetrationEnergySpec", "RunSpec",
     "auto_r0", "case_name", "dump_spec", "spec_from_file", "spec_hash",
     "fmt", "g", "parse_number", "parse_range", "parse_values", "read_spec_file", "validate",
 ]

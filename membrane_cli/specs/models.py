@@ -20,9 +20,9 @@ import json
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, ClassVar, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, StrictBool, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, StrictBool, model_validator
 
 from membrane_cli.core.penetration import in_domain, rho_max
 from membrane_cli.errors import SpecError
@@ -35,6 +35,7 @@ from membrane_cli.specs.values import (
     normalise_keys,
     number_field,
     optional_number_field,
+    parse_number,
     parse_range,
     read_spec_file,
     text_field,
@@ -418,10 +419,107 @@ class FailureMapSpec(RunSpec):
         return f"{J0}{len(self.cases())}cases-{spec_hash(self, exclude=self.EXECUTION)}"
 
 
+# --------------------------------------------------------------------------------------------
+# membrane fit
+# --------------------------------------------------------------------------------------------
+
+
+def _parse_fix(value: Any) -> dict[str, float]:
+    """``--fix``: ``{"J0": 15}``, ``"J0=15"``, ``"J0=15,r0=1.2"`` or a list of such strings."""
+    if value is None:
+        return {}
+    if isinstance(value, Mapping):
+        items = list(value.items())
+    else:
+        texts = [value] if isinstance(value, str) else list(value)
+        items = []
+        for text in texts:
+            if not isinstance(text, str):
+                raise ValueError(f"'fix' must be NAME=VALUE (e.g. J0=15): {text!r}")
+            for part in text.split(","):
+                name, eq, val = part.partition("=")
+                if not eq or not name.strip() or not val.strip():
+                    raise ValueError(f"'fix' must be NAME=VALUE (e.g. J0=15): {part.strip()!r}")
+                items.append((name.strip(), val.strip()))
+    out: dict[str, float] = {}
+    for name, val in items:
+        name = str(name)
+        if name in out:
+            raise ValueError(f"'fix' must not name a parameter twice: {name!r}")
+        out[name] = parse_number(val, f"fix {name}")
+    return out
+
+
+def _absolute_path(value: Any) -> Any:
+    """A data file's path made absolute, so ``membrane reproduce`` finds it from anywhere."""
+    if isinstance(value, str) and value.strip():
+        return str(Path(value).expanduser().resolve())
+    return value
+
+
+def _unit_or_none(kind: str):
+    def parse(v):
+        if v is None:
+            return None
+        from membrane_cli import units
+
+        return units.length_unit(v, "length_unit") if kind == "length" else units.force_unit(v, "force_unit")
+
+    return parse
+
+
+class FitSpec(RunSpec):
+    """``membrane fit``: G, J0 and r0 from a measured force-indentation curve (issue 15).
+
+    The data file is read and checked here (:func:`membrane_cli.fitting.read_curve`,
+    :func:`~membrane_cli.fitting.prepare_data`), so bad data is rejected with one line before a
+    run folder exists or anything is solved.
+    """
+
+    command: Literal["fit"] = "fit"
+    data: Annotated[str, BeforeValidator(_absolute_path)]
+    d_column: str = "d"
+    F_column: str = "F"
+    length_unit: Annotated[str | None, BeforeValidator(_unit_or_none("length"))] = None
+    force_unit: Annotated[str | None, BeforeValidator(_unit_or_none("force"))] = None
+    indenter_radius: optional_number_field("indenter_radius") = None
+    inflated_radius: optional_number_field("inflated_radius") = None
+    pressure: Literal["volume", "constant"] = "volume"
+    material: Literal["varga", "neo-hookean"] = "varga"
+    fix: Annotated[dict[str, float], BeforeValidator(_parse_fix)] = {}
+    #: measured (membrane_cli/fitting.py): the model's force at tol 1e-4 is within 2.4e-5 of
+    #: exact states, far below any measured noise; a path costs 0.5 s there
+    tol: number_field("tol") = 1e-4
+
+    @model_validator(mode="after")
+    def _rules(self):
+        from membrane_cli import fitting
+
+        if not 0.0 < self.tol <= 1e-2:
+            raise ValueError(f"'tol' must be in (0, 0.01]: {g(self.tol)}")
+        for name, choices in (("length_unit", "m, mm, um, nm"), ("force_unit", "N, mN, uN, nN, pN")):
+            if getattr(self, name) is None:
+                raise ValueError(f"'{name}' is required: one of {choices}")
+        fitting.check_fix(self.fix, self.material, 0.0)  # names and values; r0's bound below
+        curve = fitting.read_curve(self.data, self.d_column, self.F_column)
+        n_free = len(fitting.PARAMETERS[self.material]) - len(self.fix)
+        data = fitting.prepare_data(curve.d, curve.F, length_unit=self.length_unit,
+                                    force_unit=self.force_unit, indenter_radius=self.indenter_radius,
+                                    inflated_radius=self.inflated_radius,
+                                    n_unknowns=max(n_free, 1), d_name=self.d_column,
+                                    F_name=self.F_column)
+        fitting.check_fix(self.fix, self.material, data.a / data.A)
+        return self
+
+    def case_id(self) -> str:
+        stem = "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in Path(self.data).stem)
+        return stem[:40] or "data"
+
+
 #: command name -> spec model; ``membrane run`` and ``membrane reproduce`` dispatch through this
 SPECS: dict[str, type[RunSpec]] = {
     model.model_fields["command"].default: model
-    for model in (IndentSpec, PenetrationEnergySpec, CriticalInflationSpec, FailureMapSpec)
+    for model in (IndentSpec, PenetrationEnergySpec, CriticalInflationSpec, FailureMapSpec, FitSpec)
 }
 
 
