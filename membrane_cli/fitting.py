@@ -68,6 +68,7 @@ import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -81,13 +82,25 @@ PARAMETERS: dict[str, tuple[str, ...]] = {"varga": ("G", "J0", "r0"), "neo-hooke
 FORMULAS = ("corrected", "thesis")
 #: collocation tolerance of the fit's paths (see the module docstring for the measurement)
 DEFAULT_TOL = 1e-4
-#: tolerance of the start grid's paths
+#: tolerance of the start grid's paths, and the largest inflation it tries
 GRID_TOL = 1e-3
+GRID_R0_MAX = 2.0
 #: forward-difference step in ln(J0 - 1) and ln(r0 - 1)
 FD_STEP = 1e-3
-#: search bounds: J0 - 1 in [a/A, J0_MAX - 1] (J0 - 1 >= rho, 2.232), r0 - 1 >= R0_MIN_STRAIN
-J0_MAX = 1e4
+#: search bounds: J0 - 1 in [a/A, J0_MAX - 1] (J0 - 1 >= rho, 2.232), r0 - 1 >= R0_MIN_STRAIN.
+#: J0 = 100 is an areal stretch of 100 before local failure, beyond any membrane; data that push
+#: the fit there do not identify J0 (it says so), and the core's path to failure grows long with
+#: J0 (J0 = 1e4: 1600 states, 25 s, measured)
+J0_MAX = 100.0
 R0_MIN_STRAIN = 1e-4
+#: relative decrease of the cost below which the optimizer stops: with noise sigma the cost is
+#: n sigma^2 / 2, so 1e-6 of it moves the parameters by far less than 1% of their interval (the
+#: last steps before an xtol stop were 7 rejected trials, a path each); noise-free data, whose
+#: cost falls by orders per step, still stop on xtol
+FTOL = 1e-6
+#: trials in a row without progress, within the forward-difference step of the best point,
+#: that end the search (see _Objective.residual)
+STALL_TRIALS = 3
 #: most residual evaluations of the optimizer (each a path; the Jacobian costs one per
 #: free path parameter more)
 MAX_NFEV = 30
@@ -411,7 +424,7 @@ class ForwardModel:
             F, beyond, reach = interpolate(res.rows, self.d_bar)
             cur = Curve(F, beyond, reach, res.stop, _monotone_rows(res.rows),
                         message=res.stop.message)
-        if len(self._cache) > 64:
+        if len(self._cache) > 256:  # (a fit takes 30 to 60 paths)
             self._cache.clear()
         self._cache[key] = cur
         return cur
@@ -500,6 +513,10 @@ class FitResult:
         }
 
 
+class _Stalled(Exception):
+    """Raised by :meth:`_Objective.residual` to end a search that no longer makes progress."""
+
+
 class _Objective:
     """The relative force misfit as a function of the path parameters z (ln(J0 - 1),
     ln(r0 - 1), whichever are free), with G projected out.
@@ -519,6 +536,9 @@ class _Objective:
         # q_i = A F_bar_i / F_i: the model force per unit G over the measured force
         self.scale = data.A / np.where(self.mask, data.F, 1.0)
         self.upper = upper
+        self.best: tuple[float, np.ndarray] | None = None  # (cost, z) of the optimizer's best trial
+        self.stalled = 0
+        self.n_jac = 0
 
     def values(self, z) -> dict[str, float]:
         v = dict(self.fixed)
@@ -540,10 +560,29 @@ class _Objective:
         s = float(np.dot(q, q))
         return float(np.sum(q) / s) if s > 0 else math.nan
 
-    def residual(self, z) -> np.ndarray:
+    def _residual(self, z) -> np.ndarray:
         q = self.q(self.curve(z))
         G = self.G_of(q)
         return (G * q - 1.0) if math.isfinite(G) else -np.ones_like(q)
+
+    def residual(self, z) -> np.ndarray:
+        """The optimizer's residual; raises :class:`_Stalled` after ``STALL_TRIALS`` trials in a
+        row that lower the best cost by less than 1e-9 of it, all closer to the best point than
+        the forward-difference step.  There the Jacobian (error ~ the step) no longer resolves
+        the cost, and the trust region would only keep shrinking, a path per trial (10 such
+        trials ended a constant-pressure fit before, measured)."""
+        z = np.asarray(z, dtype=float)
+        r = self._residual(z)
+        cost = 0.5 * float(np.dot(r, r))
+        if self.best is None or cost < self.best[0] * (1 - 1e-9):
+            self.best, self.stalled = (cost, z.copy()), 0
+        else:
+            near = np.all(np.abs(z - self.best[1]) <= FD_STEP * np.array(
+                [fd_scale(n, v) for n, v in zip(self.path_free, self.best[1])]))
+            self.stalled = self.stalled + 1 if near else 0
+            if self.stalled >= STALL_TRIALS:
+                raise _Stalled()
+        return r
 
     def _step(self, z, k) -> float:
         h = FD_STEP * fd_scale(self.path_free[k], z[k])
@@ -551,14 +590,15 @@ class _Objective:
 
     def jacobian(self, z) -> np.ndarray:
         """Forward differences of the projected residual (each column one path)."""
+        self.n_jac += 1
         z = np.asarray(z, dtype=float)
-        r = self.residual(z)
+        r = self._residual(z)
         J = np.empty((r.size, len(self.path_free)))
         for k in range(len(self.path_free)):
             h = self._step(z, k)
             zp = z.copy()
             zp[k] += h
-            J[:, k] = (self.residual(zp) - r) / h
+            J[:, k] = (self._residual(zp) - r) / h
         return J
 
     def full_jacobian(self, z, free: Sequence[str]) -> np.ndarray:
@@ -607,9 +647,9 @@ def _covariance(J: np.ndarray) -> np.ndarray:
 
 
 def _grid_start(obj: _Objective, lower: np.ndarray, upper: np.ndarray, on_progress) -> np.ndarray:
-    """A start from a grid of coarse paths (tol ``GRID_TOL``, about a third of a fit path's
-    cost), G at each by variable projection: J0 in {3, 10, 30} (or the fixed J0) times r0 at
-    0.15, 0.4, 0.65 and 0.9 of its range (or the fixed r0).  Returns the start z."""
+    """A start from a grid of coarse paths (tol ``GRID_TOL``, about half a fit path's cost), G
+    at each by variable projection: J0 in {3, 10, 30} (or the fixed J0) times r0 at 0.2, 0.5
+    and 0.85 of its range up to ``GRID_R0_MAX`` (or the fixed r0).  Returns the start z."""
     free = obj.path_free
     model = obj.model
     varga = model.material == "varga"
@@ -644,8 +684,9 @@ def _grid_start(obj: _Objective, lower: np.ndarray, upper: np.ndarray, on_progre
         if "r0" in obj.fixed:
             r0s = [obj.fixed["r0"]]
         else:
-            top = r0_top(J0 if varga else math.inf)
-            r0s = [1.0 + (top - 1.0) * f for f in (0.15, 0.4, 0.65, 0.9)]
+            # an inflation beyond r0 = 2 (stretch 100%) is possible, but no place to start
+            top = min(r0_top(J0 if varga else math.inf), GRID_R0_MAX)
+            r0s = [1.0 + (top - 1.0) * f for f in (0.2, 0.5, 0.85)]
         for r0 in r0s:
             if J0 is None or model_domain(model.material, model.pressure, J0, r0,
                                           model.a_over_A * r0) == "":
@@ -747,9 +788,20 @@ def fit(data: FitData, *, material: str = "varga", pressure: str = "volume",
                                               for n, v in zip(path_free, z0)))
         z0 = np.minimum(np.maximum(z0, lower + 1e-9), upper - 1e-9)
         t_grid = time.perf_counter() - t0
-        sol = least_squares(obj.residual, z0, jac=obj.jacobian, bounds=(lower, upper),
-                            method="trf", x_scale=1.0, xtol=1e-8, ftol=1e-8, gtol=1e-8,
-                            max_nfev=MAX_NFEV)
+        n_res = [0]
+
+        def fun(zz):
+            n_res[0] += 1
+            return obj.residual(zz)
+
+        try:
+            sol = least_squares(fun, z0, jac=obj.jacobian, bounds=(lower, upper), method="trf",
+                                x_scale=1.0, xtol=1e-8, ftol=FTOL, gtol=1e-8, max_nfev=MAX_NFEV)
+        except _Stalled:
+            sol = SimpleNamespace(
+                x=obj.best[1], status=2, success=True, nfev=n_res[0], njev=None,
+                message=f"no decrease of the cost in {STALL_TRIALS} trials closer to the best "
+                        f"point than the forward-difference step: converged to its resolution")
         z = sol.x
     if sol is None:
         t_grid, n_paths_grid = 0.0, 0
@@ -856,14 +908,25 @@ def fit(data: FitData, *, material: str = "varga", pressure: str = "volume",
         curve_rows = _monotone_rows(full.rows) or curve_rows
         predicted = predicted_failure(full, data, G, material)
         d_last = float(data.d[-1])
+        lu = data.length_unit
         for formula, pf in predicted.items():
-            if pf["d"] is not None and units.length_to_si(pf["d"], data.length_unit) < d_last * (1 - 1e-9):
+            if pf["d"] is None:
+                continue
+            d_fail = units.length_to_si(pf["d"], lu)
+            d_reach = units.length_to_si(pf["d_reach"], lu)
+            if d_reach > d_fail * (1 + 1e-6) + 1e-30:
+                # the path turned back in d before failing: the fold is the largest indentation
+                warnings.append(
+                    f"the fitted model's path turns back in d at d = {pf['d_reach']:.4g} {lu} (no "
+                    f"state at a larger d on this branch) and meets {pf['mode']} failure "
+                    f"({formula} E_p) on the way back, at d = {pf['d']:.4g} {lu}")
+            elif d_fail < d_last * (1 - 1e-9):
                 warnings.append(
                     f"the fitted model predicts {pf['mode']} failure ({formula} E_p) at d = "
-                    f"{pf['d']:.4g} {data.length_unit}"
+                    f"{pf['d']:.4g} {lu}"
                     + (" (already before indentation)" if pf["before_indentation"] else "")
-                    + f", before the data's last point d = {data.d_out(d_last):.4g} "
-                    f"{data.length_unit}, which the membrane survived")
+                    + f", before the data's last point d = {data.d_out(d_last):.4g} {lu}, which "
+                    f"the membrane survived")
     t_pred = time.perf_counter() - t0
     curve = {"d": data.d_out(2.0 * data.A * np.array([float(x["d_bar"]) for x in curve_rows])),
              "F": data.F_out(G * data.A * np.array([float(x["F_bar"]) for x in curve_rows]))}
@@ -875,7 +938,7 @@ def fit(data: FitData, *, material: str = "varga", pressure: str = "volume",
                "path_s_mean": model.path_time / max(model.n_paths, 1)}
     optimizer = {"status": int(sol.status) if sol else 0,
                  "message": str(sol.message) if sol else "G in closed form (J0 and r0 fixed)",
-                 "nfev": int(sol.nfev) if sol else 0, "njev": int(sol.njev or 0) if sol else 0,
+                 "nfev": int(sol.nfev) if sol else 0, "njev": obj.n_jac,
                  "n_paths": n_opt, "cost": float(np.dot(r, r) / 2), "tol": tol,
                  "fd_step": FD_STEP, "variables": [VARIABLES[n] for n in free]}
     rms = float(np.sqrt(np.mean(r * r))) if r.size else math.nan
@@ -886,6 +949,16 @@ def fit(data: FitData, *, material: str = "varga", pressure: str = "volume",
                      optimizer=optimizer)
 
 
+def _reach_before(rows: Sequence[Mapping[str, Any]], tag: str) -> float:
+    """Largest d_bar of the path up to the first row whose event names ``tag`` (all rows if none)."""
+    top = 0.0
+    for r in rows:
+        top = max(top, float(r["d_bar"]))
+        if tag and tag in str(r.get("event") or "").split(";"):
+            break
+    return top
+
+
 def predicted_failure(result, data: FitData, G: float, material: str) -> dict[str, dict[str, Any]]:
     """Failure of the fitted model under each E_p formula, in the data's units.
 
@@ -893,7 +966,9 @@ def predicted_failure(result, data: FitData, G: float, material: str) -> dict[st
     and the failure map): the first of local failure (formula-independent) and energy failure
     under that formula, ``mode`` ``local`` or ``energy``; ``none`` when the path ends (wrinkling,
     contact loss, bottoming out) before either, ``unknown`` after a solver failure; ``d`` and
-    ``F`` None then, and ``stop`` says where the path ended.
+    ``F`` None then, and ``stop`` says where the path ended.  ``d_reach`` is the largest
+    indentation of the path before the failure: larger than ``d`` when the path turns back in d
+    (a fold, past which this branch has no state at a larger d) and fails on the way back.
     """
     if material != "varga":
         return {}
@@ -901,14 +976,16 @@ def predicted_failure(result, data: FitData, G: float, material: str) -> dict[st
     stop = result.stop
     for formula, gov in result.failure.items():
         mode, d_bar = gov["mode"], gov["d_bar"]
-        ev = None
+        ev, tag = None, ""
         if mode == "local":
-            ev = next(e for e in result.events if e.kind == "local_failure")
+            ev, tag = next(e for e in result.events if e.kind == "local_failure"), "local_failure"
         elif mode == "energy":
             ev = next(e for e in result.events if e.kind == "energy_failure" and e.formula == formula)
+            tag = f"energy_failure:{formula}"
+        reach = _reach_before(result.rows, tag)
         rec: dict[str, Any] = {"mode": mode, "d": None, "F": None, "d_bar": d_bar, "F_bar": None,
                                "before_indentation": bool(ev is not None and ev.before_indentation),
-                               "stop": stop.reason}
+                               "d_reach": data.d_out(2.0 * data.A * reach), "stop": stop.reason}
         if ev is not None:
             F_bar = float(ev.row.get("F_bar", math.nan)) if ev.row else math.nan
             rec.update(d=data.d_out(2.0 * data.A * d_bar), F=data.F_out(G * data.A * F_bar),

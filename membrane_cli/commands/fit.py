@@ -32,7 +32,7 @@ from membrane_cli.specs import FitSpec, fmt
 
 PARAMETER_COLUMNS = ("name", "value", "ci95_lo", "ci95_hi", "unit", "fixed")
 POINT_COLUMNS = ("d", "F", "F_model", "residual", "beyond_stop", "fitted")
-FAILURE_COLUMNS = ("formula", "mode", "d", "F", "d_bar", "before_indentation", "stop")
+FAILURE_COLUMNS = ("formula", "mode", "d", "F", "d_bar", "d_reach", "before_indentation", "stop")
 
 
 def result_json(res, spec: FitSpec) -> dict[str, Any]:
