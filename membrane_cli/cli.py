@@ -197,6 +197,18 @@ def indent(
         Optional[str], _opt("--method", "Solver; shooting is the thesis's baseline [default: collocation].",
              "collocation|shooting")
     ] = None,
+    radius: Annotated[
+        Optional[str], _opt("--radius", "Reference radius R: adds the dimensional columns d, contact_radius, ... "
+                            "in --length-unit.", "R")
+    ] = None,
+    inflated_radius: Annotated[
+        Optional[str], _opt("--inflated-radius", "Or the measured inflated radius r0 R (R = it / r0 per case).", "A")
+    ] = None,
+    modulus: Annotated[
+        Optional[str], _opt("--modulus", "Membrane modulus G in N/m: adds F (in --force-unit) and p (Pa).", "G")
+    ] = None,
+    length_unit: Annotated[Optional[str], _opt("--length-unit", "Unit of the radii and of d.", "m|mm|um|nm")] = None,
+    force_unit: Annotated[Optional[str], _opt("--force-unit", "Unit of F.", "N|mN|uN|nN|pN")] = None,
     out: OutOpt = None,
     figures: FiguresOpt = None,
     fmt: FormatOpt = None,
@@ -217,7 +229,9 @@ def indent(
     flags = dict(J0=J0, rho=rho, r0=r0, pressure=pressure, material=material, until=until,
                  stop_on_energy=stop_on_energy, stop_at_shank=stop_at_shank, wrinkling=wrinkling,
                  energy_formula=energy_formula, profiles_at=profiles_at,
-                 tol=tol, method=method, **_output_flags(out, figures, fmt, figure_size, font_size, style))
+                 tol=tol, method=method, radius=radius, inflated_radius=inflated_radius, modulus=modulus,
+                 length_unit=length_unit, force_unit=force_unit,
+                 **_output_flags(out, figures, fmt, figure_size, font_size, style))
     _run("indent", spec, flags, json_out=json_out, quiet=quiet)
 
 

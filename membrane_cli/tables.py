@@ -54,6 +54,8 @@ class AppendTable:
     nan : str
         How NaN is written: empty (missing, the rule of the run tables) or e.g. ``"nan"`` where a
         non-finite value must stay distinguishable from a missing one.
+    comment : sequence of str
+        Lines written as ``# line`` before the header (:func:`read_table` skips them).
 
     A write failure (disk full, folder removed) is kept in :attr:`error` as well as raised (as
     :class:`~membrane_cli.errors.OutputError`), so a caller whose callback exceptions may be
@@ -61,7 +63,7 @@ class AppendTable:
     """
 
     def __init__(self, path: Path, columns: Sequence[str], *, append: bool = False, fsync: bool = False,
-                 nan: str = ""):
+                 nan: str = "", comment: Sequence[str] = ()):
         self.path = Path(path)
         self.columns = tuple(columns)
         self.fsync, self.nan = fsync, nan
@@ -72,6 +74,8 @@ class AppendTable:
             self._fh = open(self.path, "a" if resume else "w", newline="", encoding="utf-8")
             self._writer = csv.DictWriter(self._fh, fieldnames=self.columns, extrasaction="ignore")
             if not resume:
+                for line in comment:  # e.g. the units of dimensional columns
+                    self._fh.write(f"# {line}\n")
                 self._writer.writeheader()
                 self._fh.flush()
         except OSError as exc:
@@ -113,21 +117,38 @@ def frame(rows: Sequence[Mapping[str, Any]] | Mapping[str, Sequence[Any]], colum
     return df
 
 
-def write_table(path: Path, rows, columns: Sequence[str] | None = None) -> Path:
-    """Write a table (row dicts or a column dict) as CSV, atomically; returns the path."""
+def write_table(path: Path, rows, columns: Sequence[str] | None = None, *,
+                comment: Sequence[str] = ()) -> Path:
+    """Write a table (row dicts or a column dict) as CSV, atomically; returns the path.
+    ``comment`` lines go before the header as ``# line``."""
     path = Path(path)
     df = frame(rows, columns)
     tmp = path.with_name(path.name + ".tmp")
     try:
-        df.to_csv(tmp, index=False, na_rep="", float_format=None)
+        with open(tmp, "w", newline="", encoding="utf-8") as fh:
+            for line in comment:
+                fh.write(f"# {line}\n")
+            df.to_csv(fh, index=False, na_rep="", float_format=None)
         os.replace(tmp, path)
     except OSError as exc:
         raise OutputError(f"cannot write {str(path)!r}: {exc}") from exc
     return path
 
 
+def comment_lines(path: Path) -> list[str]:
+    """The ``#`` lines before a table's header, without the ``# ``."""
+    out = []
+    with open(path, encoding="utf-8") as fh:
+        for line in fh:
+            if not line.startswith("#"):
+                break
+            out.append(line[1:].strip())
+    return out
+
+
 def read_table(path: Path):
-    """Read a table written here (empty fields become NaN; text columns stay text)."""
+    """Read a table written here (empty fields become NaN; text columns stay text; the comment
+    lines before the header skipped)."""
     import pandas as pd
 
-    return pd.read_csv(path, keep_default_na=False, na_values=[""])
+    return pd.read_csv(path, keep_default_na=False, na_values=[""], skiprows=len(comment_lines(path)))

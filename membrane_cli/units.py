@@ -10,7 +10,7 @@ dimensional                     from the core's variables
 ==============================  ==========================================================
 indentation d                   2 r0 R d_bar            (d_bar = d / (2 r0), Fig. 4.1)
 force F                         G r0 R F_bar            (F_bar = F / (G r0) with R = 1, 4.13)
-pressure p (Pa)                 (G / R) p               (p: the core's p R / G)
+pressure (Pa)                   (G / R) p               (p: the core's p R / G)
 indenter radius a               rho R
 inflated radius A               r0 R                    (so R = A / r0 and rho = a r0 / A)
 contact radius on the indenter  R u(phi_c1) = a sin(-tau_c1)   (the cap is a sphere of radius
@@ -148,24 +148,26 @@ def contact_radius_bar(rho: float, tau_c1: float) -> float:
     (tau_c1 = -pi/2).  0 for the inflated sphere (tau_c1 = 0)."""
     if tau_c1 is None or not math.isfinite(tau_c1):
         return math.nan
-    return rho * math.sin(min(max(-tau_c1, 0.0), math.pi / 2.0))
+    return rho * math.sin(min(max(0.0, -tau_c1), math.pi / 2.0)) + 0.0  # (+ 0.0: no -0.0)
 
 
-#: dimensional columns added to a case table, in order, with the unit each is expressed in
-DIMENSIONAL_COLUMNS = ("d", "F", "p", "contact_radius", "support_contact_radius")
+#: dimensional columns added to a case table, in order, with the unit each is expressed in.
+#: The pressure is ``pressure`` (Pa): ``p`` is already a column of the case tables, the core's
+#: scaled pressure p R / G.
+DIMENSIONAL_COLUMNS = ("d", "F", "pressure", "contact_radius", "support_contact_radius")
 
 
 def dimensional_units(length: str, force: str) -> dict[str, str]:
     """Unit of each dimensional column."""
-    return {"d": length, "F": force, "p": PRESSURE_UNIT, "contact_radius": length,
+    return {"d": length, "F": force, "pressure": PRESSURE_UNIT, "contact_radius": length,
             "support_contact_radius": length}
 
 
 def dimensional_row(row: Mapping[str, Any], scales: Scales, rho: float, length: str,
                     force: str | None) -> dict[str, float]:
-    """The dimensional columns of one table row (``d_bar``, ``F_bar``, ``p``, ``tau_c1``,
+    """The dimensional columns of one table row (from ``d_bar``, ``F_bar``, ``p``, ``tau_c1``,
     ``u_c2_over_rho`` of the core) in the given units.  Without G (``scales.G is None``) or
-    without a force unit, F and p are NaN (empty in a table)."""
+    without a force unit, F and pressure are NaN (empty in a table)."""
 
     def get(key):
         v = row.get(key)
@@ -178,9 +180,9 @@ def dimensional_row(row: Mapping[str, Any], scales: Scales, rho: float, length: 
     out = {"d": length_from_si(scales.d_from_bar(get("d_bar")), length)}
     if scales.G is not None and force is not None:
         out["F"] = force_from_si(scales.F_from_bar(get("F_bar")), force)
-        out["p"] = scales.p_from_scaled(get("p"))
+        out["pressure"] = scales.p_from_scaled(get("p"))
     else:
-        out["F"] = out["p"] = math.nan
+        out["F"] = out["pressure"] = math.nan
     out["contact_radius"] = length_from_si(
         scales.length_from_scaled(contact_radius_bar(rho, get("tau_c1"))), length)
     out["support_contact_radius"] = length_from_si(

@@ -72,6 +72,7 @@ def test_contact_radius_on_the_cap():
     """u(phi_c1) = rho sin(-tau_c1) on the cap (a sphere of radius rho), rho on the shank, 0 at
     the inflated sphere."""
     assert units.contact_radius_bar(0.5, 0.0) == 0.0
+    assert math.copysign(1.0, units.contact_radius_bar(0.5, 0.0)) == 1.0  # not -0.0
     assert units.contact_radius_bar(0.5, -math.pi / 6) == pytest.approx(0.25)
     assert units.contact_radius_bar(0.5, -math.pi / 2) == pytest.approx(0.5)
     assert units.contact_radius_bar(0.5, -2.0) == pytest.approx(0.5)
@@ -85,14 +86,14 @@ def test_dimensional_row():
     out = units.dimensional_row(row, sc, 0.5, "um", "nN")
     assert out["d"] == pytest.approx(2 * 1.5 * 4 * 0.2)
     assert out["F"] == pytest.approx(0.05 * 1.5 * 4e-6 * 1.5 * 1e9)
-    assert out["p"] == pytest.approx(0.05 / 4e-6 * 0.9)
+    assert out["pressure"] == pytest.approx(0.05 / 4e-6 * 0.9)
     assert out["contact_radius"] == pytest.approx(0.25 * 4)
     assert out["support_contact_radius"] == pytest.approx(0.5 * 2.0 * 4)
     assert set(out) == set(units.DIMENSIONAL_COLUMNS)
     bare = units.dimensional_row(row, units.Scales(R=4e-6, r0=1.5), 0.5, "um", None)
-    assert math.isnan(bare["F"]) and math.isnan(bare["p"]) and bare["d"] == pytest.approx(2.4)
+    assert math.isnan(bare["F"]) and math.isnan(bare["pressure"]) and bare["d"] == pytest.approx(2.4)
     assert units.dimensional_units("um", "nN") == {
-        "d": "um", "F": "nN", "p": "Pa", "contact_radius": "um", "support_contact_radius": "um"}
+        "d": "um", "F": "nN", "pressure": "Pa", "contact_radius": "um", "support_contact_radius": "um"}
 
 
 def test_units_module_imports_no_core():

@@ -60,15 +60,50 @@ def _write_shapes(run: RunFolder, case_id: str, result, written: dict) -> list[d
     return out
 
 
+def dimensions(spec: IndentSpec, case) -> dict[str, Any] | None:
+    """The dimensional columns of a case (``--radius`` or ``--inflated-radius``, ``--modulus``):
+    ``{"columns", "units", "scales", "row": row -> {column: value}, "comment"}``, or None.
+
+    d = 2 r0 R d_bar, F = G r0 R F_bar, pressure = (G/R) p, contact radii a sin(-tau_c1) and
+    a u_c2/rho (:mod:`membrane_cli.units`), in the spec's length and force units (pressure in
+    Pa; ``p`` is already the scaled pressure p R/G of the table).
+    """
+    from membrane_cli import units
+
+    if not spec.dimensional():
+        return None
+    lu, fu = spec.length_unit, spec.force_unit
+    R = spec.radius if spec.radius is not None else spec.inflated_radius / case.r0
+    sc = units.Scales(R=units.length_to_si(R, lu), r0=case.r0, G=spec.modulus)
+    cols = [c for c in units.DIMENSIONAL_COLUMNS if spec.modulus is not None or c not in ("F", "pressure")]
+    unit_of = {c: units.dimensional_units(lu, fu or "N")[c] for c in cols}
+    scales = {"R": R, "R_unit": lu, "r0_R": R * case.r0, "a": R * case.rho, "G": spec.modulus,
+              "G_unit": units.MODULUS_UNIT, "length_unit": lu, "force_unit": fu}
+
+    def row(r):
+        dims = units.dimensional_row(r, sc, case.rho, lu, fu if spec.modulus is not None else None)
+        return {c: dims[c] for c in cols}
+
+    comment = ["units: " + ", ".join(f"{c} [{unit_of[c]}]" for c in cols)
+               + f"; R = {R:.12g} {lu}, a = rho R = {R * case.rho:.12g} {lu}"
+               + (f", G = {spec.modulus:.12g} N/m" if spec.modulus is not None else "")]
+    return {"columns": cols, "units": unit_of, "scales": scales, "row": row, "comment": comment}
+
+
 def _solve(spec: IndentSpec, case, run: RunFolder, ui: UI, payload: dict, label: str):
     """Run one case, streaming its states to its table; an interrupt records the partial case."""
     from membrane_cli.core.results import ALL_COLUMNS
 
     table_path = run.tables / f"{case.id}.csv"
-    stream = tables.AppendTable(table_path, ALL_COLUMNS)
+    dims = dimensions(spec, case)
+    columns = ALL_COLUMNS + tuple(dims["columns"] if dims else ())
+    comment = dims["comment"] if dims else ()
+    stream = tables.AppendTable(table_path, columns, comment=comment)
     bar = ui.task(label, spec.until if spec.until is not None else 1.0)
 
     def on_state(row):
+        if dims:
+            row = {**row, **dims["row"](row)}
         stream.append(row)  # flushed: an interrupt leaves a valid partial table
         bar.update(row.get("d_bar"), f"d/(2r0)={fmt(row.get('d_bar'))}")
         ui.debug(f"{case.id} state d_bar={row.get('d_bar')} event={row.get('event') or ''}")
@@ -85,7 +120,8 @@ def _solve(spec: IndentSpec, case, run: RunFolder, ui: UI, payload: dict, label:
         raise
     stream.close()
     stream.check()  # a write failure the core may have swallowed
-    tables.write_table(table_path, result.rows, ALL_COLUMNS)  # path order
+    rows = [{**r, **dims["row"](r)} for r in result.rows] if dims else result.rows
+    tables.write_table(table_path, rows, columns, comment=comment)  # path order
     return result, base, bar, table_path
 
 
@@ -105,6 +141,9 @@ def indent_job(spec: IndentSpec, run: RunFolder, ui: UI, payload: dict):
             shapes = _write_shapes(run, case.id, result, profiles)
             result.states = None  # the states' memory is not needed past the shapes
             stop = stop_dict(result, ALL_COLUMNS)
+            dims = dimensions(spec, case)
+            if dims:
+                stop.update(dims["row"](result.stop.row or (result.rows[-1] if result.rows else {})))
             elapsed = time.perf_counter() - t0
             bar.finish(f"{stop['reason']} at {fmt(stop['d_bar'])}")
             if stop["reason"] == "solver_failure":
@@ -116,6 +155,9 @@ def indent_job(spec: IndentSpec, run: RunFolder, ui: UI, payload: dict):
                 "E_p": result.E_p, "E_p_thesis": result.E_p_thesis, "p0": result.p0,
                 "warnings": list(result.warnings), "n_rows": len(result.rows), "timings": dict(result.timings),
             }
+            if dims:
+                record["units"] = dims["units"]
+                record["scales"] = dims["scales"]
             payload["cases"].append(record)
             summary.append(summary_row(record))
             run.add_case({**record, "stop": {k: stop[k] for k in ("reason", "d_bar", "message")},

@@ -115,6 +115,17 @@ def _check_rho_in_domain(J0s, rhos) -> None:
 # --------------------------------------------------------------------------------------------
 
 
+def _unit_or_none(kind: str):
+    def parse(v):
+        if v is None:
+            return None
+        from membrane_cli import units
+
+        return units.length_unit(v, "length_unit") if kind == "length" else units.force_unit(v, "force_unit")
+
+    return parse
+
+
 class IndentSpec(RunSpec):
     """``membrane indent``: continuation from first contact to the first terminal stop."""
 
@@ -133,12 +144,24 @@ class IndentSpec(RunSpec):
     profiles_at: values_field("profiles_at", allow_empty=True) = ()
     tol: number_field("tol") = 1e-6
     method: Literal["collocation", "shooting"] = "collocation"
+    #: physical units (NOTES.md "Physical units"): the reference radius R, or the inflated radius
+    #: r0 R (then R = inflated_radius / r0 per case), in ``length_unit``; the modulus G in N/m.
+    #: They only add dimensional columns to the tables (output options: not in the API, not in
+    #: the run's hash)
+    radius: optional_number_field("radius") = None
+    inflated_radius: optional_number_field("inflated_radius") = None
+    modulus: optional_number_field("modulus") = None
+    length_unit: Annotated[str | None, BeforeValidator(_unit_or_none("length"))] = None
+    force_unit: Annotated[str | None, BeforeValidator(_unit_or_none("force"))] = None
 
     #: options of the collocation core that the thesis's shooting baseline does not take (its
     #: Newton tolerance is its own; it has no shank model and always ends at shank contact; it
     #: does not detect wrinkling): with method "shooting" they must stay at their defaults rather
     #: than be silently dropped
     COLLOCATION_ONLY: ClassVar[tuple[str, ...]] = ("tol", "stop_at_shank", "wrinkling")
+    #: output options: the figures' and the dimensional columns' (they change no number)
+    OUTPUT: ClassVar[frozenset] = RunSpec.OUTPUT | {"radius", "inflated_radius", "modulus", "length_unit",
+                                                    "force_unit"}
 
     @model_validator(mode="after")
     def _rules(self):
@@ -161,7 +184,32 @@ class IndentSpec(RunSpec):
                                      f"{getattr(self, name)!r}")
         if self.material == "varga":  # the Varga energy always needs E_p (energy failure, E/E_p columns)
             _check_rho_in_domain(self.J0, self.rho)
+        self._check_units()
         return self
+
+    def _check_units(self) -> None:
+        """Dimensional columns: one of radius / inflated_radius with its length unit; the
+        modulus (forces and pressures) needs a radius and a force unit."""
+        if self.radius is not None and self.inflated_radius is not None:
+            raise ValueError(f"'radius' and 'inflated_radius' are exclusive (R, or r0 R with R = "
+                             f"inflated_radius / r0): {g(self.radius)}, {g(self.inflated_radius)}")
+        for name in ("radius", "inflated_radius", "modulus"):
+            v = getattr(self, name)
+            if v is not None and v <= 0.0:
+                raise ValueError(f"'{name}' must be > 0: {g(v)}")
+        scaled = self.radius is not None or self.inflated_radius is not None
+        if scaled and self.length_unit is None:
+            name = "radius" if self.radius is not None else "inflated_radius"
+            raise ValueError(f"'length_unit' is required with '{name}': one of m, mm, um, nm")
+        if self.modulus is not None and not scaled:
+            raise ValueError(f"'modulus' needs 'radius' or 'inflated_radius' (F = G r0 R F_bar): "
+                             f"{g(self.modulus)}")
+        if self.modulus is not None and self.force_unit is None:
+            raise ValueError("'force_unit' is required with 'modulus': one of N, mN, uN, nN, pN")
+
+    def dimensional(self) -> bool:
+        """Whether the case tables get dimensional columns."""
+        return self.radius is not None or self.inflated_radius is not None
 
     def notes(self) -> list[str]:
         out = []
@@ -174,6 +222,10 @@ class IndentSpec(RunSpec):
             out.append(f"'J0' is not used by the {self.material} material")
         if self.material == "varga":
             out += self._inflation_notes()
+        if self.length_unit is not None and not self.dimensional():
+            out.append("'length_unit' is not used without 'radius' or 'inflated_radius'")
+        if self.force_unit is not None and self.modulus is None:
+            out.append("'force_unit' is not used without 'modulus'")
         return out
 
     def _inflation_notes(self) -> list[str]:
@@ -208,7 +260,8 @@ class IndentSpec(RunSpec):
         cases = self.cases()
         head = case_name(*cases[0], material=self.material) if len(cases) == 1 else f"{len(cases)}cases"
         tail = "-constant" if self.pressure == "constant" else ""
-        return f"{head}{tail}" if len(cases) == 1 else f"{head}{tail}-{spec_hash(self)}"
+        # (the units only add columns: left out of the hash, they are in OUTPUT)
+        return f"{head}{tail}" if len(cases) == 1 else f"{head}{tail}-{spec_hash(self, exclude=self.OUTPUT)}"
 
 
 # --------------------------------------------------------------------------------------------
@@ -455,17 +508,6 @@ def _absolute_path(value: Any) -> Any:
     if isinstance(value, str) and value.strip():
         return str(Path(value).expanduser().resolve())
     return value
-
-
-def _unit_or_none(kind: str):
-    def parse(v):
-        if v is None:
-            return None
-        from membrane_cli import units
-
-        return units.length_unit(v, "length_unit") if kind == "length" else units.force_unit(v, "force_unit")
-
-    return parse
 
 
 class FitSpec(RunSpec):
