@@ -57,9 +57,10 @@ Uncertainty
 Identifiability, measured
     G and J0 are nearly interchangeable in F(d): to first order in the strain the Varga tension
     is 2 G (J0 + 1)/(J0 - 1) times the strain, and J0 shows only at second order.  With all
-    three free their correlation is 0.99+ and the 95% interval of G at 1% noise on 25 points is
-    +-25% or wider in every case tried (``benchmarks/fit_speed.py --identifiability``); with J0
-    fixed it is +-0.6% to +-5%.
+    three free their correlation is above 0.97 (mostly 0.99+) and the 95% interval of G at 1%
+    noise on 25 points is +-24% or wider in every case tried (``benchmarks/fit_speed.py
+    --identifiability``: 12 cases, both pressure modes); with J0 fixed it is +-0.6% to +-12%
+    (+-29% for a barely inflated J0 = 1.3 membrane at constant pressure).
 """
 
 from __future__ import annotations
