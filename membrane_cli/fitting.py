@@ -904,7 +904,8 @@ def fit(data: FitData, *, material: str = "varga", pressure: str = "volume",
     t0 = time.perf_counter()
     predicted: dict[str, dict[str, Any]] = {}
     curve_rows = cur.rows
-    if predict:
+    if predict and material == "varga":  # (the neo-Hookean material has no failure criterion:
+        # its path to a stop, often the support, would only cost time)
         full = model.run(values.get("J0"), values["r0"], until=None, dense=True)
         curve_rows = _monotone_rows(full.rows) or curve_rows
         predicted = predicted_failure(full, data, G, material)

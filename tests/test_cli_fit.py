@@ -165,3 +165,13 @@ def test_api_fit_is_the_same_fit():
                   inflated_radius=10, fix={"J0": 10, "r0": 1.25})
     assert res.value("G") == pytest.approx(0.05, rel=0.02)
     assert res.as_dict()["parameters"]["R"]["unit"] == "um"
+
+
+def test_neo_hookean_fit_has_no_predicted_failure(invoke, tmp_path):
+    """--material neo-hookean: unknowns G and r0, no J0, no failure criterion (no failure table)."""
+    r = invoke("fit", EXAMPLE, *GEOM, "--material", "neo-hookean", "--fix", "r0=1.25", "--out", tmp_path, "--json")
+    assert r.exit_code == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert "J0" not in out["parameters"] and out["predicted_failure"] == {}
+    run = Path(out["run_dir"])
+    assert not (run / "tables" / "fit_failure.csv").exists() and (run / "figures" / "fit.png").exists()
