@@ -421,6 +421,9 @@ def fit(
     out: OutOpt = None,
     figures: FiguresOpt = None,
     fmt: FormatOpt = None,
+    figure_size: FigureSizeOpt = None,
+    font_size: FontSizeOpt = None,
+    style: StyleOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
     spec: SpecOpt = None,
@@ -434,7 +437,8 @@ def fit(
     flags = dict(data=None if data is None else str(data), d_column=d_column, F_column=F_column,
                  length_unit=length_unit, force_unit=force_unit, indenter_radius=indenter_radius,
                  inflated_radius=inflated_radius, pressure=pressure, material=material,
-                 fix=fix or None, tol=tol, **_output_flags(out, figures, fmt))
+                 fix=fix or None, tol=tol,
+                 **_output_flags(out, figures, fmt, figure_size, font_size, style))
     _run("fit", spec, flags, json_out=json_out, quiet=quiet)
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from membrane_cli.figures.style import pyplot, save
+from membrane_cli.figures.style import PRESSURE_WORDS, context, legend, pyplot, save
 
 #: marker of a predicted failure mode (the printed formula's hollow, as in the indent figures)
 _MARKERS = {"local": "X", "energy": "o"}
@@ -36,7 +36,13 @@ def _ci_text(name: str, row) -> str:
 
 
 def fit_figure(run_dir: Path, spec) -> list[Path]:
-    """``figures/fit.<format>``; returns the files written."""
+    """``figures/fit.<format>`` in the run's figure options (size, font, style); returns the
+    files written."""
+    with context(**spec.figure_options()):
+        return _fit_figure(run_dir, spec)
+
+
+def _fit_figure(run_dir: Path, spec) -> list[Path]:
     import numpy as np
 
     from membrane_cli.tables import read_table
@@ -51,7 +57,8 @@ def fit_figure(run_dir: Path, spec) -> list[Path]:
     fails = read_table(fail_path) if fail_path.is_file() else None
     lu, fu = _show(spec.length_unit), _show(spec.force_unit)
 
-    fig, (ax, axr) = plt.subplots(2, 1, figsize=(6.4, 6.0), sharex=True,
+    w, h = plt.rcParams["figure.figsize"]  # the one-panel size: the residual panel goes below
+    fig, (ax, axr) = plt.subplots(2, 1, figsize=(w, h * 1.42), sharex=True,
                                   gridspec_kw={"height_ratios": [3, 1.2], "hspace": 0.08})
     beyond = pts["beyond_stop"].astype(bool).to_numpy()
     fitted = pts["fitted"].astype(bool).to_numpy()
@@ -93,15 +100,15 @@ def fit_figure(run_dir: Path, spec) -> list[Path]:
     rms = float(np.sqrt(np.nanmean(pts["residual"].to_numpy(float)[fitted] ** 2)))
     lines.append(f"[95% intervals]   rms residual {100 * rms:.2g}%")
     ax.text(0.03, 0.97, "\n".join(lines), transform=ax.transAxes, va="top", ha="left",
-            fontsize=8.5, bbox=dict(boxstyle="round,pad=0.4", fc="white", ec="0.7", alpha=0.9))
+            fontsize="small", bbox=dict(boxstyle="round,pad=0.4", fc="white", ec="0.7", alpha=0.9))
     ax.set_ylabel(f"force $F$ ({fu})")
     ax.set_xlim(0.0, x_top)
     ax.set_ylim(bottom=0.0)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
-    ax.set_title(f"membrane fit: {spec.material}, {spec.pressure} pressure, "
-                 f"indenter {spec.indenter_radius:g} {lu}, inflated radius "
-                 f"{spec.inflated_radius:g} {lu}", fontsize=9)
+    legend(ax, loc="lower right")
+    material = "" if spec.material == "varga" else f"{spec.material}, "
+    ax.set_title(f"{material}{PRESSURE_WORDS.get(spec.pressure, spec.pressure)}, indenter "
+                 f"{spec.indenter_radius:g} {lu}, inflated radius {spec.inflated_radius:g} {lu}",
+                 fontsize="small")
 
     res = 100.0 * pts["residual"].to_numpy(float)
     axr.axhspan(-100 * rms, 100 * rms, color="0.9", zorder=0)
@@ -110,10 +117,9 @@ def fit_figure(run_dir: Path, spec) -> list[Path]:
     if beyond.any():
         axr.plot(d[beyond], res[beyond], "x", ms=5, color="C3", mew=1.1)
     axr.text(0.99, 0.95, r"shaded: $\pm$ rms", transform=axr.transAxes, ha="right", va="top",
-             fontsize=7.5, color="0.35")
+             fontsize="x-small", color="0.35")
     axr.set_xlabel(f"indentation $d$ ({lu})")
     axr.set_ylabel(r"$F_\mathrm{model}/F - 1$ (%)")
     lim = max(3.0 * 100 * rms, float(np.nanmax(np.abs(res[fitted]))) * 1.15, 1e-3)
     axr.set_ylim(-lim, lim)
-    axr.grid(True, alpha=0.3)
     return [save(fig, run_dir / "figures" / f"fit.{spec.format}")]
