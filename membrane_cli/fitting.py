@@ -490,9 +490,12 @@ class FitResult:
     warnings: list[str]
     points: dict[str, np.ndarray]  # d, F, F_model, residual, beyond_stop, fitted (data units)
     curve: dict[str, np.ndarray]  # d, F of the fitted model along its path (data units)
-    stop: dict[str, Any]
+    stop: dict[str, Any]  # where the model's path over the data range ended
     timings: dict[str, float] = field(default_factory=dict)
     optimizer: dict[str, Any] = field(default_factory=dict)
+    #: where the fitted model's path to its first terminal stop ended (the predicted failure's
+    #: path): ``{"reason", "d", "message"}``; empty without a prediction
+    prediction_stop: dict[str, Any] = field(default_factory=dict)
 
     def value(self, name: str) -> float:
         return float(self.parameters[name]["value"])
@@ -510,7 +513,8 @@ class FitResult:
             "predicted_failure": self.predicted_failure, "warnings": list(self.warnings),
             "n_points": int(self.points["d"].size),
             "n_beyond_stop": int(np.sum(self.points["beyond_stop"])),
-            "model_stop": self.stop, "timings": self.timings, "optimizer": self.optimizer,
+            "model_stop": self.stop, "prediction_stop": self.prediction_stop,
+            "timings": self.timings, "optimizer": self.optimizer,
         }
 
 
@@ -903,12 +907,21 @@ def fit(data: FitData, *, material: str = "varga", pressure: str = "volume",
     # predicted failure: the fitted model followed to its first terminal stop
     t0 = time.perf_counter()
     predicted: dict[str, dict[str, Any]] = {}
+    prediction_stop: dict[str, Any] = {}
     curve_rows = cur.rows
     if predict and material == "varga":  # (the neo-Hookean material has no failure criterion:
         # its path to a stop, often the support, would only cost time)
         full = model.run(values.get("J0"), values["r0"], until=None, dense=True)
         curve_rows = _monotone_rows(full.rows) or curve_rows
         predicted = predicted_failure(full, data, G, material)
+        prediction_stop = {"reason": full.stop.reason,
+                           "d": data.d_out(2.0 * data.A * full.stop.d_bar),
+                           "message": full.stop.message}
+        if full.stop.reason == "solver_failure":
+            warnings.append(
+                f"the fitted model's path to its first stop ended in a solver failure at d = "
+                f"{prediction_stop['d']:.4g} {data.length_unit} ({full.stop.message}); a failure "
+                f"not met before it is unknown")
         d_last = float(data.d[-1])
         lu = data.length_unit
         for formula, pf in predicted.items():
@@ -948,6 +961,7 @@ def fit(data: FitData, *, material: str = "varga", pressure: str = "volume",
                      force_unit=data.force_unit, parameters=parameters, correlation=corr,
                      rms_relative_residual=rms, predicted_failure=predicted, warnings=warnings,
                      points=points, curve=curve, stop=stop_info, timings=timings,
+                     prediction_stop=prediction_stop,
                      optimizer=optimizer)
 
 

@@ -175,3 +175,25 @@ def test_neo_hookean_fit_has_no_predicted_failure(invoke, tmp_path):
     assert "J0" not in out["parameters"] and out["predicted_failure"] == {}
     run = Path(out["run_dir"])
     assert not (run / "tables" / "fit_failure.csv").exists() and (run / "figures" / "fit.png").exists()
+
+
+def test_solver_failure_on_the_way_to_the_prediction_exits_3(invoke, tmp_path, monkeypatch):
+    """The fitted model's path beyond the data ends in a solver failure (the fake core): the fit
+    is kept, the warning says where, the failure not met before is 'unknown', exit 3."""
+    from conftest import FakeCore
+
+    fake = FakeCore()
+
+    def core(material, *, until=None, dense=True, first_d_bar=None, **kw):
+        fake.stop_reason = "solver_failure" if until is None else "local_failure"
+        kw.pop("keep_states", None)
+        return fake(material, until=until, **kw)
+
+    monkeypatch.setattr("membrane_cli.core.continuation.run_indentation", core)
+    r = invoke("fit", EXAMPLE, *GEOM, *FIXED, "--out", tmp_path, "--json", "--no-figures")
+    assert r.exit_code == 3, r.stderr
+    out = json.loads(r.stdout)
+    assert out["status"] == "COMPLETED" and out["prediction_stop"]["reason"] == "solver_failure"
+    assert out["predicted_failure"]["thesis"]["mode"] == "unknown"
+    assert "ended in a solver failure" in r.stderr
+    assert out["parameters"]["G"]["value"] > 0

@@ -4,8 +4,8 @@ Synthetic data are made by the core at known parameters: exact states at each da
 (``fitting.synthetic_curve``, ``profiles_at`` on one path at tol 1e-6), independent of the fit's
 interpolation, with seeded 1% multiplicative noise.  The case is the thesis's J0 = 10, rho = 0.5,
 r0 = 1.5 with an inflated radius A = 10 um (R = 6.67 um, a = 3.33 um) and G = 0.05 N/m, indented
-to d/(2 r0) = 0.6 (local failure at 0.665 under volume control, wrinkling at 0.797 at constant
-pressure).
+to d/(2 r0) = 0.6 (local failure at 0.665 under volume control; at constant pressure wrinkling
+begins at 0.797, past the data).
 
 G and J0 are nearly interchangeable in F(d) (to first order in the strain the Varga tension is
 2 G (J0 + 1)/(J0 - 1) times the strain), so with J0 free their correlation is above 0.97 and the

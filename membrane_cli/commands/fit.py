@@ -56,6 +56,7 @@ def result_json(res, spec: FitSpec) -> dict[str, Any]:
         "n_points": int(res.points["d"].size),
         "beyond_stop": [float(d) for d, b in zip(res.points["d"], res.points["beyond_stop"]) if b],
         "model_stop": res.stop,
+        "prediction_stop": res.prediction_stop,
         "optimizer": res.optimizer,
         "timings": res.timings,
     }
@@ -105,7 +106,8 @@ def fit_job(spec: FitSpec, run: RunFolder, ui: UI, payload: dict):
     payload.update(out)
     run.manifest["fit"] = {k: out[k] for k in ("parameters", "rms_relative_residual", "correlation",
                                                "predicted_failure", "warnings", "beyond_stop",
-                                               "model_stop", "optimizer", "timings")}
+                                               "model_stop", "prediction_stop", "optimizer",
+                                               "timings")}
     run.write_manifest()
     for w in res.warnings:
         ui.warn(w)
@@ -114,9 +116,13 @@ def fit_job(spec: FitSpec, run: RunFolder, ui: UI, payload: dict):
         ui.warn(f"the optimizer stopped after {res.optimizer['nfev']} evaluations without "
                 f"converging: {res.optimizer['message']}")
         code = EXIT_SOLVER
-    if res.stop.get("reason") == "solver_failure" or any(
-            pf.get("mode") == "unknown" for pf in res.predicted_failure.values()):
-        ui.warn(f"the fitted model's path ended in a solver failure: {res.stop.get('message')}")
+    # a solver failure on the model's path over the data (its points past it are reported as
+    # beyond the stop) or on the way to the predicted failure (warned by the fit): exit 3
+    if res.stop.get("reason") == "solver_failure":
+        ui.warn(f"the fitted model's path over the data ended in a solver failure at d = "
+                f"{fmt(res.stop.get('d'))} {lu}: {res.stop.get('message')}")
+        code = EXIT_SOLVER
+    if res.prediction_stop.get("reason") == "solver_failure":
         code = EXIT_SOLVER
     t = res.timings
     ui.info(f"fit done in {t['total_s']:.1f} s ({t['n_paths']} paths): rms relative residual "
