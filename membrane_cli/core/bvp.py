@@ -17,7 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_bvp
-from scipy.optimize import minimize_scalar
 
 from .model import PI, Problem, free_map
 
@@ -232,44 +231,160 @@ def contact_pressure(state: State, reg: dict) -> np.ndarray:
     return p - (w_m * ratio - w_l * lam / pr.rho) / (lam * mu)
 
 
-def _refine_extremum(state: State, i_region: int, s_best: float, func, sign: float):
-    """Refine an extremum of ``func(region dict)`` near mesh node ``s_best`` of a region on the
-    cubic interpolant (bounded scalar search over the two neighbouring intervals).
+#: sub-intervals per mesh interval of the vectorised search for an extremum on the interpolant
+_SUB = 8
+#: Newton steps on the interpolant after that search (central differences of the sampled values)
+_NEWTON_STEPS = 3
+#: resamplings of the sample interval next to a bracket end when the best sample is that end
+_ZOOMS = 4
 
-    ``sign`` = +1 for a maximum, -1 for a minimum.  Returns ``(value, phi)``.  Node values alone
-    would make the event functions (max J, min tension) jump as the mesh changes, and the
-    located events inherit that jitter.
+
+def _region_rows(state: State) -> list[tuple]:
+    """``(code, state rows, phi edges)`` of each region, parallel to :func:`regions_at`'s list:
+    what a function of lam and mu needs at other points than the nodes, without the phi map."""
+    pr = state.problem
+    lay = pr.layout
+    phs, a, b, _, _ = pr.edges(state.params)
+    out = [(CAP, lay.cap, None)]
+    if pr.shank:
+        out.append((SHANK, lay.shank, (phs, a)))
+    if pr.wrinkled:
+        w1, w2 = pr.zone_edges(state.params)
+        out += [(FREE, lay.free, (a, w1)), (WRINKLED, lay.zone, (w1, w2)), (FREE, lay.outer, (w2, b))]
+    else:
+        out.append((FREE, lay.free, (a, b)))
+    out.append((BASE, lay.base, None))
+    return out
+
+
+def _light_region(state: State, spec: tuple, s, y) -> dict:
+    """``region``, ``lam`` and ``mu`` of one region at mapped points s with states y: mu is a
+    state except on the shank, where it is rho / sin(phi), phi linear in s."""
+    code, rows, edges = spec
+    if code == SHANK:
+        phs, a = edges
+        return dict(region=code, lam=y[rows[0]], mu=state.problem.rho / np.sin(phs + s * (a - phs)))
+    return dict(region=code, lam=y[rows[0]], mu=y[rows[1]])
+
+
+def _maximise(state: State, tasks):
+    """Maxima of smooth functions on the solution's interpolant near mesh nodes, all at once.
+
+    ``tasks`` holds ``(lo, mid, hi, g)``: a bracket of two mesh intervals around the best node
+    ``mid`` and ``g(s, y)``, the values to maximise at points s with states y (shape
+    (n, len(s))).  Each task is sampled on ``_SUB`` points per interval; a parabola through the
+    best sample and its neighbours, then ``_NEWTON_STEPS`` Newton steps with central differences
+    (offsets 1/20, 1/400, ... of the sample spacing) locate the maximum, and the best value seen
+    is returned.  Every round evaluates the interpolant once for all tasks: a bounded scalar
+    search per quantity (``minimize_scalar``) took two dozen single-point evaluations each and
+    was a third of the time of a table row.  Returns ``[(s, value)]``.
     """
-    x = state.x
-    i = int(np.searchsorted(x, s_best))
-    lo, hi = x[max(i - 1, 0)], x[min(i + 1, x.size - 1)]
 
-    def at(sv):
-        reg = regions_at(state, np.array([sv]), state.sol(np.array([sv])))[i_region]
-        return float(np.asarray(func(reg))[0]), float(reg["phi"][0])
+    def evaluate(points):  # one interpolant call for every task's points
+        s_all = np.concatenate(points)
+        y_all = state.sol(s_all)
+        out, k = [], 0
+        for (_, _, _, g), p in zip(tasks, points):
+            out.append(np.asarray(g(p, y_all[:, k:k + p.size]), dtype=float) if p.size else p)
+            k += p.size
+        return out
 
-    res = minimize_scalar(lambda sv: -sign * at(sv)[0], bounds=(lo, hi), method="bounded",
-                          options={"xatol": 1e-12})
-    return at(float(res.x))
+    n = len(tasks)
+    grids = [np.concatenate([np.linspace(lo, mid, _SUB + 1), np.linspace(mid, hi, _SUB + 1)[1:]])
+             for lo, mid, hi, _ in tasks]
+    best, centre, h = [(0.0, -np.inf)] * n, [None] * n, [0.0] * n
+    for zoom in range(_ZOOMS + 1):
+        if not n:
+            break
+        again = [np.empty(0)] * n
+        for i, (grid, v) in enumerate(zip(grids, evaluate(grids))):
+            if not grid.size:
+                continue
+            j = int(np.argmax(v))
+            if v[j] > best[i][1]:
+                best[i] = (float(grid[j]), float(v[j]))
+            if 0 < j < grid.size - 1:
+                centre[i] = _vertex(grid[j - 1:j + 2], v[j - 1:j + 2])
+                h[i] = float(min(grid[j] - grid[j - 1], grid[j + 1] - grid[j]))
+            elif zoom < _ZOOMS and v[j] > v[1 if j == 0 else -2]:
+                # the best sample is a bracket end: the maximum may lie between it and the next
+                # sample (the clearance dips next to a contact edge); sample that gap again
+                k = 1 if j == 0 else grid.size - 2
+                again[i] = np.linspace(min(grid[j], grid[k]), max(grid[j], grid[k]), _SUB + 1)
+        grids = again
+        if not any(g.size for g in grids):
+            break
+    for it in range(_NEWTON_STEPS + 1):
+        for i in range(n):
+            c, lo, hi = centre[i], tasks[i][0], tasks[i][2]
+            if c is not None and not lo <= c <= hi:
+                centre[i] = None
+        live = [i for i in range(n) if centre[i] is not None]
+        if not live:
+            break
+        last = it == _NEWTON_STEPS
+        pts = [np.empty(0)] * n
+        for i in live:
+            c = centre[i]
+            h[i] /= 20.0
+            pts[i] = (np.array([c]) if last else
+                      np.array([max(c - h[i], tasks[i][0]), c, min(c + h[i], tasks[i][2])]))
+        for i, v in zip(range(n), evaluate(pts)):
+            if i not in live:
+                continue
+            j = int(np.argmax(v))
+            if v[j] > best[i][1]:
+                best[i] = (float(pts[i][j]), float(v[j]))
+            centre[i] = None if last else _vertex(pts[i], v)
+    return best
 
 
-def _extremum(state: State, regs: list[dict], func, sign: float, skip=()):
-    """Extremum of ``func(region dict)`` over all regions (but those with codes in ``skip``):
-    best node, then refined."""
-    best_v, best_phi, best = -np.inf, 0.0, (0, 0.0)
-    for k, reg in enumerate(regs):
-        if reg["region"] in skip:
-            continue
-        v = sign * np.asarray(func(reg))
-        i = int(np.argmax(v))
-        if v[i] > best_v:
-            best_v, best_phi, best = float(v[i]), float(reg["phi"][i]), (k, reg["s"][i])
-    value = sign * best_v
-    if 0.0 < best[1] < 1.0:
-        v_ref, phi_ref = _refine_extremum(state, best[0], best[1], func, sign)
-        if sign * v_ref > best_v:
-            value, best_phi = v_ref, phi_ref
-    return value, best_phi
+def _vertex(x, v):
+    """Abscissa of the vertex of the parabola through three points with increasing x, or None
+    when they do not bend downwards (no maximum to step to)."""
+    x0, x1, x2 = (float(t) for t in x)
+    v0, v1, v2 = (float(t) for t in v)
+    if not x0 < x1 < x2:
+        return None
+    a, b = (x1 - x0) * (v1 - v2), (x1 - x2) * (v1 - v0)
+    if not (v1 - v0) / (x1 - x0) > (v2 - v1) / (x2 - x1):  # not concave
+        return None
+    return x1 - 0.5 * ((x1 - x0) * a - (x1 - x2) * b) / (a - b)
+
+
+def _extrema(state: State, regs: list[dict], quantities) -> list[tuple[float, float]]:
+    """Extrema of functions of the region dicts (lam, mu and the region code) over all regions:
+    best node, then refined on the interpolant, all in one :func:`_maximise`.
+
+    ``quantities`` holds ``(func, sign, skip)``: sign +1 for a maximum, -1 for a minimum, skip
+    the region codes left out.  Returns ``[(value, phi)]``.
+    """
+    rows = _region_rows(state)
+    nodes, tasks, owner = [], [], []
+    for q, (func, sign, skip) in enumerate(quantities):
+        best = (-np.inf, 0, 0)
+        for k, reg in enumerate(regs):
+            if reg["region"] in skip:
+                continue
+            v = sign * np.asarray(func(reg))
+            i = int(np.argmax(v))
+            if v[i] > best[0]:
+                best = (float(v[i]), k, i)
+        nodes.append(best)
+        _, k, i = best
+        x = regs[k]["s"]
+        if 0 < i < x.size - 1:  # at a region end (s = 0, 1) the node's value is the extremum
+            tasks.append((float(x[i - 1]), float(x[i]), float(x[i + 1]),
+                          lambda sv, yv, f=func, sg=sign, spec=rows[k]:
+                          sg * np.asarray(f(_light_region(state, spec, sv, yv)))))
+            owner.append(q)
+    out = [(sign * v, float(regs[k]["phi"][i])) for (v, k, i), (_, sign, _) in zip(nodes, quantities)]
+    for q, (sv, v) in zip(owner, _maximise(state, tasks)):
+        if v > nodes[q][0]:
+            k = nodes[q][1]
+            phi = regions_at(state, np.array([sv]), state.sol(np.array([sv])))[k]["phi"][0]
+            out[q] = (quantities[q][1] * v, float(phi))
+    return out
 
 
 def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: float,
@@ -289,13 +404,15 @@ def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: fl
     V = y[lay.last_free[4], -1]
 
     # max J and min tension over phi, wherever they are (refined on the interpolant); J is the
-    # material's dilation (lam mu*(lam) in a wrinkled zone: local failure is a material limit)
-    J_max, phi_J = _extremum(state, regs, lambda r: r["lam"] * material_mu(mat, r), 1.0)
-    J0 = mat.J_limit
-    # the tensions the membrane carries: the hoop tension of a wrinkled zone is zero by
+    # material's dilation (lam mu*(lam) in a wrinkled zone: local failure is a material limit).
+    # The tensions the membrane carries: the hoop tension of a wrinkled zone is zero by
     # construction and not a minimum to look for (its taut neighbours reach 0 at the edges)
-    min_T1 = _extremum(state, regs, lambda r: piola_tensions(mat, r)[0], -1.0)[0]
-    min_T2 = _extremum(state, regs, lambda r: piola_tensions(mat, r)[1], -1.0, skip=(WRINKLED,))[0]
+    (J_max, phi_J), (min_T1, _), (min_T2, _) = _extrema(state, regs, [
+        (lambda r: r["lam"] * material_mu(mat, r), 1.0, ()),
+        (lambda r: piola_tensions(mat, r)[0], -1.0, ()),
+        (lambda r: piola_tensions(mat, r)[1], -1.0, (WRINKLED,)),
+    ])
+    J0 = mat.J_limit
     min_T = min(min_T1, min_T2)
 
     # contact pressures, first integral, clearance
@@ -413,8 +530,9 @@ def _clearance(state: State, regs: list[dict], h_d: float, rho: float) -> float:
 
     The free membrane leaves both contacts tangentially, so the clearance is 0 at its two ends
     (phi_c1, phi_c2) and grows quadratically; those end nodes are excluded.  The smallest nodal
-    value is refined on the interpolant (as max J is), so the event function does not follow the
-    node placement.  A wrinkled state's free membrane is three regions (taut, zone, taut).
+    value is refined on the interpolant (as max J is, :func:`_maximise`), so the event function
+    does not follow the node placement.  A wrinkled state's free membrane is three regions
+    (taut, zone, taut).
     """
     ks = [j for j, r in enumerate(regs) if r["region"] in (FREE, WRINKLED)]
     best = (np.inf, None, None)
@@ -436,13 +554,14 @@ def _clearance(state: State, regs: list[dict], h_d: float, rho: float) -> float:
         #               failure-map path's time went into refining it)
     x = regs[k]["s"]
     lo, hi = x[max(i - 1, 0)], x[min(i + 1, x.size - 1)]  # the two intervals around node i
+    _, rows, (phi_lo, phi_hi) = _region_rows(state)[k]
 
-    def at(sv):
-        reg = regions_at(state, np.array([sv]), state.sol(np.array([sv])))[k]
-        return float(_gap(reg["u"], reg["h"], h_d, rho)[0])
+    def minus_gap(sv, yv):
+        phi = free_map(sv, phi_lo, phi_hi)[0]
+        return -_gap(yv[rows[1]] * np.sin(phi), yv[rows[3]], h_d, rho)
 
-    res = minimize_scalar(at, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
-    return float(min(g_min, res.fun))
+    ((_, v),) = _maximise(state, [(float(lo), float(x[i]), float(hi), minus_gap)])
+    return float(min(g_min, -v))
 
 
 def profile(state: State, n: int = 200) -> dict:
