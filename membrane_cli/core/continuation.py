@@ -277,6 +277,14 @@ def blend(p_old: Point, p_new: Point, t: float):
     return x, y, _unlogit_full(zn + t * (zn - zo))
 
 
+def shifted(base: Point, a: Point, b: Point, t: float):
+    """Guess (x, y, params) at ``base + t (b - a)`` on base's mesh (a, b, base: one model)."""
+    x = base.state.x
+    y = base.state.y + t * (b.state.sol(x) - a.state.sol(x))
+    za, zb = _logit_full(full_params(a)), _logit_full(full_params(b))
+    return x, y, _unlogit_full(_logit_full(full_params(base)) + t * (zb - za))
+
+
 def predictor_error(guess, pt: Point) -> float:
     """Relative error of the predicted unknown parameters and pole stretches."""
     _, y, prm = guess
@@ -307,8 +315,15 @@ def locate(P: Continuation, a: Point, b: Point, key: str, control: str, tol: flo
     def solve_at(sig, at_tol) -> Point:
         cache = caches.setdefault(at_tol, {})
         if sig not in cache:
-            t = (sig - sb) / (sb - sa)  # relative to b, in units of the step
-            cache[sig] = P.solve(control, sig, *blend(a, b, t), tol=at_tol)
+            if cache and at_tol < P.tol:
+                # polishing: start from the nearest state at this tolerance, moved along the
+                # bracket's secant, on its (already refined) mesh; from a blend of the two loose
+                # path states every tight solve refined a coarse mesh again, at 3-6 times the cost
+                near = min(cache, key=lambda v: abs(v - sig))
+                guess = shifted(cache[near], a, b, (sig - near) / (sb - sa))
+            else:
+                guess = blend(a, b, (sig - sb) / (sb - sa))  # relative to b, in steps
+            cache[sig] = P.solve(control, sig, *guess, tol=at_tol)
         return cache[sig]
 
     def f_at(at_tol):
