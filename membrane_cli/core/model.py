@@ -637,46 +637,58 @@ def _d2z(phi):
 
 
 _MAP_CACHE: dict = {}
+#: the last map computed on each array of s (any edges): Newton's start for the next edges
+_MAP_START: dict = {}
 
 
 def free_map(s, a, b):
     """Cached :func:`_free_map`: solve_bvp evaluates the right-hand side and its Jacobian at
-    the same nodes and parameters, and the map's Newton iterations are a fifth of the cost."""
+    the same nodes and parameters, and the map's Newton iterations are a fifth of the cost.
+    On the same nodes with other edges (the next Newton iterate) the last map is the start."""
     s = np.asarray(s, dtype=float)
-    key = (float(a), float(b), s.tobytes())
+    sb = s.tobytes()
+    key = (float(a), float(b), sb)
     hit = _MAP_CACHE.get(key)
     if hit is None:
         if len(_MAP_CACHE) > 16:
             _MAP_CACHE.clear()
-        hit = _MAP_CACHE[key] = _free_map(s, a, b)
-    return hit
+        if len(_MAP_START) > 16:
+            _MAP_START.clear()
+        hit = _MAP_CACHE[key] = _free_map(s, a, b, _MAP_START.get(sb))
+        _MAP_START[sb] = hit[2]
+    return hit[:2]
 
 
-def _free_map(s, a, b):
+def _free_map(s, a, b, w_start=None):
     """Free-region map: z(phi(s)) = (1 - s) z(a) + s z(b), z(phi) = logit(phi/pi) + KAPPA phi.
 
     The resolution it gives, dphi/ds = (z(b) - z(a)) / z'(phi), scales like the distance to the
     nearer pole close to a small contact (where the free membrane varies on the scale of the
     contact, logarithmically like the point-load solution) and is nearly uniform in the middle
     (the KAPPA term; a pure logistic map would stretch the middle three-fold).  phi(s) is found
-    by safeguarded Newton iterations on z, vectorised over the nodes.  Returns ``(phi, dphi/ds)``.
+    by Newton iterations on w = logit(phi/pi), in which z = w + KAPPA pi expit(w) is monotone
+    with slope in [1, 1 + KAPPA pi / 4], vectorised over the nodes, from ``w_start`` (a map on
+    the same nodes for nearby edges) or from w linear in s (the map for KAPPA = 0); the
+    iterates stay in [logit(a/pi), logit(b/pi)].  Returns ``(phi, dphi/ds, w)``.
     """
     s = np.asarray(s, dtype=float)
     za, zb = _z(a), _z(b)
     zt = za + s * (zb - za)
-    phi = a + s * (b - a)  # start: the uniform map
+    wa, wb = np.log(a / (PI - a)), np.log(b / (PI - b))
+    w = wa + s * (wb - wa) if w_start is None else np.minimum(np.maximum(w_start, wa), wb)
+    kp = KAPPA * PI
     for _ in range(50):
-        step = (_z(phi) - zt) / _dz(phi)
-        new = phi - step
-        # keep inside (a, b): bisect towards the violated end instead of leaving the interval
-        new = np.where(new <= a, 0.5 * (phi + a), np.where(new >= b, 0.5 * (phi + b), new))
-        done = np.max(np.abs(new - phi)) <= 1e-15 * PI
-        phi = new
-        if done:
+        sg = 1.0 / (1.0 + np.exp(-w))
+        q = sg * (1.0 - sg)
+        dw = (w + kp * sg - zt) / (1.0 + kp * q)
+        w = np.minimum(np.maximum(w - dw, wa), wb)
+        # |d phi| = pi q |dw|: stop where the phi-space iteration did, |d phi| <= 1e-15 pi
+        if not (q * np.abs(dw)).max() > 1e-15:
             break
+    phi = PI / (1.0 + np.exp(-w))
     phi = np.where(s == 0.0, a, np.where(s == 1.0, b, phi))
     D = (zb - za) / _dz(phi)
-    return phi, D
+    return phi, D, w
 
 
 def free_map_derivatives(s, a, b, phi):
