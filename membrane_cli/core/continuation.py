@@ -37,6 +37,8 @@ from .results import Event, IndentResult, PathRecord, Stop
 from .sphere import first_contact_edges, penetration_energies, sphere_events, sphere_guess, sphere_row
 from .wrinkling import edge_slopes, merge_free, zone_guess
 
+#: relative secant step below which a polished event is taken as converged
+POLISH_STEP = 1e-11
 #: longest continuation step, in the arclength of (d/(2 r0), lam(0)/r0): a long step can cross
 #: several events, or one and back, unseen
 MAX_STEP = 0.05
@@ -301,19 +303,36 @@ def predictor_error(guess, pt: Point) -> float:
 
 # --- locating events ---------------------------------------------------------------------------
 def locate(P: Continuation, a: Point, b: Point, key: str, control: str, tol: float) -> Point:
-    """Locate the zero of event function ``key`` between path points a and b.
+    """Locate the zero of event function ``key`` between path points a and b, at ``tol``.
 
     Each trial is a BVP solve at the step's control parameter, warm-started by interpolating
     the two bracketing states.  When the path runs at a looser tolerance than ``tol``, the
     root is first bracketed and found at the path tolerance (cheap solves on coarse meshes),
     then polished at ``tol`` by secant steps from there: typically two or three tight solves
-    instead of a whole tight root search.
+    instead of a whole tight root search.  :class:`Locator` does the two apart, so a run
+    polishes only the events it reports.
     """
-    sa, sb = a.coordinate(control), b.coordinate(control)
-    caches: dict[float, dict[float, Point]] = {}
+    loc = Locator(P, a, b, key, control, tol)
+    return loc.polish(loc.root())
 
-    def solve_at(sig, at_tol) -> Point:
-        cache = caches.setdefault(at_tol, {})
+
+class Locator:
+    """The root of one event function between path points a and b: :meth:`root` at the path
+    tolerance, then :meth:`polish` at the reporting tolerance (one cache of solves per
+    tolerance, so a trial is never solved twice)."""
+
+    def __init__(self, P: Continuation, a: Point, b: Point, key: str, control: str, tol: float):
+        self.P, self.a, self.b, self.key, self.control, self.tol = P, a, b, key, control, tol
+        self.sa, self.sb = a.coordinate(control), b.coordinate(control)
+        self.caches: dict[float, dict[float, Point]] = {}
+        # g = target - d_bar is linear in d: a requested displacement is landed on directly
+        self.target = None
+        if control == "d" and (key == R.END_REACHED or key.startswith("profile:")):
+            self.target = P.until if key == R.END_REACHED else P.profiles_at[int(key.split(":")[1])]
+
+    def solve_at(self, sig: float, at_tol: float) -> Point:
+        P, a, b, sa, sb = self.P, self.a, self.b, self.sa, self.sb
+        cache = self.caches.setdefault(at_tol, {})
         if sig not in cache:
             if cache and at_tol < P.tol:
                 # polishing: start from the nearest state at this tolerance, moved along the
@@ -323,25 +342,43 @@ def locate(P: Continuation, a: Point, b: Point, key: str, control: str, tol: flo
                 guess = shifted(cache[near], a, b, (sig - near) / (sb - sa))
             else:
                 guess = blend(a, b, (sig - sb) / (sb - sa))  # relative to b, in steps
-            cache[sig] = P.solve(control, sig, *guess, tol=at_tol)
+            cache[sig] = P.solve(self.control, sig, *guess, tol=at_tol)
         return cache[sig]
 
-    def f_at(at_tol):
-        return lambda sig: P.event_functions(solve_at(sig, at_tol).row)[key]
+    def f_at(self, at_tol: float):
+        return lambda sig: self.P.event_functions(self.solve_at(sig, at_tol).row)[self.key]
 
-    if control == "d" and (key == R.END_REACHED or key.startswith("profile:")):
-        # g = target - d_bar is linear in the control: land on it directly
-        return solve_at(P.until if key == R.END_REACHED
-                        else P.profiles_at[int(key.split(":")[1])], tol)
-    ga = P.event_functions(a.row)[key]
-    gb = P.event_functions(b.row)[key]
-    if gb == 0.0 and P.tol == tol:
-        return b
-    xtol = 1e-14 * max(abs(sa), abs(sb), 1e-3)
-    sig = ev.illinois(f_at(P.tol), sa, ga, sb, gb, xtol=xtol, ftol=1e-12)
-    if P.tol == tol:
-        return solve_at(sig, tol)
-    return solve_at(_polish(f_at(tol), sig, sa, ga, sb, gb, xtol, key, tol), tol)
+    def root(self) -> float:
+        """The control value of the root at the path tolerance."""
+        if self.target is not None:
+            return self.target
+        P, key = self.P, self.key
+        ga = P.event_functions(self.a.row)[key]
+        gb = P.event_functions(self.b.row)[key]
+        if gb == 0.0:
+            self.caches.setdefault(P.tol, {})[self.sb] = self.b
+            return self.sb
+        return ev.illinois(self.f_at(P.tol), self.sa, ga, self.sb, gb, xtol=self.xtol,
+                           ftol=1e-12)
+
+    @property
+    def xtol(self) -> float:
+        return 1e-14 * max(abs(self.sa), abs(self.sb), 1e-3)
+
+    def loose(self, sig: float) -> Point:
+        """The path-tolerance state at a root (for the event's place among the others); a
+        requested displacement is solved at the reporting tolerance at once."""
+        return self.solve_at(sig, self.P.tol if self.target is None else self.tol)
+
+    def polish(self, sig: float) -> Point:
+        """The state at the root at the reporting tolerance, from the path tolerance's root."""
+        P, tol = self.P, self.tol
+        if self.target is not None or P.tol == tol:
+            return self.solve_at(sig, tol)
+        ga = P.event_functions(self.a.row)[self.key]
+        gb = P.event_functions(self.b.row)[self.key]
+        return self.solve_at(_polish(self.f_at(tol), sig, self.sa, ga, self.sb, gb, self.xtol,
+                                     self.key, tol), tol)
 
 
 def _polish(f, sig, sa, ga, sb, gb, xtol, key, tol) -> float:
@@ -351,8 +388,11 @@ def _polish(f, sig, sa, ga, sb, gb, xtol, key, tol) -> float:
     lo, hi = min(sa, sb), max(sa, sb)
     x0, g0 = sig, f(sig)
     converged = abs(g0) <= 1e-12
+    # a secant step this short moves the event by less than the reporting tolerance's own
+    # scatter (~1e-9): the state at x0 is kept instead of being solved again to confirm it
+    step_tol = POLISH_STEP * max(abs(sa), abs(sb), 1e-3)
     for _ in range(8):
-        if converged:
+        if converged or abs(g0 / slope) <= step_tol:
             break
         x1 = min(max(x0 - g0 / slope, lo), hi)
         g1 = f(x1)
@@ -360,7 +400,7 @@ def _polish(f, sig, sa, ga, sb, gb, xtol, key, tol) -> float:
         if g1 != g0:
             slope = (g1 - g0) / (x1 - x0)
         x0, g0 = x1, g1
-    if converged:
+    if converged or abs(g0 / slope) <= step_tol:
         return x0
     # the event function differs between the tolerances more than the secant can bridge
     # (a mesh-sensitive function): a bracketed search at the reporting tolerance
@@ -530,23 +570,40 @@ class _Run:
         """
         P = self.P
         end, located = b, []
-        for key in ev.crossing_order(crossed, g_a, P.event_functions(b.row)):
+        order = ev.crossing_order(crossed, g_a, P.event_functions(b.row))
+        if a is not None:
+            # past a change of model (the shank, a wrinkled zone opening or closing) this
+            # model's states do not hold: located first, such an event ends the bracket and no
+            # event beyond it is searched for in this model
+            switches = (R.SHANK_CONTACT, R.WRINKLING, R.UNWRINKLING)
+            order = [k for k in order if k in switches] + [k for k in order if k not in switches]
+        for key in order:
             if a is None:
-                pt = b
-            else:
-                if end is not b and P.event_functions(end.row)[key] > 0.0:
-                    continue  # crosses after the terminal event already located
-                try:
-                    pt = locate(P, a, end, key, control, self.tol)
-                except (SolveFailure, ValueError, ZeroDivisionError) as exc:
-                    return Stop(R.SOLVER_FAILURE, a.d_bar, f"locating {key}: {exc}", dict(a.row))
-            located.append((key, pt))
-            if a is not None and (ev.is_terminal(key, self.stop_on_energy)
-                                  or key == R.UNWRINKLING):
+                located.append((key, None, b))
+                continue
+            if end is not b and P.event_functions(end.row)[key] > 0.0:
+                continue  # crosses after the terminal event already located
+            try:
+                loc = Locator(P, a, end, key, control, self.tol)
+                sig = loc.root()
+                pt = loc.loose(sig)
+            except (SolveFailure, ValueError, ZeroDivisionError) as exc:
+                return Stop(R.SOLVER_FAILURE, a.d_bar, f"locating {key}: {exc}", dict(a.row))
+            located.append((key, (loc, sig), pt))
+            if ev.is_terminal(key, self.stop_on_energy) or key == R.UNWRINKLING:
                 end = pt  # past it the run ends, or another model holds
         sgn = 1.0 if a is None or b.coordinate(control) > a.coordinate(control) else -1.0
-        located.sort(key=lambda t: sgn * t[1].coordinate(control))
-        for key, pt in located:
+        located.sort(key=lambda t: sgn * t[2].coordinate(control))
+        # polished at the reporting tolerance in path order, as far as the run gets: an event
+        # past the stop or past a change of model (where this model's states no longer hold)
+        # is never reported, so never polished
+        for key, found, pt in located:
+            if found is not None:
+                loc, sig = found
+                try:
+                    pt = loc.polish(sig)
+                except (SolveFailure, ValueError, ZeroDivisionError) as exc:
+                    return Stop(R.SOLVER_FAILURE, a.d_bar, f"locating {key}: {exc}", dict(a.row))
             out = self.emit_event(key, pt)
             if out is not None:
                 return out
