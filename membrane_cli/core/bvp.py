@@ -463,6 +463,7 @@ def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: fl
         "volume_error": abs(V - 1.0) if pr.pressure == "volume" else 0.0,
         "bc_residual": bc_res,
         "rms_residual": state.rms_max,
+        "tol": state.tol,
         "mesh_nodes": int(state.x.size),
         "solve_time_s": state.solve_time,
         "continuation": pr.control,

@@ -28,6 +28,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from . import densify
 from . import events as ev
 from . import results as R
 from .bvp import COARSE_TOL, SolveFailure, State, measure, profile, pruned_mesh, solve_state
@@ -37,6 +38,9 @@ from .results import Event, IndentResult, PathRecord, Stop
 from .sphere import first_contact_edges, penetration_energies, sphere_events, sphere_guess, sphere_row
 from .wrinkling import edge_slopes, merge_free, zone_guess
 
+#: predictor-error target and longest step of a dense run's continuation (its rows for the
+#: figures are added by :mod:`.densify`)
+DENSE_TARGET, DENSE_MAX_STEP = 1.0, 0.2
 #: relative secant step below which a polished event is taken as converged
 POLISH_STEP = 1e-11
 #: longest continuation step, in the arclength of (d/(2 r0), lam(0)/r0): a long step can cross
@@ -411,6 +415,11 @@ def _polish(f, sig, sa, ga, sb, gb, xtol, key, tol) -> float:
     return ev.illinois(f, sa, ga_t, sb, gb_t, xtol=xtol, ftol=1e-12)
 
 
+def _model(pt: Point) -> tuple[bool, bool]:
+    """(shank, wrinkled): which model a state solves."""
+    return pt.state.problem.shank, pt.state.problem.wrinkled
+
+
 @dataclass
 class _Switch:
     """Returned by :meth:`_Run.record` when the run goes on with another model: ``kind`` is
@@ -429,9 +438,12 @@ class _Run:
         self.P, self.rec, self.tol, self.dense = P, rec, tol, dense
         self.stop_on_energy, self.stop_at_shank, self.max_steps = (stop_on_energy, stop_at_shank,
                                                                    max_steps)
-        # predictor-error target of the step control: rows every few percent for tables and
-        # figures; longer steps when only the located events are wanted
-        self.target_err = 5e-2 if dense else 0.2
+        # step control: the predictor-error target and the longest step.  A dense table gets
+        # the rows its figures need afterwards (:meth:`densify`), so its steps need only serve
+        # Newton and the events; in the main case 0.2 and 0.05 gave it 69 rows, most of them
+        # early (geometric steps) and next to local failure (the cap), for figures that need ~25
+        self.target_err, self.max_step = (DENSE_TARGET, DENSE_MAX_STEP) if dense else (0.2, MAX_STEP)
+        self.states: dict[int, Point] = {}  # id(row) -> the state of each emitted row
         self.prev: Point | None = None
         self.cur: Point | None = None
         self.g_cur: dict = {}
@@ -460,7 +472,7 @@ class _Run:
             if stop is not None:
                 return stop
         if self.dense:
-            self.rec.emit(cur.row, cur.state)
+            self.emit(cur.row, cur)
         return None
 
     def predict(self):
@@ -508,7 +520,7 @@ class _Run:
             if stop is not None:
                 return stop
         if self.dense:
-            self.rec.emit(new.row, new.state)
+            self.emit(new.row, new)
         if self.P.wrinkled and not self.P.closing_watched \
                 and ev.zone_width(new.row) > ev.UNWRINKLE_ARMED:
             self.P.closing_watched = True
@@ -516,7 +528,7 @@ class _Run:
         self.prev, self.cur, self.g_cur = cur, new, g_new
         self.ds = new_ds if new_ds > 0 else (self.ds or 1e-6)
         fac = 0.9 * math.sqrt(self.target_err / max(err, 1e-12))
-        self.h = min(new_ds * min(3.0, max(0.25, fac)), MAX_STEP)
+        self.h = min(new_ds * min(3.0, max(0.25, fac)), self.max_step)
         return None
 
     def enter(self, switch: _Switch, new: Point, control: str, direction: float) -> Stop | None:
@@ -552,7 +564,7 @@ class _Run:
                 self.cur = new
                 return self.enter(stop, new, control, direction)
         if self.dense:
-            self.rec.emit(new.row, new.state)
+            self.emit(new.row, new)
         self.prev, self.cur, self.g_cur = None, new, g_new
         self.restart = (control, direction, 10.0 * dsig)
         return None
@@ -609,6 +621,67 @@ class _Run:
                 return out
         return None
 
+    def emit(self, row: dict, pt: Point) -> None:
+        """Emit a row and keep its state (:meth:`densify` solves between them)."""
+        self.rec.emit(row, pt.state)
+        self.states[id(row)] = pt
+
+    def densify(self, passes: int = 2) -> None:
+        """Add rows where the drawn curves would show their chords (:mod:`.densify`).
+
+        Rows are added between two states of one model (not across a switch to the shank or
+        to or from a wrinkled zone), evenly in the control parameter of that stretch of path,
+        each a solve at the path tolerance from the two neighbours' blend.  A row whose event
+        function is below zero while both neighbours' are above means the path stepped over an
+        event and back: it is kept, and the run says so in a warning.
+        """
+        P, rec = self.P, self.rec
+        model = (P.shank, P.wrinkled, P.closing_watched)
+        try:
+            for _ in range(passes):
+                added = []
+                for i, k in densify.inserts(rec.rows):
+                    a = self.states.get(id(rec.rows[i]))
+                    b = self.states.get(id(rec.rows[i + 1]))
+                    if a is None or b is None or _model(a) != _model(b):
+                        continue
+                    added.append((i, self._between(a, b, k)))
+                if not any(pts for _, pts in added):
+                    break
+                for i, pts in reversed(added):
+                    for pt in reversed(pts):
+                        rec.insert(i + 1, pt.row, pt.state)
+                        self.states[id(pt.row)] = pt
+        finally:
+            P.shank, P.wrinkled, P.closing_watched = model
+
+    def _between(self, a: Point, b: Point, k: int) -> list[Point]:
+        """k states evenly spaced between a and b (fewer if a solve fails)."""
+        P = self.P
+        dd, dl = b.d_bar - a.d_bar, b.l_bar - a.l_bar
+        control = "lambda_0" if abs(dl) > abs(dd) else "d"
+        sa, sb = a.coordinate(control), b.coordinate(control)
+        P.shank, P.wrinkled = _model(a)
+        g_a, g_b = P.event_functions(a.row), P.event_functions(b.row)
+        out = []
+        for j in range(1, k + 1):
+            sig = sa + j * (sb - sa) / (k + 1)
+            # on the coarser of the two meshes (an event row next to a path row is refined)
+            lo, hi = (a, b) if a.state.x.size >= b.state.x.size else (b, a)
+            s_lo, s_hi = lo.coordinate(control), hi.coordinate(control)
+            try:
+                pt = P.solve(control, sig, *blend(lo, hi, (sig - s_hi) / (s_hi - s_lo)))
+            except SolveFailure:
+                continue
+            for key, g in P.event_functions(pt.row).items():
+                if g <= 0.0 < min(g_a.get(key, 1.0), g_b.get(key, 1.0)):
+                    self.rec.warnings.append(
+                        f"{key}: its function is below zero at d/(2 r0) = {pt.d_bar:.6g}, "
+                        f"between two path states above it ({a.d_bar:.6g}, {b.d_bar:.6g}): "
+                        "the path stepped over that event and back (not located)")
+            out.append(pt)
+        return out
+
     def emit_event(self, key: str, pt: Point):
         """Emit the row of a located event; a :class:`Stop` or :class:`_Switch` if it ends the
         run or changes the model."""
@@ -618,11 +691,11 @@ class _Run:
         if kind == "profile":
             rec.profiles[self.P.profiles_at[int(sub)]] = profile(pt.state)
             row["event"] = "profile"
-            rec.emit(row, pt.state)
+            self.emit(row, pt)
             return None
         if kind == R.END_REACHED:
             row["event"] = R.END_REACHED
-            rec.emit(row, pt.state)
+            self.emit(row, pt)
             return Stop(R.END_REACHED, pt.d_bar, ev.STOP_TEXT[R.END_REACHED], row)
         formula = sub or None
         if kind == R.ENERGY_FAILURE:
@@ -635,7 +708,7 @@ class _Run:
                 terminal = False
         row["event"] = kind if formula is None else f"{kind}:{formula}"
         rec.events.append(Event(kind, pt.d_bar, formula, terminal, False, row))
-        rec.emit(row, pt.state)
+        self.emit(row, pt)
         if kind in (R.SHANK_CONTACT, R.WRINKLING, R.UNWRINKLING) and not terminal:
             return _Switch(pt, kind)
         if terminal:
@@ -743,4 +816,6 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
                         dict(run.cur.row))
             break
         stop = run.step()
+    if dense:
+        run.densify()
     return result(stop)

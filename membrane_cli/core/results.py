@@ -53,6 +53,9 @@ DIAGNOSTIC_COLUMNS: tuple[str, ...] = (
     "volume_error",  # |V - V0| / V0 (volume-controlled), else 0
     "bc_residual",  # max |boundary-condition residual|
     "rms_residual",  # max relative collocation residual reported by solve_bvp
+    "tol",  # collocation tolerance the row was solved at: the path tolerance between events,
+    #         the reporting tolerance at events and requested displacements; 0 for the exact
+    #         inflated sphere (d = 0)
     "mesh_nodes",
     "solve_time_s",
     "continuation",  # which parameter was prescribed: "d" or "lambda_0"
@@ -188,8 +191,9 @@ def governing_failure(events: Sequence[Event], stop: Stop, formula: str) -> dict
 class PathRecord:
     """What a path method collects on its way, and the :class:`IndentResult` it ends in.
 
-    Rows arrive in path order through :meth:`emit` (and go on to ``on_state`` at once, so a
-    caller can stream them); ``events``, ``profiles`` and ``warnings`` fill up beside them.
+    Rows arrive through :meth:`emit` in path order, or :meth:`insert` (rows added between two
+    others afterwards), and go on to ``on_state`` at once, so a caller can stream them (in
+    arrival order); ``events``, ``profiles`` and ``warnings`` fill up beside them.
     ``recorded_energy`` holds the energy-event keys already recorded (each formula once).
     """
 
@@ -209,6 +213,15 @@ class PathRecord:
         self.rows.append(row)
         if self.states is not None:
             self.states.append(state)
+        if self.on_state is not None:
+            self.on_state(row)
+
+    def insert(self, index: int, row: dict[str, Any], state: Any = None) -> None:
+        """A row that belongs before ``rows[index]`` in path order, computed after it (a row
+        added between two others for the figures); ``on_state`` sees it on arrival."""
+        self.rows.insert(index, row)
+        if self.states is not None:
+            self.states.insert(index, state)
         if self.on_state is not None:
             self.on_state(row)
 

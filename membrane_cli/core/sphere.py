@@ -68,7 +68,7 @@ def sphere_row(material: Material, r0: float, E_p: float | None, E_p_thesis: flo
         min_hoop_tension=float(w_m), wrinkle_margin=math.nan, wrinkle_phi1_bar=math.nan,
         wrinkle_phi2_bar=math.nan, wrinkled_area_pct=math.nan, min_contact_pressure=p0,
         min_gap=0.0, first_integral_spread=0.0, volume_error=0.0, bc_residual=0.0,
-        rms_residual=0.0, mesh_nodes=0, solve_time_s=0.0, continuation="exact", event="",
+        rms_residual=0.0, tol=0.0, mesh_nodes=0, solve_time_s=0.0, continuation="exact", event="",
     )
     if not with_profile:
         row.update({k: math.nan for k in PROFILE_DIAGNOSTICS})
