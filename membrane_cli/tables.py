@@ -9,8 +9,10 @@ Two ways of writing a table:
   interrupted run leaves a valid partial table: a case table of ``membrane indent`` (one row per
   converged state), ``tables/failure_map.csv`` (one row per finished case, fsynced) and the
   stress matrix's CSV files all use it;
-* :func:`write_table` rewrites a finished table (path order, sorted) with pandas, through a
-  temporary file and an atomic rename.
+* :func:`write_table` rewrites a finished table (path order, sorted) through a temporary file
+  and an atomic rename.
+
+Writing needs only the csv module; pandas is imported only to read a table (figures, reproduce).
 """
 
 from __future__ import annotations
@@ -107,28 +109,31 @@ class AppendTable:
                 self.error = OutputError(f"cannot write {str(self.path)!r}: {exc}")
 
 
-def frame(rows: Sequence[Mapping[str, Any]] | Mapping[str, Sequence[Any]], columns: Sequence[str] | None = None):
-    """A pandas DataFrame from row dicts or a column dict, columns in the given order."""
-    import pandas as pd
-
-    df = pd.DataFrame(list(rows) if not isinstance(rows, Mapping) else dict(rows))
-    if columns is not None:
-        df = df.reindex(columns=list(columns))
-    return df
-
-
 def write_table(path: Path, rows, columns: Sequence[str] | None = None, *,
                 comment: Sequence[str] = ()) -> Path:
     """Write a table (row dicts or a column dict) as CSV, atomically; returns the path.
-    ``comment`` lines go before the header as ``# line``."""
+    ``comment`` lines go before the header as ``# line``.
+
+    The csv module writes what ``pandas.DataFrame.to_csv`` wrote (shortest round-trip floats,
+    missing values empty, ``\\n`` line ends, columns in order of first appearance unless given),
+    without importing pandas: a quarter of a second of every run that only writes tables.
+    """
     path = Path(path)
-    df = frame(rows, columns)
+    if isinstance(rows, Mapping):
+        n = max((len(v) for v in rows.values()), default=0)
+        rows = [{k: v[i] for k, v in rows.items()} for i in range(n)]
+    else:
+        rows = list(rows)
+    if columns is None:
+        columns = list(dict.fromkeys(k for row in rows for k in row))
     tmp = path.with_name(path.name + ".tmp")
     try:
         with open(tmp, "w", newline="", encoding="utf-8") as fh:
             for line in comment:
                 fh.write(f"# {line}\n")
-            df.to_csv(fh, index=False, na_rep="", float_format=None)
+            w = csv.writer(fh, lineterminator="\n")
+            w.writerow(columns)
+            w.writerows([cell(row.get(c)) for c in columns] for row in rows)
         os.replace(tmp, path)
     except OSError as exc:
         raise OutputError(f"cannot write {str(path)!r}: {exc}") from exc
