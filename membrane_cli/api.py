@@ -145,7 +145,7 @@ def _run_indentation(material, *, method: str = "collocation", **kwargs):
     """The path method of ``method``: the core's continuation, or the thesis's shooting baseline
     (looked up here so tests can substitute a fake).
 
-    The baseline takes no ``tol`` or ``stop_at_shank`` (its Newton tolerance is its own; it
+    The baseline takes no ``tol``, ``path_tol`` or ``stop_at_shank`` (its Newton tolerance is its own; it
     always ends at shank contact): :class:`~membrane_cli.specs.IndentSpec` admits them with
     method ``shooting`` only at their defaults, so leaving them out here drops nothing asked for.
     """
@@ -184,6 +184,7 @@ def indent_case(spec: IndentSpec, case: Case, *, on_state: Callable[[dict], None
         wrinkling=spec.wrinkling,
         profiles_at=tuple(spec.profiles_at),
         tol=spec.tol,
+        path_tol=spec.path_tol_used,
         method=spec.method,
         on_state=on_state,
         keep_states=keep_states,

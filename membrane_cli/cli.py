@@ -192,7 +192,14 @@ def indent(
                             "added to the shape figure (which by default shows about 1/3 and 2/3 of the "
                             "stop's displacement and the stop).", LIST)
     ] = None,
-    tol: Annotated[Optional[str], _opt("--tol", "Solver tolerance in (0, 0.1] [default: 1e-6].", "TOL")] = None,
+    tol: Annotated[
+        Optional[str], _opt("--tol", "Solver tolerance of every event and requested displacement, in (0, 0.1] "
+                                     "[default: 1e-6].", "TOL")
+    ] = None,
+    path_tol: Annotated[
+        Optional[str], _opt("--path-tol", "Tolerance of the rows between events, in [tol, 0.1] "
+                                          "[default: 1e-3, or tol if looser].", "TOL")
+    ] = None,
     method: Annotated[
         Optional[str], _opt("--method", "Solver; shooting is the thesis's baseline [default: collocation].",
              "collocation|shooting")
@@ -229,7 +236,7 @@ def indent(
     flags = dict(J0=J0, rho=rho, r0=r0, pressure=pressure, material=material, until=until,
                  stop_on_energy=stop_on_energy, stop_at_shank=stop_at_shank, wrinkling=wrinkling,
                  energy_formula=energy_formula, profiles_at=profiles_at,
-                 tol=tol, method=method, radius=radius, inflated_radius=inflated_radius, modulus=modulus,
+                 tol=tol, path_tol=path_tol, method=method, radius=radius, inflated_radius=inflated_radius, modulus=modulus,
                  length_unit=length_unit, force_unit=force_unit,
                  **_output_flags(out, figures, fmt, figure_size, font_size, style))
     _run("indent", spec, flags, json_out=json_out, quiet=quiet)

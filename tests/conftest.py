@@ -47,11 +47,12 @@ class FakeCore:
         self.sabotage = None  # callable(n) run before emitting state n (e.g. break the folder)
 
     def __call__(self, material, *, r0, rho, pressure="volume", until=None, stop_on_energy=False,
-                 profiles_at=(), tol=1e-6, method="collocation", on_state=None,
+                 profiles_at=(), tol=1e-6, path_tol=None, method="collocation", on_state=None,
                  stop_at_shank=False, keep_states=False, wrinkling="relax"):
         J0 = getattr(material, "J0", 15.0)
-        self.calls.append(dict(J0=J0, r0=r0, rho=rho, pressure=pressure, until=until, tol=tol, method=method,
-                               stop_on_energy=stop_on_energy, profiles_at=tuple(profiles_at)))
+        self.calls.append(dict(J0=J0, r0=r0, rho=rho, pressure=pressure, until=until, tol=tol,
+                               path_tol=path_tol, method=method, stop_on_energy=stop_on_energy,
+                               profiles_at=tuple(profiles_at)))
         self.wrinkling.append(wrinkling)
         end = until if until is not None else 0.2
         ds = list(np.linspace(0, end, self.n_rows)) + [d for d in profiles_at if d < end]

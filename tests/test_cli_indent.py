@@ -12,12 +12,13 @@ from membrane_cli.core.results import ALL_COLUMNS, STATE_COLUMNS
 
 
 def test_defaults_reach_the_core(fake_core, invoke, tmp_path):
-    """With no options the case is J0 = 15, rho = 0.5, r0 = 1.5, volume-controlled, tol 1e-6."""
+    """With no options the case is J0 = 15, rho = 0.5, r0 = 1.5, volume-controlled, tol 1e-6 (path
+    rows at 1e-3)."""
     r = invoke("indent", "--out", tmp_path, "--no-figures")
     assert r.exit_code == 0, r.stderr
     (call,) = fake_core.calls
-    assert call == dict(J0=15.0, r0=1.5, rho=0.5, pressure="volume", until=None, tol=1e-6, method="collocation",
-                        stop_on_energy=False, profiles_at=())
+    assert call == dict(J0=15.0, r0=1.5, rho=0.5, pressure="volume", until=None, tol=1e-6, path_tol=1e-3,
+                        method="collocation", stop_on_energy=False, profiles_at=())
 
 
 def test_every_combination_is_a_case(fake_core, invoke, tmp_path):
@@ -37,8 +38,30 @@ def test_options_pass_through(fake_core, invoke, tmp_path):
                "--tol", "1e-4", "--r0", "2", "--out", tmp_path, "--no-figures")
     assert r.exit_code == 0, r.stderr
     (call,) = fake_core.calls
-    assert call == dict(J0=15.0, r0=2.0, rho=0.5, pressure="constant", until=0.3, tol=1e-4, method="collocation",
-                        stop_on_energy="corrected", profiles_at=(0.1, 0.2))
+    assert call == dict(J0=15.0, r0=2.0, rho=0.5, pressure="constant", until=0.3, tol=1e-4, path_tol=1e-3,
+                        method="collocation", stop_on_energy="corrected", profiles_at=(0.1, 0.2))
+
+
+@pytest.mark.parametrize("args, path_tol", [(("--path-tol", "1e-4"), 1e-4), (("--tol", "1e-2"), 1e-2),
+                                            (("--tol", "1e-5", "--path-tol", "1e-5"), 1e-5)])
+def test_path_tol_reaches_the_core(fake_core, invoke, tmp_path, args, path_tol):
+    """--path-tol reaches the core; by default it is 1e-3, or --tol where that is looser."""
+    r = invoke("indent", *args, "--out", tmp_path, "--no-figures")
+    assert r.exit_code == 0, r.stderr
+    (call,) = fake_core.calls
+    assert call["path_tol"] == path_tol
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--tol", "1e-4", "--path-tol", "1e-5"), "'path_tol' must be in [tol, 0.1] = [0.0001, 0.1]: 1e-05"),
+    (("--path-tol", "0.2"), "'path_tol' must be in [tol, 0.1]"),
+    (("--method", "shooting", "--path-tol", "1e-3"), "'path_tol' must stay at its default None with method"),
+])
+def test_bad_path_tol_exits_2_before_any_work(fake_core, invoke, tmp_path, args, message):
+    """A path tolerance tighter than --tol, above 0.1, or given to the shooting baseline: exit 2."""
+    r = invoke("indent", *args, "--out", tmp_path, "--no-figures")
+    assert r.exit_code == 2 and message in r.stderr, r.stderr
+    assert not fake_core.calls and not run_folders(tmp_path)
 
 
 def test_method_shooting_reaches_the_baseline(fake_core, invoke, tmp_path):
@@ -48,8 +71,9 @@ def test_method_shooting_reaches_the_baseline(fake_core, invoke, tmp_path):
                "--no-figures")
     assert r.exit_code == 0, r.stderr
     (call,) = fake_core.calls
-    assert call == dict(J0=15.0, r0=2.0, rho=0.5, pressure="constant", until=0.3, tol=1e-6, method="shooting",
-                        stop_on_energy="corrected", profiles_at=(0.1, 0.2))
+    # (tol and path_tol are the defaults the dispatcher drops for the baseline)
+    assert call == dict(J0=15.0, r0=2.0, rho=0.5, pressure="constant", until=0.3, tol=1e-6, path_tol=1e-3,
+                        method="shooting", stop_on_energy="corrected", profiles_at=(0.1, 0.2))
 
 
 @pytest.mark.parametrize("formula", ["corrected", "thesis"])

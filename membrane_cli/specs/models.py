@@ -143,6 +143,9 @@ class IndentSpec(RunSpec):
     energy_formula: Literal["corrected", "thesis"] = "corrected"
     profiles_at: values_field("profiles_at", allow_empty=True) = ()
     tol: number_field("tol") = 1e-6
+    #: tolerance of the table's rows between events (every event row and requested displacement
+    #: is solved at ``tol``); None: :data:`PATH_TOL`, or ``tol`` if that is looser
+    path_tol: optional_number_field("path_tol") = None
     method: Literal["collocation", "shooting"] = "collocation"
     #: physical units (NOTES.md "Physical units"): the reference radius R, or the inflated radius
     #: r0 R (then R = inflated_radius / r0 per case), in ``length_unit``; the modulus G in N/m.
@@ -158,10 +161,19 @@ class IndentSpec(RunSpec):
     #: Newton tolerance is its own; it has no shank model and always ends at shank contact; it
     #: does not detect wrinkling): with method "shooting" they must stay at their defaults rather
     #: than be silently dropped
-    COLLOCATION_ONLY: ClassVar[tuple[str, ...]] = ("tol", "stop_at_shank", "wrinkling")
+    COLLOCATION_ONLY: ClassVar[tuple[str, ...]] = ("tol", "path_tol", "stop_at_shank", "wrinkling")
     #: output options: the figures' and the dimensional columns' (they change no number)
     OUTPUT: ClassVar[frozenset] = RunSpec.OUTPUT | {"radius", "inflated_radius", "modulus", "length_unit",
                                                     "force_unit"}
+    #: default tolerance of the path rows: their outputs are then within 2e-5 of their range
+    #: over the run of tight values in the main case, 100 times below what a figure shows,
+    #: at a third of the cost of rows at 1e-6 (1e-2: within 5e-3, visible)
+    PATH_TOL: ClassVar[float] = 1e-3
+
+    @property
+    def path_tol_used(self) -> float:
+        """The path tolerance the run uses (``path_tol``, or its default)."""
+        return self.path_tol if self.path_tol is not None else max(self.tol, self.PATH_TOL)
 
     @model_validator(mode="after")
     def _rules(self):
@@ -175,6 +187,8 @@ class IndentSpec(RunSpec):
         check_each("profiles_at", self.profiles_at, lambda x: 0.0 < x < 1.0, "in (0, 1) (it is d/(2 r0))")
         if not 0.0 < self.tol <= 0.1:
             raise ValueError(f"'tol' must be in (0, 0.1]: {g(self.tol)}")
+        if self.path_tol is not None and not self.tol <= self.path_tol <= 0.1:
+            raise ValueError(f"'path_tol' must be in [tol, 0.1] = [{g(self.tol)}, 0.1]: {g(self.path_tol)}")
         if self.method == "shooting":
             for name in self.COLLOCATION_ONLY:
                 default = type(self).model_fields[name].default
