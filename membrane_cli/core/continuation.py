@@ -541,7 +541,8 @@ class _Run:
         """
         sw = switch.point
         g_sw = self.P.event_functions(sw.row)
-        dsig = 1e-4 * abs(new.coordinate(control) - self.cur.coordinate(control))
+        step = abs(new.coordinate(control) - self.cur.coordinate(control))
+        dsig = 1e-4 * step
         target = sw.coordinate(control) + direction * dsig
         to, what = {R.SHANK_CONTACT: (self.P.to_shank, "entering contact with the shank"),
                     R.WRINKLING: (self.P.to_wrinkled, "opening the wrinkled zone"),
@@ -566,7 +567,11 @@ class _Run:
         if self.dense:
             self.emit(new.row, new)
         self.prev, self.cur, self.g_cur = None, new, g_new
-        self.restart = (control, direction, 10.0 * dsig)
+        # the next step has no secant yet (zero order): past the shank a tenth of the step that
+        # met it (with 1e-3 of it, three or four steps went by before the path was under way
+        # again); a newly opened or closed zone, whose model is singular at zero width, at 1e-3
+        self.restart = (control, direction, 0.1 * step if switch.kind == R.SHANK_CONTACT
+                        else 10.0 * dsig)
         return None
 
     def record(self, a: Point | None, b: Point, crossed, g_a, control: str = "d"):
