@@ -143,6 +143,50 @@ def inflation_pressure_table(J0, r0_values) -> dict[str, np.ndarray]:
     }
 
 
+def _brentq(f, xa: float, xb: float, xtol: float, rtol: float, maxiter: int = 100) -> float:
+    """Root of f in [xa, xb] by Brent's method: the iterations of scipy's ``brentq``
+    (scipy/optimize/Zeros/brentq.c) in Python, for the two scalar roots of this module without
+    importing ``scipy.optimize`` (0.3 s of ``membrane critical-inflation``, which needs nothing
+    else of scipy)."""
+    xpre, xcur = float(xa), float(xb)
+    xblk = fblk = spre = scur = 0.0
+    fpre, fcur = f(xpre), f(xcur)
+    if fpre == 0.0:
+        return xpre
+    if fcur == 0.0:
+        return xcur
+    if (fpre < 0.0) == (fcur < 0.0):
+        raise ValueError("f(a) and f(b) must have different signs")
+    for _ in range(maxiter):
+        if fpre != 0.0 and fcur != 0.0 and (fpre < 0.0) != (fcur < 0.0):
+            xblk, fblk = xpre, fpre
+            spre = scur = xcur - xpre
+        if abs(fblk) < abs(fcur):
+            xpre, xcur, xblk = xcur, xblk, xcur
+            fpre, fcur, fblk = fcur, fblk, fcur
+        delta = (xtol + rtol * abs(xcur)) / 2.0
+        sbis = (xblk - xcur) / 2.0
+        if fcur == 0.0 or abs(sbis) < delta:
+            return xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:  # interpolate
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)
+            else:  # extrapolate (inverse quadratic)
+                dpre = (fpre - fcur) / (xpre - xcur)
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2.0 * abs(stry) < min(abs(spre), 3.0 * abs(sbis) - delta):
+                spre, scur = scur, stry  # good short step
+            else:
+                spre = scur = sbis  # bisect
+        else:
+            spre = scur = sbis  # bisect
+        xpre, fpre = xcur, fcur
+        xcur += scur if abs(scur) > delta else (delta if sbis > 0.0 else -delta)
+        fcur = f(xcur)
+    raise RuntimeError(f"brentq did not converge in {maxiter} iterations")
+
+
 def _r0_energy(J0: float, E_p: float) -> float:
     """The r0 >= 1 with inflated_energy(J0, r0) = E_p (1.0 when E_p <= 0)."""
     if E_p <= 0.0:
@@ -151,12 +195,10 @@ def _r0_energy(J0: float, E_p: float) -> float:
     def f(r):
         return inflated_energy(J0, r) - E_p
 
-    from scipy.optimize import brentq  # lazily: the spec's notes use this module's closed forms
-
     hi = 2.0
     while f(hi) <= 0.0:  # w grows at least like 4 (r0 - 1 - ln r0): this ends
         hi *= 2.0
-    return float(brentq(f, 1.0, hi, xtol=_R0_XTOL, rtol=_RTOL))
+    return float(_brentq(f, 1.0, hi, xtol=_R0_XTOL, rtol=_RTOL))
 
 
 def critical_inflation(J0: float, rho: float = 0.0, formula: str = "corrected") -> dict:
@@ -234,8 +276,6 @@ def crossover_J0(rho: float = 0.0, formula: str = "thesis",
     float, the smallest crossover J0 in the bracket, or None when one mode governs throughout
     (e.g. the corrected formula at rho = 0, where the energy mode governs every J0).
     """
-    from scipy.optimize import brentq
-
     lo, hi = float(bracket[0]), float(bracket[1])
     if not (1.0 < lo < hi and np.isfinite(hi)):
         raise ValueError(f"'bracket' must satisfy 1 < J0_low < J0_high < inf: {bracket!r}")
@@ -258,7 +298,7 @@ def crossover_J0(rho: float = 0.0, formula: str = "thesis",
         if fa == 0.0:
             return float(a)
         if fa * fb < 0.0:
-            return float(brentq(gap, a, b, xtol=_J0_XTOL, rtol=_RTOL))
+            return float(_brentq(gap, a, b, xtol=_J0_XTOL, rtol=_RTOL))
     if values[-1] == 0.0:
         return float(grid[-1])
     return None
