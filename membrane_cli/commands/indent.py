@@ -12,6 +12,7 @@ records each case's stop, failure, events and files; the figures
 
 from __future__ import annotations
 
+import contextlib
 import time
 from typing import Any
 
@@ -121,13 +122,35 @@ def _solve(spec: IndentSpec, case, run: RunFolder, ui: UI, payload: dict, label:
     stream.close()
     stream.check()  # a write failure the core may have swallowed
     rows = [{**r, **dims["row"](r)} for r in result.rows] if dims else result.rows
-    tables.write_table(table_path, rows, columns, comment=comment)  # path order
+    with _timed(run.manifest.setdefault("timings", {}), "tables_s"):
+        tables.write_table(table_path, rows, columns, comment=comment)  # path order
     return result, base, bar, table_path
 
 
+@contextlib.contextmanager
+def _timed(timings: dict, key: str):
+    """Add the wall time of the block to ``timings[key]`` (the manifest's job timings)."""
+    t0 = time.perf_counter()
+    try:
+        yield
+    finally:
+        timings[key] = timings.get(key, 0.0) + time.perf_counter() - t0
+
+
 def indent_job(spec: IndentSpec, run: RunFolder, ui: UI, payload: dict):
+    if not spec.figures:
+        return _indent_job(spec, run, ui, payload, None)
+    from membrane_cli.figures.workers import Painters
+
+    # started before the solve: the workers import matplotlib while this process solves
+    with Painters("indent", log=ui.debug) as painters:
+        return _indent_job(spec, run, ui, payload, painters)
+
+
+def _indent_job(spec: IndentSpec, run: RunFolder, ui: UI, payload: dict, painters):
     from membrane_cli.core.results import ALL_COLUMNS
 
+    timings = run.manifest.setdefault("timings", {})
     payload["cases"] = []
     all_cases = api.cases(spec)
     solver_failures = 0
@@ -137,8 +160,9 @@ def indent_job(spec: IndentSpec, run: RunFolder, ui: UI, payload: dict):
         for i, case in enumerate(all_cases, 1):
             t0 = time.perf_counter()
             result, base, bar, table_path = _solve(spec, case, run, ui, payload, f"[{i}/{len(all_cases)}] {case.id}")
-            profiles = _write_profiles(run, case.id, result)
-            shapes = _write_shapes(run, case.id, result, profiles)
+            with _timed(timings, "tables_s"):
+                profiles = _write_profiles(run, case.id, result)
+                shapes = _write_shapes(run, case.id, result, profiles)
             result.states = None  # the states' memory is not needed past the shapes
             stop = stop_dict(result, ALL_COLUMNS)
             dims = dimensions(spec, case)
@@ -174,10 +198,9 @@ def indent_job(spec: IndentSpec, run: RunFolder, ui: UI, payload: dict):
     finally:
         summary.close()
     summary.check()
-    if spec.figures:
-        from membrane_cli.figures.indent import indent_figures
-
-        written = indent_figures(run.path, spec, [c["id"] for c in payload["cases"]])
+    if painters is not None:
+        with _timed(timings, "figures_s"):
+            written = painters.draw(run.path, spec, [c["id"] for c in payload["cases"]])
         ui.debug(f"figures: {', '.join(p.name for p in written)}")
     return (EXIT_SOLVER if solver_failures else EXIT_OK), (lambda: _summary(spec, payload))
 

@@ -84,7 +84,8 @@ class Continuation:
         # tension scale of the wrinkling function: the inflated sphere's meridional tension
         self.T0 = float(material.tensions(r0, r0)[0])
         self.n_solves = 0
-        self.solve_time = 0.0
+        self.solve_time = 0.0  # in solve_bvp
+        self.measure_time = 0.0  # in measuring the converged states
         self.shank = False
 
     # --- problems and solves ------------------------------------------------------------------
@@ -131,7 +132,9 @@ class Continuation:
         # a prescribed displacement is reported exactly as asked (not via 1 - h_d / (2 r0),
         # which rounds 0.1 to 0.09999999999999998 and would miss an exact --until)
         d_bar = float(value) if control == "d" else 1.0 - st.h_d / (2.0 * self.r0)
+        t0 = time.perf_counter()
         row = measure(st, E_p=self.E_p, E_p_thesis=self.E_p_thesis, p0=self.p0, d_bar=d_bar)
+        self.measure_time += time.perf_counter() - t0
         return Point(st, row, d_bar, st.lam0 / self.r0)
 
     def sphere_row(self) -> dict:
@@ -792,7 +795,8 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
                                             pressure=pressure, material=material.name, tol=tol,
                                             path_tol=path_tol, wrinkling=wrinkling),
                           E_p=P.E_p, E_p_thesis=P.E_p_thesis, p0=P.p0,
-                          timings=dict(solve_s=P.solve_time, n_solves=P.n_solves))
+                          timings=dict(solve_s=P.solve_time, measure_s=P.measure_time,
+                                       n_solves=P.n_solves))
 
     # d = 0: the inflated sphere, and the events it already meets
     row0 = P.sphere_row()

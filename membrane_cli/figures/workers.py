@@ -1,0 +1,125 @@
+"""Figures drawn in worker processes that start with the run (issue 12).
+
+matplotlib takes half a second to import and each figure a tenth of a second or more to draw,
+while the solve uses one of the machine's cores.  ``membrane indent`` starts :class:`Painters`
+before it solves: each worker is forked from the run (so numpy, pydantic and the specs come
+with it) and imports matplotlib, pandas and the figure modules at once, overlapping the solve,
+then waits.  When the tables are written, :meth:`Painters.draw` sends every worker the job; each
+builds all the figures and draws and saves every n-th (:func:`membrane_cli.figures.style.share`),
+so the figure code and the files are those of one process, on both cores.
+
+If a worker cannot be started, dies or reports an error, the figures are drawn in this process
+as they were without workers, so a failing figure fails the run as it always did.  Where fork
+is not available the workers are spawned (they then import numpy and the specs too).
+
+The closed forms draw one or two figures after a computation of a few hundredths of a second:
+a worker would import matplotlib no sooner than the run itself, so they draw in-process.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+#: what a worker can draw: name -> (module, function); each takes (run_dir, spec, *args)
+DRAW = {
+    "indent": ("membrane_cli.figures.indent", "indent_figures"),
+}
+
+
+def draw_here(kind: str, run_dir: Path, spec, *args):
+    """Draw in this process (every figure)."""
+    import importlib
+
+    module, name = DRAW[kind]
+    return getattr(importlib.import_module(module), name)(run_dir, spec, *args)
+
+
+def _serve(conn, kind: str) -> None:
+    """A worker: import, wait for one request, draw its share, reply."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the run's to handle
+    try:
+        import importlib
+
+        from membrane_cli.figures import style
+
+        style.pyplot()  # matplotlib on Agg, now, while the run solves
+        import pandas  # noqa: F401 - the figures read their tables with it
+
+        importlib.import_module(DRAW[kind][0])
+        try:
+            request = conn.recv()
+        except EOFError:
+            return  # the run ended without figures (an error, an interrupt)
+        run_dir, spec, args, share = request
+        style.share(*share)
+        conn.send(("result", draw_here(kind, run_dir, spec, *args)))
+    except Exception as exc:  # noqa: BLE001 - reported; the run draws the figures itself
+        try:
+            conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        except Exception:  # noqa: BLE001 - the run is gone
+            pass
+    finally:
+        conn.close()
+
+
+class Painters:
+    """Worker processes for a job's figures; a context manager that ends them.
+
+    ``n`` workers (default: one per CPU, at most 2); ``n = 0`` draws in this process.
+    """
+
+    def __init__(self, kind: str, n: int | None = None, log=None):
+        import multiprocessing as mp
+
+        self.kind = kind
+        self.log = log or (lambda msg: None)
+        n = min(2, os.cpu_count() or 1) if n is None else n
+        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+        self.workers = []
+        for _ in range(n):
+            try:
+                here, there = ctx.Pipe()
+                proc = ctx.Process(target=_serve, args=(there, kind), daemon=True)
+                proc.start()
+                there.close()
+                self.workers.append((proc, here))
+            except OSError as exc:
+                self.log(f"figure worker not started: {exc}")
+                break
+
+    def draw(self, run_dir: Path, spec, *args):
+        """The job's figures (what its draw function returns), drawn by the workers."""
+        n = len(self.workers)
+        replies = []
+        try:
+            for k, (_, conn) in enumerate(self.workers):
+                conn.send((Path(run_dir), spec, args, (k, n)))
+            for _, conn in self.workers:
+                replies.append(conn.recv())
+        except (OSError, EOFError) as exc:
+            replies.append(("error", f"worker lost ({type(exc).__name__}: {exc})"))
+        if n and all(tag == "result" for tag, _ in replies):
+            return replies[0][1]
+        for tag, what in replies:
+            if tag == "error":
+                self.log(f"figure worker: {what}; drawing the figures here")
+        return draw_here(self.kind, run_dir, spec, *args)
+
+    def close(self) -> None:
+        for proc, conn in self.workers:
+            conn.close()  # a worker still waiting for a request ends at once (EOFError)
+            proc.join(timeout=1.0)
+            if proc.is_alive():
+                proc.kill()
+                proc.join()
+        self.workers = []
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
