@@ -149,14 +149,15 @@ class Continuation:
         x, y = sphere_guess(r0, rho, a, b, h_d)
         return self.solve("d", d_bar, x, y, (a, b, self.p0, h_d), cold=True)
 
-    def to_shank(self, pt: Point, control: str, target: float) -> Point:
+    def to_shank(self, pt: Point, control: str, target: float, x=None) -> Point:
         """Switch to the four-region model at a located shank contact and step past it.
 
         The guess puts a shank region of length 1e-3 phi_c1 after the cap; the cap, free and
-        support states are the three-region ones at the contact.
+        support states are the three-region ones at the contact, on the mesh ``x`` if given
+        (a coarser one than the contact state's, for a path looser than the reporting tolerance).
         """
         st = pt.state
-        x, y3 = st.x, st.y
+        x, y3 = (st.x, st.y) if x is None else (x, st.sol(x))
         l3, l4 = (LAYOUT3W, LAYOUT4W) if self.wrinkled else (LAYOUT3, LAYOUT4)
         y4 = np.empty((l4.n, x.size))
         pairs = [(l3.cap, l4.cap), (l3.free, l4.free), (l3.base, l4.base)]
@@ -547,7 +548,11 @@ class _Run:
         step = abs(new.coordinate(control) - self.cur.coordinate(control))
         dsig = 1e-4 * step
         target = sw.coordinate(control) + direction * dsig
-        to, what = {R.SHANK_CONTACT: (self.P.to_shank, "entering contact with the shank"),
+        # the contact state is polished at the reporting tolerance, its mesh fit for that; the
+        # path goes on at its own tolerance, so the switch to the shank starts on the path's
+        # mesh (the refined one made the switch and the next steps 2-3 times dearer)
+        x = self.cur.state.x if self.cur.state.x.size < sw.state.x.size else None
+        to, what = {R.SHANK_CONTACT: (lambda *a: self.P.to_shank(*a, x), "entering contact with the shank"),
                     R.WRINKLING: (self.P.to_wrinkled, "opening the wrinkled zone"),
                     R.UNWRINKLING: (self.P.to_taut, "closing the wrinkled zone")}[switch.kind]
         try:
