@@ -12,7 +12,9 @@ Two ways of writing a table:
 * :func:`write_table` rewrites a finished table (path order, sorted) through a temporary file
   and an atomic rename.
 
-Writing needs only the csv module; pandas is imported only to read a table (figures, reproduce).
+Writing needs only the csv module; pandas is imported only to read a table into a DataFrame
+(:func:`read_table`: the indentation and failure-map figures, reproduce); :func:`read_columns`
+reads one into numpy columns.
 """
 
 from __future__ import annotations
@@ -148,6 +150,29 @@ def comment_lines(path: Path) -> list[str]:
             if not line.startswith("#"):
                 break
             out.append(line[1:].strip())
+    return out
+
+
+def read_columns(path: Path) -> dict[str, Any]:
+    """A table written here as numpy columns, without pandas: a column whose every field is a
+    number or empty is float (empty fields NaN), any other column an array of str; the comment
+    lines before the header skipped.  For code that only plots a table (the closed forms'
+    figures): importing pandas was a seventh of such a run."""
+    import numpy as np
+
+    skip = len(comment_lines(path))
+    with open(path, newline="", encoding="utf-8") as fh:
+        for _ in range(skip):  # the comment lines before the header
+            fh.readline()
+        reader = csv.reader(fh)
+        header = next(reader)
+        cols = list(zip(*reader)) or [()] * len(header)
+    out: dict[str, Any] = {}
+    for name, values in zip(header, cols):
+        try:
+            out[name] = np.array([float(v) if v != "" else np.nan for v in values], dtype=float)
+        except ValueError:
+            out[name] = np.array(values, dtype=str)
     return out
 
 

@@ -50,11 +50,12 @@ def test_indent_with_figures_draws_them_in_workers(tmp_path):
 
 
 @pytest.mark.parametrize("command", ["penetration-energy", "critical-inflation"])
-def test_closed_forms_import_no_scipy(command, tmp_path):
+@pytest.mark.parametrize("figures", [False, True])
+def test_closed_forms_import_no_scipy_or_pandas(command, figures, tmp_path):
     """The closed forms need numpy only: no scipy (critical-inflation's roots are a port of brentq),
-    no matplotlib without figures."""
-    mods = _imported([command, "--no-figures", "--json", "--out", tmp_path], tmp_path)
-    assert mods == [], mods
+    no pandas (their figures read the tables into numpy columns), matplotlib only for figures."""
+    mods = _imported([command, "--figures" if figures else "--no-figures", "--json", "--out", tmp_path], tmp_path)
+    assert mods == (["matplotlib"] if figures else []), mods
 
 
 VALIDATE = """

@@ -14,6 +14,8 @@ indent                ``membrane indent``: 4.2-4.12 (volume-controlled) or 4.2-4
 closed_forms          Fig. 2.8 (penetration energy), Fig. 4.16 (critical inflation) and the
                       inflation pressure
 failure_map           Figs. 4.17-4.20 and the two E_p formulas compared
+workers               the mechanism, not the figures: worker processes that import matplotlib
+                      while ``membrane indent`` solves, then draw its figures on both cores
 ====================  ========================================================================
 
 matplotlib is imported inside the functions, so importing these modules is free and no display

@@ -2,7 +2,9 @@
 inflation by mode) and the inflation pressure p R/G against r0/R (3.12), drawn from the tables.
 
 Every figure takes the run's figure options (``figure_size``, ``font_size``, ``style``) and the
-shared look of :mod:`membrane_cli.figures.style`.
+shared look of :mod:`membrane_cli.figures.style`.  The tables are read into numpy columns
+(:func:`membrane_cli.tables.read_columns`), not pandas: these commands compute in a few
+hundredths of a second, and importing pandas was a seventh of their time.
 """
 
 from __future__ import annotations
@@ -13,21 +15,30 @@ from membrane_cli.figures.style import context, legend, pyplot, save
 from membrane_cli.specs import CriticalInflationSpec, PenetrationEnergySpec
 
 
+def _groups(cols: dict, key: str):
+    """``(value, {column: rows of that value})`` for each value of ``key`` in order of first
+    appearance (pandas' ``groupby(key, sort=False)``)."""
+    values = cols[key]
+    for v in dict.fromkeys(values.tolist()):
+        mask = values == v
+        yield v, {k: c[mask] for k, c in cols.items()}
+
+
 def penetration_figure(run_dir: Path, spec: PenetrationEnergySpec) -> Path:
     """Fig. 2.8: E_p/(A G) against rho/R for each J0, corrected (solid) and printed (dashed)."""
-    from membrane_cli.tables import read_table
+    from membrane_cli.tables import read_columns
 
     run_dir = Path(run_dir)
-    df = read_table(run_dir / "tables" / "penetration_energy.csv")
+    df = read_columns(run_dir / "tables" / "penetration_energy.csv")
     with context(**spec.figure_options()):
         plt = pyplot()
         fig, ax = plt.subplots()
-        for k, (J0, g) in enumerate(df.groupby("J0", sort=False)):
+        for k, (J0, g) in enumerate(_groups(df, "J0")):
             color = f"C{k % 10}"
             ax.plot(g["rho"], g["E_p_over_AG"], "-", color=color, label=rf"$J_0 = {J0:g}$")
             ax.plot(g["rho"], g["E_p_thesis_over_AG"], "--", color=color)
             if "E_p_quadrature_over_AG" in g:
-                step = max(1, len(g) // 12)
+                step = max(1, len(g["rho"]) // 12)
                 ax.plot(g["rho"][::step], g["E_p_quadrature_over_AG"][::step], "o", mfc="none", color=color, ms=4)
         ax.axhline(0.0, color="0.3", lw=0.8, ls=":")
         ax.axhline(1.0, color="0.3", lw=0.8, ls=":")
@@ -70,7 +81,7 @@ def _critical_figures(run_dir: Path, formula: str, fmt: str) -> list[Path]:
     import numpy as np
 
     from membrane_cli.core.critical import pressure_maximum
-    from membrane_cli.tables import read_table
+    from membrane_cli.tables import read_columns
 
     crossovers = {}
     try:  # the located crossover J0 of each rho (the table's J0 grid only brackets it)
@@ -81,9 +92,9 @@ def _critical_figures(run_dir: Path, formula: str, fmt: str) -> list[Path]:
         pass
 
     plt = pyplot()
-    df = read_table(run_dir / "tables" / "critical_inflation.csv")
+    df = read_columns(run_dir / "tables" / "critical_inflation.csv")
     fig, ax = plt.subplots()
-    groups = list(df.groupby("rho", sort=False))
+    groups = list(_groups(df, "rho"))
     # one rho (the thesis's rho -> 0): the mode by colour; several: the rho by colour, the mode by width
     by_rho = len(groups) > 1
     mode_color = {"local": "C0", "energy": "C3"}
@@ -93,10 +104,10 @@ def _critical_figures(run_dir: Path, formula: str, fmt: str) -> list[Path]:
     any_beyond = False
     n_changes = 0
     for k, (rho, g) in enumerate(groups):
-        J0 = g["J0"].to_numpy(float)
-        r0c = g["r0_crit"].to_numpy(float)
-        modes = g["mode"].astype(str).to_numpy()
-        pmax = g["r0_pmax"].to_numpy(float)
+        J0 = g["J0"]
+        r0c = g["r0_crit"]
+        modes = g["mode"].astype(str)
+        pmax = g["r0_pmax"]
         rho_color = f"C{k % 10}"
         for mode in ("local", "energy"):
             y = np.where(modes == mode, r0c, np.nan)
@@ -122,7 +133,7 @@ def _critical_figures(run_dir: Path, formula: str, fmt: str) -> list[Path]:
         if first:
             for mode, col, text in (("local", "r0_local", r"$r_0/R = \sqrt{J_0}$ where it does not govern"),
                                     ("energy", "r0_energy", r"$E(r_0) = E_p$ where it does not govern")):
-                yref = np.where(modes != mode, g[col].to_numpy(float), np.nan)
+                yref = np.where(modes != mode, g[col], np.nan)
                 if np.isfinite(yref).any():
                     ax.plot(J0, yref, ":", color=rho_color if by_rho else mode_color[mode], lw=0.9,
                             label=text + (f", {_rho_label(rho)}" if by_rho else ""))
@@ -144,11 +155,11 @@ def _critical_figures(run_dir: Path, formula: str, fmt: str) -> list[Path]:
     legend(ax, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     out = [save(fig, run_dir / "figures" / f"fig4_16_critical_inflation.{fmt}")]
 
-    pt = read_table(run_dir / "tables" / "inflation_pressure.csv")
+    pt = read_columns(run_dir / "tables" / "inflation_pressure.csv")
     fig, ax = plt.subplots()
-    for k, (J0, g) in enumerate(pt.groupby("J0", sort=False)):
+    for k, (J0, g) in enumerate(_groups(pt, "J0")):
         color = f"C{k % 10}"
-        r0, p = g["r0"].to_numpy(float), g["p"].to_numpy(float)
+        r0, p = g["r0"], g["p"]
         r_loc = float(np.sqrt(J0))
         r_max, p_max = (float(v) for v in pressure_maximum(J0))
         ok = r0 <= min(r_max, r_loc)
