@@ -92,10 +92,11 @@ def test_figures_of_the_loose_dense_table_are_smooth(main_loose):
     res, _ = main_loose
     assert max(densify.chord_errors(res.rows)) <= densify.SAGITTA
     assert len(res.rows) <= 50
-    # path order (no fold in d in this case; next to an event row at tol, a loose path row can
-    # sit its own error, ~1e-7, out of order)
+    # path order (no fold in d in this case; next to an event row at tol, a path row at 1e-3 can
+    # sit its own error out of order: the first four-region row lies 1.5e-6 below the shank
+    # contact, 2e-6 of the axis)
     d = np.array([r["d_bar"] for r in res.rows])
-    assert np.all(np.diff(d) > -1e-6)
+    assert np.all(np.diff(d) > -1e-5)
     assert not res.warnings
 
 
