@@ -637,25 +637,20 @@ def _d2z(phi):
 
 
 _MAP_CACHE: dict = {}
-#: the last map computed on each array of s (any edges): Newton's start for the next edges
-_MAP_START: dict = {}
 
 
 def free_map(s, a, b):
     """Cached :func:`_free_map`: solve_bvp evaluates the right-hand side and its Jacobian at
     the same nodes and parameters, and the map's Newton iterations are a fifth of the cost.
-    On the same nodes with other edges (the next Newton iterate) the last map is the start."""
+    (Only exact hits: a map started from the last one for other edges differed in the last
+    bits with the history of the process, and a run must not.)"""
     s = np.asarray(s, dtype=float)
-    sb = s.tobytes()
-    key = (float(a), float(b), sb)
+    key = (float(a), float(b), s.tobytes())
     hit = _MAP_CACHE.get(key)
     if hit is None:
         if len(_MAP_CACHE) > 16:
             _MAP_CACHE.clear()
-        if len(_MAP_START) > 16:
-            _MAP_START.clear()
-        hit = _MAP_CACHE[key] = _free_map(s, a, b, _MAP_START.get(sb))
-        _MAP_START[sb] = hit[2]
+        hit = _MAP_CACHE[key] = _free_map(s, a, b)
     return hit[:2]
 
 
@@ -668,8 +663,9 @@ def _free_map(s, a, b, w_start=None):
     (the KAPPA term; a pure logistic map would stretch the middle three-fold).  phi(s) is found
     by Newton iterations on w = logit(phi/pi), in which z = w + KAPPA pi expit(w) is monotone
     with slope in [1, 1 + KAPPA pi / 4], vectorised over the nodes, from ``w_start`` (a map on
-    the same nodes for nearby edges) or from w linear in s (the map for KAPPA = 0); the
-    iterates stay in [logit(a/pi), logit(b/pi)].  Returns ``(phi, dphi/ds, w)``.
+    the same nodes for nearby edges) or from w linear in s (the map for KAPPA = 0, the start
+    :func:`free_map` uses); the iterates stay in [logit(a/pi), logit(b/pi)].  Returns
+    ``(phi, dphi/ds, w)``.
     """
     s = np.asarray(s, dtype=float)
     za, zb = _z(a), _z(b)
