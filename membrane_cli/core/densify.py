@@ -1,8 +1,9 @@
 """Rows for smooth figures: where a dense table's drawn curves would show their chords.
 
-The figures draw each thesis output against d/(2 r0) as straight chords between table rows.
-How many rows a smooth curve needs is known only at the end of the run, from the ranges the
-axes then span: early in a run every output still has a small range, and a step control that
+A table's thesis outputs are drawn against d/(2 r0) through its rows: by a monotone cubic in
+the run's figures, by straight chords in a plain plot (the cubic keeps closer to the curve).  How
+many rows a smooth curve needs is known only at the end of the run, from the ranges the axes
+then span: early in a run every output still has a small range, and a step control that
 normalised by the ranges so far would place rows geometrically (and three times too many) for
 curves that end up steep and short on the final axes.  So the continuation steps as its solver
 and its events need, and afterwards :func:`inserts` says between which rows, and how many, rows
