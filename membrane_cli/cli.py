@@ -460,11 +460,14 @@ def run(
     Keys (the options' Python names, hyphens allowed; lists as arrays or as
     text such as "0.1,0.2" or "1.1:1.5:0.1"):
     command = "indent": J0, rho, r0, pressure, material, until, stop_on_energy,
-        stop_at_shank, wrinkling, energy_formula, profiles_at, tol, method
+        stop_at_shank, wrinkling, energy_formula, profiles_at, tol, method,
+        radius, inflated_radius, modulus, length_unit, force_unit
     command = "penetration-energy": J0, rho, formula
     command = "critical-inflation": J0, rho, formula, r0, pressure_J0
     command = "failure-map": J0, rho, r0, r0_step, energy_formula, tol,
         path_tol, workers, scheduler, keep_tables, wrinkling
+    command = "fit": data, d_column, F_column, length_unit, force_unit,
+        indenter_radius, inflated_radius, pressure, material, fix, tol
     every command: out, figures, format, figure_size, font_size, style
     \b
     Example (indent.toml):
