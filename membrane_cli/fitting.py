@@ -83,6 +83,8 @@ PARAMETERS: dict[str, tuple[str, ...]] = {"varga": ("G", "J0", "r0"), "neo-hooke
 FORMULAS = ("corrected", "thesis")
 #: collocation tolerance of the fit's paths (see the module docstring for the measurement)
 DEFAULT_TOL = 1e-4
+#: path tolerance of the fitted model's path to its first stop (its events at the fit's tol)
+PREDICT_PATH_TOL = 1e-2
 #: tolerance of the start grid's paths, and the largest inflation it tries
 GRID_TOL = 1e-3
 GRID_R0_MAX = 2.0
@@ -396,7 +398,7 @@ class ForwardModel:
         self._cache: dict[tuple, Curve] = {}
 
     def run(self, J0: float | None, r0: float, *, until: float | None | str = "data",
-            tol: float | None = None, dense: bool = True):
+            tol: float | None = None, dense: bool = True, path_tol: float | None = None):
         """The core's IndentResult for (J0, r0) (``until="data"``: to the data's largest d)."""
         from .core.continuation import run_indentation
         from .core.materials import make_material
@@ -406,7 +408,8 @@ class ForwardModel:
             return run_indentation(
                 make_material(self.material, J0), r0=float(r0), rho=self.a_over_A * float(r0),
                 pressure=self.pressure, until=self.until if until == "data" else until,
-                tol=self.tol if tol is None else tol, dense=dense, first_d_bar=self.first_d_bar)
+                tol=self.tol if tol is None else tol, dense=dense, first_d_bar=self.first_d_bar,
+                path_tol=path_tol)
         finally:
             self.n_paths += 1
             self.path_time += time.perf_counter() - t0
@@ -911,8 +914,14 @@ def fit(data: FitData, *, material: str = "varga", pressure: str = "volume",
     curve_rows = cur.rows
     if predict and material == "varga":  # (the neo-Hookean material has no failure criterion:
         # its path to a stop, often the support, would only cost time)
-        full = model.run(values.get("J0"), values["r0"], until=None, dense=True)
-        curve_rows = _monotone_rows(full.rows) or curve_rows
+        # events located at the fit's tol, the path between them at PREDICT_PATH_TOL (as the
+        # failure map): past wrinkling towards the support a path at tol 1e-4 took 44 s of CPU,
+        # at 1e-2 1.1 s, to the same stop (measured); the curve keeps the data path's rows
+        full = model.run(values.get("J0"), values["r0"], until=None, dense=True,
+                         path_tol=max(PREDICT_PATH_TOL, tol))
+        top = float(cur.rows[-1]["d_bar"]) if cur.rows else 0.0
+        curve_rows = list(cur.rows) + [r for r in _monotone_rows(full.rows)
+                                       if float(r["d_bar"]) > top]
         predicted = predicted_failure(full, data, G, material)
         prediction_stop = {"reason": full.stop.reason,
                            "d": data.d_out(2.0 * data.A * full.stop.d_bar),
