@@ -184,7 +184,7 @@ def test_solver_failure_on_the_way_to_the_prediction_exits_3(invoke, tmp_path, m
 
     fake = FakeCore()
 
-    def core(material, *, until=None, dense=True, first_d_bar=None, **kw):
+    def core(material, *, until=None, dense=True, first_d_bar=None, path_tol=None, **kw):
         fake.stop_reason = "solver_failure" if until is None else "local_failure"
         kw.pop("keep_states", None)
         return fake(material, until=until, **kw)
