@@ -209,6 +209,7 @@ def indent(spec: IndentSpec | Mapping[str, Any] | None = None, /, *,
            energy_formula: str = "corrected",
            profiles_at: Sequence[float] | str = (),
            tol: float = 1e-6,
+           path_tol: float | None = None,
            method: str = "collocation",
            on_state: Callable[[Case, dict], None] | None = None):
     """Indent every case from first contact to its first terminal stop (``membrane indent``).
@@ -242,7 +243,10 @@ def indent(spec: IndentSpec | Mapping[str, Any] | None = None, /, *,
         Displacements d/(2 r0) where a state is solved exactly and its profile kept
         (:meth:`IndentResult.profile` computes any other on demand).
     tol : float
-        Solver tolerance in (0, 0.1].
+        Solver tolerance in (0, 0.1] of every event row and requested displacement.
+    path_tol : float, optional
+        Tolerance of the rows between events (``membrane indent --path-tol``; default 1e-3, or
+        ``tol`` if looser).
     method : {"collocation", "shooting"}
         The core, or the thesis's RK4 shooting baseline.
     on_state : callable, optional

@@ -46,7 +46,7 @@ def test_indent_with_figures_draws_them_in_workers(tmp_path):
     mods = _imported(["indent", "--until", "0.01", "--json", "--out", tmp_path], tmp_path)
     assert "matplotlib" not in mods and "pandas" not in mods, mods
     (run,) = tmp_path.glob("*-indent-*")
-    assert len(list((run / "figures").glob("*.png"))) == 11
+    assert len(list((run / "figures").glob("*.png"))) == 12  # Figs. 4.2-4.12 and the shape figure
 
 
 @pytest.mark.parametrize("command", ["penetration-energy", "critical-inflation"])
