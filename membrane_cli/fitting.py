@@ -15,14 +15,18 @@ F_bar    F / (G r0 R) (4.13), so the model force is F = G A F_bar(d_bar; J0, r0,
 
 The forward model
     For one parameter set (J0, r0) the core follows **one** continuation path from the inflated
-    sphere to the data's largest d_bar (:func:`membrane_cli.core.continuation.run_indentation`,
-    ``dense=True``), and F_bar at the data's d_bar is interpolated on the path's own rows by a
-    cubic spline; the number of data points costs nothing.  Measured against exact states at
-    tol 1e-8 (25 points, four cases): the spline on the rows of a tol 1e-4 path is within
-    2.4e-5 of F_bar (tol 1e-5: 2.5e-6); a monotone (PCHIP) cubic is only within 4e-5 to 1e-4
-    at any tolerance (it is second-order).  Exact states at each data point (``profiles_at``)
-    cost as much again where the path runs in lam(0) control (each is a root search there).
-    G only scales the force (F = G A F_bar), so it costs no path.
+    sphere to the data's largest d_bar (:func:`membrane_cli.core.continuation.run_indentation`),
+    with exact states at up to ``KNOTS`` = 32 displacements on the way (``profiles_at``: the
+    data's own d_bar when there are that few, else 32 spread evenly in sqrt(d_bar) over them;
+    each a warm solve the path lands on directly), and F_bar at the data's d_bar is a cubic
+    spline of F_bar / d_bar over sqrt(d_bar) through those states (:func:`interpolate`), so the
+    cost does not grow with the number of points.  Measured against exact states at tol 1e-8
+    (six cases, 25 to 100 points): within 6e-5 at tol 1e-4 (2.7e-5 to 6e-5 where the data are
+    the knots; 7.6e-7 to 3e-6 at tol 1e-5); a path of 25 to 100 points costs 0.34 to 0.9 s of
+    CPU at tol 1e-4.  (The path's own rows alone no longer suffice: since the core's dense
+    tables put rows only where a figure's chords need them, a spline through them was off by
+    up to 8.6e-5 at any tolerance; a monotone PCHIP cubic is second-order, 4e-5 to 1e-4 even on
+    the old denser rows.)  G only scales the force (F = G A F_bar), so it costs no path.
 
 Residual and parameters
     The relative force residual r_i = F_model(d_i) / F_i - 1 over the points with d > 0 (a
@@ -81,6 +85,8 @@ from .errors import SolverError, SpecError
 PARAMETERS: dict[str, tuple[str, ...]] = {"varga": ("G", "J0", "r0"), "neo-hookean": ("G", "r0")}
 #: E_p formulas a failure is predicted for (energy failure depends on it, local failure not)
 FORMULAS = ("corrected", "thesis")
+#: exact states per path at most (the data's d, or evenly spaced over them; module docstring)
+KNOTS = 32
 #: collocation tolerance of the fit's paths (see the module docstring for the measurement)
 DEFAULT_TOL = 1e-4
 #: path tolerance of the fitted model's path to its first stop (its events at the fit's tol)
@@ -328,8 +334,16 @@ def _monotone_rows(rows: Sequence[Mapping[str, Any]]) -> list:
 
 
 def interpolate(rows: Sequence[Mapping[str, Any]], d_bar: np.ndarray):
-    """F_bar at ``d_bar`` from the path's rows: a cubic spline inside the reach, the straight
-    line through the last two rows beyond it.  Returns ``(F_bar, beyond, reach)``."""
+    """F_bar at ``d_bar`` from the path's rows.  Returns ``(F_bar, beyond, reach)``.
+
+    Inside the reach: a cubic spline of F_bar / d_bar over sqrt(d_bar) through the rows solved
+    exactly where asked or located (those with an ``event``: the knots of ``profiles_at``, the
+    end, located events), which takes the F ~ d / ln(1/d) bend at first contact out of the
+    interpolated function.  The other path rows are left out: they sit where the step control
+    put them, at times a hair from a knot, and a spline through two nearby rows with their own
+    tolerance-sized errors wiggles (2.6e-3 off where the knots alone are within 5e-5, measured).
+    Beyond the reach: the straight line through the last two rows (continuous while the stop
+    moves past a point)."""
     from scipy.interpolate import CubicSpline
 
     mono = _monotone_rows(rows)
@@ -341,7 +355,16 @@ def interpolate(rows: Sequence[Mapping[str, Any]], d_bar: np.ndarray):
     if x.size < 2:
         return F, np.ones_like(beyond), reach
     inside = ~beyond
-    if x.size >= 4:
+    exact = np.array([bool(r.get("event")) and float(r["d_bar"]) > 0 for r in mono])
+    if exact.sum() >= 4:
+        xs, ys = np.sqrt(x[exact]), y[exact] / x[exact]
+        q = d_bar[inside]
+        F[inside] = CubicSpline(xs, ys)(np.sqrt(q)) * q
+        # below the first knot (only when it is not a data point): the path's own rows
+        low = inside & (d_bar < x[exact][0])
+        if low.any():
+            F[low] = np.interp(d_bar[low], x, y)
+    elif x.size >= 4:
         F[inside] = CubicSpline(x, y)(d_bar[inside])
     else:
         F[inside] = np.interp(d_bar[inside], x, y)
@@ -393,6 +416,14 @@ class ForwardModel:
         pos = self.d_bar[self.d_bar > 0]
         self.first_d_bar = min(1e-3, 0.5 * float(pos.min())) if pos.size else 1e-3
         self.until = float(self.d_bar.max())
+        # exact states on the path at these d_bar (``profiles_at``, each landed on directly):
+        # the data's own d when there are few, else KNOTS evenly spaced over the data's range,
+        # so the cost does not grow with the number of points
+        inner = np.unique(pos[pos < self.until])
+        if inner.size > KNOTS:
+            # evenly in sqrt(d_bar), the interpolation's variable (see :func:`interpolate`)
+            inner = np.linspace(math.sqrt(float(pos.min())), math.sqrt(self.until), KNOTS + 1)[:-1] ** 2
+        self.knots = tuple(float(x) for x in inner)
         self.n_paths = 0
         self.path_time = 0.0
         self._cache: dict[tuple, Curve] = {}
@@ -409,7 +440,7 @@ class ForwardModel:
                 make_material(self.material, J0), r0=float(r0), rho=self.a_over_A * float(r0),
                 pressure=self.pressure, until=self.until if until == "data" else until,
                 tol=self.tol if tol is None else tol, dense=dense, first_d_bar=self.first_d_bar,
-                path_tol=path_tol)
+                path_tol=path_tol, profiles_at=self.knots if until == "data" else ())
         finally:
             self.n_paths += 1
             self.path_time += time.perf_counter() - t0
