@@ -135,7 +135,7 @@ def test_pole_series_start_error():
 
     m = Varga(15.0)
     lam0, lampi, rho, p = 1.6, 1.3, 0.5, 0.75
-    cap, _, sup, _ = ic._rhs_factory(m, rho, p)
+    cap, _, sup, _ = ic.rhs(m, rho, p)
     deltas = np.array([1e-2, 3e-3, 1e-3])
     errs = []
     for delta in deltas:

@@ -114,7 +114,10 @@ def support_start(material, lampi, delta):
     return [lampi + a * delta**2, lampi + m * delta**2, _energy_start(material, lampi, a, m, delta)]
 
 
-def _rhs_factory(material: Material, rho: float, p: float):
+def rhs(material: Material, rho: float, p: float):
+    """Right-hand sides of the four regions' initial-value problems at pressure ``p``:
+    ``(cap, free, support_psi, free_psi)`` (table in the module docstring).  Also used by
+    :mod:`membrane_cli.baselines.tension_field` for its taut regions."""
     second = material.second
     wfun = material.w
     sin, cos = math.sin, math.cos
@@ -187,7 +190,7 @@ def _ivp_shoot(scene: Scene, x, mode: str, rtol: float, atol: float, dense: bool
     phi_m = meeting_point(mode, phi_c1, phi_c2)
     if not (0.0 < phi_c1 < phi_m < phi_c2 < PI) or lam0 <= 0.0 or lampi <= 0.0:
         raise FloatingPointError("unknowns outside their domain")
-    cap, free, support_psi, free_psi = _rhs_factory(mat, rho, p)
+    cap, free, support_psi, free_psi = rhs(mat, rho, p)
     psi_c2, psi_m = PI - phi_c2, PI - phi_m
 
     # upper half

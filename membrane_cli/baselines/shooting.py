@@ -117,7 +117,8 @@ class ShootingState:
 
     Angles in radians, stretches and pressure unscaled (R = 1, G = 1).  ``E`` is the stored
     energy over A G = 4 pi R^2 G; ``V`` the enclosed volume (unscaled).  ``method`` is ``"rk4"``
-    (this module) or ``"ivp"`` (:mod:`membrane_cli.baselines.dop853`).
+    (this module), ``"ivp"`` (:mod:`membrane_cli.baselines.dop853`) or ``"tension_field"``
+    (the wrinkled :class:`~membrane_cli.baselines.tension_field.TensionFieldState`).
     """
 
     r0: float
@@ -362,6 +363,7 @@ def _support(second, wfun, phi_c2, n, lampi):
     lam, u = lampi, lampi * sin(hs)
     hn = -hs  # stepping in phi towards phi_c2
     ene_s = 0.0
+    # RK4 stages written out as in _cap, for the same reason (the baseline's cost per stage)
     for k in range(1, n):
         s = S[2 * k]
         ene_s += wfun(lam, u / s) * s

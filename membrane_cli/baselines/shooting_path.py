@@ -156,6 +156,22 @@ class _Baseline:
         """Exact row of the inflated sphere, without the profile diagnostics (NaN here)."""
         return sphere_row(self.material, self.r0, self.E_p, self.E_p_thesis, with_profile=False)
 
+    def sphere_start(self, rec: PathRecord, stop_on_energy: bool | str) -> Stop | None:
+        """d = 0: emit the inflated sphere's row and record the events it already meets;
+        the stop there, if one of them is terminal."""
+        row0 = self.sphere_row()
+        stop = sphere_events(row0, self.event_functions(row0), stop_on_energy, rec.events,
+                             rec.recorded_energy)
+        rec.emit(row0)
+        return stop
+
+    def result(self, rec: PathRecord, stop: Stop, params: dict) -> IndentResult:
+        """The run's :class:`IndentResult`, with this case's E_p, p0 and solve counts."""
+        return rec.result(stop, params=params, E_p=self.E_p, E_p_thesis=self.E_p_thesis,
+                          p0=self.p0, timings=dict(solve_s=self.solve_time,
+                                                   n_solves=self.n_solves,
+                                                   n_failed_solves=self.n_failed))
+
     # --- events (> 0 before, <= 0 at and after) -----------------------------------------
     def event_functions(self, row: dict) -> dict[str, float]:
         g = ev.failure_functions(row, self.material.J_limit is not None)
@@ -210,20 +226,13 @@ def run_indentation_shooting(material: Material, *, r0: float, rho: float,
     profiles_req = sorted({float(v) for v in profiles_at})
     rec = PathRecord(on_state, profiles_req)
     profiles, emit = rec.profiles, rec.emit
+    params = dict(J0=material.J_limit, rho=rho, r0=r0, pressure=pressure,
+                  material=material.name, method="shooting", n_div=int(n_div), tol=tol)
 
     def result(stop: Stop) -> IndentResult:
-        return rec.result(stop, params=dict(J0=material.J_limit, rho=rho, r0=r0,
-                                            pressure=pressure, material=material.name,
-                                            method="shooting", n_div=int(n_div), tol=tol),
-                          E_p=B.E_p, E_p_thesis=B.E_p_thesis, p0=B.p0,
-                          timings=dict(solve_s=B.solve_time, n_solves=B.n_solves,
-                                       n_failed_solves=B.n_failed))
+        return B.result(rec, stop, params)
 
-    # --- d = 0: the inflated sphere and the events it already meets ------------------------
-    row0 = B.sphere_row()
-    stop0 = sphere_events(row0, B.event_functions(row0), stop_on_energy, rec.events,
-                          rec.recorded_energy)
-    emit(row0)
+    stop0 = B.sphere_start(rec, stop_on_energy)
     if stop0 is not None:
         return result(stop0)
 

@@ -1,10 +1,11 @@
 """An independent integration of the tension-field equations, to check the core's zone model.
 
 The core solves a wrinkled state as one stacked collocation problem (``Problem(wrinkled=True)``,
-docs/tension_field.md).  This module solves the same state by two-halves shooting with adaptive
+docs/formulation.md).  This module solves the same state by two-halves shooting with adaptive
 DOP853 integration (rtol 1e-12), as the unwrinkled DOP853 reference does, sharing nothing with
-the core but the material functions (w, its derivatives, mu* and the relaxed tensions) and the
-pole series of that reference.  Used by the tests: one state past onset computed both ways.
+the core but the material functions (w, its derivatives, mu* and the relaxed tensions); the
+taut regions' equations, the pole series and the state record are that reference's.  Used by
+the tests: one state past onset computed both ways.
 
 Symbols: phi, lam, mu = u / sin(phi), tau, u, h, p, rho, h_d = 2 r0 (1 - d_bar), phi_c1,
 phi_c2 (contact edges), phi_w1, phi_w2 (zone edges), lam0 = lam(0), lampi = lam(pi), N1 the
@@ -41,7 +42,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from membrane_cli.baselines.dop853 import cap_start, support_start
+from membrane_cli.baselines.dop853 import cap_start, rhs, support_start
+from membrane_cli.baselines.shooting import ShootingState
 from membrane_cli.core.materials import Material
 
 PI = math.pi
@@ -53,67 +55,34 @@ class TensionFieldError(RuntimeError):
 
 
 @dataclass
-class TensionFieldState:
-    """A converged wrinkled state of the shooting formulation."""
+class TensionFieldState(ShootingState):
+    """A converged wrinkled state of the shooting formulation: a :class:`ShootingState` (same
+    fields, units and scaled row) with the zone's edges ``phi_w1``, ``phi_w2`` (radians)."""
 
-    r0: float
-    rho: float
-    d_bar: float
-    pressure: str
-    phi_c1: float
-    phi_c2: float
-    phi_w1: float
-    phi_w2: float
-    lam0: float
-    lampi: float
-    p: float
-    p0: float
-    F: float
-    E: float  # E / (A G) = E / (4 pi)
-    V: float
-    residual_norm: float
-    n_iter: int
+    phi_w1: float = math.nan
+    phi_w2: float = math.nan
+    method: str = "tension_field"
 
-    def row(self) -> dict:
-        """The core's scaled outputs (bvp.measure names) of this state."""
-        return {
-            "phi_c1_bar": self.phi_c1 / PI, "phi_c2_bar": self.phi_c2 / PI,
-            "wrinkle_phi1_bar": self.phi_w1 / PI, "wrinkle_phi2_bar": self.phi_w2 / PI,
-            "lambda_0_bar": self.lam0 / self.r0, "lambda_pi_bar": self.lampi / self.r0,
-            "p_bar": self.p / self.p0, "F_bar": self.F / self.r0, "E_over_AG": self.E,
-            "V_over_V0": self.V / (4.0 * PI * self.r0**3 / 3.0),
-        }
+    @property
+    def x(self) -> np.ndarray:
+        """The shooting unknowns (phi_c1, phi_c2, lam0, lampi, phi_w1, phi_w2[, p])."""
+        xs = [self.phi_c1, self.phi_c2, self.lam0, self.lampi, self.phi_w1, self.phi_w2]
+        if self.pressure == "volume":
+            xs.append(self.p)
+        return np.array(xs)
+
+    def row(self) -> dict[str, float]:
+        """The core's scaled outputs (bvp.measure names) of this state, zone edges included."""
+        return {**super().row(), "wrinkle_phi1_bar": self.phi_w1 / PI,
+                "wrinkle_phi2_bar": self.phi_w2 / PI}
 
 
-def _rhs(material: Material, rho: float, p: float):
-    second, wfun = material.second, material.w
+def _zone_rhs(material: Material, p: float):
+    """The zone's equations (T2 = 0, module docstring); the cap, taut and support regions are
+    the unwrinkled reference's (:func:`membrane_cli.baselines.dop853.rhs`)."""
     relaxed, w_star = material.relaxed, material.w_relaxed
     sin, cos = math.sin, math.cos
     two_pi = 2.0 * PI
-
-    def cap(phi, y):
-        lam, tau = float(y[0]), float(y[1])
-        s, c = sin(phi), cos(phi)
-        st = sin(tau)
-        u = -rho * st
-        mu = u / s
-        w_l, w_m, w_ll, w_lm, _ = second(lam, mu)
-        dl = ((w_m - lam * w_lm) * cos(tau) - (w_l - mu * w_lm) * c) / (w_ll * s)
-        return [dl, -lam / rho, PI * u * u * lam * st, two_pi * wfun(lam, mu) * s]
-
-    def taut(phi, y, sign=1.0):
-        # sign = -1: integrated in psi = pi - phi (d/dpsi = -d/dphi), sin(phi) = sin(psi)
-        lam, tau, u = float(y[0]), float(y[1]), float(y[2])
-        if sign > 0:
-            s, c = sin(phi), cos(phi)
-        else:
-            s, c = sin(phi), -cos(phi)
-        mu = u / s
-        w_l, w_m, w_ll, w_lm, _ = second(lam, mu)
-        ct, st = cos(tau), sin(tau)
-        d = [((w_m - lam * w_lm) * ct - (w_l - mu * w_lm) * c) / (w_ll * s),
-             (lam * mu * p - w_m * st / s) / w_l, lam * ct, -lam * st]
-        return [sign * v for v in d] + [PI * u * u * lam * st, two_pi * wfun(lam, mu) * s]
 
     def zone(phi, y):
         lam, tau, u = float(y[0]), float(y[1]), float(y[2])
@@ -124,14 +93,7 @@ def _rhs(material: Material, rho: float, p: float):
         return [-N1 * c / (N1p * s), lam * mu * p / N1, lam * ct, -lam * st,
                 PI * u * u * lam * st, two_pi * float(w_star(lam)) * s]
 
-    def support(psi, y):
-        lam, mu = float(y[0]), float(y[1])
-        s, c = sin(psi), cos(psi)
-        w_l, w_m, w_ll, w_lm, _ = second(lam, mu)
-        dl = ((w_m - lam * w_lm) - (w_l - mu * w_lm) * c) / (w_ll * s)
-        return [dl, (lam - mu * c) / s, two_pi * wfun(lam, mu) * s]
-
-    return cap, taut, zone, support
+    return zone
 
 
 def _ivp(f, span, y0, rtol, atol):
@@ -147,7 +109,8 @@ def _shoot(material, r0, rho, h_d, volume, p_fixed, x, rtol, atol):
     if not (0.0 < phi_c1 < w1 < w2 < phi_c2 < PI) or lam0 <= 0.0 or lampi <= 0.0:
         raise FloatingPointError("unknowns outside their domain")
     phi_m = HALF if w2 + 0.05 < HALF < phi_c2 - 0.05 else 0.5 * (w2 + phi_c2)
-    cap, taut, zone, support = _rhs(material, rho, p)
+    cap, taut, support, taut_psi = rhs(material, rho, p)
+    zone = _zone_rhs(material, p)
     mu_star = material.mu_star
 
     # upper half: cap, taut, zone, taut
@@ -166,7 +129,7 @@ def _shoot(material, r0, rho, h_d, volume, p_fixed, x, rtol, atol):
     d2 = min(1e-4, 0.01 * psi_c2)
     lam, mu, E3 = _ivp(support, (d2, psi_c2), support_start(material, lampi, d2), rtol, atol)
     u_c2 = mu * math.sin(psi_c2)
-    lo = _ivp(lambda t, yy: taut(t, yy, -1.0), (psi_c2, psi_m), [lam, PI, u_c2, 0.0, 0.0, E3],
+    lo = _ivp(taut_psi, (psi_c2, psi_m), [lam, PI, u_c2, 0.0, 0.0, E3],
               rtol, atol)
     V = up[4] + lo[4]
     E = up[5] + lo[5]
@@ -174,7 +137,7 @@ def _shoot(material, r0, rho, h_d, volume, p_fixed, x, rtol, atol):
     V0 = 4.0 * PI * r0**3 / 3.0
     if volume:
         res.append((V - V0) / V0)
-    return np.array(res), dict(p=p, F=p * PI * u_c2**2, E=E / (4.0 * PI), V=V)
+    return np.array(res), dict(p=p, F=p * PI * u_c2**2, E=E / (4.0 * PI), V=V, u_c2=u_c2)
 
 
 
@@ -208,8 +171,10 @@ def tension_field_state(material: Material, *, r0: float, rho: float, d_bar: flo
         norm = float(np.max(np.abs(R)))
         if norm <= tol:
             phi_c1, phi_c2, lam0, lampi, w1, w2 = (float(v) for v in x[:6])
-            return TensionFieldState(r0, rho, d_bar, pressure, phi_c1, phi_c2, w1, w2, lam0,
-                                     lampi, ex["p"], p0, ex["F"], ex["E"], ex["V"], norm, it)
+            return TensionFieldState(
+                r0=r0, rho=rho, d_bar=d_bar, pressure=pressure, phi_c1=phi_c1, phi_c2=phi_c2,
+                lam0=lam0, lampi=lampi, p=ex["p"], F=ex["F"], E=ex["E"], V=ex["V"], p0=p0,
+                n_iter=it, residual_norm=norm, u_c2=ex["u_c2"], phi_w1=w1, phi_w2=w2)
         if it == max_iter:
             break
         hs = 1e-5 * np.maximum(np.abs(x), 0.05)
