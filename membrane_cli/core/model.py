@@ -628,6 +628,12 @@ def _z(phi):
     return np.log(phi / (PI - phi)) + KAPPA * phi
 
 
+def free_map_inverse(phi, a, b):
+    """Mapped coordinate s of angle ``phi`` on the free region [a, b] (the inverse of
+    :func:`free_map`, closed-form since z is explicit in phi)."""
+    return (_z(phi) - _z(a)) / (_z(b) - _z(a))
+
+
 def _dz(phi):
     return 1.0 / phi + 1.0 / (PI - phi) + KAPPA
 

@@ -1,6 +1,6 @@
 """Birth of a hoop-wrinkled zone: from a taut state to the zone model's first guess.
 
-The zone model (``Problem(wrinkled=True)``, docs/tension_field.md) splits the free membrane at
+The zone model (``Problem(wrinkled=True)``, docs/formulation.md) splits the free membrane at
 phi_w1 < phi_w2.  It is singular at zero width (both edge conditions mu = mu*(lam) then coincide),
 so a run enters it a small step past the located onset, the way it enters the shank model a small
 step past shank contact.  The guess for that first zone state comes from the *taut* model solved
@@ -17,12 +17,17 @@ from __future__ import annotations
 import numpy as np
 
 from .bvp import State
-from .model import LAYOUT3, LAYOUT3W, LAYOUT4, LAYOUT4W, _z, free_map
+from .model import LAYOUT3, LAYOUT3W, LAYOUT4, LAYOUT4W, free_map, free_map_inverse
 
 
-def _free_s(phi, a, b):
-    """Mapped coordinate s of angle phi on the free region [a, b] (inverse of ``free_map``)."""
-    return (_z(phi) - _z(a)) / (_z(b) - _z(a))
+def _copy_fixed_regions(src, dst, shank: bool, y_src, y_dst) -> None:
+    """Copy the rows of the regions a zone does not touch (cap, base, shank) from layout
+    ``src`` to layout ``dst``: splitting or merging the free membrane leaves them as they are."""
+    pairs = [(src.cap, dst.cap), (src.base, dst.base)]
+    if shank:
+        pairs.append((src.shank, dst.shank))
+    for a, b in pairs:
+        y_dst[list(b)] = y_src[list(a)]
 
 
 def negative_hoop_interval(state: State, n: int = 20001):
@@ -70,13 +75,9 @@ def split_free(state: State, w1: float, w2: float, x=None):
     _, a, b, _, _ = pr.edges(state.params)
     y_x = state.sol(x)
     y = np.empty((lw.n, x.size))
-    pairs = [(lay.cap, lw.cap), (lay.base, lw.base)]
-    if pr.shank:
-        pairs.append((lay.shank, lw.shank))
-    for src, dst in pairs:
-        y[list(dst)] = y_x[list(src)]
+    _copy_fixed_regions(lay, lw, pr.shank, y_x, y)
     for rows, lo, hi in ((lw.free, a, w1), (lw.zone, w1, w2), (lw.outer, w2, b)):
-        s_free = np.clip(_free_s(free_map(x, lo, hi)[0], a, b), 0.0, 1.0)
+        s_free = np.clip(free_map_inverse(free_map(x, lo, hi)[0], a, b), 0.0, 1.0)
         y[list(rows)] = state.sol(s_free)[list(lay.free)]
     return y
 
@@ -138,15 +139,11 @@ def merge_free(state: State, x=None):
     w1, w2 = pr.zone_edges(state.params)
     y_x = state.sol(x)
     y = np.empty((lt.n, x.size))
-    pairs = [(lw.cap, lt.cap), (lw.base, lt.base)]
-    if pr.shank:
-        pairs.append((lw.shank, lt.shank))
-    for src, dst in pairs:
-        y[list(dst)] = y_x[list(src)]
+    _copy_fixed_regions(lw, lt, pr.shank, y_x, y)
     phi = free_map(x, a, b)[0]
     for rows, lo, hi, sel in ((lw.free, a, w1, phi <= w1), (lw.zone, w1, w2, (phi > w1) & (phi < w2)),
                               (lw.outer, w2, b, phi >= w2)):
         if np.any(sel):
-            s_sub = np.clip(_free_s(phi[sel], lo, hi), 0.0, 1.0)
+            s_sub = np.clip(free_map_inverse(phi[sel], lo, hi), 0.0, 1.0)
             y[np.ix_(list(lt.free), np.flatnonzero(sel))] = state.sol(s_sub)[list(rows)]
     return y
