@@ -178,30 +178,27 @@ def int_field(name: str):
     return Annotated[int | None, BeforeValidator(parse)]
 
 
-def address_field(name: str):
-    """A non-empty network address such as ``tcp://host:8786``, or None."""
+def _stripped_text_field(name: str, rule: str):
+    """A non-empty string, stripped, or None; otherwise ``'name' must be <rule>: <value>``."""
 
     def parse(v):
         if v is None:
             return None
         if not isinstance(v, str) or not v.strip():
-            raise ValueError(f"'{name}' must be a non-empty address such as tcp://host:8786: {v!r}")
+            raise ValueError(f"'{name}' must be {rule}: {v!r}")
         return v.strip()
 
     return Annotated[str | None, BeforeValidator(parse)]
+
+
+def address_field(name: str):
+    """A non-empty network address such as ``tcp://host:8786``, or None."""
+    return _stripped_text_field(name, "a non-empty address such as tcp://host:8786")
 
 
 def text_field(name: str):
     """A non-empty string, or None."""
-
-    def parse(v):
-        if v is None:
-            return None
-        if not isinstance(v, str) or not v.strip():
-            raise ValueError(f"'{name}' must be non-empty text: {v!r}")
-        return v.strip()
-
-    return Annotated[str | None, BeforeValidator(parse)]
+    return _stripped_text_field(name, "non-empty text")
 
 
 def check_each(name: str, values, ok, rule: str) -> None:
