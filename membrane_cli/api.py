@@ -457,16 +457,11 @@ def resume(run_dir: str | Path, *, workers: int | str | None = None, scheduler: 
 
 
 def fit_data(spec: FitSpec):
-    """The spec's data file, read and validated: ``(CurveFile, FitData)`` (data units, SI)."""
+    """The spec's data file, read and validated: ``(CurveFile, FitData)`` (data units, SI;
+    :func:`membrane_cli.fitting.load_fit_data`)."""
     from membrane_cli import fitting
 
-    curve = fitting.read_curve(spec.data, spec.d_column, spec.F_column)
-    n_free = len(fitting.PARAMETERS[spec.material]) - len(spec.fix)
-    data = fitting.prepare_data(curve.d, curve.F, length_unit=spec.length_unit,
-                                force_unit=spec.force_unit, indenter_radius=spec.indenter_radius,
-                                inflated_radius=spec.inflated_radius, n_unknowns=n_free,
-                                d_name=spec.d_column, F_name=spec.F_column)
-    return curve, data
+    return fitting.load_fit_data(spec)
 
 
 @_keywords(FitSpec)

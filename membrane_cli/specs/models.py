@@ -147,7 +147,7 @@ class IndentSpec(RunSpec):
     #: is solved at ``tol``); None: :data:`PATH_TOL`, or ``tol`` if that is looser
     path_tol: optional_number_field("path_tol") = None
     method: Literal["collocation", "shooting"] = "collocation"
-    #: physical units (NOTES.md "Physical units"): the reference radius R, or the inflated radius
+    #: physical units (README "Physical units"): the reference radius R, or the inflated radius
     #: r0 R (then R = inflated_radius / r0 per case), in ``length_unit``; the modulus G in N/m.
     #: They only add dimensional columns to the tables (output options: not in the API, not in
     #: the run's hash)
@@ -527,9 +527,8 @@ def _absolute_path(value: Any) -> Any:
 class FitSpec(RunSpec):
     """``membrane fit``: G, J0 and r0 from a measured force-indentation curve (issue 15).
 
-    The data file is read and checked here (:func:`membrane_cli.fitting.read_curve`,
-    :func:`~membrane_cli.fitting.prepare_data`), so bad data is rejected with one line before a
-    run folder exists or anything is solved.
+    The data file is read and checked here (:func:`membrane_cli.fitting.load_fit_data`), so bad
+    data is rejected with one line before a run folder exists or anything is solved.
     """
 
     command: Literal["fit"] = "fit"
@@ -543,7 +542,7 @@ class FitSpec(RunSpec):
     pressure: Literal["volume", "constant"] = "volume"
     material: Literal["varga", "neo-hookean"] = "varga"
     fix: Annotated[dict[str, float], BeforeValidator(_parse_fix)] = {}
-    #: measured (membrane_cli/fitting.py): the model's force at tol 1e-4 is within 2.4e-5 of
+    #: measured (membrane_cli/fitting/model.py): the model's force at tol 1e-4 is within 2.4e-5 of
     #: exact states, far below any measured noise; a path costs 0.5 s there
     tol: number_field("tol") = 1e-4
 
@@ -557,13 +556,7 @@ class FitSpec(RunSpec):
             if getattr(self, name) is None:
                 raise ValueError(f"'{name}' is required: one of {choices}")
         fitting.check_fix(self.fix, self.material, 0.0)  # names and values; r0's bound below
-        curve = fitting.read_curve(self.data, self.d_column, self.F_column)
-        n_free = len(fitting.PARAMETERS[self.material]) - len(self.fix)
-        data = fitting.prepare_data(curve.d, curve.F, length_unit=self.length_unit,
-                                    force_unit=self.force_unit, indenter_radius=self.indenter_radius,
-                                    inflated_radius=self.inflated_radius,
-                                    n_unknowns=max(n_free, 1), d_name=self.d_column,
-                                    F_name=self.F_column)
+        _, data = fitting.load_fit_data(self)
         fitting.check_fix(self.fix, self.material, data.a / data.A)
         return self
 

@@ -1,0 +1,217 @@
+"""The fit's data: a measured force-indentation curve read, validated and put in SI.
+
+Validation at the edge (STYLE 3): every rule here raises :class:`~membrane_cli.errors.SpecError`
+with one line naming the quantity, the rule, the value and its row, before any path is solved.
+Symbols are those of :mod:`membrane_cli.fitting` (A, a, d, F, G, J0, r0).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from membrane_cli import units
+from membrane_cli.errors import SpecError
+
+#: unknowns per material, in result order
+PARAMETERS: dict[str, tuple[str, ...]] = {"varga": ("G", "J0", "r0"), "neo-hookean": ("G", "r0")}
+
+
+@dataclass(frozen=True)
+class FitData:
+    """A validated force-indentation curve in SI (m, N) and the units to report it in."""
+
+    d: np.ndarray  # indentation, m, shape (n,), >= 0, strictly increasing
+    F: np.ndarray  # force, N, shape (n,)
+    a: float  # indenter radius, m
+    A: float  # inflated radius r0 R, m
+    length_unit: str
+    force_unit: str
+
+    @property
+    def d_bar(self) -> np.ndarray:
+        return self.d / (2.0 * self.A)
+
+    @property
+    def fitted(self) -> np.ndarray:
+        """Mask of the points that enter the residual (d > 0)."""
+        return self.d > 0.0
+
+    def d_out(self, d_si):
+        return units.length_from_si(d_si, self.length_unit)
+
+    def F_out(self, F_si):
+        return units.force_from_si(F_si, self.force_unit)
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.6g}"
+
+
+def prepare_data(d: Sequence[float], F: Sequence[float], *, length_unit: str | None,
+                 force_unit: str | None, indenter_radius: float | None,
+                 inflated_radius: float | None, n_unknowns: int = 3,
+                 d_name: str = "d", F_name: str = "F") -> FitData:
+    """Validate a curve given in ``length_unit`` / ``force_unit`` and convert it to SI.
+
+    Raises :class:`SpecError` (one line: the quantity, the rule, the value and its row, rows
+    counted from 1 as in the data file after its header) for: units missing or unknown, a
+    missing, non-positive or non-finite radius, an indenter not smaller than the membrane,
+    NaN or inf anywhere, negative or non-increasing indentation, an indentation of the whole
+    diameter, a non-positive force where d > 0, and fewer points (with d > 0) than unknowns.
+    """
+    lu = units.length_unit(length_unit, "length_unit")
+    fu = units.force_unit(force_unit, "force_unit")
+    radii = {}
+    for name, v in (("indenter_radius", indenter_radius), ("inflated_radius", inflated_radius)):
+        if v is None:
+            raise SpecError(f"'{name}' is required (in the length unit, {lu})")
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            raise SpecError(f"'{name}' must be a number: {v!r}") from None
+        if not math.isfinite(v) or v <= 0.0:
+            raise SpecError(f"'{name}' must be a finite number > 0: {v!r}")
+        radii[name] = v
+    a, A = radii["indenter_radius"], radii["inflated_radius"]
+    if a >= A:
+        raise SpecError(f"'indenter_radius' must be < 'inflated_radius' (the indenter must be "
+                        f"smaller than the membrane): {_fmt(a)} >= {_fmt(A)} {lu}")
+    d = np.asarray(d, dtype=float).ravel()
+    F = np.asarray(F, dtype=float).ravel()
+    if d.size != F.size:
+        raise SpecError(f"'{d_name}' and '{F_name}' must have the same length: {d.size} != {F.size}")
+    for name, v in ((d_name, d), (F_name, F)):
+        bad = ~np.isfinite(v)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise SpecError(f"'{name}' must be a finite number: {float(v[i])!r} in row {i + 1}")
+    if d.size and (d < 0).any():
+        i = int(np.argmax(d < 0))
+        raise SpecError(f"'{d_name}' (indentation) must be >= 0: {_fmt(d[i])} in row {i + 1}")
+    if d.size > 1 and (np.diff(d) <= 0).any():
+        i = int(np.argmax(np.diff(d) <= 0)) + 1
+        raise SpecError(f"'{d_name}' (indentation) must be strictly increasing: {_fmt(d[i])} in "
+                        f"row {i + 1} after {_fmt(d[i - 1])}")
+    if d.size and d[-1] >= 2.0 * A:
+        raise SpecError(f"'{d_name}' (indentation) must be < 2 x inflated_radius = {_fmt(2 * A)} "
+                        f"{lu}: {_fmt(d[-1])} in row {d.size}")
+    pos = d > 0
+    if (F[pos] <= 0).any():
+        i = int(np.flatnonzero(pos & (F <= 0))[0])
+        raise SpecError(f"'{F_name}' (force) must be > 0 where the indentation is > 0 (the fit "
+                        f"divides by it): {_fmt(F[i])} in row {i + 1}")
+    n = int(pos.sum())
+    if n < n_unknowns:
+        raise SpecError(f"the data must have at least as many points with {d_name} > 0 as "
+                        f"unknowns ({n_unknowns}): {n}")
+    return FitData(d=units.length_to_si(d, lu), F=units.force_to_si(F, fu),
+                   a=units.length_to_si(a, lu), A=units.length_to_si(A, lu),
+                   length_unit=lu, force_unit=fu)
+
+
+@dataclass(frozen=True)
+class CurveFile:
+    """The two columns of a force-indentation file, as read (the data's units)."""
+
+    path: str
+    d: np.ndarray
+    F: np.ndarray
+    columns: tuple[str, ...]
+
+
+def read_curve(path, d_column: str = "d", F_column: str = "F") -> CurveFile:
+    """Read the indentation and force columns of a CSV file (lines starting with ``#`` are
+    comments; other columns are ignored).
+
+    Raises :class:`SpecError` with one line for a missing or unreadable file, a missing column
+    (naming the columns there are), and a cell that is not a number (its data row, from 1).
+    Empty cells are read as NaN and rejected by :func:`prepare_data`.
+    """
+    import csv
+    from pathlib import Path
+
+    p = Path(path)
+    try:
+        with open(p, newline="", encoding="utf-8-sig") as fh:
+            lines = [ln for ln in fh if ln.strip() and not ln.lstrip().startswith("#")]
+    except FileNotFoundError:
+        raise SpecError(f"'data' file not found: {str(p)!r}") from None
+    except IsADirectoryError:
+        raise SpecError(f"'data' must be a CSV file, not a folder: {str(p)!r}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"'data' file cannot be read: {str(p)!r}: {exc}") from None
+    try:
+        rows = list(csv.reader(lines))
+    except csv.Error as exc:
+        raise SpecError(f"'data' file is not valid CSV: {str(p)!r}: {exc}") from None
+    if not rows:
+        raise SpecError(f"'data' file has no header line: {str(p)!r}")
+    header = [h.strip() for h in rows[0]]
+    idx = {}
+    for opt, name in (("d_column", d_column), ("F_column", F_column)):
+        if name not in header:
+            raise SpecError(f"'{opt}' must name a column of {p.name} (columns: "
+                            f"{', '.join(header)}): {name!r}")
+        idx[opt] = header.index(name)
+    out = {"d_column": [], "F_column": []}
+    for i, row in enumerate(rows[1:], 1):
+        for opt, name in (("d_column", d_column), ("F_column", F_column)):
+            j = idx[opt]
+            cell = row[j].strip() if j < len(row) else ""
+            if cell == "" or cell.lower() in ("nan", "na", "null"):
+                out[opt].append(math.nan)
+                continue
+            try:
+                out[opt].append(float(cell))
+            except ValueError:
+                raise SpecError(f"'{name}' must be a number: {cell!r} in row {i} of {p.name}") from None
+    return CurveFile(str(p), np.array(out["d_column"], dtype=float),
+                     np.array(out["F_column"], dtype=float), tuple(header))
+
+
+def check_fix(fix: Mapping[str, float] | None, material: str, a_over_A: float) -> dict[str, float]:
+    """Validate the fixed parameters (names of :data:`PARAMETERS`, values in the domain)."""
+    names = PARAMETERS[material]
+    out: dict[str, float] = {}
+    for k, v in dict(fix or {}).items():
+        if k not in names:
+            raise SpecError(f"'fix' names a parameter of the {material} fit ({', '.join(names)}): {k!r}")
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            raise SpecError(f"'fix' {k} must be a number: {v!r}") from None
+        if not math.isfinite(v):
+            raise SpecError(f"'fix' {k} must be a finite number: {v!r}")
+        if k == "G" and v <= 0:
+            raise SpecError(f"'fix' G must be > 0 (N/m): {_fmt(v)}")
+        if k in ("J0", "r0") and v <= 1:
+            raise SpecError(f"'fix' {k} must be > 1: {_fmt(v)}")
+        if k == "r0" and a_over_A * v > 1:
+            raise SpecError(f"'fix' r0 must be <= inflated_radius / indenter_radius = "
+                            f"{_fmt(1 / a_over_A)} (rho = a r0 / A <= 1): {_fmt(v)}")
+        out[k] = v
+    if len(out) >= len(names):
+        raise SpecError(f"'fix' must leave at least one parameter free: {', '.join(out)}")
+    return out
+
+
+def load_fit_data(spec) -> tuple[CurveFile, FitData]:
+    """The data file of a fit spec read and validated: ``(CurveFile, FitData)`` (data units, SI).
+
+    ``spec`` is a :class:`~membrane_cli.specs.FitSpec`, or anything with its fields ``data``,
+    ``d_column``, ``F_column``, ``length_unit``, ``force_unit``, ``indenter_radius``,
+    ``inflated_radius``, ``material`` and ``fix`` (the spec's own validator passes itself, so
+    bad data is rejected before a run folder exists).  At least one point with d > 0 per
+    parameter the fit leaves free.
+    """
+    curve = read_curve(spec.data, spec.d_column, spec.F_column)
+    n_free = len(PARAMETERS[spec.material]) - len(spec.fix)
+    data = prepare_data(curve.d, curve.F, length_unit=spec.length_unit,
+                        force_unit=spec.force_unit, indenter_radius=spec.indenter_radius,
+                        inflated_radius=spec.inflated_radius, n_unknowns=max(n_free, 1),
+                        d_name=spec.d_column, F_name=spec.F_column)
+    return curve, data
