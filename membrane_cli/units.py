@@ -1,7 +1,7 @@
 """Physical units: the scalings between the core's nondimensional variables and SI, and the
 length and force units the CLI accepts.
 
-The core works with R = 1 and G = 1 (NOTES.md, "Physical units"; docs/formulation.md).  With R
+The core works with R = 1 and G = 1 (README "Physical units"; docs/formulation.md).  With R
 the reference (stress-free) radius and G the membrane modulus (shear modulus times thickness,
 N/m):
 
