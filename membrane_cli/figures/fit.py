@@ -54,7 +54,7 @@ def _fit_figure(run_dir: Path, spec) -> list[Path]:
     curve = read_table(tdir / "fit_curve.csv")
     params = read_table(tdir / "fit_parameters.csv").set_index("name")
     fail_path = tdir / "fit_failure.csv"
-    fails = read_table(fail_path) if fail_path.is_file() else None
+    fails = _failure_rows(read_table(fail_path)) if fail_path.is_file() else []
     lu, fu = _show(spec.length_unit), _show(spec.force_unit)
 
     w, h = plt.rcParams["figure.figsize"]  # the one-panel size: the residual panel goes below
@@ -69,38 +69,14 @@ def _fit_figure(run_dir: Path, spec) -> list[Path]:
     if beyond.any():
         ax.plot(d[beyond], F[beyond], "x", ms=6, color="C3", mew=1.2,
                 label="data beyond the model's stop", zorder=3)
-    x_top = float(np.nanmax(d)) * 1.04
-    if fails is not None:
-        for _, row in fails.iterrows():
-            if isinstance(row["mode"], str) and row["mode"] in _MARKERS and math.isfinite(row["d"]):
-                x_top = max(x_top, float(row["d"]) * 1.04)
+    # the x range holds the data and every predicted failure
+    x_top = max([float(np.nanmax(d)) * 1.04] + [float(row["d"]) * 1.04 for row in fails])
     cd, cF = curve["d"].to_numpy(float), curve["F"].to_numpy(float)
     keep = cd <= x_top
     ax.plot(cd[keep], cF[keep], "-", color="C0", lw=1.8, label="fitted model", zorder=2)
-    if fails is not None:
-        drawn = set()
-        for _, row in fails.iterrows():
-            mode = row["mode"]
-            if not isinstance(mode, str) or mode not in _MARKERS or not math.isfinite(row["d"]):
-                continue
-            # local failure is the same under both formulas: drawn once, filled; energy failure
-            # filled under the corrected E_p, hollow under the printed one (as in indent's figures)
-            key = (mode, None if mode == "local" else row["formula"])
-            if key in drawn:
-                continue
-            drawn.add(key)
-            hollow = mode == "energy" and row["formula"] == "thesis"
-            label = "local failure" if mode == "local" else f"energy failure ({row['formula']} $E_p$)"
-            ax.plot(row["d"], row["F"], _MARKERS[mode], ms=9, color="C1",
-                    mfc="none" if hollow else "C1", mew=1.4, label=label, zorder=4, clip_on=False)
-    lines = [_ci_text(n, params.loc[n]) for n in ("G", "J0", "r0") if n in params.index]
-    if "R" in params.index:
-        r = params.loc["R"]
-        lines.append(rf"$R = {r['value']:.4g}$ {lu}")
+    _draw_failures(ax, fails)
     rms = float(np.sqrt(np.nanmean(pts["residual"].to_numpy(float)[fitted] ** 2)))
-    lines.append(f"[95% intervals]   rms residual {100 * rms:.2g}%")
-    ax.text(0.03, 0.97, "\n".join(lines), transform=ax.transAxes, va="top", ha="left",
-            fontsize="small", bbox=dict(boxstyle="round,pad=0.4", fc="white", ec="0.7", alpha=0.9))
+    _parameter_box(ax, params, rms, lu)
     ax.set_ylabel(f"force $F$ ({fu})")
     ax.set_xlim(0.0, x_top)
     ax.set_ylim(bottom=0.0)
@@ -109,8 +85,49 @@ def _fit_figure(run_dir: Path, spec) -> list[Path]:
     ax.set_title(f"{material}{PRESSURE_WORDS.get(spec.pressure, spec.pressure)}, indenter "
                  f"{spec.indenter_radius:g} {lu}, inflated radius {spec.inflated_radius:g} {lu}",
                  fontsize="small")
+    _draw_residuals(axr, d, 100.0 * pts["residual"].to_numpy(float), inside, beyond, fitted, rms)
+    axr.set_xlabel(f"indentation $d$ ({lu})")
+    return [save(fig, run_dir / "figures" / f"fit.{spec.format}")]
 
-    res = 100.0 * pts["residual"].to_numpy(float)
+
+def _failure_rows(fails) -> list:
+    """The rows of ``fit_failure.csv`` that name a failure mode with a finite displacement."""
+    return [row for _, row in fails.iterrows()
+            if isinstance(row["mode"], str) and row["mode"] in _MARKERS and math.isfinite(row["d"])]
+
+
+def _draw_failures(ax, fails) -> None:
+    """The predicted failures as markers on the curve."""
+    drawn = set()
+    for row in fails:
+        mode = row["mode"]
+        # local failure is the same under both formulas: drawn once, filled; energy failure
+        # filled under the corrected E_p, hollow under the printed one (as in indent's figures)
+        key = (mode, None if mode == "local" else row["formula"])
+        if key in drawn:
+            continue
+        drawn.add(key)
+        hollow = mode == "energy" and row["formula"] == "thesis"
+        label = "local failure" if mode == "local" else f"energy failure ({row['formula']} $E_p$)"
+        ax.plot(row["d"], row["F"], _MARKERS[mode], ms=9, color="C1",
+                mfc="none" if hollow else "C1", mew=1.4, label=label, zorder=4, clip_on=False)
+
+
+def _parameter_box(ax, params, rms: float, lu: str) -> None:
+    """The fitted parameters with their 95% intervals, R and the rms residual, top left."""
+    lines = [_ci_text(n, params.loc[n]) for n in ("G", "J0", "r0") if n in params.index]
+    if "R" in params.index:
+        r = params.loc["R"]
+        lines.append(rf"$R = {r['value']:.4g}$ {lu}")
+    lines.append(f"[95% intervals]   rms residual {100 * rms:.2g}%")
+    ax.text(0.03, 0.97, "\n".join(lines), transform=ax.transAxes, va="top", ha="left",
+            fontsize="small", bbox=dict(boxstyle="round,pad=0.4", fc="white", ec="0.7", alpha=0.9))
+
+
+def _draw_residuals(axr, d, res, inside, beyond, fitted, rms: float) -> None:
+    """The relative residuals in % below the curve, the band +-rms shaded."""
+    import numpy as np
+
     axr.axhspan(-100 * rms, 100 * rms, color="0.9", zorder=0)
     axr.axhline(0.0, color="0.4", lw=0.8)
     axr.plot(d[inside], res[inside], "o", ms=3.5, mfc="none", mec="0.15", mew=0.8)
@@ -118,8 +135,6 @@ def _fit_figure(run_dir: Path, spec) -> list[Path]:
         axr.plot(d[beyond], res[beyond], "x", ms=5, color="C3", mew=1.1)
     axr.text(0.99, 0.95, r"shaded: $\pm$ rms", transform=axr.transAxes, ha="right", va="top",
              fontsize="x-small", color="0.35")
-    axr.set_xlabel(f"indentation $d$ ({lu})")
     axr.set_ylabel(r"$F_\mathrm{model}/F - 1$ (%)")
     lim = max(3.0 * 100 * rms, float(np.nanmax(np.abs(res[fitted]))) * 1.15, 1e-3)
     axr.set_ylim(-lim, lim)
-    return [save(fig, run_dir / "figures" / f"fit.{spec.format}")]
