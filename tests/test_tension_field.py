@@ -1,5 +1,5 @@
 """Tension-field (hoop-wrinkled) zone: relaxed materials, zone-model Jacobians, identities of
-converged wrinkled states, an independent shooting check (docs/tension_field.md)."""
+converged wrinkled states, an independent shooting check (docs/formulation.md, "Past wrinkling")."""
 
 import math
 

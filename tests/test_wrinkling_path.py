@@ -1,6 +1,6 @@
 """Runs past wrinkling onset (wrinkling="relax"): identical to "stop" before onset, continuous
 through it, the work identity under both pressure modes, tension-field profiles, and cases of the
-thesis grid that used to stop at wrinkling (docs/tension_field.md)."""
+thesis grid that used to stop at wrinkling (docs/formulation.md, "Past wrinkling")."""
 
 import math
 

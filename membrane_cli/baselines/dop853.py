@@ -6,8 +6,8 @@ rtol 1e-12, atol 1e-13), the poles are started from a Taylor series, and volume 
 quadrature states of the integration rather than trapezoidal sums.  Nothing here is shared with
 the ``solve_bvp`` core (:mod:`membrane_cli.core.model`) except the material functions.
 
-Symbols are those of :mod:`membrane_cli.baselines.shooting` (lam, mu, tau, u, h, p, rho, h_d, phi_c1,
-phi_c2, lam0, lampi; equations 2.173, 2.174, 2.179, 2.180, 2.187).
+Symbols are those of :mod:`membrane_cli.core` (lam, mu, tau, u, h, p, rho, h_d, phi_c1, phi_c2,
+lam0, lampi; equations 2.173, 2.174, 2.179, 2.180, 2.187).
 
 Regions and states
 ------------------

@@ -1,22 +1,9 @@
 """The thesis's own method (section 3.4) as a baseline backend: RK4 multiple shooting.
 
-Symbols (thesis numbering; nondimensional, R = 1, G = 1)
---------------------------------------------------------
-=============  ==================================================================================
-phi            reference polar angle, phi = 0 under the indenter tip, phi = pi on the support
-lam, mu        meridional and hoop stretch (2.36, 2.39); mu = u / sin(phi) (2.187)
-tau            tangent angle of the meridian, l = cos(tau) i - sin(tau) k (2.161)
-u, h           radius and height of the deformed point (2.175, 2.176)
-p              fluid pressure p_f (2.150); p0 = 2 w_l(r0, r0) / r0^2 (3.12)
-p_c            contact pressure (2.157): from 2.174 on the cap, 0 when free, p on the support
-rho            indenter radius; the cap is a sphere of radius rho whose lowest point is the tip
-h_d            tip height h_d = 2 r0 - d (Fig. 3.2); d_bar = d / (2 r0) (Fig. 4.1)
-phi_c1, phi_c2 contact edges with the indenter and with the support (3.14)
-lam0, lampi    lam(0), lam(pi) (3.14)
-V, V0          enclosed volume, V0 = 4 pi r0^3 / 3; V = int_0^pi pi u^2 lam sin(tau) dphi (= 3.13)
-F              indentation force p pi u(phi_c2)^2 (4.13)
-E              stored energy 2 pi int_0^pi w sin(phi) dphi; reported as E / (A G) = E / (4 pi)
-=============  ==================================================================================
+Symbols: the table of :mod:`membrane_cli.core` (thesis numbering; nondimensional, R = 1,
+G = 1).  Here p0 = 2 w_l(r0, r0) / r0^2 (3.12), the contact pressure p_c follows from 2.174 on
+the cap (0 when free, p on the support), V = int_0^pi pi u^2 lam sin(tau) dphi (= 3.13) is a
+trapezoidal sum, and E is reported as E / (A G) = E / (4 pi).
 
 Equations: lam' (2.173), tau' (2.174), u' = lam cos(tau) (2.179), h' = -lam sin(tau) (2.180).
 

@@ -1,25 +1,16 @@
 """Strain-energy functions of an isotropic membrane, w(lam, mu), nondimensional (G = 1).
 
-Symbols (thesis numbering):
-
-=========  ==================================================================
-lam, mu    principal stretches, meridional and hoop (2.36, 2.39)
-J          areal dilation lam * mu (2.45)
-J0         Varga parameter, J0 > 1 (2.111); also the local-failure dilation (2.7)
-w          strain energy per unit reference area (2.79, 2.117)
-w_l, w_m   partial derivatives: the Piola (reference-length) tensions (2.118, 2.119)
-w_ll ...   second and third partial derivatives (2.120-2.122)
-mu*        natural width: the hoop stretch at which the hoop tension vanishes, w_m(lam, mu*) = 0
-w*         relaxed energy of a hoop-wrinkled membrane, w*(lam) = w(lam, mu*(lam)) (Pipkin)
-N1         its meridional Piola tension dw*/dlam = w_l(lam, mu*) (the w_m term vanishes)
-=========  ==================================================================
+Symbols: the table of :mod:`membrane_cli.core` (lam, mu, J, J0, w, N1, mu*, w*); here w_l, w_m
+are the partial derivatives of w, the taut Piola tensions (2.118, 2.119), and w_ll, ... the
+higher ones (2.120-2.122).  The Varga natural width mu*(lam) = J0 / (J0 - 1 + lam) is the
+thesis's J-hat (2.111) over lam.
 
 A material is a small frozen object with vectorised methods.  ``second(lam, mu)`` gives the
 tensions and the second derivatives in one pass, because the ODE right-hand side needs all five
 at every node; ``third`` gives what the analytic Jacobian of (2.173) needs.
 
-Tension-field theory (docs/tension_field.md): where the hoop tension would be compressive the
-membrane wrinkles; there the hoop tension is zero, the material's hoop stretch is mu*(lam) and the
+Tension-field theory (docs/formulation.md, "Past wrinkling"): where the hoop tension would be
+compressive the membrane wrinkles; there the hoop tension is zero, the material's hoop stretch is mu*(lam) and the
 energy is w*(lam).  ``mu_star`` is closed-form for both materials; ``relaxed(lam)`` gives
 (N1, N1', N1'') by the chain rule through w_m(lam, mu*(lam)) = 0, so it holds for any material
 with ``mu_star``.

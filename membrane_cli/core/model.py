@@ -1,16 +1,6 @@
 """The indentation boundary-value problem in the form scipy's ``solve_bvp`` takes.
 
-Symbols (thesis numbering; nondimensional, R = 1, G = 1)
---------------------------------------------------------
-phi             reference (material) polar angle, phi = 0 under the indenter tip
-lam, mu         meridional and hoop stretch (2.36, 2.39); mu = u / sin(phi) (2.187)
-tau             tangent angle of the meridian: l = cos(tau) i - sin(tau) k (2.161)
-u, h            radius and height of the deformed point (2.175, 2.176)
-p               fluid pressure p_f (2.150); p0 its value for the inflated sphere (3.12)
-p_c             contact pressure (2.157)
-rho             indenter radius; the cap is a sphere of radius rho, tip at height h_d
-phi_c1, phi_c2  contact edges with the indenter and with the support (3.14)
-r0              inflated radius (3.2); V0 = 4 pi r0^3 / 3 (2.156)
+Symbols: the table of :mod:`membrane_cli.core` (thesis numbering; nondimensional, R = 1, G = 1).
 
 Equations: lam' (2.173), tau' (2.174), mu' (2.172), h' = -lam sin(tau) (2.180),
 V' = pi u^2 lam sin(tau) (the disk sum 3.13 written along the meridian).  The stored energy
@@ -64,8 +54,8 @@ region  phi(s)                    states                  contact
 S shank phi_s + s (phi_c1-phi_s)  lam, h, v               u = rho, tau = -pi/2
 ======  ========================  ======================  =================================
 
-A hoop-wrinkled zone (tension-field theory, docs/tension_field.md)
------------------------------------------------------------------
+A hoop-wrinkled zone (tension-field theory, docs/formulation.md "Past wrinkling")
+-------------------------------------------------------------------------------
 With ``wrinkled=True`` the free membrane is split at two more unknown angles
 phi_c1 < phi_w1 < phi_w2 < phi_c2 into a taut part, the wrinkled zone W and a taut outer part O,
 each on the graded map of its own ends and each with the free region's states (lam, mu, tau, h,
