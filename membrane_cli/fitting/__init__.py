@@ -51,10 +51,3 @@ from .search import (
     to_internal,
 )
 
-__all__ = [
-    "PARAMETERS", "CurveFile", "FitData", "check_fix", "load_fit_data", "prepare_data", "read_curve",
-    "DEFAULT_TOL", "KNOTS", "Curve", "ForwardModel", "interpolate", "model_domain", "synthetic_curve",
-    "PREDICT_PATH_TOL", "predicted_failure", "fit", "CORRELATION_LIMIT", "FitResult",
-    "FD_STEP", "FTOL", "GRID_R0_MAX", "GRID_TOL", "J0_MAX", "MAX_NFEV", "R0_MIN_STRAIN",
-    "STALL_TRIALS", "VARIABLES", "fd_scale", "from_internal", "interval", "to_internal",
-]
