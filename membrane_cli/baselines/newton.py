@@ -2,7 +2,9 @@
 
 Shared by the RK4 baseline (:mod:`membrane_cli.baselines.shooting`) and the DOP853 reference
 (:mod:`membrane_cli.baselines.dop853`): both shoot over the unknowns x = (phi_c1, phi_c2, lam0,
-lampi[, p]) and differ only in the integrator behind ``fun``.
+lampi[, p]) and differ only in the integrator behind ``fun``.  The tension-field reference
+(:mod:`membrane_cli.baselines.tension_field`), with the zone edges among its unknowns, keeps its
+own damping but takes :func:`evaluate` and :func:`fd_jacobian` from here.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ def damp_step(x, dx) -> float:
     return t
 
 
-def _evaluate(fun, x):
+def evaluate(fun, x):
     """(R, extras) of ``fun`` at x, or (None, None) where the residual is undefined."""
     try:
         with np.errstate(all="raise"):
@@ -53,17 +55,17 @@ def fd_jacobian(fun, x, R, fd_step, *, central: bool, what: str) -> np.ndarray:
     for j in range(x.size):
         xp = x.copy()
         xp[j] += hs[j]
-        Rp, _ = _evaluate(fun, xp)
+        Rp, _ = evaluate(fun, xp)
         if central:
             xm = x.copy()
             xm[j] -= hs[j]
-            Rm, _ = _evaluate(fun, xm)
+            Rm, _ = evaluate(fun, xm)
             if Rp is None or Rm is None:
                 raise SolverError(f"{what}: residual undefined next to x = {x.tolist()}")
             J[:, j] = (Rp - Rm) / (2.0 * hs[j])
         elif Rp is None:
             xp[j] -= 2.0 * hs[j]  # one-sided the other way near a bound
-            Rp, _ = _evaluate(fun, xp)
+            Rp, _ = evaluate(fun, xp)
             if Rp is None:
                 raise SolverError(f"{what}: residual undefined next to x = {x.tolist()}")
             J[:, j] = (R - Rp) / hs[j]
@@ -78,7 +80,7 @@ def _line_search(fun, x, dx, norm: float, tol: float):
     t = damp_step(x, dx)
     for _ in range(12):
         xn = x + t * dx
-        Rn, exn = _evaluate(fun, xn)
+        Rn, exn = evaluate(fun, xn)
         if Rn is not None:
             nn = float(np.max(np.abs(Rn)))
             if nn < norm or nn <= tol:
@@ -96,7 +98,7 @@ def newton_fd(fun, x0, *, tol: float, max_iter: int, fd_step, central: bool = Fa
     difference steps.  Returns (x, R, extras, n_iter, J).  Raises SolverError.
     """
     x = np.array(x0, dtype=float)
-    R, ex = _evaluate(fun, x)
+    R, ex = evaluate(fun, x)
     if R is None:
         raise SolverError(f"{what}: the starting guess gives no solution of the initial-value problems "
                           f"(x = {x.tolist()}); start closer, e.g. by continuation in d")

@@ -43,8 +43,10 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from membrane_cli.baselines.dop853 import cap_start, rhs, support_start
+from membrane_cli.baselines.newton import evaluate, fd_jacobian
 from membrane_cli.baselines.shooting import ShootingState
 from membrane_cli.core.materials import Material
+from membrane_cli.errors import SolverError
 
 PI = math.pi
 HALF = 0.5 * PI
@@ -141,6 +143,11 @@ def _shoot(material, r0, rho, h_d, volume, p_fixed, x, rtol, atol):
 
 
 
+def _fd_step(x):
+    """Central-difference steps 1e-5 max(|x_j|, 0.05) (module docstring)."""
+    return 1e-5 * np.maximum(np.abs(x), 0.05)
+
+
 def tension_field_state(material: Material, *, r0: float, rho: float, d_bar: float, guess,
                         pressure: str = "volume", rtol: float = 1e-12, atol: float = 1e-13,
                         tol: float = 1e-11, max_iter: int = 20) -> TensionFieldState:
@@ -156,15 +163,10 @@ def tension_field_state(material: Material, *, r0: float, rho: float, d_bar: flo
     g = np.asarray(guess, dtype=float)
     x = g if volume else g[:6]
 
-    def fun(xx):
-        try:
-            with np.errstate(all="raise"):
-                R, ex = _shoot(material, r0, rho, h_d, volume, p0, xx, rtol, atol)
-        except (FloatingPointError, ZeroDivisionError, ValueError, OverflowError):
-            return None, None
-        return (R, ex) if np.all(np.isfinite(R)) else (None, None)
+    def shoot(xx):
+        return _shoot(material, r0, rho, h_d, volume, p0, xx, rtol, atol)
 
-    R, ex = fun(x)
+    R, ex = evaluate(shoot, x)
     if R is None:
         raise TensionFieldError("the guess gives no solution of the initial-value problems")
     for it in range(max_iter + 1):
@@ -177,20 +179,14 @@ def tension_field_state(material: Material, *, r0: float, rho: float, d_bar: flo
                 n_iter=it, residual_norm=norm, u_c2=ex["u_c2"], phi_w1=w1, phi_w2=w2)
         if it == max_iter:
             break
-        hs = 1e-5 * np.maximum(np.abs(x), 0.05)
-        J = np.empty((R.size, x.size))
-        for j in range(x.size):
-            e = np.zeros_like(x)
-            e[j] = hs[j]
-            Rp, _ = fun(x + e)
-            Rm, _ = fun(x - e)
-            if Rp is None or Rm is None:
-                raise TensionFieldError(f"residual undefined next to x = {x.tolist()}")
-            J[:, j] = (Rp - Rm) / (2.0 * hs[j])
+        try:
+            J = fd_jacobian(shoot, x, R, _fd_step, central=True, what="tension-field shooting")
+        except SolverError as exc:
+            raise TensionFieldError(str(exc)) from None
         dx = np.linalg.solve(J, -R)
         t = 1.0
         while t > 1e-4:
-            Rn, exn = fun(x + t * dx)
+            Rn, exn = evaluate(shoot, x + t * dx)
             if Rn is not None and np.max(np.abs(Rn)) < norm:
                 break
             t *= 0.5
