@@ -145,9 +145,10 @@ def _run_indentation(material, *, method: str = "collocation", **kwargs):
     """The path method of ``method``: the core's continuation, or the thesis's shooting baseline
     (looked up here so tests can substitute a fake).
 
-    The baseline takes no ``tol``, ``path_tol`` or ``stop_at_shank`` (its Newton tolerance is its own; it
-    always ends at shank contact): :class:`~membrane_cli.specs.IndentSpec` admits them with
-    method ``shooting`` only at their defaults, so leaving them out here drops nothing asked for.
+    The baseline takes no ``tol``, ``path_tol``, ``stop_at_shank`` or ``wrinkling`` (its Newton
+    tolerance is its own; it always ends at shank contact and detects no wrinkling):
+    :class:`~membrane_cli.specs.IndentSpec` admits them with method ``shooting`` only at their
+    defaults (``COLLOCATION_ONLY``), so leaving them out here drops nothing asked for.
     """
     if method == "shooting":
         from membrane_cli.baselines.shooting_path import run_indentation_shooting

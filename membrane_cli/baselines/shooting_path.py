@@ -37,15 +37,16 @@ Path and events
   (:func:`~membrane_cli.core.penetration.penetration_energy`); shank contact g = tau_c1 + pi/2
   (the cap is a hemisphere: past its equator the cylinder would touch).  Shank contact is
   terminal here: the baseline is the thesis's three-region model, whereas the core goes on with
-  the membrane on the cylinder (``run_indentation(stop_at_shank=True)`` is the like-for-like run).  A sign change between two states is located by the secant method on d_bar with the
+  the membrane on the cylinder (``run_indentation(stop_at_shank=True)`` is the like-for-like
+  run).  A sign change between two states is located by the secant method on d_bar with the
   Illinois safeguard (regula falsi that keeps the bracket), every trial a shooting solve started
   from the linear interpolation of the bracketing states, until |g| <= 1e-12 or the bracket is
   below 1e-13.  Energy failure ends the run only with ``stop_on_energy`` (corrected formula),
   as in the core.
 
-Profiles at ``profiles_at`` are drawn by the DOP853 integration of :mod:`membrane_cli.baselines.dop853` from the
-baseline's converged unknowns (the RK4 loops store nothing); they agree with the RK4 state to its
-discretisation error.
+Profiles at ``profiles_at`` are drawn by the DOP853 integration of
+:mod:`membrane_cli.baselines.dop853` from the baseline's converged unknowns (the RK4 loops store
+nothing); they agree with the RK4 state to its discretisation error.
 """
 
 from __future__ import annotations

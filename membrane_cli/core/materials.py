@@ -10,8 +10,8 @@ tensions and the second derivatives in one pass, because the ODE right-hand side
 at every node; ``third`` gives what the analytic Jacobian of (2.173) needs.
 
 Tension-field theory (docs/formulation.md, "Past wrinkling"): where the hoop tension would be
-compressive the membrane wrinkles; there the hoop tension is zero, the material's hoop stretch is mu*(lam) and the
-energy is w*(lam).  ``mu_star`` is closed-form for both materials; ``relaxed(lam)`` gives
+compressive the membrane wrinkles; there the hoop tension is zero, the material's hoop stretch is
+mu*(lam) and the energy is w*(lam).  ``mu_star`` is closed-form for both materials; ``relaxed(lam)`` gives
 (N1, N1', N1'') by the chain rule through w_m(lam, mu*(lam)) = 0, so it holds for any material
 with ``mu_star``.
 """

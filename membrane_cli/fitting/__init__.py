@@ -31,7 +31,15 @@ The names below are the package's public surface; import them from ``membrane_cl
 """
 
 from .data import PARAMETERS, CurveFile, FitData, check_fix, load_fit_data, prepare_data, read_curve
-from .model import DEFAULT_TOL, KNOTS, Curve, ForwardModel, interpolate, model_domain, synthetic_curve
+from .model import (
+    DEFAULT_TOL,
+    KNOTS,
+    Curve,
+    ForwardModel,
+    interpolate,
+    model_domain,
+    synthetic_curve,
+)
 from .predict import PREDICT_PATH_TOL, predicted_failure
 from .procedure import fit
 from .report import CORRELATION_LIMIT, FitResult

@@ -1,4 +1,4 @@
-"""The failure the fitted model predicts: its path followed past the data to the first terminal stop.
+"""The failure the fitted model predicts: its path followed past the data to its first stop.
 
 The governing failure is the core's rule (:attr:`~membrane_cli.core.results.IndentResult.failure`,
 as in ``membrane indent`` and the failure map), reported in the data's units under each E_p
