@@ -102,21 +102,21 @@ def versions() -> dict[str, str | None]:
 
 def git_state() -> dict[str, Any]:
     """Commit (and whether the tree has local changes) of the checkout the package runs from."""
-    here = Path(__file__).resolve().parent
+    here = str(Path(__file__).resolve().parent)
+    procs = []
     try:
-        commit = subprocess.run(
-            ["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5
-        )
-        if commit.returncode != 0:
+        # both at once: each is a process start and a walk of the repository (0.01-0.02 s)
+        for args in (["rev-parse", "HEAD"], ["status", "--porcelain", "--untracked-files=no"]):
+            procs.append(subprocess.Popen(["git", "-C", here, *args], stdout=subprocess.PIPE,
+                                          stderr=subprocess.DEVNULL, text=True))
+        (commit, _), (status, _) = (p.communicate(timeout=5) for p in procs)
+        if procs[0].returncode != 0:
             return {"commit": None, "dirty": None}
-        status = subprocess.run(
-            ["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            timeout=5,
-        )
-        return {"commit": commit.stdout.strip(), "dirty": bool(status.stdout.strip())}
+        return {"commit": commit.strip(), "dirty": bool(status.strip()) if procs[1].returncode == 0 else None}
     except (OSError, subprocess.SubprocessError):
+        for p in procs:
+            p.kill()
+            p.wait()
         return {"commit": None, "dirty": None}
 
 

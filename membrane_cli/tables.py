@@ -123,11 +123,14 @@ def write_table(path: Path, rows, columns: Sequence[str] | None = None, *,
     path = Path(path)
     if isinstance(rows, Mapping):
         n = max((len(v) for v in rows.values()), default=0)
-        rows = [{k: v[i] for k, v in rows.items()} for i in range(n)]
+        if columns is None:
+            columns = list(rows)
+        body = zip(*(_column_cells(rows.get(c), n) for c in columns)) if columns else iter(())
     else:
         rows = list(rows)
-    if columns is None:
-        columns = list(dict.fromkeys(k for row in rows for k in row))
+        if columns is None:
+            columns = list(dict.fromkeys(k for row in rows for k in row))
+        body = ([cell(row.get(c)) for c in columns] for row in rows)
     tmp = path.with_name(path.name + ".tmp")
     try:
         with open(tmp, "w", newline="", encoding="utf-8") as fh:
@@ -135,11 +138,24 @@ def write_table(path: Path, rows, columns: Sequence[str] | None = None, *,
                 fh.write(f"# {line}\n")
             w = csv.writer(fh, lineterminator="\n")
             w.writerow(columns)
-            w.writerows([cell(row.get(c)) for c in columns] for row in rows)
+            w.writerows(body)
         os.replace(tmp, path)
     except OSError as exc:
         raise OutputError(f"cannot write {str(path)!r}: {exc}") from exc
     return path
+
+
+def _column_cells(values, n: int) -> list:
+    """The cells of one column of a column dict, as :func:`cell` writes them, a whole column at
+    a time (``tolist`` makes the Python scalars in C: a profile table of 200 rows was written
+    cell by cell in 10 ms); a missing column is empty."""
+    if values is None:
+        return [""] * n
+    vals = values.tolist() if hasattr(values, "tolist") else [cell(v) for v in values]
+    if len(vals) != n:
+        raise ValueError(f"columns of unequal length: {len(vals)} and {n}")
+    return [("" if v != v else repr(v)) if isinstance(v, float) and not math.isfinite(v) else
+            ("" if v is None else v) for v in vals]
 
 
 def comment_lines(path: Path) -> list[str]:

@@ -41,8 +41,7 @@ def profile_name(case_id: str, d_bar: float) -> str:
 
 def _write_profile(run: RunFolder, case_id: str, d_bar: float, prof) -> Any:
     p = run.tables / profile_name(case_id, d_bar)
-    tables.write_table(p, {k: list(v) if hasattr(v, "__len__") else v for k, v in prof.items()},
-                       [c for c in tables.PROFILE_COLUMNS if c in prof])
+    tables.write_table(p, prof, [c for c in tables.PROFILE_COLUMNS if c in prof])
     return p
 
 

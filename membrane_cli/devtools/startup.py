@@ -10,6 +10,12 @@ turn (round robin: the drift of a shared machine hits every command alike).  Wal
 any solve must import), runs in the same rounds, and every median is also given as a ratio to
 the floor's: on a busy machine the ratios hold better than the seconds.
 
+Every process gets the same bytecode cache, in a temporary folder (``PYTHONPYCACHEPREFIX``,
+with ``PYTHONDONTWRITEBYTECODE`` unset; the warm-up round fills it): an installed package has
+its ``.pyc`` files, and a shell that forbids writing them (as this workplace's does) would
+otherwise make every measured process compile the package's sources again (~0.06 s), while
+no checkout measured is written to.
+
 ``--tree DIR`` adds another checkout (imported with ``PYTHONPATH=DIR``), e.g. a worktree of the
 commit before a change, measured in the same rounds; the checkout this file belongs to is always
 measured.  Then the default run (``membrane indent --J0 15 --rho 0.5``) of this checkout is
@@ -49,8 +55,16 @@ FLOOR = 'from scipy.integrate import solve_bvp'
 FLOOR_NAME = 'floor: python -c "from scipy.integrate import solve_bvp"'
 
 
-def _argv(tree: Path, args: list[str] | None, out: Path) -> tuple[list[str], dict]:
-    env = dict(os.environ, PYTHONPATH=str(tree), PYTHONWARNINGS="ignore")
+def _env(tree: Path, work: Path, **extra) -> dict:
+    """The environment of a measured process: ``tree`` first on the path, bytecode cached in
+    ``work/pycache`` (module docstring; the sources' absolute paths keep the trees apart)."""
+    env = dict(os.environ, PYTHONPATH=str(tree), PYTHONPYCACHEPREFIX=str(work / "pycache"), **extra)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
+def _argv(tree: Path, args: list[str] | None, out: Path, work: Path) -> tuple[list[str], dict]:
+    env = _env(tree, work, PYTHONWARNINGS="ignore")
     if args is None:
         return [sys.executable, "-c", FLOOR], env
     run_args = list(args)
@@ -78,7 +92,7 @@ def measure(trees: list[Path], runs: int, work: Path, log=print) -> list[dict]:
     samples: dict[tuple[str, str], list[tuple[float, float, int]]] = {(t, n): [] for t, n, _ in jobs}
     for rnd in range(runs + 1):  # round 0 warms the file cache and is not counted
         for tree, name, args in jobs:
-            argv, env = _argv(Path(tree or HERE), args, work)
+            argv, env = _argv(Path(tree or HERE), args, work, work)
             s = _time(argv, env, work)
             if rnd:
                 samples[(tree, name)].append(s)
@@ -106,10 +120,10 @@ IMPORTS = ("import membrane_cli.cli, membrane_cli.runner, membrane_cli.commands.
 def breakdown(tree: Path, work: Path, runs: int, whole: float) -> list[tuple[str, float]]:
     """Where the default run's time goes: start-up and imports (the median wall time of a
     process importing what it imports), then what its manifest says it did (one run)."""
-    env = dict(os.environ, PYTHONPATH=str(tree))
+    env = _env(tree, work)
     imports = statistics.median(_time([sys.executable, "-c", IMPORTS], env, work)[0] for _ in range(runs))
     out = work / "breakdown"
-    argv, env = _argv(tree, COMMANDS[0][1], out)
+    argv, env = _argv(tree, COMMANDS[0][1], out, work)
     subprocess.run(argv, env=env, cwd=work, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
     (manifest,) = out.glob("*/manifest.json")
     m = json.loads(manifest.read_text())

@@ -19,8 +19,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from membrane_cli.figures.style import case_label, context
+from membrane_cli.figures.style import case_label, claim, context
 from membrane_cli.specs import IndentSpec, case_name
+
+
+#: drawing cost of a shape figure (three panels, an inset, a colour bar) in path figures
+#: (measured: 0.30-0.40 s against 0.12-0.15 s), so the workers' shares come out even
+SHAPE_WEIGHT = 2.5
 
 
 def _manifest_cases(run_dir: Path) -> dict[str, dict]:
@@ -32,46 +37,69 @@ def _manifest_cases(run_dir: Path) -> dict[str, dict]:
 
 
 def indent_figures(run_dir: Path, spec: IndentSpec, case_ids: list[str]) -> list[Path]:
-    """Every indentation figure of a run folder; returns the files written."""
-    from membrane_cli.figures.paths import CaseCurve, path_figures, vary
-    from membrane_cli.tables import read_table
+    """Every indentation figure of a run folder; returns the files written.
+
+    The shape figures come first: the dearest figures first let the workers' shares
+    (:func:`membrane_cli.figures.style.claim`) come out even."""
+    from membrane_cli.figures.paths import path_figures
 
     run_dir = Path(run_dir)
-    tables, figs = run_dir / "tables", run_dir / "figures"
     records = _manifest_cases(run_dir)
+    curves = _curves(run_dir, spec, case_ids, records)
+    written: list[Path] = []
+    with context(**spec.figure_options()):
+        written += _shape_figures(run_dir, spec, curves, records)
+        if curves:
+            written += path_figures(curves, run_dir / "figures", pressure=spec.pressure,
+                                    energy_formula=spec.energy_formula, fmt=spec.format)
+    return written
+
+
+def _curves(run_dir: Path, spec: IndentSpec, case_ids: list[str], records: dict) -> list:
+    """Each case's table as a labelled curve (numpy columns: no pandas in a figure worker)."""
+    from membrane_cli.figures.paths import CaseCurve, vary
+    from membrane_cli.tables import read_columns
+
     params = {case_name(J0, rho, r0, spec.material): (J0, rho, r0) for J0, rho, r0 in spec.cases()}
     curves = []
     for cid in case_ids:
-        path = tables / f"{cid}.csv"
+        path = run_dir / "tables" / f"{cid}.csv"
         if not path.is_file() or cid not in params:
             continue
         J0, rho, r0 = params[cid]
         stop = (records.get(cid) or {}).get("stop") or {}
-        curves.append(CaseCurve("", read_table(path), spec.pressure, spec.material,
+        curves.append(CaseCurve("", read_columns(path), spec.pressure, spec.material,
                                 J0 if spec.material == "varga" else None, rho, r0, stop.get("reason")))
     varying = vary(curves)
     for c in curves:
         c.label = case_label(varying, J0=c.J0, rho=c.rho, r0=c.r0, material=c.material)
-    written: list[Path] = []
-    with context(**spec.figure_options()):
-        if curves:
-            written += path_figures(curves, figs, pressure=spec.pressure, energy_formula=spec.energy_formula,
-                                    fmt=spec.format)
-        for c in curves:
-            cid = case_name(c.J0, c.rho, c.r0, spec.material)
-            panels = _panels(run_dir, cid, records.get(cid) or {}, c)
-            if panels:
-                from membrane_cli.figures.shapes import shape_figure
+    return curves
 
-                written.append(shape_figure(figs / f"shapes_{cid}.{spec.format}", panels, rho=c.rho, r0=c.r0,
-                                            J0=c.J0, pressure=spec.pressure, material=spec.material))
+
+def _shape_figures(run_dir: Path, spec: IndentSpec, curves: list, records: dict) -> list[Path]:
+    """``shapes_<case>`` of every case with profile tables (another process's share not built)."""
+    written = []
+    for c in curves:
+        cid = case_name(c.J0, c.rho, c.r0, spec.material)
+        panels = _panels(run_dir, cid, records.get(cid) or {}, c)
+        if not panels:
+            continue
+        path = run_dir / "figures" / f"shapes_{cid}.{spec.format}"
+        if not claim(SHAPE_WEIGHT):
+            written.append(path)
+            continue
+        from membrane_cli.figures.shapes import shape_figure
+
+        written.append(shape_figure(path, panels, rho=c.rho, r0=c.r0, J0=c.J0, pressure=spec.pressure,
+                                    material=spec.material))
     return written
 
 
 def _panels(run_dir: Path, cid: str, record: dict, curve) -> list:
     """The shape figure's panels of one case from its profile tables."""
+    from membrane_cli.figures.paths import last_row
     from membrane_cli.figures.shapes import Panel, site_of
-    from membrane_cli.tables import read_table
+    from membrane_cli.tables import read_columns
 
     entries = record.get("shapes")
     if entries is None:  # an older run folder: every profile table of the case
@@ -80,13 +108,13 @@ def _panels(run_dir: Path, cid: str, record: dict, curve) -> list:
         entries = [{"d_bar": float(p.stem.rsplit("_", 1)[1]), "table": str(p.relative_to(run_dir)), "tag": ""}
                    for p in files]
     stop_reason = (record.get("stop") or {}).get("reason")
-    last = curve.frame.iloc[-1].to_dict() if len(curve.frame) else None
+    last = last_row(curve.frame)
     panels = []
     for e in entries:
         path = run_dir / e["table"]
         if not path.is_file():
             continue
-        prof = {k: v.to_numpy() for k, v in read_table(path).items()}
+        prof = read_columns(path)
         at_stop = str(e.get("tag", "")).endswith("(stop)")
         site = site_of(stop_reason, prof, last) if at_stop and stop_reason else None
         panels.append(Panel(float(e["d_bar"]), prof, e.get("tag", ""), site))

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from membrane_cli.figures.style import (
+    claim,
     footnote,
     legend,
     parameters,
@@ -117,7 +118,11 @@ def energy_column(energy_formula: str) -> str:
 
 @dataclass
 class CaseCurve:
-    """One case's rows (a DataFrame with the case table's columns) and its parameters."""
+    """One case's rows and its parameters.  ``frame`` holds the case table's columns: a
+    DataFrame (:meth:`membrane_cli.results.IndentResult.plot`) or numpy columns
+    (:func:`membrane_cli.tables.read_columns`: the run's figures, whose workers then never
+    import pandas); the figures read it through :func:`values`, :func:`n_rows`, :func:`last_row`.
+    """
 
     label: str
     frame: Any
@@ -129,6 +134,37 @@ class CaseCurve:
     stop_reason: str | None = None
     color: str | None = None
     extra: dict = field(default_factory=dict)
+
+
+def values(frame, name: str):
+    """Column ``name`` of a case's rows as a float array."""
+    import numpy as np
+
+    return np.asarray(frame[name], dtype=float)
+
+
+def has_values(curve: "CaseCurve", column: str) -> bool:
+    """Whether a case has any value of ``column`` to draw."""
+    import numpy as np
+
+    return column in curve.frame and not np.isnan(values(curve.frame, column)).all()
+
+
+def n_rows(frame) -> int:
+    """The number of rows of a DataFrame or of numpy columns."""
+    if isinstance(frame, Mapping):
+        return len(next(iter(frame.values()), ()))
+    return len(frame)
+
+
+def last_row(frame) -> dict | None:
+    """The last row as {column: value}, None without rows."""
+    n = n_rows(frame)
+    if not n:
+        return None
+    if isinstance(frame, Mapping):
+        return {k: (v[n - 1].item() if hasattr(v[n - 1], "item") else v[n - 1]) for k, v in frame.items()}
+    return frame.iloc[-1].to_dict()
 
 
 # --- smooth curves through computed states ------------------------------------------------------
@@ -172,7 +208,7 @@ def _event_list(df, energy_formula: str) -> list[tuple[int, str]]:
     out = []
     if "event" not in df:
         return out
-    for i, cell in enumerate(df["event"].tolist()):
+    for i, cell in enumerate(list(df["event"])):
         if not isinstance(cell, str) or not cell:
             continue
         for item in cell.split(";"):
@@ -232,12 +268,12 @@ def draw_quantity(ax, curves: Sequence[CaseCurve], column: str, *, energy_formul
         column = energy_column(energy_formula)
     else:
         q = quantity or next((q for q in QUANTITIES if q.column == column), Quantity(column, column, column))
-    have = [c for c in curves if column in c.frame and not c.frame[column].isna().all()]
+    have = [c for c in curves if has_values(c, column)]
     if not have:
         return False
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    all_y = np.concatenate([c.frame[column].to_numpy(float) for c in have])
-    all_d = np.concatenate([c.frame["d_bar"].to_numpy(float) for c in have])
+    all_y = np.concatenate([values(c.frame, column) for c in have])
+    all_d = np.concatenate([values(c.frame, "d_bar") for c in have])
     pos = all_y[np.isfinite(all_y)]
     ylog = bool(q.log_ok and pos.size and pos.min() > 0 and pos.max() / pos.min() >= LOG_SPAN)
     xspan = _span(all_d, False)
@@ -248,8 +284,8 @@ def draw_quantity(ax, curves: Sequence[CaseCurve], column: str, *, energy_formul
             continue
         color = c.color or colors[k % len(colors)]
         df = c.frame
-        d, y = df["d_bar"].to_numpy(float), df[column].to_numpy(float)
-        l = df["lambda_0_bar"].to_numpy(float) if "lambda_0_bar" in df else None
+        d, y = values(df, "d_bar"), values(df, column)
+        l = values(df, "lambda_0_bar") if "lambda_0_bar" in df else None
         xs, ys = smooth(d, y, l) if smooth_curves else (d, y)
         ax.plot(xs, ys, "-", color=color, lw=1.6, label=c.label or None, **dict(line_kw or {}))
         if not events:
@@ -329,16 +365,21 @@ def path_figures(curves: Sequence[CaseCurve], figures_dir: Path, *, pressure: st
     """Every path figure of a run (those its pressure mode needs), cases overlaid."""
     plt = pyplot()
     written = []
-    n_states = sum(len(c.frame) for c in curves)
+    n_states = sum(n_rows(c.frame) for c in curves)
     note = (f"curves: monotone cubic interpolation through the {n_states} computed states"
             if len(curves) == 1 else "curves: monotone cubic interpolation through the computed states")
     for q in quantities(pressure):
-        fig, ax = plt.subplots()
-        if not draw_quantity(ax, curves, q.column, energy_formula=energy_formula, quantity=q):
-            plt.close(fig)
+        path = Path(figures_dir) / f"{q.stem}.{fmt}"
+        column = energy_column(energy_formula) if q.column == ENERGY else q.column
+        if not any(has_values(c, column) for c in curves):
+            continue  # E/E_p and max J/J0 of the neo-Hookean material
+        if not claim():
+            written.append(path)  # another process's share: not built here (style.share)
             continue
+        fig, ax = plt.subplots()
+        draw_quantity(ax, curves, q.column, energy_formula=energy_formula, quantity=q)
         ax.set_title(title(curves), fontsize="medium")
         finish_legend(ax)
         footnote(ax, note)
-        written.append(save(fig, Path(figures_dir) / f"{q.stem}.{fmt}"))
+        written.append(save(fig, path))
     return written

@@ -29,11 +29,14 @@ LEGEND_KW = dict(frameon=False, fontsize="small", handlelength=1.8, borderaxespa
 SYMBOLS = {"J0": "J₀", "rho": "ρ/R", "r0": "r₀/R"}
 PRESSURE_WORDS = {"volume": "volume-controlled (V = V₀)", "constant": "constant pressure (p = p₀, permeable)"}
 
-#: (k, n): this process draws and saves the figures whose order among the saves is k mod n;
-#: the others are built but not drawn (:mod:`membrane_cli.figures.workers` splits a job's figures
-#: between processes this way).  (0, 1): every figure.
+#: (k, n): this process draws and saves its share, the k-th of n, of a job's figures
+#: (:mod:`membrane_cli.figures.workers` splits them between processes this way); (0, 1): every
+#: figure.  Each figure in turn goes to the process with the least drawing so far (figures
+#: weighted by their cost, ties to the lowest k): every process sees the same sequence, so each
+#: knows, without a word to the others, which figures are its own.
 _share = (0, 1)
-_saves = 0
+_loads: list[float] = [0.0]
+_claimed: bool | None = None  # a claim made before the figure was built, for its save()
 
 
 def pyplot():
@@ -139,9 +142,20 @@ def footnote(ax, text: str) -> None:
 
 
 def share(k: int, n: int) -> None:
-    """Draw and save only every n-th figure from the k-th on (see :data:`_share`)."""
-    global _share, _saves
-    _share, _saves = (k, n), 0
+    """Draw and save only the k-th of n shares of the figures from now on (see :data:`_share`)."""
+    global _share, _loads, _claimed
+    _share, _loads, _claimed = (k, n), [0.0] * n, None
+
+
+def claim(weight: float = 1.0) -> bool:
+    """Whether the next figure is this process's to draw; called before building a figure, so
+    the others' figures are not built at all, and its :func:`save` keeps this answer.
+    ``weight``: its drawing cost in path figures (a shape figure of three panels is about 2.5)."""
+    global _claimed
+    k = min(range(len(_loads)), key=lambda i: (_loads[i], i))
+    _loads[k] += weight
+    _claimed = k == _share[0]
+    return _claimed
 
 
 def save(fig, path: Path, dpi: int = 150) -> Path:
@@ -149,12 +163,12 @@ def save(fig, path: Path, dpi: int = 150) -> Path:
 
     PNG is written at zlib level 1: the same pixels as the default level 6, 13 % larger files,
     a tenth of the drawing time saved.  Under :func:`share` a figure that is another process's
-    is closed unsaved (drawing and encoding are nine tenths of a figure's cost; building it is
-    the rest).
+    is closed unsaved; a figure whose :func:`claim` was made before it was built keeps that
+    answer, any other claims its share here (weight 1).
     """
-    global _saves
-    mine = _saves % _share[1] == _share[0]
-    _saves += 1
+    global _claimed
+    mine = claim() if _claimed is None else _claimed
+    _claimed = None
     if mine:
         kw = {"pil_kwargs": {"compress_level": 1}} if Path(path).suffix.lower() == ".png" else {}
         fig.savefig(path, dpi=dpi, bbox_inches="tight", **kw)

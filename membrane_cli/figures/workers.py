@@ -3,10 +3,13 @@
 matplotlib takes half a second to import and each figure a tenth of a second or more to draw,
 while the solve uses one of the machine's cores.  ``membrane indent`` starts :class:`Painters`
 before it solves: each worker is forked from the run (so numpy, pydantic and the specs come
-with it) and imports matplotlib, pandas and the figure modules at once, overlapping the solve,
-then waits.  When the tables are written, :meth:`Painters.draw` sends every worker the job; each
-builds all the figures and draws and saves every n-th (:func:`membrane_cli.figures.style.share`),
-so the figure code and the files are those of one process, on both cores.
+with it) and, overlapping the solve, imports what drawing needs (matplotlib, the figure modules,
+scipy's PCHIP; the tables are read into numpy columns, no pandas) and builds matplotlib's
+mathtext grammar once (a tenth of a second the first label would pay), then waits.  When the
+tables are written, :meth:`Painters.draw` sends every worker the job; each runs the figure code
+and builds, draws and saves only its share of the figures
+(:func:`membrane_cli.figures.style.claim`), so the figure code and the files are those of one
+process, on both cores.
 
 If a worker cannot be started, dies or reports an error, the figures are drawn in this process
 as they were without workers, so a failing figure fails the run as it always did.  Where fork
@@ -24,6 +27,11 @@ from pathlib import Path
 #: what a worker can draw: name -> (module, function); each takes (run_dir, spec, *args)
 DRAW = {
     "indent": ("membrane_cli.figures.indent", "indent_figures"),
+}
+#: what the figures of a kind import when they draw, imported by a worker while the run solves
+PRELOAD = {
+    "indent": ("membrane_cli.figures.paths", "membrane_cli.figures.shapes", "scipy.interpolate",
+               "matplotlib.legend_handler", "matplotlib.colors"),
 }
 
 
@@ -46,9 +54,9 @@ def _serve(conn, kind: str) -> None:
         from membrane_cli.figures import style
 
         style.pyplot()  # matplotlib on Agg, now, while the run solves
-        import pandas  # noqa: F401 - the figures read their tables with it
-
-        importlib.import_module(DRAW[kind][0])
+        for module in (DRAW[kind][0], *PRELOAD.get(kind, ())):
+            importlib.import_module(module)
+        _warm_mathtext()
         try:
             request = conn.recv()
         except EOFError:
@@ -63,6 +71,15 @@ def _serve(conn, kind: str) -> None:
             pass
     finally:
         conn.close()
+
+
+def _warm_mathtext() -> None:
+    """Build matplotlib's mathtext grammar (a class attribute, built on the first label with a
+    ``$...$``); the parse caches themselves belong to each figure's renderer and stay cold."""
+    from matplotlib.font_manager import FontProperties
+    from matplotlib.mathtext import MathTextParser
+
+    MathTextParser("agg").parse(r"$d/(2r_0)$", dpi=150, prop=FontProperties(size=10))
 
 
 class Painters:
