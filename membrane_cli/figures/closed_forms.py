@@ -11,7 +11,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from membrane_cli.figures.style import context, legend, pyplot, save
+import numpy as np
+
+from membrane_cli.figures.style import claim, context, legend, pyplot, save
 from membrane_cli.specs import CriticalInflationSpec, PenetrationEnergySpec
 
 
@@ -69,81 +71,67 @@ def critical_figures(run_dir: Path, spec: CriticalInflationSpec) -> list[Path]:
     where it does not govern, the pressure maximum, and the located J0 where the mode changes
     (from the manifest's ``crossovers``).  The pressure figure: p R/G of 3.12 per J0, solid up to
     the pressure maximum (located, o), dashed beyond it (unstable at fixed pressure) and dotted
-    beyond local failure r0/R = sqrt(J0) (X).
+    beyond local failure r0/R = sqrt(J0) (X).  Under :func:`~membrane_cli.figures.style.share`
+    (two figure workers, :mod:`membrane_cli.figures.workers`) each figure is built by one process.
     """
+    run_dir = Path(run_dir)
+    figs = run_dir / "figures"
+    out = [figs / f"fig4_16_critical_inflation.{spec.format}", figs / f"inflation_pressure.{spec.format}"]
     with context(**spec.figure_options()):
-        return _critical_figures(Path(run_dir), spec.formula, spec.format)
+        if claim():
+            _critical_figure(run_dir, spec.formula, out[0])
+        if claim():
+            _pressure_figure(run_dir, out[1])
+    return out
 
 
-def _critical_figures(run_dir: Path, formula: str, fmt: str) -> list[Path]:
+def _crossovers(run_dir: Path) -> dict[float, list[float]]:
+    """The located crossover J0 of each rho, from the manifest (the table's J0 grid only
+    brackets it)."""
     import json
 
-    import numpy as np
-
-    from membrane_cli.core.critical import pressure_maximum
-    from membrane_cli.tables import read_columns
-
-    crossovers = {}
-    try:  # the located crossover J0 of each rho (the table's J0 grid only brackets it)
-        for c in json.loads((Path(run_dir) / "manifest.json").read_text()).get("crossovers") or []:
+    out: dict[float, list[float]] = {}
+    try:
+        for c in json.loads((run_dir / "manifest.json").read_text()).get("crossovers") or []:
             if c.get("crossover_J0") is not None:
-                crossovers.setdefault(float(c["rho"]), []).append(float(c["crossover_J0"]))
+                out.setdefault(float(c["rho"]), []).append(float(c["crossover_J0"]))
     except (OSError, ValueError):
         pass
+    return out
+
+
+#: the failure modes in the legend of Fig. 4.16, and their colours when one rho is drawn
+MODE_WORDS = {"local": r"local failure ($r_0/R = \sqrt{J_0}$)", "energy": r"energy failure ($E = E_p$)"}
+MODE_COLOR = {"local": "C0", "energy": "C3"}
+
+
+def _critical_figure(run_dir: Path, formula: str, path: Path) -> Path:
+    """Fig. 4.16 from ``tables/critical_inflation.csv``."""
+    from membrane_cli.tables import read_columns
 
     plt = pyplot()
     df = read_columns(run_dir / "tables" / "critical_inflation.csv")
+    crossovers = _crossovers(run_dir)
     fig, ax = plt.subplots()
     groups = list(_groups(df, "rho"))
     # one rho (the thesis's rho -> 0): the mode by colour; several: the rho by colour, the mode by width
     by_rho = len(groups) > 1
-    mode_color = {"local": "C0", "energy": "C3"}
     width = {"local": 2.6, "energy": 1.3} if by_rho else {"local": 2.2, "energy": 2.2}
-    words = {"local": r"local failure ($r_0/R = \sqrt{J_0}$)", "energy": r"energy failure ($E = E_p$)"}
-    first = True
-    any_beyond = False
-    n_changes = 0
+    any_beyond, n_changes = False, 0
     for k, (rho, g) in enumerate(groups):
-        J0 = g["J0"]
-        r0c = g["r0_crit"]
-        modes = g["mode"].astype(str)
-        pmax = g["r0_pmax"]
-        rho_color = f"C{k % 10}"
-        for mode in ("local", "energy"):
-            y = np.where(modes == mode, r0c, np.nan)
-            if not np.isfinite(y).any():
-                continue
-            color = rho_color if by_rho else mode_color[mode]
-            # beyond the inflation-pressure maximum: reachable under volume control only (dashed)
-            stable = np.where(y <= pmax, y, np.nan)
-            unstable = np.where(y > pmax, y, np.nan)
-            label = _rho_label(rho) if by_rho else f"{words[mode]}, {_rho_label(rho)}"
-            ax.plot(J0, stable, "-", color=color, lw=width[mode], label=None if by_rho and mode == "energy" and
-                    np.isfinite(np.where(modes == "local", r0c, np.nan)).any() else label)
-            ax.plot(J0, unstable, "--", color=color, lw=width[mode])
-            any_beyond |= bool(np.isfinite(unstable).any())
+        color = f"C{k % 10}"
+        any_beyond |= _governing(ax, rho, g, color if by_rho else None, width)
         for Jc in crossovers.get(float(rho)) or []:
-            ax.axvline(Jc, color=rho_color if by_rho else "0.5", lw=0.8, ls="-.", zorder=1)
-            ax.annotate(rf"$J_0 = {Jc:.5g}$: the mode changes" + (f" ({_rho_label(rho)})" if by_rho else ""),
-                        xy=(Jc, 0.98 - 0.05 * n_changes), xycoords=("data", "axes fraction"), xytext=(4, 0),
-                        textcoords="offset points", fontsize="x-small", va="top",
-                        color=rho_color if by_rho else "0.35")
+            _crossover(ax, Jc, n_changes, rho, color if by_rho else None)
             n_changes += 1
-        # the other criterion where it does not govern, for reference (the first rho only)
-        if first:
-            for mode, col, text in (("local", "r0_local", r"$r_0/R = \sqrt{J_0}$ where it does not govern"),
-                                    ("energy", "r0_energy", r"$E(r_0) = E_p$ where it does not govern")):
-                yref = np.where(modes != mode, g[col], np.nan)
-                if np.isfinite(yref).any():
-                    ax.plot(J0, yref, ":", color=rho_color if by_rho else mode_color[mode], lw=0.9,
-                            label=text + (f", {_rho_label(rho)}" if by_rho else ""))
-        if np.all(r0c <= 1.0 + 1e-12) and np.all(modes == "energy"):
+        if k == 0:
+            _reference(ax, rho, g, color if by_rho else None)
+        if np.all(g["r0_crit"] <= 1.0 + 1e-12) and np.all(g["mode"].astype(str) == "energy"):
             ax.annotate(r"any inflation already stores more than $E_p$ (which $\to 0$ as $\rho/R \to 0$)",
-                        xy=(J0.mean(), 1.0), xytext=(0, 6), textcoords="offset points", ha="center",
-                        fontsize="x-small", color=rho_color if by_rho else mode_color["energy"])
-        if first:
-            first = False
-            ax.plot(J0, pmax, "-", color="0.55", lw=0.9, label="inflation-pressure maximum")
+                        xy=(g["J0"].mean(), 1.0), xytext=(0, 6), textcoords="offset points", ha="center",
+                        fontsize="x-small", color=color if by_rho else MODE_COLOR["energy"])
+        if k == 0:
+            ax.plot(g["J0"], g["r0_pmax"], "-", color="0.55", lw=0.9, label="inflation-pressure maximum")
     if by_rho:
         ax.plot([], [], "-", color="0.3", lw=width["local"], label="thick: local failure governs")
         ax.plot([], [], "-", color="0.3", lw=width["energy"], label="thin: energy failure governs")
@@ -153,8 +141,57 @@ def _critical_figures(run_dir: Path, formula: str, fmt: str) -> list[Path]:
     ax.set_ylabel(r"critical inflation $r_0/R$")
     ax.set_title(f"inflation of immediate failure, {FORMULA_TITLE[formula]}", fontsize="medium")
     legend(ax, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    out = [save(fig, run_dir / "figures" / f"fig4_16_critical_inflation.{fmt}")]
+    return save(fig, path)
 
+
+def _governing(ax, rho, g, rho_color, width) -> bool:
+    """The governing critical inflation of one rho, each mode where it governs: solid up to the
+    pressure maximum, dashed beyond it.  ``rho_color`` None: the mode by colour (one rho).
+    Returns whether any of it lies beyond the maximum."""
+    r0c, modes, pmax = g["r0_crit"], g["mode"].astype(str), g["r0_pmax"]
+    local_governs = np.isfinite(np.where(modes == "local", r0c, np.nan)).any()
+    beyond = False
+    for mode in ("local", "energy"):
+        y = np.where(modes == mode, r0c, np.nan)
+        if not np.isfinite(y).any():
+            continue
+        color = rho_color or MODE_COLOR[mode]
+        # beyond the inflation-pressure maximum: reachable under volume control only (dashed)
+        stable = np.where(y <= pmax, y, np.nan)
+        unstable = np.where(y > pmax, y, np.nan)
+        label = _rho_label(rho) if rho_color else f"{MODE_WORDS[mode]}, {_rho_label(rho)}"
+        ax.plot(g["J0"], stable, "-", color=color, lw=width[mode],
+                label=None if rho_color and mode == "energy" and local_governs else label)
+        ax.plot(g["J0"], unstable, "--", color=color, lw=width[mode])
+        beyond |= bool(np.isfinite(unstable).any())
+    return beyond
+
+
+def _crossover(ax, Jc: float, n: int, rho, rho_color) -> None:
+    """A located change of the governing mode at J0 = Jc, the n-th on the figure."""
+    ax.axvline(Jc, color=rho_color or "0.5", lw=0.8, ls="-.", zorder=1)
+    ax.annotate(rf"$J_0 = {Jc:.5g}$: the mode changes" + (f" ({_rho_label(rho)})" if rho_color else ""),
+                xy=(Jc, 0.98 - 0.05 * n), xycoords=("data", "axes fraction"), xytext=(4, 0),
+                textcoords="offset points", fontsize="x-small", va="top", color=rho_color or "0.35")
+
+
+def _reference(ax, rho, g, rho_color) -> None:
+    """The other criterion where it does not govern, dotted, for reference (the first rho)."""
+    modes = g["mode"].astype(str)
+    for mode, col, text in (("local", "r0_local", r"$r_0/R = \sqrt{J_0}$ where it does not govern"),
+                            ("energy", "r0_energy", r"$E(r_0) = E_p$ where it does not govern")):
+        yref = np.where(modes != mode, g[col], np.nan)
+        if np.isfinite(yref).any():
+            ax.plot(g["J0"], yref, ":", color=rho_color or MODE_COLOR[mode], lw=0.9,
+                    label=text + (f", {_rho_label(rho)}" if rho_color else ""))
+
+
+def _pressure_figure(run_dir: Path, path: Path) -> Path:
+    """p R/G of 3.12 against r0/R per J0 from ``tables/inflation_pressure.csv``."""
+    from membrane_cli.core.critical import pressure_maximum
+    from membrane_cli.tables import read_columns
+
+    plt = pyplot()
     pt = read_columns(run_dir / "tables" / "inflation_pressure.csv")
     fig, ax = plt.subplots()
     for k, (J0, g) in enumerate(_groups(pt, "J0")):
@@ -180,5 +217,4 @@ def _critical_figures(run_dir: Path, formula: str, fmt: str) -> list[Path]:
     ax.set_ylabel(r"inflation pressure $p R/G$ (3.12)")
     ax.set_title("the inflated sphere", fontsize="medium")
     legend(ax, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    out.append(save(fig, run_dir / "figures" / f"inflation_pressure.{fmt}"))
-    return out
+    return save(fig, path)

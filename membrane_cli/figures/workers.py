@@ -16,7 +16,10 @@ as they were without workers, so a failing figure fails the run as it always did
 is not available the workers are spawned (they then import numpy and the specs too).
 
 The closed forms draw one or two figures after a computation of a few hundredths of a second:
-a worker would import matplotlib no sooner than the run itself, so they draw in-process.
+a worker would import matplotlib no sooner than the run itself, so they draw in-process
+(measured: two workers for one figure cost penetration-energy 1.3 -> 2.5 s CPU and gained no
+wall time; two workers drawing critical-inflation's two figures at once took it from 3.1 to
+3.8 s on a loaded machine, where no core waits idle for them).
 """
 
 from __future__ import annotations
