@@ -151,71 +151,91 @@ def _root(
 # --------------------------------------------------------------------------------------------
 
 
+#: the options of ``membrane indent`` (the output options are the shared ones above), declared
+#: here so that the command's signature reads one line per option
+IJ0Opt = Annotated[Optional[str], _opt("--J0", "Varga parameter(s) J0 > 1 [default: 15].", LIST)]
+IRhoOpt = Annotated[
+    Optional[str], _opt("--rho", "Indenter radius rho/R, 0 < rho <= min(J0 - 1, 1) [default: 0.5].", LIST)
+]
+IR0Opt = Annotated[Optional[str], _opt("--r0", "Inflation r0/R > 1 [default: 1.5].", LIST)]
+IPressureOpt = Annotated[
+    Optional[str], _opt("--pressure", "volume (V = V0) or constant (permeable, p = p0) [default: volume].",
+                        "volume|constant")
+]
+IMaterialOpt = Annotated[Optional[str], _opt("--material", "Strain energy [default: varga].", "varga|neo-hookean")]
+IUntilOpt = Annotated[
+    Optional[str], _opt("--until", "End at this d/(2 r0) in (0, 1) [default: the first terminal stop].", "D")
+]
+IStopOnEnergyOpt = Annotated[
+    Optional[bool], _opt("--stop-on-energy/--no-stop-on-energy",
+                         "End at the energy failure E = E_p under --energy-formula, as the thesis does.")
+]
+IStopAtShankOpt = Annotated[
+    Optional[bool], _opt("--stop-at-shank/--no-stop-at-shank",
+                         "End when the contact reaches the cap's equator (three-region model) instead of "
+                         "going on with the membrane on the cylinder.")
+]
+IWrinklingOpt = Annotated[
+    Optional[str], _opt("--wrinkling", "At wrinkling onset: go on with a tension-field (hoop-wrinkled) zone, or "
+                        "stop there [default: relax].", "relax|stop")
+]
+IEnergyFormulaOpt = Annotated[
+    Optional[str], _opt("--energy-formula", "E_p of --stop-on-energy, the figures' E/E_p and markers, and the "
+                        "summary's first sentence: corrected (integral 2.212) or thesis (printed 2.227); tables "
+                        "carry both [default: corrected].", "corrected|thesis")
+]
+IProfilesAtOpt = Annotated[
+    Optional[str], _opt("--profiles-at", "d/(2 r0) values where states are computed and profiles written, "
+                        "added to the shape figure (which by default shows about 1/3 and 2/3 of the "
+                        "stop's displacement and the stop).", LIST)
+]
+ITolOpt = Annotated[
+    Optional[str], _opt("--tol", "Solver tolerance of every event and requested displacement, in (0, 0.1] "
+                        "[default: 1e-6].", "TOL")
+]
+IPathTolOpt = Annotated[
+    Optional[str], _opt("--path-tol", "Tolerance of the rows between events, in [tol, 0.1] "
+                        "[default: 1e-3, or tol if looser].", "TOL")
+]
+IMethodOpt = Annotated[
+    Optional[str], _opt("--method", "Solver; shooting is the thesis's baseline [default: collocation].",
+                        "collocation|shooting")
+]
+IRadiusOpt = Annotated[
+    Optional[str], _opt("--radius", "Reference radius R: adds the dimensional columns d, contact_radius, ... "
+                        "in --length-unit.", "R")
+]
+IInflatedRadiusOpt = Annotated[
+    Optional[str], _opt("--inflated-radius", "Or the measured inflated radius r0 R (R = it / r0 per case).", "A")
+]
+IModulusOpt = Annotated[
+    Optional[str], _opt("--modulus", "Membrane modulus G in N/m: adds F (in --force-unit) and p (Pa).", "G")
+]
+ILengthUnitOpt = Annotated[Optional[str], _opt("--length-unit", "Unit of the radii and of d.", "m|mm|um|nm")]
+IForceUnitOpt = Annotated[Optional[str], _opt("--force-unit", "Unit of F.", "N|mN|uN|nN|pN")]
+
+
 @app.command("indent", epilog=UNITS)
 def indent(
-    J0: Annotated[Optional[str], _opt("--J0", "Varga parameter(s) J0 > 1 [default: 15].", LIST)] = None,
-    rho: Annotated[
-        Optional[str], _opt("--rho", "Indenter radius rho/R, 0 < rho <= min(J0 - 1, 1) [default: 0.5].", LIST)
-    ] = None,
-    r0: Annotated[Optional[str], _opt("--r0", "Inflation r0/R > 1 [default: 1.5].", LIST)] = None,
-    pressure: Annotated[
-        Optional[str], _opt("--pressure", "volume (V = V0) or constant (permeable, p = p0) [default: volume].",
-             "volume|constant")
-    ] = None,
-    material: Annotated[Optional[str], _opt("--material", "Strain energy [default: varga].", "varga|neo-hookean")] = None,
-    until: Annotated[
-        Optional[str], _opt("--until", "End at this d/(2 r0) in (0, 1) [default: the first terminal stop].", "D")
-    ] = None,
-    stop_on_energy: Annotated[
-        Optional[bool], _opt("--stop-on-energy/--no-stop-on-energy",
-                             "End at the energy failure E = E_p under --energy-formula, as the thesis does.")
-    ] = None,
-    stop_at_shank: Annotated[
-        Optional[bool],
-        _opt("--stop-at-shank/--no-stop-at-shank",
-             "End when the contact reaches the cap's equator (three-region model) instead of "
-             "going on with the membrane on the cylinder."),
-    ] = None,
-    wrinkling: Annotated[
-        Optional[str],
-        _opt("--wrinkling", "At wrinkling onset: go on with a tension-field (hoop-wrinkled) zone, or "
-             "stop there [default: relax].", "relax|stop"),
-    ] = None,
-    energy_formula: Annotated[
-        Optional[str],
-        _opt("--energy-formula", "E_p of --stop-on-energy, the figures' E/E_p and markers, and the summary's "
-             "first sentence: corrected (integral 2.212) or thesis (printed 2.227); tables carry both "
-             "[default: corrected].", "corrected|thesis"),
-    ] = None,
-    profiles_at: Annotated[
-        Optional[str], _opt("--profiles-at", "d/(2 r0) values where states are computed and profiles written, "
-                            "added to the shape figure (which by default shows about 1/3 and 2/3 of the "
-                            "stop's displacement and the stop).", LIST)
-    ] = None,
-    tol: Annotated[
-        Optional[str], _opt("--tol", "Solver tolerance of every event and requested displacement, in (0, 0.1] "
-                                     "[default: 1e-6].", "TOL")
-    ] = None,
-    path_tol: Annotated[
-        Optional[str], _opt("--path-tol", "Tolerance of the rows between events, in [tol, 0.1] "
-                                          "[default: 1e-3, or tol if looser].", "TOL")
-    ] = None,
-    method: Annotated[
-        Optional[str], _opt("--method", "Solver; shooting is the thesis's baseline [default: collocation].",
-             "collocation|shooting")
-    ] = None,
-    radius: Annotated[
-        Optional[str], _opt("--radius", "Reference radius R: adds the dimensional columns d, contact_radius, ... "
-                            "in --length-unit.", "R")
-    ] = None,
-    inflated_radius: Annotated[
-        Optional[str], _opt("--inflated-radius", "Or the measured inflated radius r0 R (R = it / r0 per case).", "A")
-    ] = None,
-    modulus: Annotated[
-        Optional[str], _opt("--modulus", "Membrane modulus G in N/m: adds F (in --force-unit) and p (Pa).", "G")
-    ] = None,
-    length_unit: Annotated[Optional[str], _opt("--length-unit", "Unit of the radii and of d.", "m|mm|um|nm")] = None,
-    force_unit: Annotated[Optional[str], _opt("--force-unit", "Unit of F.", "N|mN|uN|nN|pN")] = None,
+    J0: IJ0Opt = None,
+    rho: IRhoOpt = None,
+    r0: IR0Opt = None,
+    pressure: IPressureOpt = None,
+    material: IMaterialOpt = None,
+    until: IUntilOpt = None,
+    stop_on_energy: IStopOnEnergyOpt = None,
+    stop_at_shank: IStopAtShankOpt = None,
+    wrinkling: IWrinklingOpt = None,
+    energy_formula: IEnergyFormulaOpt = None,
+    profiles_at: IProfilesAtOpt = None,
+    tol: ITolOpt = None,
+    path_tol: IPathTolOpt = None,
+    method: IMethodOpt = None,
+    radius: IRadiusOpt = None,
+    inflated_radius: IInflatedRadiusOpt = None,
+    modulus: IModulusOpt = None,
+    length_unit: ILengthUnitOpt = None,
+    force_unit: IForceUnitOpt = None,
     out: OutOpt = None,
     figures: FiguresOpt = None,
     fmt: FormatOpt = None,
@@ -236,8 +256,8 @@ def indent(
     flags = dict(J0=J0, rho=rho, r0=r0, pressure=pressure, material=material, until=until,
                  stop_on_energy=stop_on_energy, stop_at_shank=stop_at_shank, wrinkling=wrinkling,
                  energy_formula=energy_formula, profiles_at=profiles_at,
-                 tol=tol, path_tol=path_tol, method=method, radius=radius, inflated_radius=inflated_radius, modulus=modulus,
-                 length_unit=length_unit, force_unit=force_unit,
+                 tol=tol, path_tol=path_tol, method=method, radius=radius, inflated_radius=inflated_radius,
+                 modulus=modulus, length_unit=length_unit, force_unit=force_unit,
                  **_output_flags(out, figures, fmt, figure_size, font_size, style))
     _run("indent", spec, flags, json_out=json_out, quiet=quiet)
 
