@@ -414,22 +414,8 @@ def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: fl
     ])
     J0 = mat.J_limit
     min_T = min(min_T1, min_T2)
-
-    # contact pressures, first integral, clearance
-    min_pc = np.inf
-    for reg in regs:
-        if reg["region"] not in (FREE, WRINKLED):
-            min_pc = min(min_pc, float(np.min(contact_pressure(state, reg))))
-    frees = [r for r in regs if r["region"] in (FREE, WRINKLED)]  # path order
-    # the first integral holds through a wrinkled zone too (2.193 needs only 2.190 and 2.174,
-    # both of which hold with the relaxed tensions), so it spans the whole free membrane
-    I = np.concatenate([PI * p * r["u"] ** 2
-                        - 2.0 * PI * piola_tensions(mat, r)[0] * r["sin"] * np.sin(r["tau"])
-                        for r in frees])
-    # relative to the size of its terms (>= F): near first contact F -> 0 while the two terms
-    # stay O(1) and cancel, so a spread relative to F would measure absolute error / F
-    scale = float(max(np.max(PI * abs(p) * r["u"] ** 2) for r in frees))
-    spread = float((I.max() - I.min()) / scale) if scale > 0 else float("nan")
+    min_pc = _min_contact_pressure(state, regs)
+    spread = _first_integral_spread(mat, regs, p)
     min_gap = _clearance(state, regs, h_d, rho)
 
     bc_res = float(np.max(np.abs(pr.bc(y[:, 0], y[:, -1], state.params))))
@@ -472,6 +458,29 @@ def measure(state: State, *, E_p: float | None, E_p_thesis: float | None, p0: fl
     row.update(wrinkle_measures(state, regs, min_T1, min_T2))
     return {k: (float(v) if isinstance(v, (np.floating, np.integer)) and k != "mesh_nodes" else v)
             for k, v in row.items()}
+
+
+def _min_contact_pressure(state: State, regs: list[dict]) -> float:
+    """Smallest contact pressure over the regions in contact (indenter, shank, support)."""
+    min_pc = np.inf
+    for reg in regs:
+        if reg["region"] not in (FREE, WRINKLED):
+            min_pc = min(min_pc, float(np.min(contact_pressure(state, reg))))
+    return min_pc
+
+
+def _first_integral_spread(mat, regs: list[dict], p: float) -> float:
+    """Spread of the first integral (2.193) over the free membrane, relative to its terms."""
+    frees = [r for r in regs if r["region"] in (FREE, WRINKLED)]  # path order
+    # the first integral holds through a wrinkled zone too (2.193 needs only 2.190 and 2.174,
+    # both of which hold with the relaxed tensions), so it spans the whole free membrane
+    I = np.concatenate([PI * p * r["u"] ** 2
+                        - 2.0 * PI * piola_tensions(mat, r)[0] * r["sin"] * np.sin(r["tau"])
+                        for r in frees])
+    # relative to the size of its terms (>= F): near first contact F -> 0 while the two terms
+    # stay O(1) and cancel, so a spread relative to F would measure absolute error / F
+    scale = float(max(np.max(PI * abs(p) * r["u"] ** 2) for r in frees))
+    return float((I.max() - I.min()) / scale) if scale > 0 else float("nan")
 
 
 def wrinkle_measures(state: State, regs: list[dict], min_T1: float, min_T2: float) -> dict:
