@@ -9,7 +9,8 @@ command (:mod:`membrane_cli.commands`) contributes a *job function*
 * ``ui`` is the :class:`UI` (progress bars and messages on stderr, copied to ``run.log``);
 * ``payload`` is the ``--json`` object, filled as the job goes so an interrupted run still prints
   what it finished;
-* ``summary`` is ``None`` or a callable returning a rich renderable for stdout.
+* ``summary`` is ``None`` or a callable returning what goes to stdout: plain text (a ``str``,
+  printed as it is: rich takes a few hundredths of a second to import) or a rich renderable.
 
 A job's floating-point warnings (numpy's "invalid value encountered" in a trial solve that the
 continuation then rejects and retries) are routine and never reach the user; with ``quiet``
@@ -258,12 +259,16 @@ def _print_results(run: RunFolder, status: str, payload: dict, summary, *, json_
         sys.stdout.write(json.dumps(jsonable(payload), allow_nan=False) + "\n")
         sys.stdout.flush()
     elif not quiet and status == COMPLETED:
+        shown = summary() if summary is not None else None
+        if shown is None or isinstance(shown, str):  # plain text: printed as it is, no rich
+            sys.stdout.write((shown + "\n" if shown else "") + f"run folder: {run.path}\n")
+            sys.stdout.flush()
+            return
         from rich.console import Console
 
         # off a terminal (pipes, CliRunner) rich would assume 80 columns and cut the case ids
         console = Console(file=sys.stdout, width=None if sys.stdout.isatty() else 160)
-        if summary is not None:
-            console.print(summary())
+        console.print(shown)
         console.print(f"run folder: {run.path}", markup=False, highlight=False)
 
 

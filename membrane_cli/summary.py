@@ -10,6 +10,8 @@ wins a tie); this module only reads it and says it:
 * :func:`summary_row`: the row of ``tables/summary.csv`` (:data:`SUMMARY_COLUMNS`) from a case
   record of ``membrane indent``, and :func:`map_summary_rows` the same rows from a failure map's
   table, so ``membrane collect`` puts both kinds of run in one table;
+* :func:`text_table`: a table in plain text, aligned columns under a title (``membrane
+  indent``'s summary, printed without importing rich);
 * :func:`num` and :func:`clean_d_bar`: every number of a summary printed one way (6 significant
   digits) and displacements clipped to their physical range [0, 1] (solver noise such as
   ``1.000000000000002`` is not a displacement past the support).
@@ -20,7 +22,7 @@ Nothing here imports numpy, pandas or the core's solver: the CLI's summaries sta
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 #: columns of ``tables/summary.csv``, one row per case (stable output contract); a failure's
@@ -154,3 +156,18 @@ def map_summary_rows(rows: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
                 "failure": map_failure(r)}
         out.append(summary_row(case))
     return out
+
+
+def text_table(title: str, columns: Sequence[str], rows: Iterable[Sequence[str]],
+               right: Iterable[str] = ()) -> str:
+    """``title``, then the columns aligned, two spaces apart, under their names and a rule;
+    the columns named in ``right`` right-aligned (numbers), the others left-aligned."""
+    rows = [list(map(str, r)) for r in rows]
+    right = set(right)
+    widths = [max([len(c)] + [len(r[i]) for r in rows]) for i, c in enumerate(columns)]
+
+    def line(cells):
+        return "  ".join(c.rjust(w) if name in right else c.ljust(w)
+                         for c, w, name in zip(cells, widths, columns)).rstrip()
+
+    return "\n".join([title, line(columns), "  ".join("-" * w for w in widths), *map(line, rows)])

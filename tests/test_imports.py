@@ -41,6 +41,13 @@ def test_indent_without_figures_imports_no_matplotlib_pandas_or_rich(tmp_path):
     assert not {"matplotlib", "pandas", "rich"} & set(mods), mods
 
 
+def test_indent_summary_imports_no_rich(tmp_path):
+    """The summary of `indent --no-figures` on stdout (off a terminal: no progress bar) is plain
+    text: rich is not imported for it."""
+    mods = _imported(["indent", "--until", "0.01", "--no-figures", "--out", tmp_path], tmp_path)
+    assert "rich" not in mods and "scipy.integrate" in mods, mods
+
+
 def test_indent_with_figures_draws_them_in_workers(tmp_path):
     """With figures the workers import matplotlib; the solving process does not."""
     mods = _imported(["indent", "--until", "0.01", "--json", "--out", tmp_path], tmp_path)

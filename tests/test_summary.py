@@ -64,3 +64,14 @@ def test_failure_map_rows_get_the_cores_rule():
     assert map_failure(tie)["corrected"]["mode"] == "local"
     (s,) = map_summary_rows([row])
     assert s["case"] == "J5_rho0.5_r1.1" and s["pressure"] == "volume" and s["mode_thesis"] == "local"
+
+
+def test_text_table_aligns_columns_under_their_names():
+    """text_table: the title, the names, a rule as wide as each column, numbers right-aligned."""
+    from membrane_cli.summary import text_table
+
+    out = text_table("t", ("case", "d"), [("a", "0.5"), ("longer", "12.25")], right=("d",)).split("\n")
+    assert out[0] == "t"
+    assert out[1] == "case        d"
+    assert out[2] == "------  -----"
+    assert out[3] == "a         0.5" and out[4] == "longer  12.25"

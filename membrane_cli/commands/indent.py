@@ -20,7 +20,7 @@ from membrane_cli import api, tables
 from membrane_cli.rundir import RunFolder
 from membrane_cli.runner import EXIT_OK, EXIT_SOLVER, UI
 from membrane_cli.specs import IndentSpec, fmt
-from membrane_cli.summary import SUMMARY_COLUMNS, clean_d_bar, clean_failure, summary_row
+from membrane_cli.summary import SUMMARY_COLUMNS, clean_d_bar, clean_failure, summary_row, text_table
 
 SUMMARY_TABLE = "summary.csv"
 
@@ -204,27 +204,22 @@ def _indent_job(spec: IndentSpec, run: RunFolder, ui: UI, payload: dict, painter
     return (EXIT_SOLVER if solver_failures else EXIT_OK), (lambda: _summary(spec, payload))
 
 
-def _summary(spec: IndentSpec, payload: dict):
-    """The per-case table, then per case the governing failure in one sentence and its events."""
-    from rich.console import Group
-    from rich.table import Table
-    from rich.text import Text
-
+def _summary(spec: IndentSpec, payload: dict) -> str:
+    """The per-case table, then per case the governing failure in one sentence and its events
+    (plain text: no rich to import for it)."""
     ratio = "E_over_Ep" if spec.energy_formula == "corrected" else "E_over_Ep_thesis"
     words = {"corrected": "corrected E_p", "thesis": "printed E_p"}[spec.energy_formula]
-    t = Table(title=f"membrane indent ({spec.pressure} pressure; E/E_p with the {words})")
-    for col in ("case", "stop"):
-        t.add_column(col, no_wrap=True)  # scripts and eyes look for these whole
-    for col in ("d/(2r0)", "E/E_p", "max J/J0", "F/(G r0)"):
-        t.add_column(col, justify="right", no_wrap=True)
-    lines = []
+    rows, lines = [], []
     for c in payload["cases"]:
         s = c["stop"]
-        t.add_row(c["id"], s["reason"], fmt(s["d_bar"]), fmt(s.get(ratio)), fmt(s.get("J_max_over_J0")),
-                  fmt(s.get("F_bar")))
-        lines.append(Text(f"{c['id']}: {c['failure_text']}"))
+        rows.append((c["id"], s["reason"], fmt(s["d_bar"]), fmt(s.get(ratio)), fmt(s.get("J_max_over_J0")),
+                     fmt(s.get("F_bar"))))
+        lines.append(f"{c['id']}: {c['failure_text']}")
         events = ", ".join(
             f"{e['kind']}{':' + e['formula'] if e.get('formula') else ''} at {fmt(clean_d_bar(e['d_bar']))}"
             for e in c["events"])
-        lines.append(Text(f"{c['id']} events: {events or 'none'}", style="dim"))
-    return Group(t, *lines)
+        lines.append(f"{c['id']} events: {events or 'none'}")
+    columns = ("case", "stop", "d/(2r0)", "E/E_p", "max J/J0", "F/(G r0)")
+    table = text_table(f"membrane indent ({spec.pressure} pressure; E/E_p with the {words})", columns, rows,
+                       right=columns[2:])
+    return "\n".join([table, *lines])
