@@ -55,3 +55,25 @@ def test_a_worker_that_fails_leaves_the_figures_to_this_process(fake_core, invok
     (run,) = run_folders(tmp_path)
     assert len(list((run / "figures").glob("*.png"))) == 11
     assert "drawing the figures here" in (run / "run.log").read_text()
+
+
+def _failing_share(*args):
+    import os
+
+    pid = os.fork()
+    if pid == 0:
+        os._exit(1)  # a forked share that fails before writing its figures
+    return pid
+
+
+def test_a_forked_share_that_fails_leaves_the_figures_to_this_process(fake_core, invoke, tmp_path, monkeypatch):
+    """The worker forks itself for the other share; when that fork fails the worker reports an
+    error and every figure is drawn here."""
+    if not hasattr(__import__("os"), "fork"):
+        pytest.skip("no fork here: one spawned worker per share")
+    monkeypatch.setattr(workers, "_fork_share", _failing_share)
+    r = invoke("indent", "--out", tmp_path)
+    assert r.exit_code == 0, r.stderr
+    (run,) = run_folders(tmp_path)
+    assert len(list((run / "figures").glob("*.png"))) == 11
+    assert "forked figure processes failed" in (run / "run.log").read_text()

@@ -64,9 +64,14 @@ def _serve(conn, kind: str) -> None:
             request = conn.recv()
         except EOFError:
             return  # the run ended without figures (an error, an interrupt)
-        run_dir, spec, args, share = request
-        style.share(*share)
-        conn.send(("result", draw_here(kind, run_dir, spec, *args)))
+        run_dir, spec, args, (k, n), helpers = request
+        pids = [_fork_share(kind, run_dir, spec, args, (h, n)) for h in helpers]
+        style.share(k, n)
+        result = draw_here(kind, run_dir, spec, *args)
+        failed = [pid for pid in pids if os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]) != 0]
+        if failed:
+            raise RuntimeError(f"{len(failed)} of the forked figure processes failed")
+        conn.send(("result", result))
     except Exception as exc:  # noqa: BLE001 - reported; the run draws the figures itself
         try:
             conn.send(("error", f"{type(exc).__name__}: {exc}"))
@@ -74,6 +79,25 @@ def _serve(conn, kind: str) -> None:
             pass
     finally:
         conn.close()
+
+
+def _fork_share(kind: str, run_dir: Path, spec, args, share: tuple[int, int]) -> int:
+    """Fork this worker, matplotlib and all, to draw another share of the figures; the pid.
+    The child reports by its exit status alone (0: its files are written) and never returns."""
+    pid = os.fork()
+    if pid:
+        return pid
+    code = 1
+    try:
+        from membrane_cli.figures import style
+
+        style.share(*share)
+        draw_here(kind, run_dir, spec, *args)
+        code = 0
+    except BaseException:  # noqa: BLE001 - the exit status says it; the run redraws everything
+        pass
+    finally:
+        os._exit(code)  # no cleanup of the parent's state (pipes, atexit) in the fork
 
 
 def _warm_mathtext() -> None:
@@ -88,7 +112,11 @@ def _warm_mathtext() -> None:
 class Painters:
     """Worker processes for a job's figures; a context manager that ends them.
 
-    ``n`` workers (default: one per CPU, at most 2); ``n = 0`` draws in this process.
+    ``n`` shares of the figures (default: one per CPU, at most 2); ``n = 0`` draws in this
+    process.  Where fork is available one worker is started, and forks itself for the other
+    shares when the request comes: the forks have matplotlib already (each worker importing
+    it was 0.4-0.5 s of CPU more per share, on a machine whose other core is solving).
+    Elsewhere ``n`` workers are spawned, one per share.
     """
 
     def __init__(self, kind: str, n: int | None = None, log=None):
@@ -96,10 +124,12 @@ class Painters:
 
         self.kind = kind
         self.log = log or (lambda msg: None)
-        n = min(2, os.cpu_count() or 1) if n is None else n
-        ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+        self.n = min(2, os.cpu_count() or 1) if n is None else n
+        fork = "fork" in mp.get_all_start_methods() and hasattr(os, "fork")
+        ctx = mp.get_context("fork" if fork else "spawn")
+        self.forks = fork  # one worker forks the others' shares
         self.workers = []
-        for _ in range(n):
+        for _ in range(min(self.n, 1) if fork else self.n):
             try:
                 here, there = ctx.Pipe()
                 proc = ctx.Process(target=_serve, args=(there, kind), daemon=True)
@@ -112,16 +142,17 @@ class Painters:
 
     def draw(self, run_dir: Path, spec, *args):
         """The job's figures (what its draw function returns), drawn by the workers."""
-        n = len(self.workers)
+        n = self.n if self.forks else len(self.workers)
+        helpers = list(range(1, n)) if self.forks else []
         replies = []
         try:
             for k, (_, conn) in enumerate(self.workers):
-                conn.send((Path(run_dir), spec, args, (k, n)))
+                conn.send((Path(run_dir), spec, args, (k, n), helpers))
             for _, conn in self.workers:
                 replies.append(conn.recv())
         except (OSError, EOFError) as exc:
             replies.append(("error", f"worker lost ({type(exc).__name__}: {exc})"))
-        if n and all(tag == "result" for tag, _ in replies):
+        if self.workers and all(tag == "result" for tag, _ in replies):
             return replies[0][1]
         for tag, what in replies:
             if tag == "error":
