@@ -65,6 +65,13 @@ def test_closed_forms_import_no_scipy_or_pandas(command, figures, tmp_path):
     assert mods == (["matplotlib"] if figures else []), mods
 
 
+@pytest.mark.parametrize("command", ["penetration-energy", "critical-inflation"])
+def test_closed_form_summaries_import_no_rich(command, tmp_path):
+    """Their summaries on stdout are plain text: without --json nothing of rich is imported either."""
+    mods = _imported([command, "--no-figures", "--out", tmp_path], tmp_path)
+    assert mods == [], mods
+
+
 VALIDATE = """
 import sys
 from membrane_cli.specs import SPECS, validate

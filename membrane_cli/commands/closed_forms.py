@@ -11,6 +11,7 @@ from membrane_cli import api, tables
 from membrane_cli.rundir import RunFolder
 from membrane_cli.runner import EXIT_OK, UI
 from membrane_cli.specs import CriticalInflationSpec, PenetrationEnergySpec, fmt
+from membrane_cli.summary import text_table
 
 
 def penetration_energy_job(spec: PenetrationEnergySpec, run: RunFolder, ui: UI, payload: dict):
@@ -29,19 +30,18 @@ def penetration_energy_job(spec: PenetrationEnergySpec, run: RunFolder, ui: UI, 
     return EXIT_OK, (lambda: _penetration_summary(spec, table))
 
 
-def _penetration_summary(spec: PenetrationEnergySpec, table: dict):
-    from rich.table import Table
-
+def _penetration_summary(spec: PenetrationEnergySpec, table: dict) -> str:
+    """A line per J0: its rho range and E_p/(A G) at both ends (plain text: no rich to import)."""
     col = api.formula_column(spec.formula)
-    t = Table(title=f"penetration energy E_p/(A G), A = 4 pi R^2, {spec.formula} formula")
-    for c in ("J0", "rho/R from .. to", "E_p/(A G) at the first rho", "at the last rho"):
-        t.add_column(c, justify="left" if c.startswith(("J0", "rho")) else "right")
+    columns = ("J0", "rho/R from .. to", "E_p/(A G) at the first rho", "at the last rho")
+    rows = []
     for J0 in dict.fromkeys(table["J0"]):
         idx = [i for i, j in enumerate(table["J0"]) if j == J0]
         lo, hi = idx[0], idx[-1]
-        t.add_row(fmt(J0), f"{fmt(table['rho'][lo])} .. {fmt(table['rho'][hi])}",
-                  fmt(table[col][lo]), fmt(table[col][hi]))
-    return t
+        rows.append((fmt(J0), f"{fmt(table['rho'][lo])} .. {fmt(table['rho'][hi])}",
+                     fmt(table[col][lo]), fmt(table[col][hi])))
+    return text_table(f"penetration energy E_p/(A G), A = 4 pi R^2, {spec.formula} formula", columns, rows,
+                      right=columns[2:])
 
 
 def critical_inflation_job(spec: CriticalInflationSpec, run: RunFolder, ui: UI, payload: dict):
@@ -80,32 +80,28 @@ def critical_inflation_job(spec: CriticalInflationSpec, run: RunFolder, ui: UI, 
     return EXIT_OK, (lambda: _critical_summary(spec, payload))
 
 
-def _critical_summary(spec: CriticalInflationSpec, payload: dict):
+def _critical_summary(spec: CriticalInflationSpec, payload: dict) -> str:
     """One line per rho: the J0 covered, the governing mode(s), the critical inflation's smallest
     and largest value (one value when it is the same at every J0, with why when that is r0 = 1),
-    and where the mode changes."""
-    from rich.console import Group
-    from rich.table import Table
-    from rich.text import Text
-
+    and where the mode changes (plain text: no rich to import)."""
     words = {"corrected": "corrected E_p (integral 2.212)", "thesis": "printed E_p (closed form 2.227)"}
-    t = Table(title=f"critical inflation r0/R of immediate failure, {words[spec.formula]}")
-    for c in ("rho/R", "J0 from .. to", "governing mode", "r0_crit/R smallest", "r0_crit/R largest",
-              "mode changes at J0"):
-        t.add_column(c, justify="right" if "r0_crit" in c or "changes" in c else "left")
-    notes = []
+    columns = ("rho/R", "J0 from .. to", "governing mode", "r0_crit/R smallest", "r0_crit/R largest",
+               "mode changes at J0")
+    rows, notes = [], []
     for c in payload["crossovers"]:
-        rows = [r for r in payload["rows"] if r["rho"] == c["rho"]]
-        if not rows:
+        got = [r for r in payload["rows"] if r["rho"] == c["rho"]]
+        if not got:
             continue
-        modes = sorted({r["mode"] for r in rows})
-        r0s = [r["r0_crit"] for r in rows]
+        modes = sorted({r["mode"] for r in got})
+        r0s = [r["r0_crit"] for r in got]
         lo, hi = min(r0s), max(r0s)
         rho = "0 (limit)" if c["rho"] == 0 else fmt(c["rho"])
         change = fmt(c["crossover_J0"]) if c["crossover_J0"] is not None else f"none ({'/'.join(modes)} throughout)"
-        t.add_row(rho, f"{fmt(rows[0]['J0'])} .. {fmt(rows[-1]['J0'])}", "/".join(modes), fmt(lo),
-                  fmt(hi) if hi != lo else "(the same)", change)
+        rows.append((rho, f"{fmt(got[0]['J0'])} .. {fmt(got[-1]['J0'])}", "/".join(modes), fmt(lo),
+                     fmt(hi) if hi != lo else "(the same)", change))
         if hi == lo == 1.0 and modes == ["energy"]:
             notes.append(f"rho/R = {rho}: r0_crit/R = 1 at every J0: the energy criterion is met by any "
                          f"inflation, because the {words[spec.formula]} is 0 for a vanishing indenter")
-    return Group(t, *(Text(n) for n in notes))
+    table = text_table(f"critical inflation r0/R of immediate failure, {words[spec.formula]}", columns, rows,
+                       right=columns[3:])
+    return "\n".join([table, *notes])
