@@ -117,19 +117,23 @@ IMPORTS = ("import membrane_cli.cli, membrane_cli.runner, membrane_cli.commands.
            "membrane_cli.core.continuation, scipy.interpolate")
 
 
-def breakdown(tree: Path, work: Path, runs: int, whole: float) -> list[tuple[str, float]]:
+def breakdown(tree: Path, work: Path, runs: int) -> list[tuple[str, float]]:
     """Where the default run's time goes: start-up and imports (the median wall time of a
-    process importing what it imports), then what its manifest says it did (one run)."""
+    process importing what it imports), then what its manifest says it did (one run, whose own
+    wall time is the whole the parts are taken from: on a shared machine the median of the
+    rounds above is another moment's)."""
     env = _env(tree, work)
     imports = statistics.median(_time([sys.executable, "-c", IMPORTS], env, work)[0] for _ in range(runs))
     out = work / "breakdown"
     argv, env = _argv(tree, COMMANDS[0][1], out, work)
-    subprocess.run(argv, env=env, cwd=work, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
+    whole, _, code = _time(argv, env, work)
+    if code != 0:
+        raise RuntimeError(f"the breakdown run exited with {code}")
     (manifest,) = out.glob("*/manifest.json")
     m = json.loads(manifest.read_text())
     case = m["cases"][0]["timings"]
     job = m.get("timings") or {}
-    parts = [("whole process (wall, median above)", whole),
+    parts = [("whole process (wall, this run)", whole),
              (f"start-up and imports (python -c '{IMPORTS[7:]}', median)", imports)]
     solve, measure_s = case.get("solve_s"), case.get("measure_s")
     if solve is not None:
@@ -182,9 +186,7 @@ def main(argv: list[str] | None = None) -> int:
               f"at the start, {os.getloadavg()[0]:.1f} at the end ({os.cpu_count()} CPUs)")
         print(table(rows))
         if not args.no_breakdown:
-            whole = next(r["wall_median_s"] for r in rows if r["tree"] == str(HERE)
-                         and r["command"] == COMMANDS[0][0])
-            parts = breakdown(HERE, work, args.runs, whole)
+            parts = breakdown(HERE, work, args.runs)
             write_csv(args.out / "breakdown.csv", [{"part": p, "seconds": s} for p, s in parts])
             print("\nbreakdown of `membrane indent --J0 15 --rho 0.5` (this checkout):")
             for p, s in parts:
