@@ -20,7 +20,8 @@ try:
     main()
 except SystemExit as exc:
     code = exc.code
-watched = ("matplotlib", "pandas", "rich", "scipy", "scipy.integrate", "scipy.optimize", "scipy.interpolate")
+watched = ("matplotlib", "pandas", "rich", "scipy", "scipy.integrate", "scipy.optimize", "scipy.interpolate",
+           "membrane_cli.figures", "multiprocessing")
 print("MODULES:" + json.dumps([m for m in watched if m in sys.modules]), file=sys.stderr)
 """
 
@@ -35,10 +36,11 @@ def _imported(args, tmp_path) -> list[str]:
 
 def test_indent_without_figures_imports_no_matplotlib_pandas_or_rich(tmp_path):
     """`indent --no-figures --json --quiet` solves (scipy) but never imports matplotlib, pandas
-    (tables are written with the csv module) or rich (no progress bar or summary)."""
+    (tables are written with the csv module), rich (no progress bar or summary), the figure code
+    or multiprocessing (no figure workers)."""
     mods = _imported(["indent", "--until", "0.01", "--no-figures", "--json", "--quiet", "--out", tmp_path], tmp_path)
     assert "scipy.integrate" in mods
-    assert not {"matplotlib", "pandas", "rich"} & set(mods), mods
+    assert not {"matplotlib", "pandas", "rich", "membrane_cli.figures", "multiprocessing"} & set(mods), mods
 
 
 def test_indent_summary_imports_no_rich(tmp_path):
@@ -60,9 +62,10 @@ def test_indent_with_figures_draws_them_in_workers(tmp_path):
 @pytest.mark.parametrize("figures", [False, True])
 def test_closed_forms_import_no_scipy_or_pandas(command, figures, tmp_path):
     """The closed forms need numpy only: no scipy (critical-inflation's roots are a port of brentq),
-    no pandas (their figures read the tables into numpy columns), matplotlib only for figures."""
+    no pandas (their figures read the tables into numpy columns), matplotlib and the figure code only
+    for figures."""
     mods = _imported([command, "--figures" if figures else "--no-figures", "--json", "--out", tmp_path], tmp_path)
-    assert mods == (["matplotlib"] if figures else []), mods
+    assert mods == (["matplotlib", "membrane_cli.figures"] if figures else []), mods
 
 
 @pytest.mark.parametrize("command", ["penetration-energy", "critical-inflation"])
