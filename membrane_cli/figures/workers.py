@@ -66,9 +66,14 @@ def _serve(conn, kind: str) -> None:
             return  # the run ended without figures (an error, an interrupt)
         run_dir, spec, args, (k, n), helpers = request
         pids = [_fork_share(kind, run_dir, spec, args, (h, n)) for h in helpers]
-        style.share(k, n)
-        result = draw_here(kind, run_dir, spec, *args)
-        failed = [pid for pid in pids if os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]) != 0]
+        conn.send(("helpers", pids))  # the run ends them if it is interrupted before the reply
+        try:
+            style.share(k, n)
+            result = draw_here(kind, run_dir, spec, *args)
+        finally:
+            # every fork has ended before any reply: a run that redraws the figures itself
+            # never shares a file with a fork still writing it
+            failed = [pid for pid in pids if os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]) != 0]
         if failed:
             raise RuntimeError(f"{len(failed)} of the forked figure processes failed")
         conn.send(("result", result))
@@ -128,6 +133,7 @@ class Painters:
         fork = "fork" in mp.get_all_start_methods() and hasattr(os, "fork")
         ctx = mp.get_context("fork" if fork else "spawn")
         self.forks = fork  # one worker forks the others' shares
+        self.helpers: list[int] = []  # the pids of those forks while they may be drawing
         self.workers = []
         for _ in range(min(self.n, 1) if fork else self.n):
             try:
@@ -149,7 +155,12 @@ class Painters:
             for k, (_, conn) in enumerate(self.workers):
                 conn.send((Path(run_dir), spec, args, (k, n), helpers))
             for _, conn in self.workers:
-                replies.append(conn.recv())
+                reply = conn.recv()
+                while reply[0] == "helpers":  # the forks of its other shares, then its reply
+                    self.helpers += list(reply[1])
+                    reply = conn.recv()
+                replies.append(reply)
+                self.helpers = []  # a reply comes after the worker has waited for its forks
         except (OSError, EOFError) as exc:
             replies.append(("error", f"worker lost ({type(exc).__name__}: {exc})"))
         if self.workers and all(tag == "result" for tag, _ in replies):
@@ -160,6 +171,14 @@ class Painters:
         return draw_here(self.kind, run_dir, spec, *args)
 
     def close(self) -> None:
+        import signal
+
+        for pid in self.helpers:  # forks of a worker that has not replied (an interrupt)
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+        self.helpers = []
         for proc, conn in self.workers:
             conn.close()  # a worker still waiting for a request ends at once (EOFError)
             proc.join(timeout=1.0)
