@@ -71,8 +71,8 @@ def critical_figures(run_dir: Path, spec: CriticalInflationSpec) -> list[Path]:
     where it does not govern, the pressure maximum, and the located J0 where the mode changes
     (from the manifest's ``crossovers``).  The pressure figure: p R/G of 3.12 per J0, solid up to
     the pressure maximum (located, o), dashed beyond it (unstable at fixed pressure) and dotted
-    beyond local failure r0/R = sqrt(J0) (X).  Under :func:`~membrane_cli.figures.style.share`
-    (two figure workers, :mod:`membrane_cli.figures.workers`) each figure is built by one process.
+    beyond local failure r0/R = sqrt(J0) (X).  Each figure is built only by the process whose
+    share it is (:func:`~membrane_cli.figures.style.claim`; in-process: this one).
     """
     run_dir = Path(run_dir)
     figs = run_dir / "figures"
