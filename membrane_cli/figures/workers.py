@@ -2,14 +2,14 @@
 
 matplotlib takes half a second to import and each figure a tenth of a second or more to draw,
 while the solve uses one of the machine's cores.  ``membrane indent`` starts :class:`Painters`
-before it solves: each worker is forked from the run (so numpy, pydantic and the specs come
-with it) and, overlapping the solve, imports what drawing needs (matplotlib, the figure modules,
+before it solves: a worker is forked from the run (so numpy, pydantic and the specs come with
+it) and, overlapping the solve, imports what drawing needs (matplotlib, the figure modules,
 scipy's PCHIP; the tables are read into numpy columns, no pandas) and builds matplotlib's
 mathtext grammar once (a tenth of a second the first label would pay), then waits.  When the
-tables are written, :meth:`Painters.draw` sends every worker the job; each runs the figure code
-and builds, draws and saves only its share of the figures
-(:func:`membrane_cli.figures.style.claim`), so the figure code and the files are those of one
-process, on both cores.
+tables are written, :meth:`Painters.draw` sends it the job; it forks itself for the other share
+(the fork has matplotlib already) and each runs the figure code and builds, draws and saves only
+its share of the figures (:func:`membrane_cli.figures.style.claim`), so the figure code and the
+files are those of one process, on both cores.
 
 If a worker cannot be started, dies or reports an error, the figures are drawn in this process
 as they were without workers, so a failing figure fails the run as it always did.  Where fork
@@ -163,6 +163,7 @@ class Painters:
                 self.helpers = []  # a reply comes after the worker has waited for its forks
         except (OSError, EOFError) as exc:
             replies.append(("error", f"worker lost ({type(exc).__name__}: {exc})"))
+            self._end_helpers()  # a lost worker's forks must not write while this process does
         if self.workers and all(tag == "result" for tag, _ in replies):
             return replies[0][1]
         for tag, what in replies:
@@ -170,15 +171,19 @@ class Painters:
                 self.log(f"figure worker: {what}; drawing the figures here")
         return draw_here(self.kind, run_dir, spec, *args)
 
-    def close(self) -> None:
+    def _end_helpers(self) -> None:
+        """Kill the forks of a worker that has not replied (an interrupt, a lost worker)."""
         import signal
 
-        for pid in self.helpers:  # forks of a worker that has not replied (an interrupt)
+        for pid in self.helpers:
             try:
                 os.kill(pid, signal.SIGKILL)
             except OSError:
                 pass
         self.helpers = []
+
+    def close(self) -> None:
+        self._end_helpers()
         for proc, conn in self.workers:
             conn.close()  # a worker still waiting for a request ends at once (EOFError)
             proc.join(timeout=1.0)
