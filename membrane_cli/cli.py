@@ -348,6 +348,11 @@ def failure_map(
         _opt("--wrinkling", "At wrinkling onset: go on with a tension-field zone to the failure, or stop "
              "there (the thesis's maps) [default: relax].", "relax|stop"),
     ] = None,
+    method: Annotated[
+        Optional[str],
+        _opt("--method", "curve: follow each failure event in r0 per (J0, rho), certified, the path method "
+             "where not; path: indent every case [default: curve].", "curve|path"),
+    ] = None,
     resume: Annotated[
         Optional[Path], _opt("--resume", "Finish the interrupted map of this run folder (its spec.json).", "RUN_DIR")
     ] = None,
@@ -363,14 +368,16 @@ def failure_map(
 ) -> None:
     """Failure displacement d/(2 r0) and mode against inflation r0/R (thesis 4.0.5, Figs. 4.17-4.20).
 
-    Every combination of J0, rho and r0 is a case, indented once to its first terminal stop in a
-    pool of worker processes (or on a Dask cluster); each finished case is appended to
+    Every combination of J0, rho and r0 is a case.  --method curve (default) follows each failure
+    event in r0 per (J0, rho) and solves by the path method only the cases the curves do not
+    certify; --method path indents every case to its first terminal stop.  The work runs in a
+    pool of worker processes (or on a Dask cluster); finished cases are appended to
     tables/failure_map.csv at once, so --resume RUN_DIR finishes an interrupted map.
     """
     if resume is not None:
         given = {"--J0": J0, "--rho": rho, "--r0": r0, "--r0-step": r0_step, "--energy-formula": energy_formula,
                  "--tol": tol, "--path-tol": path_tol, "--keep-tables": keep_tables, "--wrinkling": wrinkling,
-                 "--out": out,
+                 "--method": method, "--out": out,
                  "--format": fmt, "--figure-size": figure_size, "--font-size": font_size, "--style": style,
                  "--spec": spec}
         extra = [k for k, v in given.items() if v is not None]
@@ -387,7 +394,7 @@ def failure_map(
             _fail(str(exc), exc.exit_code)
         raise typer.Exit(code)
     flags = dict(J0=J0, rho=rho, r0=r0, r0_step=r0_step, energy_formula=energy_formula, tol=tol, path_tol=path_tol,
-                 workers=workers, scheduler=scheduler, keep_tables=keep_tables, wrinkling=wrinkling,
+                 workers=workers, scheduler=scheduler, keep_tables=keep_tables, wrinkling=wrinkling, method=method,
                  **_output_flags(out, figures, fmt, figure_size, font_size, style))
     _run("failure-map", spec, flags, json_out=json_out, quiet=quiet)
 

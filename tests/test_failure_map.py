@@ -74,7 +74,8 @@ class Counting:
         return fake_case(J0, rho, r0, **kw)
 
 
-FAKE = ("--J0", "5,10", "--rho", "0.1,0.5", "--r0", "1.1,1.2,1.3", "--no-figures")
+#: the path method's plumbing, case by case (the curve method's units are tested in test_curves.py)
+FAKE = ("--J0", "5,10", "--rho", "0.1,0.5", "--r0", "1.1,1.2,1.3", "--no-figures", "--method", "path")
 
 
 # --------------------------------------------------------------------------------------------
@@ -150,7 +151,7 @@ def test_real_case_that_bottoms_out_keeps_its_stop(invoke, tmp_path):
     from membrane_cli.core.results import ALL_COLUMNS
 
     r = invoke("failure-map", "--J0", "15", "--rho", "1", "--r0", "1.5", "--energy-formula", "thesis",
-               "--keep-tables", "--workers", "1", "--no-figures", "--json", "--out", tmp_path)
+               "--keep-tables", "--method", "path", "--workers", "1", "--no-figures", "--json", "--out", tmp_path)
     assert r.exit_code == 0, r.stderr
     (row,) = json.loads(r.stdout)["rows"]
     assert (row["mode"], row["d_fail_bar"], row["d_local_bar"], row["d_energy_thesis_bar"]) == ("none", None, None, None)
@@ -253,7 +254,7 @@ def test_membrane_run_takes_a_failure_map_spec(monkeypatch, invoke, tmp_path):
     monkeypatch.setattr(fm, "CASE_FUNCTION", fake_case)
     spec = tmp_path / "map.toml"
     spec.write_text('command = "failure-map"\nJ0 = 10\nrho = [0.2]\nr0 = "1.1:1.3:0.1"\nworkers = 1\n'
-                    'energy_formula = "thesis"\nfigures = false\n')
+                    'energy_formula = "thesis"\nfigures = false\nmethod = "path"\n')
     r = invoke("run", spec, "--json", "--out", tmp_path / "runs")
     assert r.exit_code == 0, r.stderr
     rows = json.loads(r.stdout)["rows"]
@@ -311,6 +312,8 @@ def test_default_grid_follows_the_energy_formula():
     (("--workers", "1.5"), "'workers' must be a whole number"),
     (("--tol", "1e-6", "--path-tol", "1e-7"), "'path_tol' must be in [tol, 0.1]"),
     (("--energy-formula", "printed"), "'energy_formula' must be one of"),
+    (("--method", "fast"), "'method' must be one of"),
+    (("--keep-tables",), "'keep_tables' needs 'method' = 'path'"),
 ])
 def test_bad_input_exits_2_before_any_work(monkeypatch, invoke, tmp_path, args, message):
     """Bad values are rejected with a message naming parameter, rule and value, and no run folder."""

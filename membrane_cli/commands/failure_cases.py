@@ -54,7 +54,21 @@ MODES = ("local", "energy", "none", "unknown")
 
 #: imported by the pool's fork server before it forks a worker (a worker then starts at a fork,
 #: not at an import of scipy)
-WORKER_MODULES = ("membrane_cli.commands.failure_cases", "membrane_cli.core.continuation")
+WORKER_MODULES = ("membrane_cli.commands.failure_cases", "membrane_cli.core.continuation",
+                  "membrane_cli.core.curve_map")
+#: table of the located changes of the governing failure and critical inflations (curve method)
+CHANGES_TABLE = "failure_map_changes.csv"
+CHANGE_COLUMNS: tuple[str, ...] = (
+    "J0", "rho",
+    "formula",  # the E_p formula whose governing failure changes ("" for local failure)
+    "change",  # "<mode before>-><mode after>" or "critical_inflation:<event>" (the curve at d = 0)
+    "r0",  # the located r0 (to 1e-8), empty where not located
+    "d_bar",  # d/(2 r0) there
+    "r0_before", "r0_after",  # the neighbouring cases of the map between which it lies
+    "status",  # located | not located
+    "message",  # why not located
+)
+METHODS = ("curve", "path")
 
 
 def governing(d_local: float | None, d_energy: float | None, stop_reason: str) -> tuple[float | None, str]:
@@ -126,6 +140,49 @@ def solve_case(J0: float, rho: float, r0: float, *, tol: float, path_tol: float,
                            profiles={})
     row = case_row(J0, rho, r0, res, energy_formula, time.perf_counter() - t0)
     return {"row": row, "rows": [dict(r) for r in res.rows] if keep_rows else None}
+
+
+def solve_group_unit(J0: float, rho: float, r0s: tuple[float, ...], *, tol: float, path_tol: float,
+                     energy_formula: str, keep_rows: bool = False, wrinkling: str = "relax") -> dict[str, Any]:
+    """The cases ``r0s`` of one (J0, rho) by event curves (:mod:`membrane_cli.core.curve_map`):
+    ``{"group_rows": map rows, "changes": located mode changes, "stats": counts}``.
+
+    The unit of work of ``method="curve"``: a curve is continued from case to case, so its cases
+    go to one worker together.  An exception of the core ends every case of the unit as a
+    ``solver_failure`` with the message, as :func:`solve_case` does for one case.
+    """
+    import numpy as np
+
+    from membrane_cli.core.curve_map import solve_group
+    from membrane_cli.core.materials import make_material
+    from membrane_cli.core.results import IndentResult, Stop
+
+    t0 = time.perf_counter()
+    try:
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            out = solve_group(make_material("varga", J0), rho, r0s, tol=tol, path_tol=path_tol,
+                              wrinkling=wrinkling, energy_formula=energy_formula)
+    except Exception as exc:  # noqa: BLE001 - a core bug becomes these cases' data, not the map's end
+        dt = (time.perf_counter() - t0) / max(len(r0s), 1)
+        res = IndentResult(params={}, rows=[], events=[], E_p=None, E_p_thesis=None, p0=float("nan"),
+                           stop=Stop("solver_failure", 0.0, f"internal error in the core: {type(exc).__name__}: {exc}"),
+                           profiles={})
+        return {"group_rows": [case_row(J0, rho, r0, res, energy_formula, dt) for r0 in r0s], "changes": [],
+                "stats": {"n_cases": len(r0s), "n_curve": 0, "n_fallback": 0, "n_coarse": 0}}
+    rows = [case_row(J0, rho, c["r0"], c["result"], energy_formula, c["time_s"]) for c in out.cases]
+    return {"group_rows": rows, "changes": out.changes, "stats": out.stats,
+            "methods": [c["method"] for c in out.cases], "why": [c["why"] for c in out.cases]}
+
+
+def group_tasks(cases: Iterable[tuple[float, float, float]], kw: dict) -> list[tuple[tuple, dict]]:
+    """The curve method's units of work: one (J0, rho) with its r0 in increasing order, the
+    largest rho and J0 first (as :func:`submission_order`)."""
+    groups: dict[tuple[float, float], list[float]] = {}
+    for J0, rho, r0 in cases:
+        groups.setdefault((J0, rho), []).append(r0)
+    units = [((J0, rho, tuple(sorted(r0s))), kw) for (J0, rho), r0s in groups.items()]
+    return sorted(units, key=lambda t: (-t[0][1], -t[0][0]))
 
 
 def submission_order(J0: float, rho: float, r0: float) -> tuple:

@@ -33,13 +33,17 @@ from typing import Any
 
 from membrane_cli import tables
 from membrane_cli.commands.failure_cases import (
+    CHANGE_COLUMNS,
+    CHANGES_TABLE,
     COLUMNS,
     TABLE,
     WORKER_MODULES,
     decided_by_inflation,
+    group_tasks,
     read_rows,
     row_key,
     solve_case,
+    solve_group_unit,
     sort_rows,
     submission_order,
 )
@@ -51,6 +55,8 @@ from membrane_cli.specs import FailureMapSpec, case_name, fmt, g, spec_from_file
 
 #: the function the job sends to workers (a module attribute so tests can substitute one)
 CASE_FUNCTION: Callable[..., dict] = solve_case
+#: the function the curve method sends to workers: one (J0, rho) and its r0 list
+GROUP_FUNCTION: Callable[..., dict] = solve_group_unit
 
 
 def _eta(seconds: float) -> str:
@@ -88,12 +94,25 @@ class _Collector:
         self.t0 = time.perf_counter()
         self.bar = ui.task("failure map", float(max(n_todo, 1)))
         self.table = tables.AppendTable(run.tables / TABLE, COLUMNS, append=True, fsync=True)
+        self.changes = (tables.AppendTable(run.tables / CHANGES_TABLE, CHANGE_COLUMNS, append=True, fsync=True)
+                        if spec.method == "curve" else None)
+        self.curve_stats: Counter = Counter()
 
     def __call__(self, args: tuple, result: dict | BaseException) -> None:
         if isinstance(result, BaseException):
             self.lost.append((args, result))
-            self.ui.warn(f"{case_name(*args)}: lost with its worker: {type(result).__name__}: {result}")
+            self.ui.warn(f"{_unit_name(args)}: lost with its worker: {type(result).__name__}: {result}")
             return
+        if "group_rows" in result:  # a (J0, rho) of the curve method
+            for row in result["changes"]:
+                self.changes.append(row)
+            self.curve_stats.update({k: v for k, v in result["stats"].items() if isinstance(v, int)})
+            for r0, row, how in zip(args[2], result["group_rows"], result.get("methods", ())):
+                self.case((args[0], args[1], r0), {"row": row, "rows": None}, how)
+            return
+        self.case(args, result, "path")
+
+    def case(self, args: tuple, result: dict, how: str) -> None:
         row = result["row"]
         self.table.append(row)
         if result.get("rows") is not None:
@@ -108,7 +127,7 @@ class _Collector:
         msg = (f"[{self.n_before + self.n_new}/{self.n_cases}] {case_name(*args)}: {row['mode']}"
                + (f" at {fmt(d)}" if d is not None else "")
                + f"; stop {row['stop_reason']} at {fmt(row['stop_d_bar'])} ({row['n_solves']} solves, "
-                 f"{row['time_s']:.2f} s)")
+                 f"{row['time_s']:.2f} s, {how})")
         if row["stop_reason"] == "solver_failure":
             msg += f": {row['stop_message']}"
         self.ui.news(msg)
@@ -118,7 +137,16 @@ class _Collector:
 
     def close(self) -> None:
         self.table.close()
+        if self.changes is not None:
+            self.changes.close()
         self.bar.finish(f"{self.n_new}/{self.n_todo} cases in {_eta(self.elapsed())}")
+
+
+def _unit_name(args: tuple) -> str:
+    """A case's name, or a curve unit's: J0, rho and its r0 range."""
+    if isinstance(args[2], tuple):
+        return f"J{g(args[0])}_rho{g(args[1])}_r{g(args[2][0])}-{g(args[2][-1])}"
+    return case_name(*args)
 
 
 def failure_map_job(spec: FailureMapSpec, run: RunFolder, ui: UI, payload: dict):
@@ -140,12 +168,18 @@ def failure_map_job(spec: FailureMapSpec, run: RunFolder, ui: UI, payload: dict)
     immediate = [((J0, rho, r0), kw) for J0, rho, r0 in todo if decided_by_inflation(J0, r0)]
     remote = sorted(((c, kw) for c in todo if not decided_by_inflation(c[0], c[2])),
                     key=lambda t: submission_order(*t[0]))
-    ui.info(f"{len(todo)} case(s) to solve ({len(immediate)} decided by the inflated sphere) {where}")
+    function = CASE_FUNCTION
+    if spec.method == "curve":
+        # a curve is continued from case to case: one (J0, rho) is one unit of work
+        remote, function = group_tasks([c for c, _ in remote], kw), GROUP_FUNCTION
+    ui.info(f"{len(todo)} case(s) to solve ({len(immediate)} decided by the inflated sphere) {where}"
+            + (f", {len(remote)} event-curve unit(s)" if spec.method == "curve" else ""))
     collect = _Collector(spec, run, ui, payload, len(todo), len(done))
     try:
-        for batch, n, scheduler in ((immediate, 1, None), (remote, workers, spec.scheduler)):
+        for batch, n, scheduler, fn in ((immediate, 1, None, CASE_FUNCTION),
+                                        (remote, workers, spec.scheduler, function)):
             # closing: an interrupt shuts the pool down now, not when the generator is collected
-            with contextlib.closing(execute(batch, CASE_FUNCTION, workers=n, scheduler=scheduler,
+            with contextlib.closing(execute(batch, fn, workers=n, scheduler=scheduler,
                                             preload=WORKER_MODULES)) as results:
                 for args, result in results:
                     collect(args, result)
@@ -162,7 +196,8 @@ def _finish(spec: FailureMapSpec, run: RunFolder, ui: UI, payload: dict, collect
     counts = {"mode": dict(Counter(r["mode"] for r in rows)),
               "stop_reason": dict(Counter(r["stop_reason"] for r in rows))}
     run.manifest["failure_map"].update(n_done=len(rows), n_solved_now=collect.n_new, wall_s=round(collect.elapsed(), 3),
-                                       counts=counts, lost=[case_name(*a) for a, _ in collect.lost])
+                                       counts=counts, lost=[_unit_name(a) for a, _ in collect.lost],
+                                       method=spec.method, curves=dict(collect.curve_stats))
     if collect.lost:
         run.write_manifest()
         raise WorkerLost(f"{len(collect.lost)} case(s) lost with a worker ({type(collect.lost[0][1]).__name__}); "
@@ -170,6 +205,15 @@ def _finish(spec: FailureMapSpec, run: RunFolder, ui: UI, payload: dict, collect
                          f"finish with: membrane failure-map --resume {run.path}")
     tables.write_table(path, rows, COLUMNS)  # sorted: independent of completion order
     run.manifest["tables"] = [run.relative(path)]
+    changes = _sorted_changes(run.tables / CHANGES_TABLE)
+    payload["changes"] = changes
+    if spec.method == "curve":
+        tables.write_table(run.tables / CHANGES_TABLE, changes, CHANGE_COLUMNS)
+        run.manifest["tables"].append(run.relative(run.tables / CHANGES_TABLE))
+        stats = collect.curve_stats
+        ui.info(f"event curves: {stats.get('n_curve', 0)} case(s) from curves, {stats.get('n_fallback', 0)} "
+                f"fallback(s) to the path method, {stats.get('n_coarse', 0)} coarse path check(s)")
+
     run.write_manifest()
     if spec.figures:
         from membrane_cli.figures.failure_map import map_figures
@@ -180,6 +224,28 @@ def _finish(spec: FailureMapSpec, run: RunFolder, ui: UI, payload: dict, collect
     if failures:
         ui.warn(f"{failures} case(s) ended in solver_failure (stop_message in {TABLE})")
     return (EXIT_SOLVER if failures else EXIT_OK), (lambda: _summary(spec, rows))
+
+
+def _sorted_changes(path: Path) -> list[dict]:
+    """The changes table's rows (appended by unit, a resumed map's too), sorted, torn lines dropped."""
+    import csv
+
+    if not path.is_file():
+        return []
+    with open(path, newline="", encoding="utf-8") as fh:
+        lines = fh.read().splitlines(keepends=True)
+    if lines and not lines[-1].endswith("\n"):
+        lines = lines[:-1]
+    out = []
+    for raw in csv.DictReader(lines):
+        if None in raw or any(raw.get(c) is None for c in CHANGE_COLUMNS):
+            continue
+        row: dict[str, Any] = dict(raw)
+        for c in ("J0", "rho", "r0", "d_bar", "r0_before", "r0_after"):
+            row[c] = float(raw[c]) if raw[c] not in ("", None) else None
+        out.append(row)
+    return sorted(out, key=lambda r: (r["J0"], r["rho"], r["change"].startswith("critical"), r["r0_before"] or 0.0,
+                                      r["change"]))
 
 
 def _summary(spec: FailureMapSpec, rows: list[dict]):

@@ -426,6 +426,10 @@ class FailureMapSpec(RunSpec):
     keep_tables: StrictBool = False
     #: at wrinkling onset: go on with a tension-field zone (to the failure), or stop there
     wrinkling: Literal["relax", "stop"] = "relax"
+    #: event curves continued in r0 per (J0, rho), certified, with the path method as fallback;
+    #: or every case by the path method.  Same rows (within 1e-6, README); part of the hash
+    #: because the solve counts and times in the table differ
+    method: Literal["curve", "path"] = "curve"
 
     #: fields that choose how the map is computed or shown, not what it is (left out of the run's hash)
     EXECUTION: ClassVar[frozenset] = RunSpec.OUTPUT | {"workers", "scheduler"}
@@ -446,6 +450,9 @@ class FailureMapSpec(RunSpec):
         if not self.tol <= self.path_tol <= 0.1:
             raise ValueError(f"'path_tol' must be in [tol, 0.1] = [{g(self.tol)}, 0.1]: {g(self.path_tol)}")
         self._check_execution()
+        if self.keep_tables and self.method == "curve":
+            raise ValueError("'keep_tables' needs 'method' = 'path' (a case decided by event curves has no "
+                             "path table): give --method path")
         if self.r0 is None:
             for J0, rho in itertools.product(self.J0, self.rho):
                 if not auto_r0(J0, rho, self.r0_step, self.energy_formula):

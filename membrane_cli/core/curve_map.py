@@ -1,0 +1,234 @@
+"""One (J0, rho) of a failure map by event curves (:mod:`.curves`): every r0, the r0 where the
+governing failure changes, and where a failure curve reaches d = 0.
+
+The cases are taken in increasing r0.  The first is solved by the path method (the anchor);
+each following one from the curves of the previous cases' events, certified
+(:func:`~membrane_cli.core.curves.certify`), or, where the curves do not decide it, by the path
+method again (a *fallback*, which anchors the cases after it).  A stretch of certified cases
+ends at its last case; there a *coarse path* (the path method at the path tolerance throughout,
+a fraction of a full path's cost) must meet the same events in the same order, at
+displacements within :data:`COARSE_D` of the curves'; where it does not, that case is solved by
+the path method too and the check moves to the case before it.  So every stretch of curves is
+bounded by paths on both sides, including next to every change of the event sequence (two
+curves crossing, an event appearing or leaving).
+
+Mode changes: between two neighbouring cases whose governing failure (local, energy or none,
+:func:`~membrane_cli.core.results.governing_failure`) differs, the r0 where the two governing
+events' curves cross is located by the Illinois method in r0 (to :data:`R0_TOL`), each trial
+the two events' states at that r0.  A failure curve reaches d = 0 where the inflated sphere
+meets the event (4.0.4, the critical inflation): the root in r0 of its event function at the
+sphere, by ``brentq``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+from scipy.optimize import brentq
+
+from . import events as ev
+from . import results as R
+from .curves import PASSIVE, Case, Group, Mark, NotCertified, case_result, curve_case, locate_mark, path_case
+from .materials import Material
+from .results import governing_failure
+
+#: largest difference in d/(2 r0) between a coarse path's event and the curves' at the end of a
+#: stretch.  Measured: the coarse path (tol = path_tol = 1e-2) places events within ~1e-3 of
+#: the tol-1e-6 ones; a curve that followed another root of its function is off by far more
+COARSE_D = 5e-3
+#: tolerance in r0 of a located change of mode and of a critical inflation
+R0_TOL = 1e-8
+
+
+@dataclass
+class GroupResult:
+    """What :func:`solve_group` returns: per r0 the case's result and how it was decided."""
+
+    cases: list[dict] = field(default_factory=list)  # r0, result, method, why, time_s
+    changes: list[dict] = field(default_factory=list)
+    stats: dict = field(default_factory=dict)
+
+
+def _coarse_agrees(G: Group, case: Case, path_tol: float) -> tuple[bool, int, str]:
+    """Does a coarse path at ``case.r0`` meet the case's events, in order, near its values?"""
+    coarse = path_case(G.material, case.r0, G.rho, tol=path_tol, path_tol=path_tol,
+                       wrinkling=G.wrinkling)
+    keys = [m.key for m in coarse.marks]
+    if (keys, coarse.stop.reason) != ([m.key for m in case.marks], case.stop.reason):
+        return False, coarse.n_solves, (f"coarse path: {', '.join(keys)} then {coarse.stop.reason}, "
+                                        f"the curves: {', '.join(m.key for m in case.marks)}")
+    for a, b in zip(coarse.marks, case.marks):
+        if abs(a.d_bar - b.d_bar) > COARSE_D:
+            return False, coarse.n_solves, (f"coarse path: {a.key} at {a.d_bar:.6g}, the curves at "
+                                            f"{b.d_bar:.6g}")
+    return True, coarse.n_solves, ""
+
+
+def solve_group(material: Material, rho: float, r0s, *, tol: float, path_tol: float,
+                wrinkling: str = "relax", energy_formula: str = "corrected") -> GroupResult:
+    """Every case of ``r0s`` (increasing, each r0^2 < J0) for one (J0, rho) by event curves."""
+    G = Group(material, rho, tol, wrinkling)
+    out = GroupResult()
+    cases: list[Case] = []
+    times: list[float] = []
+    history: list[Case] = []
+    n_fallback = 0
+    for r0 in sorted(r0s):
+        t0, n0, why = time.perf_counter(), G.n_solves, ""
+        case = None
+        if history and history[-1].curvable:
+            try:
+                case = curve_case(G, r0, history)
+                case.n_solves = G.n_solves - n0
+            except NotCertified as exc:
+                why = str(exc)
+        if case is None:
+            n_fallback += bool(history)
+            case = path_case(material, r0, rho, tol=tol, path_tol=path_tol, wrinkling=wrinkling)
+            case.n_solves += G.n_solves - n0  # the curves' solves that did not decide it
+            case.why, history = why, [case]
+        else:
+            history = (history + [case])[-3:]
+        cases.append(case)
+        times.append(time.perf_counter() - t0)
+    n_coarse, n_coarse_fail = _check_stretch_ends(G, cases, times, path_tol)
+    for case, t in zip(cases, times):
+        out.cases.append(dict(r0=case.r0, result=case_result(G, case), method=case.method, why=case.why,
+                              time_s=t))
+    t0, n0 = time.perf_counter(), G.n_solves
+    out.changes = mode_changes(G, cases, energy_formula) + critical_inflations(G, cases)
+    out.stats = dict(n_cases=len(cases), n_curve=sum(c.method == "curve" for c in cases),
+                     n_fallback=n_fallback + n_coarse_fail, n_coarse=n_coarse,
+                     n_solves_changes=G.n_solves - n0, time_changes_s=time.perf_counter() - t0)
+    return out
+
+
+def _check_stretch_ends(G: Group, cases: list[Case], times: list[float], path_tol: float):
+    """Coarse paths at the last case of every stretch of curve cases (module docstring); a case
+    they disagree with is solved by the path method.  Returns (coarse paths, fallbacks)."""
+    n_coarse = n_fail = 0
+    i = len(cases) - 1
+    while i >= 0:
+        if cases[i].method != "curve" or (i + 1 < len(cases) and cases[i + 1].method == "curve"):
+            i -= 1
+            continue
+        while i >= 0 and cases[i].method == "curve":  # the end of a stretch, moving back
+            t0 = time.perf_counter()
+            ok, n, why = _coarse_agrees(G, cases[i], path_tol)
+            n_coarse += 1
+            cases[i].n_solves += n
+            if ok:
+                times[i] += time.perf_counter() - t0
+                break
+            n_fail += 1
+            spent = cases[i].n_solves
+            cases[i] = path_case(G.material, cases[i].r0, G.rho, tol=G.tol, path_tol=path_tol,
+                                 wrinkling=G.wrinkling)
+            cases[i].n_solves += spent
+            cases[i].why = why
+            times[i] += time.perf_counter() - t0
+            i -= 1
+        i -= 1
+    return n_coarse, n_fail
+
+
+# --- changes of the governing failure ----------------------------------------------------------
+def _governing_key(case: Case, formula: str) -> tuple[str, str | None]:
+    """(mode, the event key that decides it: the failure, or the stop for mode none)."""
+    found = governing_failure(case_result_events(case), case.stop, formula)
+    mode = found["mode"]
+    if mode == "local":
+        return mode, R.LOCAL_FAILURE
+    if mode == "energy":
+        return mode, f"{R.ENERGY_FAILURE}:{formula}"
+    if mode == "none" and case.marks and case.marks[-1].kind == case.stop.reason:
+        return mode, case.marks[-1].key
+    return mode, None
+
+
+def case_result_events(case: Case):
+    return [R.Event(m.kind, m.d_bar, m.formula) for m in case.marks]
+
+
+class _Curve:
+    """One event's curve between two cases: its marks so far by r0, the seeds of later ones."""
+
+    def __init__(self, key: str, seeds: list[tuple[float, Mark]]):
+        self.key, self.samples = key, list(seeds)
+
+    def d_at(self, G: Group, r0: float) -> float:
+        P = G.continuation(r0)
+        if P.event_functions(P.sphere_row()).get(self.key, 1.0) <= 0.0:
+            return 0.0  # the inflated sphere meets it: the curve has reached d = 0
+        exact = [m for r, m in self.samples if r == r0]
+        if exact:
+            return exact[0].d_bar
+        nearest = min(self.samples, key=lambda t: abs(t[0] - r0))
+        # a secant through two states of one model (the curve may change model between cases)
+        near = sorted((t for t in self.samples if t[1].model == nearest[1].model),
+                      key=lambda t: abs(t[0] - r0))[:2][::-1]
+        prev = [m for _, m in near]
+        mark = locate_mark(G, P, prev[-1], prev, [r for r, _ in near])
+        self.samples.append((r0, mark))
+        return mark.d_bar
+
+
+def _seeds(cases: list[Case], key: str) -> list[tuple[float, Mark]]:
+    return [(c.r0, c.mark(key)) for c in cases if c.mark(key) is not None and c.mark(key).point is not None]
+
+
+def mode_changes(G: Group, cases: list[Case], formula: str) -> list[dict]:
+    """Each change of the governing failure between neighbouring cases, located in r0."""
+    out = []
+    for a, b in zip(cases, cases[1:]):
+        (mode_a, key_a), (mode_b, key_b) = _governing_key(a, formula), _governing_key(b, formula)
+        if mode_a == mode_b:
+            continue
+        row = dict(J0=G.J0, rho=G.rho, formula=formula, change=f"{mode_a}->{mode_b}", r0=None,
+                   d_bar=None, r0_before=a.r0, r0_after=b.r0, status="located", message="")
+        if key_a is None or key_b is None or key_a == key_b:
+            row.update(status="not located", message="the change is not between two event curves")
+            out.append(row)
+            continue
+        curves = [_Curve(k, _seeds([a, b], k)) for k in (key_a, key_b)]
+        if not all(c.samples for c in curves):
+            row.update(status="not located", message="an event without a located state on either side")
+            out.append(row)
+            continue
+        try:
+            gap = lambda r: curves[1].d_at(G, r) - curves[0].d_at(G, r)  # noqa: E731
+            ga, gb = gap(a.r0), gap(b.r0)
+            if ga * gb > 0.0:
+                raise NotCertified("the two curves do not cross between the cases")
+            r_star = a.r0 if ga == 0.0 else ev.illinois(gap, a.r0, ga, b.r0, gb, xtol=R0_TOL, ftol=1e-13)
+            row.update(r0=float(r_star), d_bar=float(curves[0].d_at(G, r_star)))
+        except (NotCertified, ZeroDivisionError) as exc:
+            row.update(status="not located", message=str(exc))
+        out.append(row)
+    return out
+
+
+def critical_inflations(G: Group, cases: list[Case]) -> list[dict]:
+    """Where each failure curve reaches d = 0: the r0 at which the inflated sphere meets it."""
+    J0 = G.J0
+    out = [dict(J0=J0, rho=G.rho, formula="", change="critical_inflation:local_failure",
+                r0=math.sqrt(J0), d_bar=0.0, r0_before=None, r0_after=None, status="located",
+                message="r0^2 = J0")]
+    for key in PASSIVE:
+        def g(r0: float) -> float:
+            P = G.continuation(r0)
+            return P.event_functions(P.sphere_row())[key]
+
+        hi = math.sqrt(J0)
+        row = dict(J0=J0, rho=G.rho, formula=key.split(":")[1], change=f"critical_inflation:{key}",
+                   r0=None, d_bar=0.0, r0_before=None, r0_after=None, status="located", message="")
+        lo = 1.0 + 1e-12
+        if g(lo) <= 0.0 or g(hi) > 0.0:
+            row.update(status="not located", message="no sign change of the sphere's energy "
+                                                     "function in (1, sqrt(J0)]")
+        else:
+            row["r0"] = float(brentq(g, lo, hi, xtol=1e-14, rtol=1e-14))
+        out.append(row)
+    return out

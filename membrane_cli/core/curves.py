@@ -1,0 +1,319 @@
+"""Failure events as curves in the inflation r0: one (J0, rho) of a failure map at a time.
+
+For fixed J0 and rho each event of the indentation path (local failure, energy failure under
+either E_p, wrinkling onset, shank contact, contact loss, bottoming out, ...) is a curve in the
+(r0, d/(2 r0)) plane.  A point on it is the state of the event itself: the path's own event
+condition with the path's control parameter as the unknown, solved by the same collocation
+problem the path solves (:meth:`~membrane_cli.core.continuation.Continuation.solve`), as
+continuation packages (AUTO-07p, BifurcationKit.jl) follow a fold in a second parameter:
+
+* local failure at the pole: lam(0) = sqrt(J0) prescribed, the tip height unknown, one solve
+  (``Problem(control="lambda_0")``); off the pole, the root of 1 - max J / J0 in lam(0);
+* every other event: the root of its event function (:mod:`.events`) in the control the path
+  located it in (d, or lam(0) near local failure), by secant steps from a predicted root, each
+  step one solve warm-started from the previous one.
+
+Each curve is followed in r0 by natural-parameter continuation with a secant predictor (the
+event's state and control value extrapolated from the two previous r0 on the newer mesh), from
+the event states of a path computed once (the *anchor*: :func:`run_indentation` with its
+states kept).
+
+Symbols: r0 inflation r0/R, rho indenter radius rho/R, J0 Varga parameter (2.117), d_bar =
+d/(2 r0), l_bar = lam(0)/r0 (the path's two control coordinates, ``Point.coordinate``).
+
+Certification
+-------------
+The lowest curve is the path's answer only where the path meets the same events in the same
+order.  A case computed from curves is *certified* when (i) every event of the anchor's
+sequence was solved, (ii) they keep the anchor's order along the path with a margin
+:data:`ORDER_MARGIN` in d/(2 r0), (iii) at each located state every event function that has not
+been met yet is > 0 (nothing else crossed first), and (iv) no event sits below the path's first
+contact displacement (the path records such an event at its first state, not at its root).
+A case that fails any of these is solved by the path method (a *fallback*) and becomes the
+anchor of the following cases.  :mod:`membrane_cli.core.curve_map` adds the coarse paths that
+check the ends of each stretch of certified cases.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from . import events as ev
+from . import results as R
+from .bvp import SolveFailure
+from .continuation import Continuation, Point, blend, full_params, run_indentation
+from .materials import Material
+from .results import Event, IndentResult, Stop
+
+#: least gap in d/(2 r0) between two consecutive events of a certified case: closer than this
+#: the path's order of the two (and a tie between local and energy failure) is not decided by
+#: the curves' state alone; 1e-6 is the agreement the map promises
+ORDER_MARGIN = 1e-6
+#: secant steps of one event root (a predicted root from the neighbouring r0 is ~1e-5 off and
+#: the steps converge superlinearly: two or three solves)
+MAX_SECANT = 12
+#: relative secant step below which a root is taken as converged (the path's own polish
+#: stops at 1e-11: the state's scatter at tol 1e-6 is ~1e-9 in d)
+ROOT_STEP = 1e-11
+#: events whose crossing does not change the path (energy failure is not terminal on a map)
+PASSIVE = ("energy_failure:corrected", "energy_failure:thesis")
+#: keys of the event functions that never enter a signature (requested displacements)
+_IGNORED = (R.END_REACHED,)
+
+
+class NotCertified(Exception):
+    """The curves do not decide this case: the path method must."""
+
+
+@dataclass
+class Mark:
+    """One event of a case: its event-function key, the model it was met in, its state.
+
+    ``point`` is None for an event the inflated sphere already meets (d = 0).  ``slope`` is the
+    event function's derivative in the control at the root (the next r0's first secant step).
+    """
+
+    key: str
+    kind: str
+    formula: str | None
+    model: tuple[bool, bool] = (False, False)  # (shank, wrinkled)
+    control: str = "d"
+    point: Point | None = None
+    slope: float | None = None
+
+    @property
+    def d_bar(self) -> float:
+        return 0.0 if self.point is None else float(self.point.d_bar)
+
+    @property
+    def sig(self) -> float:
+        return self.point.coordinate(self.control)
+
+
+@dataclass
+class Case:
+    """The events of one case, in path order, its stop and how it was decided."""
+
+    r0: float
+    marks: list[Mark]
+    stop: Stop
+    method: str  # "path" or "curve"
+    n_solves: int
+    result: IndentResult | None = None  # the path's result (method "path")
+    curvable: bool = True  # its marks can seed curves (every event's state is known)
+    why: str = ""  # why a curve case was not certified (the fallback's reason)
+
+    def signature(self) -> tuple:
+        return tuple(m.key for m in self.marks) + (self.stop.reason,)
+
+    def mark(self, key: str) -> Mark | None:
+        return next((m for m in self.marks if m.key == key), None)
+
+
+def event_key(e: Event, wrinkled_state: bool) -> str:
+    """The event function behind an event: ``kind[:formula]``; a slack meridian met in the taut
+    model is the wrinkling function's root (:meth:`_Run.emit_event` names it by which tension
+    vanished)."""
+    if e.kind == R.SLACK_MERIDIAN and not wrinkled_state:
+        return R.WRINKLING
+    return e.kind if e.formula is None else f"{e.kind}:{e.formula}"
+
+
+def path_case(material: Material, r0: float, rho: float, *, tol: float, path_tol: float,
+              wrinkling: str) -> Case:
+    """The path method's case (:func:`run_indentation`), with its event states as marks."""
+    res = run_indentation(material, r0=r0, rho=rho, pressure="volume", tol=tol,
+                          path_tol=path_tol, dense=False, keep_states=True, wrinkling=wrinkling)
+    n = int(res.timings.get("n_solves", 0))
+    marks, curvable = [], res.stop.reason != R.SOLVER_FAILURE
+    located = [(row, st) for row, st in zip(res.rows, res.states or []) if st is not None]
+    on_path = [e for e in res.events if not e.before_indentation]
+    if len(located) != len(on_path):
+        curvable = False  # an event without its own state: nothing to start a curve from
+    for e in res.events:
+        marks.append(Mark(event_key(e, False), e.kind, e.formula))
+    if curvable:
+        marks = [m for m, e in zip(marks, res.events) if e.before_indentation]
+        for e, (row, st) in zip(on_path, located):
+            pr = st.problem
+            marks.append(Mark(event_key(e, pr.wrinkled), e.kind, e.formula, (pr.shank, pr.wrinkled),
+                              row.get("continuation", "d"),
+                              Point(st, row, float(e.d_bar), st.lam0 / r0)))
+    if curvable and (not res.events or res.stop.reason != res.events[-1].kind
+                     or not res.events[-1].terminal):
+        curvable = False  # a stop that is not a located event (step limit, ...)
+    return Case(r0, marks, res.stop, "path", n, res, curvable)
+
+
+@dataclass
+class Group:
+    """The curves of one (J0, rho): the material, the tolerances and the solve count."""
+
+    material: Material
+    rho: float
+    tol: float
+    wrinkling: str
+    n_solves: int = 0
+    max_nodes: int = 20000
+
+    @property
+    def J0(self) -> float:
+        return float(self.material.J_limit)
+
+    def continuation(self, r0: float) -> Continuation:
+        return Continuation(self.material, r0, self.rho, "volume", self.tol, self.max_nodes,
+                            wrinkling=self.wrinkling)
+
+    def functions(self, P: Continuation, pt: Point, model: tuple[bool, bool]) -> dict:
+        """Every event function at ``pt`` in ``model`` (the zone's closing always watched)."""
+        P.shank, P.wrinkled = model
+        P.closing_watched = model[1]
+        return {k: v for k, v in P.event_functions(pt.row).items() if k not in _IGNORED}
+
+
+def _history(history: list[Case], key: str, model) -> list[Mark]:
+    """The marks of ``key`` in ``model`` at the last two r0 that have it (oldest first)."""
+    out = []
+    for c in reversed(history):
+        m = c.mark(key)
+        if m is None or m.point is None or m.model != model:
+            break
+        out.insert(0, m)
+        if len(out) == 2:
+            break
+    return out
+
+
+def _predict(prev: list[Mark], r0s: list[float], r0: float, fixed: float | None):
+    """Guess (x, y, params) and control value at ``r0`` from the curve's last one or two marks."""
+    b = prev[-1]
+    if len(prev) == 1:
+        st = b.point.state
+        return (st.x, st.y, full_params(b.point)), (b.sig if fixed is None else fixed)
+    a = prev[0]
+    t = (r0 - r0s[-1]) / (r0s[-1] - r0s[0])
+    sig = b.sig + t * (b.sig - a.sig) if fixed is None else fixed
+    return blend(a.point, b.point, t), sig
+
+
+def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[float]) -> Mark:
+    """The state of event ``m`` at ``P.r0``, continued from its marks ``prev`` at ``r0s``.
+
+    Local failure with the maximum of J at the pole is one solve at lam(0) = sqrt(J0); every
+    other event (and local failure off the pole) is the root of its event function in the
+    control it was located in, by secant steps.  Raises :class:`NotCertified`.
+    """
+    r0 = P.r0
+    pole = m.key == R.LOCAL_FAILURE and m.control == "lambda_0" \
+        and prev[-1].point.row.get("phi_J_max_bar", 1.0) == 0.0
+    fixed = math.sqrt(G.J0) / r0 if pole else None
+    guess, sig0 = _predict(prev, r0s, r0, fixed)
+    solved: dict[float, Point] = {}
+
+    def f(sig: float) -> float:
+        if solved:
+            near = solved[min(solved, key=lambda v: abs(v - sig))]
+            g = (near.state.x, near.state.y, full_params(near))
+        else:
+            g = guess
+        P.shank, P.wrinkled = m.model
+        try:
+            solved[sig] = P.solve(m.control, sig, *g)
+        except SolveFailure as exc:
+            raise NotCertified(f"{m.key} at r0 = {r0:.9g}: {exc.message}") from None
+        return G.functions(P, solved[sig], m.model)[m.key]
+
+    try:
+        g0 = f(sig0)
+        if pole and abs(g0) <= 1e-12:
+            sig, slope = sig0, prev[-1].slope
+        else:
+            sig, slope = _secant(f, sig0, g0, prev[-1].slope)
+    finally:
+        G.n_solves += P.n_solves
+        P.n_solves = 0
+    return Mark(m.key, m.kind, m.formula, m.model, m.control, solved[sig], slope)
+
+
+def _secant(f, x0: float, g0: float, slope: float | None) -> tuple[float, float]:
+    """Root of f from x0 (f(x0) = g0): secant steps, the first with ``slope`` if known."""
+    scale = max(abs(x0), 1e-3)
+    if slope is None or not math.isfinite(slope) or slope == 0.0:
+        x1 = x0 + 1e-6 * scale
+        g1 = f(x1)
+        if g1 == g0:
+            raise NotCertified("the event function does not change with the control")
+        slope, x0, g0 = (g1 - g0) / (x1 - x0), x1, g1
+    for _ in range(MAX_SECANT):
+        step = -g0 / slope
+        if abs(g0) <= 1e-13 or abs(step) <= ROOT_STEP * scale:
+            return x0, slope
+        x1 = x0 + step
+        g1 = f(x1)
+        if g1 != g0:
+            slope = (g1 - g0) / (x1 - x0)
+        x0, g0 = x1, g1
+    raise NotCertified(f"no converged root after {MAX_SECANT} secant steps")
+
+
+def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e-4) -> Case:
+    """The case at ``r0`` from the curves of the anchor's events, certified; raises
+    :class:`NotCertified` with the reason when the path method must decide it."""
+    last = history[-1]
+    P = G.continuation(r0)
+    row0 = P.sphere_row()
+    g0 = P.event_functions(row0)
+    marks: list[Mark] = []
+    # events the inflated sphere already meets, in the order the path records them
+    for key in ("local_failure",) + PASSIVE:
+        if g0.get(key, 1.0) <= 0.0:
+            kind, _, formula = key.partition(":")
+            marks.append(Mark(key, kind, formula or None))
+    met = {m.key for m in marks}
+    for m in last.marks:
+        if m.key in met:
+            continue
+        if m.point is None:
+            raise NotCertified(f"{m.key} is no longer met by the inflated sphere")
+        prev = _history(history, m.key, m.model)
+        marks.append(locate_mark(G, P, m, prev, [c.r0 for c in history[-len(prev):]]))
+    certify(G, P, marks, first_d_bar)
+    stop_mark = marks[-1]
+    row = dict(stop_mark.point.row, event=stop_mark.kind)
+    stop = Stop(stop_mark.kind, stop_mark.d_bar, ev.STOP_TEXT.get(stop_mark.kind, stop_mark.kind), row)
+    return Case(r0, marks, stop, "curve", 0)
+
+
+def certify(G: Group, P: Continuation, marks: list[Mark], first_d_bar: float) -> None:
+    """Raise :class:`NotCertified` unless the located events are the path's (module docstring)."""
+    on_path = [m for m in marks if m.point is not None]
+    for a, b in zip(on_path, on_path[1:]):
+        if b.d_bar - a.d_bar <= ORDER_MARGIN:
+            raise NotCertified(f"{b.key} at d/(2 r0) = {b.d_bar:.9g} no longer comes after "
+                               f"{a.key} at {a.d_bar:.9g} (the curves cross)")
+    if on_path and on_path[0].d_bar < first_d_bar:
+        raise NotCertified(f"{on_path[0].key} at d/(2 r0) = {on_path[0].d_bar:.3g}, before the "
+                           "path's first contact state")
+    met = {m.key for m in marks if m.point is None}
+    for m in on_path:
+        met.add(m.key)
+        for key, g in G.functions(P, m.point, m.model).items():
+            if key in met or key.startswith("profile:"):
+                continue
+            if g <= 0.0:
+                raise NotCertified(f"{key} is met before {m.key} at d/(2 r0) = {m.d_bar:.9g}")
+
+
+def case_result(G: Group, case: Case) -> IndentResult:
+    """The :class:`IndentResult` a map row is made of (events, stop, solve count)."""
+    if case.result is not None:
+        return case.result
+    events = []
+    for m in case.marks:
+        terminal = m is case.marks[-1]
+        events.append(Event(m.kind, m.d_bar, m.formula, terminal, m.point is None,
+                            {} if m.point is None else dict(m.point.row)))
+    return IndentResult(params=dict(J0=G.J0, rho=G.rho, r0=case.r0), rows=[], events=events,
+                        stop=case.stop, profiles={}, E_p=None, E_p_thesis=None, p0=math.nan,
+                        timings=dict(n_solves=case.n_solves))
