@@ -405,6 +405,7 @@ def failure_map(spec: FailureMapSpec | Mapping[str, Any] | None = None, /, *,
                 tol: float = 1e-6,
                 path_tol: float = 1e-2,
                 wrinkling: str = "relax",
+                method: str = "curve",
                 workers: int | None = None,
                 scheduler: str | None = None):
     """The failure map as a DataFrame, without files (``membrane failure-map``, 4.0.5).
@@ -414,8 +415,13 @@ def failure_map(spec: FailureMapSpec | Mapping[str, Any] | None = None, /, *,
     ``d_energy_thesis_bar`` (printed), the governing ``d_fail_bar`` and ``mode`` under
     ``energy_formula``, the wrinkling onset ``d_wrinkle_bar`` (``wrinkling="relax"``: the path goes
     on past it with a tension-field zone; ``"stop"``: it ends there), and the path's stop.  ``r0`` None: per (J0, rho), 1 + r0_step, ... below
-    the critical inflation under ``energy_formula``.  The cases run on ``workers`` processes
-    (every core by default) or on the Dask ``scheduler``.  ``df.attrs["energy_formula"]``.
+    the critical inflation under ``energy_formula``.  ``method="curve"`` (default) follows each
+    failure event in r0 per (J0, rho) and solves by the path method only the cases the curves do
+    not certify; ``"path"`` indents every case.  The cases run on ``workers`` processes
+    (every core by default) or on the Dask ``scheduler``.  ``df.attrs``: ``energy_formula``,
+    ``method``, ``changes`` (a DataFrame of the located mode changes and critical inflations,
+    columns ``commands.failure_cases.CHANGE_COLUMNS``) and ``curves`` (counts: cases from curves,
+    fallbacks to the path method, coarse path checks, solves spent locating the changes).
     """
     import pandas as pd
 
@@ -424,16 +430,31 @@ def failure_map(spec: FailureMapSpec | Mapping[str, Any] | None = None, /, *,
 
     kw = dict(tol=spec.tol, path_tol=spec.path_tol, energy_formula=spec.energy_formula, keep_rows=False,
               wrinkling=spec.wrinkling)
-    tasks = [((J0_, rho_, r0_), kw) for J0_, rho_, r0_ in spec.cases()]
-    rows = []
-    with contextlib.closing(execute(tasks, fc.solve_case, workers=spec.workers or default_workers(),
+    cases = spec.cases()
+    tasks, function = [((J0_, rho_, r0_), kw) for J0_, rho_, r0_ in cases], fc.solve_case
+    if spec.method == "curve":
+        # cases the inflated sphere decides need no curve; the others go by (J0, rho)
+        tasks = [t for t in tasks if fc.decided_by_inflation(t[0][0], t[0][2])]
+        tasks += fc.group_tasks([c for c in cases if not fc.decided_by_inflation(c[0], c[2])], kw)
+    rows, changes, stats = [], [], {}
+    with contextlib.closing(execute(tasks, fc.solve_unit, workers=spec.workers or default_workers(),
                                     scheduler=spec.scheduler, preload=fc.WORKER_MODULES)) as results:
         for args, result in results:
             if isinstance(result, BaseException):
-                raise WorkerLost(f"{case_name(*args)} lost with its worker: {result}") from result
-            rows.append(result["row"])
+                name = case_name(*args) if not isinstance(args[2], tuple) else f"J{args[0]:g}_rho{args[1]:g}"
+                raise WorkerLost(f"{name} lost with its worker: {result}") from result
+            if "group_rows" in result:
+                rows += result["group_rows"]
+                changes += result["changes"]
+                for k, v in result["stats"].items():
+                    stats[k] = stats.get(k, 0) + v
+            else:
+                rows.append(result["row"])
     df = pd.DataFrame(fc.sort_rows(rows), columns=list(fc.COLUMNS))
     df.attrs["energy_formula"] = spec.energy_formula
+    df.attrs["method"] = spec.method
+    df.attrs["changes"] = pd.DataFrame(changes, columns=list(fc.CHANGE_COLUMNS))
+    df.attrs["curves"] = stats
     return df
 
 

@@ -175,6 +175,12 @@ def solve_group_unit(J0: float, rho: float, r0s: tuple[float, ...], *, tol: floa
             "methods": [c["method"] for c in out.cases], "why": [c["why"] for c in out.cases]}
 
 
+def solve_unit(J0: float, rho: float, r0: float | tuple[float, ...], **kw) -> dict[str, Any]:
+    """A worker's unit of a map: one case (:func:`solve_case`) or, with a tuple of r0, one
+    (J0, rho) by event curves (:func:`solve_group_unit`)."""
+    return (solve_group_unit if isinstance(r0, tuple) else solve_case)(J0, rho, r0, **kw)
+
+
 def group_tasks(cases: Iterable[tuple[float, float, float]], kw: dict) -> list[tuple[tuple, dict]]:
     """The curve method's units of work: one (J0, rho) with its r0 in increasing order, the
     largest rho and J0 first (as :func:`submission_order`)."""

@@ -198,16 +198,39 @@ def mode_changes(G: Group, cases: list[Case], formula: str) -> list[dict]:
             out.append(row)
             continue
         try:
-            gap = lambda r: curves[1].d_at(G, r) - curves[0].d_at(G, r)  # noqa: E731
-            ga, gb = gap(a.r0), gap(b.r0)
-            if ga * gb > 0.0:
-                raise NotCertified("the two curves do not cross between the cases")
-            r_star = a.r0 if ga == 0.0 else ev.illinois(gap, a.r0, ga, b.r0, gb, xtol=R0_TOL, ftol=1e-13)
+            r_star = _crossing(G, curves, a, b)
             row.update(r0=float(r_star), d_bar=float(curves[0].d_at(G, r_star)))
         except (NotCertified, ZeroDivisionError) as exc:
             row.update(status="not located", message=str(exc))
         out.append(row)
     return out
+
+
+#: steps between two cases when a mode change is bracketed: a curve continued past the end of
+#: its stretch in one step of the map's r0 grid often does not converge; in eighths it does
+BRACKET_STEPS = 8
+
+
+def _crossing(G: Group, curves: list[_Curve], a: Case, b: Case) -> float:
+    """The r0 in [a.r0, b.r0] where the two curves cross: walked from the side where both
+    curves have their own states towards the other in :data:`BRACKET_STEPS` steps until the gap
+    changes sign, then the Illinois method in that step."""
+    gap = lambda r: curves[1].d_at(G, r) - curves[0].d_at(G, r)  # noqa: E731
+    both_b = all(any(r == b.r0 for r, _ in c.samples) for c in curves)
+    r_from, r_to = (b.r0, a.r0) if both_b else (a.r0, b.r0)
+    g_from = gap(r_from)
+    if g_from == 0.0:
+        return r_from
+    h = (r_to - r_from) / BRACKET_STEPS
+    for k in range(1, BRACKET_STEPS + 1):
+        r1 = r_to if k == BRACKET_STEPS else r_from + h
+        g1 = gap(r1)
+        if g1 == 0.0:
+            return r1
+        if g1 * g_from < 0.0:
+            return ev.illinois(gap, r_from, g_from, r1, g1, xtol=R0_TOL, ftol=1e-13)
+        r_from, g_from = r1, g1
+    raise NotCertified("the two curves do not cross between the cases")
 
 
 def critical_inflations(G: Group, cases: list[Case]) -> list[dict]:

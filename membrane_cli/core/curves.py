@@ -58,6 +58,10 @@ MAX_SECANT = 12
 ROOT_STEP = 1e-11
 #: events whose crossing does not change the path (energy failure is not terminal on a map)
 PASSIVE = ("energy_failure:corrected", "energy_failure:thesis")
+#: event functions that stay flat up to their root (bottoming out: the clearance of the
+#: membrane pinched between cap and support is ~0 until it overlaps by GAP_SLACK), found by a
+#: bracket when secant steps fail
+FLAT = (R.BOTTOMED_OUT,)
 #: keys of the event functions that never enter a signature (requested displacements)
 _IGNORED = (R.END_REACHED,)
 
@@ -155,7 +159,9 @@ class Group:
     tol: float
     wrinkling: str
     n_solves: int = 0
-    max_nodes: int = 20000
+    #: a curve's state is a warm start from its neighbour's: one that does not converge on
+    #: 1000 nodes (states at tol 1e-6 take 130-300) is given up quickly and the path decides
+    max_nodes: int = 1000
 
     @property
     def J0(self) -> float:
@@ -229,7 +235,15 @@ def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[
         if pole and abs(g0) <= 1e-12:
             sig, slope = sig0, prev[-1].slope
         else:
-            sig, slope = _secant(f, sig0, g0, prev[-1].slope)
+            try:
+                sig, slope = _secant(f, sig0, g0, prev[-1].slope)
+            except NotCertified:
+                if m.key not in FLAT:
+                    raise
+                # a function flat before its root (the clearance of a pinched membrane stays ~0
+                # until it overlaps): secant steps overshoot, a bracket does not
+                solved = {sig0: solved[sig0]}
+                sig, slope = _bracketed(f, sig0, g0), None
     finally:
         G.n_solves += P.n_solves
         P.n_solves = 0
@@ -255,6 +269,21 @@ def _secant(f, x0: float, g0: float, slope: float | None) -> tuple[float, float]
             slope = (g1 - g0) / (x1 - x0)
         x0, g0 = x1, g1
     raise NotCertified(f"no converged root after {MAX_SECANT} secant steps")
+
+
+def _bracketed(f, x0: float, g0: float) -> float:
+    """Root of f near x0 (f(x0) = g0) by a bracket grown from x0 on both sides, then Illinois."""
+    scale = max(abs(x0), 1e-3)
+    for k in range(1, 5):
+        h = 1e-4 * scale * 4.0**k
+        for x1 in (x0 + h, x0 - h):
+            try:
+                g1 = f(x1)
+            except NotCertified:
+                continue
+            if g1 * g0 <= 0.0:
+                return ev.illinois(f, x0, g0, x1, g1, xtol=1e-14 * scale, ftol=1e-12)
+    raise NotCertified(f"no sign change of the event function within {h:.3g} of {x0:.9g}")
 
 
 def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e-4) -> Case:

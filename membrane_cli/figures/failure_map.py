@@ -1,4 +1,5 @@
-"""``membrane failure-map`` figures (Figs. 4.17-4.20), drawn from ``tables/failure_map.csv`` only.
+"""``membrane failure-map`` figures (Figs. 4.17-4.20), drawn from ``tables/failure_map.csv`` (and the
+curve method's ``tables/failure_map_changes.csv``) only.
 
 Per J0: the displacement at failure d/(2 r0) against the inflation r0/R under the spec's E_p
 formula, one curve per rho/R, a marker per case by mode (local X, energy o); a case that ended
@@ -6,7 +7,8 @@ without failure is a hollow marker at its stop (indenter at the support D, wrink
 contact ^, solver failure x).  A curve is never joined across a change of mode: where the mode
 changes between two cases whose located local and energy failures are both known, the crossing
 of d_local and d_energy is located (linearly between them) and both branches end there
-(hollow diamond); where the failure reaches d = 0 the curve ends at the critical inflation of
+(hollow diamond), or, where the curve method located the change on its event curves (changes
+table), at that point (filled diamond, also for changes to and from a case without failure); where the failure reaches d = 0 the curve ends at the critical inflation of
 :mod:`membrane_cli.core.critical` (closed form, |), when the mode there is the curve's.  Lines
 between cases are straight (the footnote says so).  Then ``failure_map_formulas``: the
 governing failure under the corrected (solid) and printed (dashed) E_p, one panel per J0.
@@ -17,7 +19,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from membrane_cli.commands.failure_cases import TABLE, governing
+from membrane_cli.commands.failure_cases import CHANGES_TABLE, TABLE, governing
 from membrane_cli.figures.style import context, footnote, legend, parameters, pyplot, save
 from membrane_cli.specs import FailureMapSpec
 
@@ -36,12 +38,14 @@ def _v(x) -> float | None:
     return None if x is None or (isinstance(x, float) and math.isnan(x)) else float(x)
 
 
-def branches(g, formula: str, J0: float, rho: float):
+def branches(g, formula: str, J0: float, rho: float, changes: dict | None = None):
     """Pieces of one curve (rows of one J0 and rho sorted by r0) under ``formula``: a list of
     ``(r0 list, d list, mode)`` that never joins two cases of different modes, plus the located
     points ``[(r0, d, kind)]``: where the mode changes (the crossing of d_local and d_energy,
     interpolated linearly between the two cases) and where d reaches 0 (the critical inflation
-    of core/critical.py, closed form)."""
+    of core/critical.py, closed form).  ``changes``: ``{(r0_before, r0_after): (r0, d)}``, the mode
+    changes the curve method located (tables/failure_map_changes.csv), used instead of the
+    linear crossing; their kind is ``"curve"``."""
     from membrane_cli.core.critical import critical_inflation
 
     rows = []
@@ -61,7 +65,15 @@ def branches(g, formula: str, J0: float, rho: float):
         if prev is not None and prev[2] != mode:
             # the mode changes between two cases: where d_local = d_energy, linearly
             pr0, _, pmode, pdl, pde = prev
-            if None not in (pdl, pde, dl, de) and (pdl - pde) * (dl - de) <= 0 and (pdl - pde) != (dl - de):
+            found = (changes or {}).get((pr0, r0))
+            if found is not None:  # located on the curves
+                rc, dc = found
+                cur[0].append(rc)
+                cur[1].append(dc)
+                located.append((rc, dc, "curve"))
+                cur = ([rc], [dc], mode)
+                pieces.append(cur)
+            elif None not in (pdl, pde, dl, de) and (pdl - pde) * (dl - de) <= 0 and (pdl - pde) != (dl - de):
                 t = (pdl - pde) / ((pdl - pde) - (dl - de))
                 rc, dc = pr0 + t * (r0 - pr0), pdl + t * (dl - pdl)
                 cur[0].append(rc)
@@ -93,14 +105,14 @@ def branches(g, formula: str, J0: float, rho: float):
 
 
 def map_axes(ax, gJ, formula: str, J0: float, *, markers: bool = True, ls: str = "-", label: bool = True,
-             colors: dict | None = None) -> set:
+             colors: dict | None = None, changes: dict | None = None) -> set:
     """One J0's curves (one per rho) of the governing failure under ``formula`` into ``ax``; the
     kinds of marker drawn, for the legend."""
     seen = set()
     for k, (rho, g) in enumerate(gJ.groupby("rho", sort=True)):
         color = (colors or {}).get(rho, f"C{k % 10}")
         g = g.sort_values("r0")
-        pieces, located, rows = branches(g, formula, J0, rho)
+        pieces, located, rows = branches(g, formula, J0, rho, (changes or {}).get((J0, float(rho))))
         first = True
         for r0s, ds, mode in pieces:
             ax.plot(r0s, ds, ls, color=color, lw=1.5, label=(rf"$\rho/R = {rho:g}$" if first and label else None))
@@ -121,8 +133,9 @@ def map_axes(ax, gJ, formula: str, J0: float, *, markers: bool = True, ls: str =
                         mec=color, ms=7, ls="none", clip_on=False, zorder=5)
                 seen.add(("stop", r.stop_reason))
         for rc, dc, kind in located:
-            ax.plot([rc], [dc], "d" if kind == "mode" else "|", color=color, mec=color, mfc="white",
-                    ms=7 if kind == "mode" else 12, mew=1.4, ls="none", clip_on=False, zorder=6)
+            ax.plot([rc], [dc], "|" if kind == "zero" else "d", color=color, mec=color,
+                    mfc=color if kind == "curve" else "white", ms=12 if kind == "zero" else 7, mew=1.4, ls="none",
+                    clip_on=False, zorder=6)
             seen.add(("located", kind))
     return seen
 
@@ -136,10 +149,27 @@ def legend_entries(ax, seen: set) -> None:
         if kind == "stop":
             ax.plot([], [], STOP_MARKERS.get(name, "*"), mfc="none", mec="0.3", ls="none",
                     label=f"no failure: {STOP_WORDS.get(name, name)}")
+    if ("located", "curve") in seen:
+        ax.plot([], [], "d", color="0.15", ls="none", label="mode changes (located on the event curves)")
     if ("located", "mode") in seen:
         ax.plot([], [], "d", color="0.15", mfc="white", ls="none", label="mode changes (between cases, linear)")
     if ("located", "zero") in seen:
         ax.plot([], [], "|", color="0.15", ms=10, ls="none", label=r"$d = 0$ at the critical inflation (closed form)")
+
+
+def _located_changes(path: Path, formula: str) -> dict:
+    """``{(J0, rho): {(r0_before, r0_after): (r0, d)}}`` of the located mode changes under ``formula``."""
+    from membrane_cli.tables import read_table
+
+    out: dict = {}
+    if not path.is_file():
+        return out
+    ch = read_table(path)
+    for r in ch.itertuples(index=False):
+        if r.status == "located" and r.formula == formula and not str(r.change).startswith("critical"):
+            out.setdefault((float(r.J0), float(r.rho)), {})[(float(r.r0_before), float(r.r0_after))] = (
+                float(r.r0), float(r.d_bar))
+    return out
 
 
 def map_figures(run_dir: Path, spec: FailureMapSpec) -> list[Path]:
@@ -155,10 +185,11 @@ def _map_figures(run_dir: Path, formula: str, fmt: str) -> list[Path]:
 
     plt = pyplot()
     df = read_table(run_dir / "tables" / TABLE)
+    changes = _located_changes(run_dir / "tables" / CHANGES_TABLE, formula)
     written = []
     for J0, gJ in df.groupby("J0", sort=True):
         fig, ax = plt.subplots()
-        seen = map_axes(ax, gJ, formula, float(J0))
+        seen = map_axes(ax, gJ, formula, float(J0), changes=changes)
         legend_entries(ax, seen)
         ax.set_xlabel(r"inflation $r_0/R$")
         ax.set_ylabel(r"indenter displacement at failure $d/(2r_0)$")

@@ -1,0 +1,113 @@
+"""Failure maps by event curves (core/curves.py, core/curve_map.py): the path method's rows, the located
+mode changes and critical inflations, the CLI's changes table."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import pytest
+
+from membrane_cli import api
+from membrane_cli.commands import failure_cases as fc
+
+#: one J0, every rho of the thesis, r0 across bottoming out, wrinkling, shank contact, local and
+#: energy failure under the printed E_p (the representative subset of the thesis's grid)
+SUBSET = dict(J0=5, rho=[0.01, 0.1, 0.2, 0.5, 1.0], r0="1.05:1.75:0.1", energy_formula="thesis")
+COMPARED = ("d_local_bar", "d_energy_bar", "d_energy_thesis_bar", "d_wrinkle_bar", "d_fail_bar", "stop_d_bar")
+
+
+def _rows(df):
+    return [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in r.items()}
+            for r in df.to_dict("records")]
+
+
+def _agree(curve, path):
+    """Every case: the compared displacements within 1e-6, stop_reason and mode equal."""
+    assert [(r["J0"], r["rho"], r["r0"]) for r in curve] == [(r["J0"], r["rho"], r["r0"]) for r in path]
+    for c, p in zip(curve, path):
+        for col in COMPARED:
+            if p[col] is None:
+                assert c[col] is None, (c["rho"], c["r0"], col)
+            else:
+                assert c[col] == pytest.approx(p[col], abs=1e-6), (c["rho"], c["r0"], col)
+        assert (c["stop_reason"], c["mode"]) == (p["stop_reason"], p["mode"]), (c["rho"], c["r0"])
+
+
+@pytest.fixture(scope="module")
+def subset_maps():
+    """The subset by both methods on 2 workers."""
+    curve = api.failure_map(**SUBSET, method="curve", workers=2)
+    path = api.failure_map(**SUBSET, method="path", workers=2)
+    return curve, path
+
+
+def test_curve_rows_equal_the_path_methods(subset_maps):
+    """J0 = 5, every rho: each case's failures, wrinkling onset, stop and mode as the path method finds them."""
+    curve, path = subset_maps
+    _agree(_rows(curve), _rows(path))
+    stats = curve.attrs["curves"]
+    # the curves decide most cases, and the ones they do not are counted, not hidden
+    assert stats["n_curve"] > stats["n_cases"] / 2 and stats["n_fallback"] >= 1
+    assert stats["n_curve"] + stats["n_fallback"] <= stats["n_cases"]
+    assert curve["n_solves"].sum() < path["n_solves"].sum()
+
+
+def test_located_mode_change_separates_the_modes(subset_maps):
+    """Where the governing failure changes, the path method just below and just above the located r0 gives
+    the two modes, and the two failures meet there."""
+    curve, _ = subset_maps
+    ch = curve.attrs["changes"]
+    located = ch[(ch["status"] == "located") & ~ch["change"].str.startswith("critical")]
+    row = located[(located["rho"] == 0.5) & (located["change"] == "local->energy")].iloc[0]
+    r_star = float(row["r0"])
+    assert row["r0_before"] < r_star < row["r0_after"]
+    # the path at tol = path_tol: at the map's path_tol 1e-2 the order of two events this close
+    # (d_energy - d_local ~ 1e-5 at r0* + 1e-5) is decided on loose states and can come out wrong
+    eps = 1e-4
+    df = api.failure_map(J0=5, rho=0.5, r0=[r_star - eps, r_star + eps], energy_formula="thesis", method="path",
+                         path_tol=1e-6, workers=1)
+    below, above = _rows(df)
+    assert (below["mode"], above["mode"]) == ("local", "energy")
+    # d_local - d_energy changes sign across the located r0, by a slope of O(1) per unit r0
+    assert abs(below["d_local_bar"] - row["d_bar"]) < 1e-3 and abs(above["d_energy_thesis_bar"] - row["d_bar"]) < 1e-3
+
+
+def test_curve_end_at_d_zero_agrees_with_critical_inflation(subset_maps, invoke, tmp_path):
+    """Where the energy-failure curve reaches d = 0 equals `membrane critical-inflation`'s r0_energy (1e-9)."""
+    curve, _ = subset_maps
+    ch = curve.attrs["changes"]
+    for formula in ("thesis", "corrected"):
+        r = invoke("critical-inflation", "--J0", "5", "--rho", "0.5", "--formula", formula, "--json",
+                   "--no-figures", "--out", tmp_path)
+        assert r.exit_code == 0, r.stderr
+        expected = json.loads(r.stdout)["rows"][0]["r0_energy"]
+        got = ch[(ch["rho"] == 0.5) & (ch["change"] == f"critical_inflation:energy_failure:{formula}")]
+        assert float(got["r0"].iloc[0]) == pytest.approx(expected, abs=1e-9)
+
+
+def test_curve_rows_under_wrinkling_stop(invoke, tmp_path):
+    """--wrinkling stop (onset terminal): the curve method gives the path method's rows."""
+    kw = dict(J0=5, rho=[0.2, 0.5], r0="1.05:1.25:0.05", energy_formula="thesis", wrinkling="stop", workers=2)
+    curve = api.failure_map(**kw, method="curve")
+    path = api.failure_map(**kw, method="path")
+    _agree(_rows(curve), _rows(path))
+    assert "wrinkling" in set(path["stop_reason"])
+
+
+def test_cli_writes_the_changes_table(invoke, tmp_path):
+    """`membrane failure-map` (curve by default) writes tables/failure_map_changes.csv with its columns and
+    records the curves' counts in the manifest."""
+    r = invoke("failure-map", "--J0", "5", "--rho", "1", "--r0", "1.4,1.45,1.5", "--energy-formula", "thesis",
+               "--workers", "1", "--no-figures", "--json", "--out", tmp_path)
+    assert r.exit_code == 0, r.stderr
+    run = json.loads(r.stdout)["run_dir"]
+    with open(f"{run}/tables/{fc.CHANGES_TABLE}", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert tuple(rows[0]) == fc.CHANGE_COLUMNS
+    change = [x for x in rows if x["change"] == "none->energy"]
+    assert len(change) == 1 and 1.4 < float(change[0]["r0"]) < 1.45
+    manifest = json.loads(open(f"{run}/manifest.json").read())
+    assert manifest["failure_map"]["method"] == "curve"
+    assert manifest["failure_map"]["curves"]["n_cases"] == 3
