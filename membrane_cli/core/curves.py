@@ -282,8 +282,26 @@ def _bracketed(f, x0: float, g0: float) -> float:
             except NotCertified:
                 continue
             if g1 * g0 <= 0.0:
-                return ev.illinois(f, x0, g0, x1, g1, xtol=1e-14 * scale, ftol=1e-12)
+                return _past_the_kink(f, (x0, g0), (x1, g1), scale)
     raise NotCertified(f"no sign change of the event function within {h:.3g} of {x0:.9g}")
+
+
+def _past_the_kink(f, a: tuple[float, float], b: tuple[float, float], scale: float) -> float:
+    """Root in the bracket [a, b] (points (x, f)) of a function flat before a kink and smooth after
+    it: bisection until the positive end is below half the plateau (on the smooth part), then
+    Illinois, which on the kink itself crawls (40-100 solves per root, measured)."""
+    (lo, g_lo), (hi, g_hi) = (a, b) if a[1] > 0.0 else (b, a)
+    plateau = g_lo
+    for _ in range(40):
+        if g_lo < 0.5 * plateau or abs(hi - lo) <= 1e-14 * scale:
+            break
+        mid = 0.5 * (lo + hi)
+        g_mid = f(mid)
+        if g_mid > 0.0:
+            lo, g_lo = mid, g_mid
+        else:
+            hi, g_hi = mid, g_mid
+    return ev.illinois(f, lo, g_lo, hi, g_hi, xtol=1e-14 * scale, ftol=1e-12)
 
 
 def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e-4) -> Case:
