@@ -111,3 +111,47 @@ def test_cli_writes_the_changes_table(invoke, tmp_path):
     manifest = json.loads(open(f"{run}/manifest.json").read())
     assert manifest["failure_map"]["method"] == "curve"
     assert manifest["failure_map"]["curves"]["n_cases"] == 3
+
+
+class FakeGroups:
+    """A stand-in for the curve method's unit (one (J0, rho) and its r0 tuple): the rows of
+    test_failure_map's fake case, one located change per unit; interrupts (KeyboardInterrupt) at unit n."""
+
+    def __init__(self, interrupt_at=None):
+        self.units, self.interrupt_at = [], interrupt_at
+
+    def __call__(self, J0, rho, r0s, **kw):
+        from test_failure_map import fake_case
+
+        if self.interrupt_at is not None and len(self.units) == self.interrupt_at:
+            raise KeyboardInterrupt
+        self.units.append((J0, rho, r0s))
+        change = dict(J0=J0, rho=rho, formula="corrected", change="local->energy", r0=r0s[0] + 0.01, d_bar=0.5,
+                      r0_before=r0s[0], r0_after=r0s[1], status="located", message="")
+        return {"group_rows": [fake_case(J0, rho, r0, **kw)["row"] for r0 in r0s], "changes": [change],
+                "stats": {"n_cases": len(r0s), "n_curve": len(r0s) - 1, "n_fallback": 0, "n_coarse": 1},
+                "methods": ["path"] + ["curve"] * (len(r0s) - 1)}
+
+
+def test_curve_units_resume_after_an_interrupt(monkeypatch, invoke, tmp_path):
+    """A (J0, rho) is one unit of work: an interrupted curve map keeps the finished units' rows and changes,
+    and --resume solves only the missing (J0, rho), in the same folder."""
+    from membrane_cli.commands import failure_map as fm
+
+    args = ("failure-map", "--J0", "5,10", "--rho", "0.1,0.5", "--r0", "1.1,1.2,1.3", "--no-figures",
+            "--workers", "1")
+    monkeypatch.setattr(fm, "GROUP_FUNCTION", FakeGroups(interrupt_at=2))
+    r = invoke(*args, "--out", tmp_path)
+    assert r.exit_code == 130
+    (run,) = [p for p in tmp_path.iterdir() if p.is_dir()]
+    rows, _ = fc.read_rows(run / "tables" / fc.TABLE)
+    assert len(rows) == 6  # two units of three cases
+    resumed = FakeGroups()
+    monkeypatch.setattr(fm, "GROUP_FUNCTION", resumed)
+    r = invoke("failure-map", "--resume", run, "--workers", "1", "--json")
+    assert r.exit_code == 0, r.stderr
+    assert len(resumed.units) == 2 and all(len(u[2]) == 3 for u in resumed.units)
+    assert len(json.loads(r.stdout)["rows"]) == 12
+    with open(run / "tables" / fc.CHANGES_TABLE, newline="") as fh:
+        changes = list(csv.DictReader(fh))
+    assert len(changes) == 4 and changes == sorted(changes, key=lambda c: (float(c["J0"]), float(c["rho"])))
