@@ -8,10 +8,11 @@ Default grid: the thesis's (J0 2, 5, 10, 15 x rho/R 0.01, 0.1, 0.2, 0.5, 1 x r0/
 of 0.05 below the printed formula's critical inflation, ``--energy-formula thesis``: 265 cases).
 
     .venv/bin/python benchmarks/failure_curves_bench.py                      # thesis grid, 2 workers
-    .venv/bin/python benchmarks/failure_curves_bench.py --r0-step 0.005 --methods curve
+    .venv/bin/python benchmarks/failure_curves_bench.py --r0-step 0.005 --methods curve \
+        --reference benchmarks/out/failure_map_path.csv       # the finer grid, checked where they overlap
     .venv/bin/python benchmarks/failure_curves_bench.py --reference runs/<path map>/tables/failure_map.csv
 
-Prints a table (method, cases, wall s, summed case s, solves, curve cases, fallbacks, load average)
+Prints a table (method, cases, wall s, CPU s (with ``--workers 1`` only), summed case s, solves, curve cases, fallbacks, load average)
 and the disagreements; writes ``benchmarks/out/failure_curves_bench.csv`` (one line per method)
 and ``benchmarks/out/failure_curves_cases.csv`` (every case: both methods' values side by side).
 A script, not a timed test: the machine may be shared, so read the load average it prints.
@@ -23,6 +24,7 @@ import argparse
 import csv
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -41,16 +43,22 @@ def run_map(method: str, args, runs: Path) -> dict:
            "--energy-formula", args.energy_formula, "--wrinkling", args.wrinkling, "--method", method,
            "--workers", str(args.workers), "--no-figures", "--json", "--quiet", "--out", str(runs / method)]
     load0 = os.getloadavg()[0]
+    cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
+    cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    # CPU seconds of the map, whatever else shares the cores (unlike the wall time); only with
+    # one worker, which runs in the map's process: pool workers fork from a forkserver that does
+    # not wait for them, so their CPU time never reaches this process's children's account
+    cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime) if args.workers == 1 else None
     if proc.returncode not in (0, 3):
         raise SystemExit(f"{method}: membrane failure-map failed with exit code {proc.returncode}: {proc.stderr}")
     out = json.loads(proc.stdout)
     manifest = json.loads((Path(out["run_dir"]) / "manifest.json").read_text())
     curves = manifest["failure_map"].get("curves", {})
     rows = out["rows"]
-    return {"method": method, "cases": len(rows), "wall_s": wall, "case_time_sum_s": sum(r["time_s"] for r in rows),
+    return {"method": method, "cases": len(rows), "wall_s": wall, "cpu_s": cpu, "case_time_sum_s": sum(r["time_s"] for r in rows),
             "n_solves": sum(r["n_solves"] for r in rows), "n_curve": curves.get("n_curve", 0),
             "n_fallback": curves.get("n_fallback", 0), "n_coarse": curves.get("n_coarse", 0),
             "load_avg_1min_before": load0, "load_avg_1min_after": os.getloadavg()[0],
@@ -72,14 +80,16 @@ def read_reference(path: str) -> list[dict]:
 
 def compare(curve: list[dict], path: list[dict], agree: float) -> tuple[list[dict], list[str], float]:
     """Case by case: (rows side by side, disagreements, largest difference in d/(2 r0))."""
-    ref = {(r["J0"], r["rho"], r["r0"]): r for r in path}
+    def key_of(r):  # the finer grid's r0 1 + 20 * 0.005 is the thesis grid's 1 + 2 * 0.05 to rounding
+        return (r["J0"], r["rho"], round(r["r0"], 9))
+
+    ref = {key_of(r): r for r in path}
     side, bad, worst = [], [], 0.0
     for c in curve:
-        key = (c["J0"], c["rho"], c["r0"])
+        key = key_of(c)
         p = ref.get(key)
         if p is None:
-            bad.append(f"{key}: no path row")
-            continue
+            continue  # a case of a finer grid that the reference does not have
         line = {"J0": key[0], "rho": key[1], "r0": key[2]}
         for col in COMPARED:
             a, b = c[col], p[col]
@@ -98,6 +108,15 @@ def compare(curve: list[dict], path: list[dict], agree: float) -> tuple[list[dic
                     time_s_path=p["time_s"])
         side.append(line)
     return side, bad, worst
+
+
+def write_rows(path: Path, rows: list[dict]) -> None:
+    from membrane_cli.commands.failure_cases import COLUMNS
+
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(COLUMNS))
+        w.writeheader()
+        w.writerows({k: ("" if r.get(k) is None else r[k]) for k in COLUMNS} for r in rows)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -121,13 +140,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nfailure-map --method curve vs path ({os.cpu_count()} cores, {args.workers} workers; J0 {args.J0}; "
           f"rho {args.rho}; r0 step {args.r0_step}; --energy-formula {args.energy_formula}; --wrinkling "
           f"{args.wrinkling})")
-    print(f"{'method':>6} {'cases':>6} {'wall s':>7} {'sum case s':>10} {'solves':>7} {'curve':>6} {'fallback':>8} "
+    print(f"{'method':>6} {'cases':>6} {'wall s':>7} {'CPU s':>7} {'sum case s':>10} {'solves':>7} {'curve':>6} {'fallback':>8} "
           f"{'coarse':>6} {'load':>9}")
     for r in results:
-        print(f"{r['method']:>6} {r['cases']:>6} {r['wall_s']:>7.1f} {r['case_time_sum_s']:>10.1f} {r['n_solves']:>7} "
+        print(f"{r['method']:>6} {r['cases']:>6} {r['wall_s']:>7.1f} {r['cpu_s'] if r['cpu_s'] is None else round(r['cpu_s'], 1)!s:>7} {r['case_time_sum_s']:>10.1f} {r['n_solves']:>7} "
               f"{r['n_curve']:>6} {r['n_fallback']:>8} {r['n_coarse']:>6} "
               f"{r['load_avg_1min_before']:>4.1f}-{r['load_avg_1min_after']:<4.1f}")
     path_rows = by["path"]["rows"] if "path" in by else (read_reference(args.reference) if args.reference else None)
+    if "path" in by:  # the reference of later runs on finer grids (--reference)
+        write_rows(out / "failure_map_path.csv", by["path"]["rows"])
     if "curve" in by and path_rows is not None:
         side, bad, worst = compare(by["curve"]["rows"], path_rows, args.agree)
         print(f"\nagreement: {len(side)} cases compared, largest difference {worst:.3g} in d/(2 r0), "

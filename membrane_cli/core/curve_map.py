@@ -26,6 +26,7 @@ import math
 import time
 from dataclasses import dataclass, field
 
+import numpy as np
 from scipy.optimize import brentq
 
 from . import events as ev
@@ -84,6 +85,10 @@ def solve_group(material: Material, rho: float, r0s, *, tol: float, path_tol: fl
                 case.n_solves = G.n_solves - n0
             except NotCertified as exc:
                 why = str(exc)
+            except (ValueError, ArithmeticError, IndexError, np.linalg.LinAlgError) as exc:
+                # a curve step the solver rejects outright (a predicted mesh or state it cannot
+                # take): the path method decides the case, as for any uncertified one
+                why = f"curve step failed: {type(exc).__name__}: {exc}"
         if case is None:
             n_fallback += bool(history)
             case = path_case(material, r0, rho, tol=tol, path_tol=path_tol, wrinkling=wrinkling)
@@ -98,7 +103,13 @@ def solve_group(material: Material, rho: float, r0s, *, tol: float, path_tol: fl
         out.cases.append(dict(r0=case.r0, result=case_result(G, case), method=case.method, why=case.why,
                               time_s=t))
     t0, n0 = time.perf_counter(), G.n_solves
-    out.changes = mode_changes(G, cases, energy_formula) + critical_inflations(G, cases)
+    try:
+        out.changes = mode_changes(G, cases, energy_formula) + critical_inflations(G, cases)
+    except (ValueError, ArithmeticError, IndexError, np.linalg.LinAlgError) as exc:
+        # the rows stand without the changes: say so in the changes table, not by losing them
+        out.changes = [dict(J0=G.J0, rho=G.rho, formula=energy_formula, change="", r0=None, d_bar=None,
+                            r0_before=None, r0_after=None, status="not located",
+                            message=f"locating the changes failed: {type(exc).__name__}: {exc}")]
     out.stats = dict(n_cases=len(cases), n_curve=sum(c.method == "curve" for c in cases),
                      n_fallback=n_fallback + n_coarse_fail, n_coarse=n_coarse,
                      n_solves_changes=G.n_solves - n0, time_changes_s=time.perf_counter() - t0)
