@@ -128,7 +128,8 @@ def test_inflated_sphere_decides_without_a_solve(real_map):
     assert _same(_table(run), json.loads(r.stdout)["rows"])
     assert (run / "figures" / "fig4_17_failure_map_J5.png").is_file()
     assert (run / "figures" / "failure_map_formulas.png").is_file()
-    assert not [p for p in (run / "tables").iterdir() if p.name != fc.TABLE]  # no per-case tables
+    # no per-case tables (the curve method's changes table is one per map)
+    assert not [p for p in (run / "tables").iterdir() if p.name not in (fc.TABLE, fc.CHANGES_TABLE)]
 
 
 def test_process_pool_and_dask_give_identical_rows(real_map, tmp_path, invoke):

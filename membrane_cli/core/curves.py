@@ -243,7 +243,13 @@ def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[
                 # a function flat before its root (the clearance of a pinched membrane stays ~0
                 # until it overlaps): secant steps overshoot, a bracket does not
                 solved = {sig0: solved[sig0]}
-                sig, slope = _bracketed(f, sig0, g0), None
+                # the bracket starts at a tenth of how far the predicted root moved since the last
+                # r0 (a fine r0 grid predicts it closely, and each halving of the bracket is a
+                # solve); from one state only (no secant yet) at 1e-3 of the control
+                moved = abs(sig0 - prev[-1].sig)
+                h0 = max(0.1 * moved, 1e-7 * max(abs(sig0), 1e-3)) if len(prev) > 1 and moved > 0.0 \
+                    else 1e-3 * max(abs(sig0), 1e-3)
+                sig, slope = _bracketed(f, sig0, g0, h0), None
     finally:
         G.n_solves += P.n_solves
         P.n_solves = 0
@@ -271,11 +277,13 @@ def _secant(f, x0: float, g0: float, slope: float | None) -> tuple[float, float]
     raise NotCertified(f"no converged root after {MAX_SECANT} secant steps")
 
 
-def _bracketed(f, x0: float, g0: float) -> float:
-    """Root of f near x0 (f(x0) = g0) by a bracket grown from x0 on both sides, then Illinois."""
+def _bracketed(f, x0: float, g0: float, h0: float) -> float:
+    """Root of f near x0 (f(x0) = g0) by a bracket grown from x0 on both sides (from h0, by 4 each
+    time), then :func:`_past_the_kink`."""
     scale = max(abs(x0), 1e-3)
-    for k in range(1, 5):
-        h = 1e-4 * scale * 4.0**k
+    h = h0
+    for k in range(8):
+        h = h0 * 4.0**k
         for x1 in (x0 + h, x0 - h):
             try:
                 g1 = f(x1)
@@ -293,7 +301,8 @@ def _past_the_kink(f, a: tuple[float, float], b: tuple[float, float], scale: flo
     (lo, g_lo), (hi, g_hi) = (a, b) if a[1] > 0.0 else (b, a)
     plateau = g_lo
     for _ in range(40):
-        if g_lo < 0.5 * plateau or abs(hi - lo) <= 1e-14 * scale:
+        # ROOT_STEP: the path's own polish stops there too (the state's scatter is ~1e-9 in d)
+        if g_lo < 0.5 * plateau or abs(hi - lo) <= ROOT_STEP * scale:
             break
         mid = 0.5 * (lo + hi)
         g_mid = f(mid)
@@ -301,7 +310,7 @@ def _past_the_kink(f, a: tuple[float, float], b: tuple[float, float], scale: flo
             lo, g_lo = mid, g_mid
         else:
             hi, g_hi = mid, g_mid
-    return ev.illinois(f, lo, g_lo, hi, g_hi, xtol=1e-14 * scale, ftol=1e-12)
+    return ev.illinois(f, lo, g_lo, hi, g_hi, xtol=ROOT_STEP * scale, ftol=1e-12)
 
 
 def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e-4) -> Case:
