@@ -351,6 +351,14 @@ def certify(G: Group, P: Continuation, marks: list[Mark], first_d_bar: float) ->
     if on_path and on_path[0].d_bar < first_d_bar:
         raise NotCertified(f"{on_path[0].key} at d/(2 r0) = {on_path[0].d_bar:.3g}, before the "
                            "path's first contact state")
+    last = on_path[-1] if on_path else None
+    if last is not None and last.key == R.BOTTOMED_OUT \
+            and last.point.row["h_d"] <= last.point.row["min_gap"] + ev.GAP_SLACK:
+        # the tip at the support (not the membrane pinched): measured on a fine r0 grid (J0 5,
+        # rho 1, r0 1.05), the path met a transient overlap of the free membrane (d/(2 r0) =
+        # 0.9855) that is gone again at the tip's root, so no sign at this state shows it
+        raise NotCertified("bottoming out with the tip at the support: an overlap of the membrane "
+                           "on the way there would not show at this state")
     met = {m.key for m in marks if m.point is None}
     for m in on_path:
         met.add(m.key)
