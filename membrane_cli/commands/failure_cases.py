@@ -13,6 +13,11 @@ that ends in ``solver_failure`` before any failure has ``mode = "unknown"``.  By
 (``wrinkling="relax"``) a membrane that wrinkles goes on with a tension-field zone to its failure;
 the onset is kept in ``d_wrinkle_bar``.
 
+With ``method="curve"`` a worker takes one (J0, rho) and its r0 list at once
+(:func:`solve_group_unit`): the events are followed as curves in r0 and the path method solves
+only the cases the curves do not certify (:mod:`membrane_cli.core.curve_map`); the rows are the
+same.
+
 Only the located events are asked of the core (``dense=False``): the path between events runs
 at the loose ``path_tol`` and every event is located at ``tol`` (the measurement behind the
 defaults is in the README, "membrane failure-map").

@@ -1,8 +1,10 @@
 """``membrane failure-map``: failure displacement against inflation (thesis 4.0.5, Figs. 4.17-4.20).
 
 The job sends every case (:mod:`membrane_cli.commands.failure_cases`, what a case is and what
-its row holds) to a process pool or a Dask cluster (:mod:`membrane_cli.parallel`), appends each
-finished case to ``tables/failure_map.csv``, and draws the figures
+its row holds), or with ``method="curve"`` every (J0, rho) with its r0 list (one unit of event
+curves, :mod:`membrane_cli.core.curve_map`), to a process pool or a Dask cluster
+(:mod:`membrane_cli.parallel`), appends each finished case to ``tables/failure_map.csv`` (and
+each unit's located mode changes to ``tables/failure_map_changes.csv``), and draws the figures
 (:mod:`membrane_cli.figures.failure_map`).  No profiles, per-case tables or per-case figures are
 written unless ``keep_tables`` (then the path's rows, at ``path_tol`` between events, go to
 ``tables/<case>.csv``).  A case with r0/R >= sqrt(J0) fails locally at d = 0; the core returns it
