@@ -97,10 +97,10 @@ def test_curve_rows_under_wrinkling_stop(invoke, tmp_path):
 
 
 def test_cli_writes_the_changes_table(invoke, tmp_path):
-    """`membrane failure-map` (curve by default) writes tables/failure_map_changes.csv with its columns and
+    """`membrane failure-map --method curve` writes tables/failure_map_changes.csv with its columns and
     records the curves' counts in the manifest."""
     r = invoke("failure-map", "--J0", "5", "--rho", "1", "--r0", "1.4,1.45,1.5", "--energy-formula", "thesis",
-               "--workers", "1", "--no-figures", "--json", "--out", tmp_path)
+               "--method", "curve", "--workers", "1", "--no-figures", "--json", "--out", tmp_path)
     assert r.exit_code == 0, r.stderr
     run = json.loads(r.stdout)["run_dir"]
     with open(f"{run}/tables/{fc.CHANGES_TABLE}", newline="") as fh:
@@ -139,7 +139,7 @@ def test_curve_units_resume_after_an_interrupt(monkeypatch, invoke, tmp_path):
     from membrane_cli.commands import failure_map as fm
 
     args = ("failure-map", "--J0", "5,10", "--rho", "0.1,0.5", "--r0", "1.1,1.2,1.3", "--no-figures",
-            "--workers", "1")
+            "--method", "curve", "--workers", "1")
     monkeypatch.setattr(fm, "GROUP_FUNCTION", FakeGroups(interrupt_at=2))
     r = invoke(*args, "--out", tmp_path)
     assert r.exit_code == 130

@@ -314,7 +314,7 @@ def test_default_grid_follows_the_energy_formula():
     (("--tol", "1e-6", "--path-tol", "1e-7"), "'path_tol' must be in [tol, 0.1]"),
     (("--energy-formula", "printed"), "'energy_formula' must be one of"),
     (("--method", "fast"), "'method' must be one of"),
-    (("--keep-tables",), "'keep_tables' needs 'method' = 'path'"),
+    (("--keep-tables", "--method", "curve"), "'keep_tables' needs 'method' = 'path'"),
 ])
 def test_bad_input_exits_2_before_any_work(monkeypatch, invoke, tmp_path, args, message):
     """Bad values are rejected with a message naming parameter, rule and value, and no run folder."""

@@ -429,7 +429,7 @@ class FailureMapSpec(RunSpec):
     #: event curves continued in r0 per (J0, rho), certified, with the path method as fallback;
     #: or every case by the path method.  Same rows (within 1e-6, README); part of the hash
     #: because the solve counts and times in the table differ
-    method: Literal["curve", "path"] = "curve"
+    method: Literal["curve", "path"] = "path"
 
     #: fields that choose how the map is computed or shown, not what it is (left out of the run's hash)
     EXECUTION: ClassVar[frozenset] = RunSpec.OUTPUT | {"workers", "scheduler"}
