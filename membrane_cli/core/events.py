@@ -52,6 +52,10 @@ STOP_TEXT = {
     R.SHANK_CONTACT: "the contact edge reached the cap's equator: the cylinder would touch",
     R.BOTTOMED_OUT: "the indenter reached the support, or the free membrane touched a rigid body",
     R.END_REACHED: "requested end displacement",
+    R.LIMIT_POINT: "the path folds back in d (a limit point): no equilibrium at a larger "
+                   "displacement nearby, the membrane would snap",
+    R.UNSTABLE_SPHERE: "under constant pressure the inflated sphere lies past the "
+                       "inflation-pressure maximum (3.12), where it is unstable before any indentation",
 }
 
 

@@ -77,6 +77,12 @@ SHANK_CONTACT = "shank_contact"
 BOTTOMED_OUT = "bottomed_out"
 END_REACHED = "end_reached"
 SOLVER_FAILURE = "solver_failure"
+#: the path folds back in d before any event: past the maximum displacement no equilibrium is
+#: near under displacement control (located: the row of the fold holds d_max and its force)
+LIMIT_POINT = "limit_point"
+#: constant pressure with r0 past the inflation-pressure maximum (3.12): the sphere is unstable
+#: before any indentation (stop at d = 0)
+UNSTABLE_SPHERE = "unstable_sphere"
 
 STOP_REASONS: tuple[str, ...] = (
     LOCAL_FAILURE,
@@ -88,6 +94,8 @@ STOP_REASONS: tuple[str, ...] = (
     SHANK_CONTACT,
     BOTTOMED_OUT,
     END_REACHED,
+    LIMIT_POINT,
+    UNSTABLE_SPHERE,
     SOLVER_FAILURE,
 )
 
@@ -224,6 +232,14 @@ class PathRecord:
             self.states.insert(index, state)
         if self.on_state is not None:
             self.on_state(row)
+
+    def retract(self, past) -> None:
+        """Take back the rows (and their states) for which ``past(row)`` holds: rows the path
+        emitted beyond a fold located afterwards.  ``on_state`` has seen them already."""
+        keep = [i for i, row in enumerate(self.rows) if not past(row)]
+        if self.states is not None:
+            self.states = [self.states[i] for i in keep]
+        self.rows = [self.rows[i] for i in keep]
 
     def result(self, stop: Stop, *, params: dict[str, Any], E_p: float | None,
                E_p_thesis: float | None, p0: float, timings: dict[str, float]) -> IndentResult:

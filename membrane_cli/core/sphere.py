@@ -143,3 +143,30 @@ def sphere_guess(r0: float, rho: float, a: float, b: float, h_d: float, m: int =
     y[V2] = vol(phi2)
     y[LAM3] = y[MU3] = r0
     return s, y
+
+
+def inflation_pressure_maximum(material: Material) -> float:
+    """r0 at the maximum of the inflation pressure p0(r0) (3.12): beyond it a sphere held at a
+    fixed pressure is on the falling branch, unstable.
+
+    Varga: the closed form of :func:`~membrane_cli.core.critical.pressure_maximum`; neo-Hookean:
+    p0 = 2 (1/r0 - 1/r0^7) is largest at r0 = 7^(1/6).
+    """
+    if material.J_limit is None:
+        return 7.0 ** (1.0 / 6.0)
+    from .critical import pressure_maximum
+
+    return float(pressure_maximum(material.J_limit)[0])
+
+
+def unstable_sphere_note(material: Material, r0: float, pressure: str) -> str:
+    """Why a constant-pressure case cannot be indented: "; r0 = ... lies beyond the
+    inflation-pressure maximum ..." where r0 is past it under constant pressure, else ""."""
+    if pressure != "constant":
+        return ""
+    r0_max = inflation_pressure_maximum(material)
+    if r0 <= r0_max:
+        return ""
+    of = "" if material.J_limit is None else f", J0 = {material.J_limit:g}"
+    return (f"; r0 = {r0:g} lies beyond the inflation-pressure maximum r0 = {r0_max:.6g} "
+            f"({material.name}{of}), where a sphere held at fixed pressure is unstable")

@@ -1,0 +1,181 @@
+"""Locating along a path: the zero of an event function between two states, and the fold of a
+path that turns back in d.
+
+An event function g (:mod:`membrane_cli.core.events`) that changes sign within a step is located
+by the Illinois variant of regula falsi on the step's control parameter (d or lam(0)), each trial
+a BVP solve, so events are exact states and not "the last step before".  A fold in d is the
+maximum of d over lam(0), found by successive parabolas (:func:`locate_fold`).
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from . import events as ev
+from . import results as R
+from .bvp import SolveFailure, pruned_mesh
+from .guesses import blend, full_params, shifted
+from .path_state import Continuation, Point
+
+#: relative secant step below which a polished event is taken as converged
+POLISH_STEP = 1e-11
+#: parabola steps of :func:`locate_fold` at most, and its relative lam(0) tolerance (d_max is
+#: then exact to ~(1e-7)^2 times the curvature)
+FOLD_ITER, FOLD_LTOL = 12, 1e-7
+
+
+def locate(P: Continuation, a: Point, b: Point, key: str, control: str, tol: float) -> Point:
+    """Locate the zero of event function ``key`` between path points a and b, at ``tol``.
+
+    Each trial is a BVP solve at the step's control parameter, warm-started by interpolating
+    the two bracketing states.  When the path runs at a looser tolerance than ``tol``, the
+    root is first bracketed and found at the path tolerance (cheap solves on coarse meshes),
+    then polished at ``tol`` by secant steps from there: typically two or three tight solves
+    instead of a whole tight root search.  :class:`Locator` does the two apart, so a run
+    polishes only the events it reports.
+    """
+    loc = Locator(P, a, b, key, control, tol)
+    return loc.polish(loc.root())
+
+
+class Locator:
+    """The root of one event function between path points a and b: :meth:`root` at the path
+    tolerance, then :meth:`polish` at the reporting tolerance (one cache of solves per
+    tolerance, so a trial is never solved twice)."""
+
+    def __init__(self, P: Continuation, a: Point, b: Point, key: str, control: str, tol: float):
+        self.P, self.a, self.b, self.key, self.control, self.tol = P, a, b, key, control, tol
+        self.sa, self.sb = a.coordinate(control), b.coordinate(control)
+        self.caches: dict[float, dict[float, Point]] = {}
+        # g = target - d_bar is linear in d: a requested displacement is landed on directly
+        self.target = None
+        if control == "d" and (key == R.END_REACHED or key.startswith("profile:")):
+            self.target = P.until if key == R.END_REACHED else P.profiles_at[int(key.split(":")[1])]
+
+    def solve_at(self, sig: float, at_tol: float) -> Point:
+        P, a, b, sa, sb = self.P, self.a, self.b, self.sa, self.sb
+        cache = self.caches.setdefault(at_tol, {})
+        if sig not in cache:
+            if cache and at_tol < P.tol:
+                # polishing: start from the nearest state at this tolerance, moved along the
+                # bracket's secant, on its (already refined) mesh; from a blend of the two loose
+                # path states every tight solve refined a coarse mesh again, at 3-6 times the cost
+                near = min(cache, key=lambda v: abs(v - sig))
+                guess = shifted(cache[near], a, b, (sig - near) / (sb - sa))
+            else:
+                guess = blend(a, b, (sig - sb) / (sb - sa))  # relative to b, in steps
+            cache[sig] = P.solve(self.control, sig, *guess, tol=at_tol)
+        return cache[sig]
+
+    def f_at(self, at_tol: float):
+        return lambda sig: self.P.event_functions(self.solve_at(sig, at_tol).row)[self.key]
+
+    def root(self) -> float:
+        """The control value of the root at the path tolerance."""
+        if self.target is not None:
+            return self.target
+        P, key = self.P, self.key
+        ga = P.event_functions(self.a.row)[key]
+        gb = P.event_functions(self.b.row)[key]
+        if gb == 0.0:
+            self.caches.setdefault(P.tol, {})[self.sb] = self.b
+            return self.sb
+        return ev.illinois(self.f_at(P.tol), self.sa, ga, self.sb, gb, xtol=self.xtol,
+                           ftol=1e-12)
+
+    @property
+    def xtol(self) -> float:
+        return 1e-14 * max(abs(self.sa), abs(self.sb), 1e-3)
+
+    def loose(self, sig: float) -> Point:
+        """The path-tolerance state at a root (for the event's place among the others); a
+        requested displacement is solved at the reporting tolerance at once."""
+        return self.solve_at(sig, self.P.tol if self.target is None else self.tol)
+
+    def polish(self, sig: float) -> Point:
+        """The state at the root at the reporting tolerance, from the path tolerance's root."""
+        P, tol = self.P, self.tol
+        if self.target is not None or P.tol == tol:
+            return self.solve_at(sig, tol)
+        ga = P.event_functions(self.a.row)[self.key]
+        gb = P.event_functions(self.b.row)[self.key]
+        return self.solve_at(_polish(self.f_at(tol), sig, self.sa, ga, self.sb, gb, self.xtol,
+                                     self.key, tol), tol)
+
+
+def _polish(f, sig, sa, ga, sb, gb, xtol, key, tol) -> float:
+    """Root of f (the event function at the reporting tolerance) from the path tolerance's root
+    ``sig``: secant steps with the bracket's slope, a bracketed search if they do not converge."""
+    slope = (gb - ga) / (sb - sa)
+    lo, hi = min(sa, sb), max(sa, sb)
+    x0, g0 = sig, f(sig)
+    converged = abs(g0) <= 1e-12
+    # a secant step this short moves the event by less than the reporting tolerance's own
+    # scatter (~1e-9): the state at x0 is kept instead of being solved again to confirm it
+    step_tol = POLISH_STEP * max(abs(sa), abs(sb), 1e-3)
+    for _ in range(8):
+        if converged or abs(g0 / slope) <= step_tol:
+            break
+        x1 = min(max(x0 - g0 / slope, lo), hi)
+        g1 = f(x1)
+        converged = abs(g1) <= 1e-12 or abs(x1 - x0) <= xtol
+        if g1 != g0:
+            slope = (g1 - g0) / (x1 - x0)
+        x0, g0 = x1, g1
+    if converged or abs(g0 / slope) <= step_tol:
+        return x0
+    # the event function differs between the tolerances more than the secant can bridge
+    # (a mesh-sensitive function): a bracketed search at the reporting tolerance
+    ga_t, gb_t = f(sa), f(sb)
+    if ga_t * gb_t > 0:
+        raise SolveFailure(3, f"event '{key}' is not bracketed at tol {tol:g} between "
+                              f"{sa:.9g} and {sb:.9g} (it is at the path tolerance)")
+    return ev.illinois(f, sa, ga_t, sb, gb_t, xtol=xtol, ftol=1e-12)
+
+
+def locate_fold(P: Continuation, pts: Sequence[Point], tol: float) -> Point:
+    """The state of largest d between the first and last of ``pts`` (states in lam(0) order,
+    the middle one of largest d), at the reporting tolerance ``tol``.
+
+    Successive parabolas through the three states around the largest d, each vertex a solve at
+    prescribed lam(0): d is quadratic in lam(0) near the fold, so the vertex converges fast and
+    d_max is insensitive (to second order) to where in lam(0) the search stops.
+    """
+    pts = sorted(pts, key=lambda p: p.l_bar)
+    best = max(pts, key=lambda p: p.d_bar)
+    for _ in range(FOLD_ITER):
+        i = pts.index(best)
+        if i == 0 or i == len(pts) - 1:
+            break  # the largest d at an end: already the fold to the path tolerance
+        (l1, d1), (l2, d2), (l3, d3) = ((p.l_bar, p.d_bar) for p in pts[i - 1:i + 2])
+        den = (l2 - l1) * (d2 - d3) - (l2 - l3) * (d2 - d1)
+        if den == 0.0:
+            break
+        lv = l2 - 0.5 * ((l2 - l1) ** 2 * (d2 - d3) - (l2 - l3) ** 2 * (d2 - d1)) / den
+        lv = min(max(lv, l1), l3)
+        if abs(lv - l2) <= FOLD_LTOL * max(1.0, abs(l2)):
+            break
+        trial = _fold_trial(P, pts[i - 1:i + 2], lv)
+        if trial is None:
+            break
+        pts = sorted(pts + [trial], key=lambda p: p.l_bar)
+        best = max(pts, key=lambda p: p.d_bar)
+    if tol == P.tol and best.state.tol == tol:
+        return best
+    idx = pruned_mesh(best.state)
+    return P.solve("lambda_0", best.l_bar, best.state.x[idx], best.state.y[:, idx],
+                   full_params(best), tol=tol)
+
+
+def _fold_trial(P: Continuation, three: Sequence[Point], lv: float) -> Point | None:
+    """The state at lam(0)/r0 = lv between the outer two of ``three`` (the middle one the
+    largest d so far); where a solve fails, halfway nearer the middle one, whose neighbourhood
+    the guess (interpolated between two states) fits better.  None if four tries fail."""
+    mid = three[1]
+    for _ in range(4):
+        lo, hi = (three[0], mid) if lv < mid.l_bar else (mid, three[2])
+        try:
+            return P.solve("lambda_0", lv, *blend(lo, hi, (lv - hi.l_bar) / (hi.l_bar - lo.l_bar)))
+        except SolveFailure:
+            lv = mid.l_bar + 0.5 * (lv - mid.l_bar)
+    return None

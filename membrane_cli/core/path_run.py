@@ -1,0 +1,428 @@
+"""The path of one case: continuation steps from first contact to a located stop.
+
+The path is followed with a *local parametrisation*: each step prescribes whichever of the
+indenter displacement d and the pole stretch lam(0) changes faster along the path (scaled as
+d / (2 r0) and lam(0) / r0).  Near local failure lam(0) rises almost vertically against d and the
+path may turn in d (thesis Figs. 4.6, 4.12); there lam(0) is prescribed and the tip height
+becomes an unknown parameter, so the run reaches the failure itself.  Where d itself reaches a
+maximum before any event (a limit point), the fold is located and the run stops there
+(``limit_point``): under displacement control no equilibrium lies nearby past it.
+
+Each step has a secant predictor (the last two states extrapolated in arclength on the newer
+mesh) and a step size set from the predictor error; a step that converges far off its
+prediction (another branch) is cut.  After each converged state every event function is
+evaluated and a crossed event located (:mod:`membrane_cli.core.locate`).  At shank contact and
+at wrinkling onset (``wrinkling="relax"``) the run switches model and goes on.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from . import densify
+from . import events as ev
+from . import results as R
+from .bvp import SolveFailure, profile, pruned_mesh
+from .guesses import blend, full_params, predictor_error
+from .locate import Locator, locate_fold
+from .path_state import Continuation, Point
+from .results import Event, PathRecord, Stop
+
+#: predictor-error target and longest step of a dense run's continuation (its rows for the
+#: figures are added by :mod:`.densify`)
+DENSE_TARGET, DENSE_MAX_STEP = 1.0, 0.2
+#: longest continuation step, in the arclength of (d/(2 r0), lam(0)/r0): a long step can cross
+#: several events, or one and back, unseen
+MAX_STEP = 0.05
+#: longest continuation step relative to lam(0)/r0 (the step is at most max_step * max(1, l_bar)):
+#: past the shank a neo-Hookean pole stretches without bound (lam(0)/r0 to 17 at bottoming out),
+#: and steps of fixed arclength then took 340 steps where the path is smooth in log lam(0)
+REL_STEP = 1.0
+#: a fall of d/(2 r0) by more than this from one state to the next, after a rise, is a fold;
+#: d of a path state at tol 1e-3 is ~1e-6 R off (events.GAP_SLACK), the steps are far longer
+FOLD_NOISE = 1e-7
+#: a converged step more than this many step lengths off its prediction jumped branches
+JUMP = 5.0
+#: the first state of a new model (shank, wrinkled zone) sits 1e-4 of a step past the switch,
+#: or, where the new model does not converge that close (a zone too narrow for its guess: J0 200,
+#: rho 0.01, r0 1.01), 10 or 100 times as far; an event crossed in between is recorded there
+SWITCH_OFFSETS = (1.0, 10.0, 100.0)
+
+
+def model_of(pt: Point) -> tuple[bool, bool]:
+    """(shank, wrinkled): which model a state solves."""
+    return pt.state.problem.shank, pt.state.problem.wrinkled
+
+
+@dataclass
+class Switch:
+    """Returned by :meth:`PathRun.record` when the run goes on with another model: ``kind`` is
+    ``shank_contact`` (four-region model) or ``wrinkling`` (zone model)."""
+
+    point: Point
+    kind: str = R.SHANK_CONTACT
+
+
+# --- one run --------------------------------------------------------------------------------
+class PathRun:
+    """The loop of :func:`run_indentation`: the path between its steps and what it recorded."""
+
+    def __init__(self, P: Continuation, rec: PathRecord, *, tol: float, dense: bool,
+                 stop_on_energy: bool | str, stop_at_shank: bool, max_steps: int):
+        self.P, self.rec, self.tol, self.dense = P, rec, tol, dense
+        self.stop_on_energy, self.stop_at_shank, self.max_steps = (stop_on_energy, stop_at_shank,
+                                                                   max_steps)
+        # step control: the predictor-error target and the longest step.  A dense table gets
+        # the rows its figures need afterwards (:meth:`densify`), so its steps need only serve
+        # Newton and the events; in the main case 0.2 and 0.05 gave it 69 rows, most of them
+        # early (geometric steps) and next to local failure (the cap), for figures that need ~25
+        self.target_err, self.max_step = (DENSE_TARGET, DENSE_MAX_STEP) if dense else (0.2, MAX_STEP)
+        self.states: dict[int, Point] = {}  # id(row) -> the state of each emitted row
+        self.prev: Point | None = None
+        self.cur: Point | None = None
+        self.g_cur: dict = {}
+        self.ds: float | None = None  # arclength of the last step in (d_bar, l_bar)
+        self.h = 0.0  # next step length (arclength)
+        self.restart = ("d", 1.0, 0.0)  # zero-order step (control, direction, length)
+
+    def new_crossings(self, g_old: dict | None, g_new: dict) -> list[str]:
+        """Keys whose function reached 0 at the new state (and was > 0 at the old one)."""
+        done = self.rec.recorded_energy
+        return [k for k, v in g_new.items()
+                if v <= 0.0 and (g_old is None or g_old.get(k, 1.0) > 0.0) and k not in done]
+
+    def start(self, cur: Point) -> Stop | None:
+        """Take the first contact state; events already crossed there are recorded at it."""
+        self.cur, self.g_cur = cur, self.P.event_functions(cur.row)
+        self.h = cur.d_bar
+        self.restart = ("d", 1.0, 2.0 * cur.d_bar)
+        crossed = self.new_crossings(None, self.g_cur)
+        if crossed:
+            stop = self.record(None, cur, crossed, self.g_cur)
+            if isinstance(stop, Switch):
+                what = ("contact reached the shank" if stop.kind == R.SHANK_CONTACT
+                        else "the hoop tension was already compressive")
+                return Stop(stop.kind, cur.d_bar, f"{what} at first contact", cur.row)
+            if stop is not None:
+                return stop
+        if self.dense:
+            self.emit(cur.row, cur)
+        return None
+
+    def predict(self):
+        """Control, direction, target value and guess of the next step."""
+        cur, prev = self.cur, self.prev
+        if prev is None:
+            control, direction, dsig = self.restart
+            target = cur.coordinate(control) + direction * dsig
+            idx = pruned_mesh(cur.state)
+            return control, direction, target, (cur.state.x[idx], cur.state.y[:, idx],
+                                                full_params(cur))
+        dd, dl = cur.d_bar - prev.d_bar, cur.l_bar - prev.l_bar
+        control = "lambda_0" if abs(dl) > abs(dd) else "d"
+        delta = dl if control == "lambda_0" else dd
+        t = self.h / self.ds
+        target = cur.coordinate(control) + t * delta
+        until = self.P.until
+        if control == "d" and until is not None and target > until and cur.d_bar < until:
+            target = until  # land exactly on the requested end
+        return control, (1.0 if delta > 0 else -1.0), target, blend(prev, cur, t)
+
+    def step(self) -> Stop | None:
+        """One continuation step: solve, locate what it crossed, accept it and size the next."""
+        cur = self.cur
+        control, direction, target, guess = self.predict()
+        try:
+            new = self.P.solve(control, target, *guess)
+        except SolveFailure as exc:
+            self.h *= 0.3
+            c, dr, dsig = self.restart
+            self.restart = (c, dr, dsig * 0.3)
+            if self.h < 1e-9 or self.restart[2] < 1e-10:
+                return Stop(R.SOLVER_FAILURE, cur.d_bar,
+                            f"continuation step failed at d/(2 r0) = {cur.d_bar:.6g}: "
+                            f"{exc.message}", dict(cur.row))
+            return None
+        if self.prev is not None and self.jumped(guess, new):
+            # converged, but to a state far off the predicted one: another branch (J0 200,
+            # rho 1, r0 2: d 0.602 -> 0.645 took lam(0)/r0 from 1.02 to 2.07, past a fold
+            # at d 0.7 on the far branch); a shorter step stays on this one
+            self.h *= 0.3
+            if self.h < 1e-9:
+                return Stop(R.SOLVER_FAILURE, cur.d_bar, "continuation step failed at "
+                            f"d/(2 r0) = {cur.d_bar:.6g}: every step, however short, converged "
+                            "off the path (another branch)", dict(cur.row))
+            return None
+        if self.prev is not None and cur.d_bar > self.prev.d_bar \
+                and cur.d_bar - new.d_bar > FOLD_NOISE:
+            return self.fold(new, direction)
+        err = predictor_error(guess, new)
+        new_ds = math.hypot(new.d_bar - cur.d_bar, new.l_bar - cur.l_bar)
+        g_new = self.P.event_functions(new.row)
+        crossed = self.new_crossings(self.g_cur, g_new)
+        if crossed:
+            stop = self.record(cur, new, crossed, self.g_cur, control)
+            if isinstance(stop, Switch):
+                return self.enter(stop, new, control, direction)
+            if stop is not None:
+                return stop
+        if self.dense:
+            self.emit(new.row, new)
+        if self.P.wrinkled and not self.P.closing_watched \
+                and ev.zone_width(new.row) > ev.UNWRINKLE_ARMED:
+            self.P.closing_watched = True
+            g_new = self.P.event_functions(new.row)
+        self.prev, self.cur, self.g_cur = cur, new, g_new
+        self.ds = new_ds if new_ds > 0 else (self.ds or 1e-6)
+        fac = 0.9 * math.sqrt(self.target_err / max(err, 1e-12))
+        self.h = min(new_ds * min(3.0, max(0.25, fac)),
+                     self.max_step * max(1.0, REL_STEP * new.l_bar))
+        return None
+
+    def jumped(self, guess, new: Point) -> bool:
+        """Whether ``new`` lies more than JUMP step lengths off the predicted state, in the
+        path coordinates (d/(2 r0), lam(0)/r0).  A smooth path deviates from the secant by
+        its curvature times the step squared (sharp turns of the main case: ~2 steps)."""
+        cur = self.cur
+        lay = new.state.problem.layout
+        if guess[1].shape[0] != lay.n:
+            return False
+        i0 = lay.cap[0]
+        l_pred = guess[1][i0, 0] / self.P.r0
+        d_pred = 1.0 - guess[2][3] / (2.0 * self.P.r0)
+        off = math.hypot(new.d_bar - d_pred, new.l_bar - l_pred)
+        h = math.hypot(d_pred - cur.d_bar, l_pred - cur.l_bar)
+        return off > JUMP * max(h, 1e-12)
+
+    def fold(self, new: Point, direction: float) -> Stop | None:
+        """The path turned back in d between prev and new: locate the fold (the maximum of d,
+        :func:`locate_fold`), record the events met before it, and stop there (``limit_point``).
+
+        Under displacement control there is no equilibrium nearby past the largest d, so the
+        path beyond (d falling as lam(0) rises) is not followed.  A fold found between prev and
+        cur ends the path before cur: cur's row, past the fold, is taken back.
+        """
+        P, cur = self.P, self.cur
+        try:
+            f = locate_fold(P, (self.prev, cur, new), self.tol)
+        except SolveFailure as exc:
+            return Stop(R.SOLVER_FAILURE, cur.d_bar, f"locating the limit point in d: "
+                                                     f"{exc.message}", dict(cur.row))
+        ahead = direction * (f.l_bar - cur.l_bar) > 0.0
+        if ahead:
+            g_f = P.event_functions(f.row)
+            crossed = self.new_crossings(self.g_cur, g_f)
+            if crossed:
+                stop = self.record(cur, f, crossed, self.g_cur, "lambda_0")
+                if isinstance(stop, Switch):
+                    return self.enter(stop, f, "lambda_0", direction)
+                if stop is not None:
+                    return stop
+        else:
+            self.rec.retract(lambda row: direction * (row["lambda_0_bar"] - f.l_bar) > 0.0
+                             and row is not self.prev.row and id(row) in self.states)
+        row = dict(f.row, event=R.LIMIT_POINT)
+        self.rec.events.append(Event(R.LIMIT_POINT, f.d_bar, None, True, False, row))
+        self.emit(row, f)
+        return Stop(R.LIMIT_POINT, f.d_bar,
+                    f"{ev.STOP_TEXT[R.LIMIT_POINT]}: d_max/(2 r0) = {f.d_bar:.9g}, "
+                    f"F/(G r0) = {f.row['F_bar']:.9g} at lam(0)/r0 = {f.l_bar:.9g}", row)
+
+    def enter(self, switch: Switch, new: Point, control: str, direction: float) -> Stop | None:
+        """A located event changes the model at ``switch.point``: go on with the four-region
+        model (shank contact) or the zone model (wrinkling onset) from there.
+
+        The first state of the new model sits just past the event (1e-4 of the step that crossed
+        it; a shank 1e-3 phi_c1 long, or a zone ~sqrt of that step wide, in the guess), so no
+        event can hide between the two models.
+        """
+        sw = switch.point
+        g_sw = self.P.event_functions(sw.row)
+        step = abs(new.coordinate(control) - self.cur.coordinate(control))
+        dsig = 1e-4 * step
+        # the contact state is polished at the reporting tolerance, its mesh fit for that; the
+        # path goes on at its own tolerance, so the switch to the shank starts on the path's
+        # mesh (the refined one made the switch and the next steps 2-3 times dearer)
+        x = self.cur.state.x if self.cur.state.x.size < sw.state.x.size else None
+        to, what = {R.SHANK_CONTACT: (lambda *a: self.P.to_shank(*a, x), "entering contact with the shank"),
+                    R.WRINKLING: (self.P.to_wrinkled, "opening the wrinkled zone"),
+                    R.UNWRINKLING: (self.P.to_taut, "closing the wrinkled zone")}[switch.kind]
+        new = failure = None
+        for offset in SWITCH_OFFSETS:
+            try:
+                new = to(sw, control, sw.coordinate(control) + direction * offset * dsig)
+                dsig *= offset
+                break
+            except SolveFailure as exc:
+                failure = failure or exc
+        if new is None:
+            return Stop(R.SOLVER_FAILURE, sw.d_bar, f"{what}: {failure.message}", dict(sw.row))
+        g_new = self.P.event_functions(new.row)
+        if switch.kind == R.UNWRINKLING:
+            # the taut state next to a just-closed zone has a hoop tension ~0 (a zone 1e-5
+            # wide has just gone): a new onset is a later sign change, not this one
+            g_sw = dict(g_sw, **{R.WRINKLING: g_new[R.WRINKLING]})
+        crossed = self.new_crossings(g_sw, g_new)
+        if crossed:  # within 1e-4 of a step of the switch: recorded at that state
+            stop = self.record(None, new, crossed, g_sw)
+            if isinstance(stop, Stop):
+                return stop
+            if isinstance(stop, Switch):  # the other switch, right after this one
+                self.cur = new
+                return self.enter(stop, new, control, direction)
+        if self.dense:
+            self.emit(new.row, new)
+        self.prev, self.cur, self.g_cur = None, new, g_new
+        # the next step has no secant yet (zero order): past the shank a tenth of the step that
+        # met it (with 1e-3 of it, three or four steps went by before the path was under way
+        # again); a newly opened or closed zone, whose model is singular at zero width, at 1e-3
+        self.restart = (control, direction, 0.1 * step if switch.kind == R.SHANK_CONTACT
+                        else 10.0 * dsig)
+        return None
+
+    def record(self, a: Point | None, b: Point, crossed, g_a, control: str = "d"):
+        """Locate the events crossed between a and b and emit their rows in path order.
+
+        Events are taken in the order a linear interpolation of their functions predicts.  Once
+        a terminal event is located, an event whose function is still positive there crosses
+        after the end of the run and is not located at all (no solve); the others are located
+        inside the shortened bracket.  Shank contact shortens the bracket too: past it the
+        three-region model does not hold.  ``a`` None: crossed before the first contact state,
+        recorded there.  Returns the terminal :class:`Stop`, a :class:`Switch` to the shank
+        model, or None.
+        """
+        P = self.P
+        end, located = b, []
+        order = ev.crossing_order(crossed, g_a, P.event_functions(b.row))
+        if a is not None:
+            # past a change of model (the shank, a wrinkled zone opening or closing) this
+            # model's states do not hold: located first, such an event ends the bracket and no
+            # event beyond it is searched for in this model
+            switches = (R.SHANK_CONTACT, R.WRINKLING, R.UNWRINKLING)
+            order = [k for k in order if k in switches] + [k for k in order if k not in switches]
+        for key in order:
+            if a is None:
+                located.append((key, None, b))
+                continue
+            if end is not b and P.event_functions(end.row)[key] > 0.0:
+                continue  # crosses after the terminal event already located
+            try:
+                loc = Locator(P, a, end, key, control, self.tol)
+                sig = loc.root()
+                pt = loc.loose(sig)
+            except (SolveFailure, ValueError, ZeroDivisionError) as exc:
+                return Stop(R.SOLVER_FAILURE, a.d_bar, f"locating {key}: {exc}", dict(a.row))
+            located.append((key, (loc, sig), pt))
+            if ev.is_terminal(key, self.stop_on_energy) or key == R.UNWRINKLING:
+                end = pt  # past it the run ends, or another model holds
+        sgn = 1.0 if a is None or b.coordinate(control) > a.coordinate(control) else -1.0
+        located.sort(key=lambda t: sgn * t[2].coordinate(control))
+        # polished at the reporting tolerance in path order, as far as the run gets: an event
+        # past the stop or past a change of model (where this model's states no longer hold)
+        # is never reported, so never polished
+        for key, found, pt in located:
+            if found is not None:
+                loc, sig = found
+                try:
+                    pt = loc.polish(sig)
+                except (SolveFailure, ValueError, ZeroDivisionError) as exc:
+                    return Stop(R.SOLVER_FAILURE, a.d_bar, f"locating {key}: {exc}", dict(a.row))
+            out = self.emit_event(key, pt)
+            if out is not None:
+                return out
+        return None
+
+    def emit(self, row: dict, pt: Point) -> None:
+        """Emit a row and keep its state (:meth:`densify` solves between them)."""
+        self.rec.emit(row, pt.state)
+        self.states[id(row)] = pt
+
+    def densify(self, passes: int = 2) -> None:
+        """Add rows where the drawn curves would show their chords (:mod:`.densify`).
+
+        Rows are added between two states of one model (not across a switch to the shank or
+        to or from a wrinkled zone), evenly in the control parameter of that stretch of path,
+        each a solve at the path tolerance from the two neighbours' blend.  A row whose event
+        function is below zero while both neighbours' are above means the path stepped over an
+        event and back: it is kept, and the run says so in a warning.
+        """
+        P, rec = self.P, self.rec
+        model = (P.shank, P.wrinkled, P.closing_watched)
+        try:
+            for _ in range(passes):
+                added = []
+                for i, k in densify.inserts(rec.rows):
+                    a = self.states.get(id(rec.rows[i]))
+                    b = self.states.get(id(rec.rows[i + 1]))
+                    if a is None or b is None or model_of(a) != model_of(b):
+                        continue
+                    added.append((i, self._between(a, b, k)))
+                if not any(pts for _, pts in added):
+                    break
+                for i, pts in reversed(added):
+                    for pt in reversed(pts):
+                        rec.insert(i + 1, pt.row, pt.state)
+                        self.states[id(pt.row)] = pt
+        finally:
+            P.shank, P.wrinkled, P.closing_watched = model
+
+    def _between(self, a: Point, b: Point, k: int) -> list[Point]:
+        """k states evenly spaced between a and b (fewer if a solve fails)."""
+        P = self.P
+        dd, dl = b.d_bar - a.d_bar, b.l_bar - a.l_bar
+        control = "lambda_0" if abs(dl) > abs(dd) else "d"
+        sa, sb = a.coordinate(control), b.coordinate(control)
+        P.shank, P.wrinkled = model_of(a)
+        g_a, g_b = P.event_functions(a.row), P.event_functions(b.row)
+        out = []
+        for j in range(1, k + 1):
+            sig = sa + j * (sb - sa) / (k + 1)
+            # on the coarser of the two meshes (an event row next to a path row is refined)
+            lo, hi = (a, b) if a.state.x.size >= b.state.x.size else (b, a)
+            s_lo, s_hi = lo.coordinate(control), hi.coordinate(control)
+            try:
+                pt = P.solve(control, sig, *blend(lo, hi, (sig - s_hi) / (s_hi - s_lo)))
+            except SolveFailure:
+                continue
+            for key, g in P.event_functions(pt.row).items():
+                if g <= 0.0 < min(g_a.get(key, 1.0), g_b.get(key, 1.0)):
+                    self.rec.warnings.append(
+                        f"{key}: its function is below zero at d/(2 r0) = {pt.d_bar:.6g}, "
+                        f"between two path states above it ({a.d_bar:.6g}, {b.d_bar:.6g}): "
+                        "the path stepped over that event and back (not located)")
+            out.append(pt)
+        return out
+
+    def emit_event(self, key: str, pt: Point):
+        """Emit the row of a located event; a :class:`Stop` or :class:`Switch` if it ends the
+        run or changes the model."""
+        rec = self.rec
+        kind, _, sub = key.partition(":")
+        row = dict(pt.row)
+        if kind == "profile":
+            rec.profiles[self.P.profiles_at[int(sub)]] = profile(pt.state)
+            row["event"] = "profile"
+            self.emit(row, pt)
+            return None
+        if kind == R.END_REACHED:
+            row["event"] = R.END_REACHED
+            self.emit(row, pt)
+            return Stop(R.END_REACHED, pt.d_bar, ev.STOP_TEXT[R.END_REACHED], row)
+        formula = sub or None
+        if kind == R.ENERGY_FAILURE:
+            rec.recorded_energy.add(key)
+        terminal = ev.is_terminal(key, self.stop_on_energy, self.stop_at_shank)
+        if kind == R.WRINKLING and self.P.wrinkling == "relax":
+            if row["min_meridional_tension"] <= row["min_hoop_tension"]:
+                kind = R.SLACK_MERIDIAN  # the meridian, not the hoop, lost its tension
+            else:
+                terminal = False
+        row["event"] = kind if formula is None else f"{kind}:{formula}"
+        rec.events.append(Event(kind, pt.d_bar, formula, terminal, False, row))
+        self.emit(row, pt)
+        if kind in (R.SHANK_CONTACT, R.WRINKLING, R.UNWRINKLING) and not terminal:
+            return Switch(pt, kind)
+        if terminal:
+            return Stop(kind, pt.d_bar, ev.STOP_TEXT.get(kind, kind), row)
+        return None

@@ -1,0 +1,240 @@
+"""One case's solves along a path: the states it converges, the switches between models and
+the event functions of each state.
+
+:class:`Continuation` holds what every solve of a case shares (material, inflation, indenter,
+pressure mode, tolerance, which model holds: three regions, the shank, a wrinkled zone) and
+solves a state at a prescribed indenter displacement d or pole stretch lam(0).  The path
+itself (steps, events, folds) is :mod:`membrane_cli.core.path_run`.
+
+Symbols (thesis): d_bar = d / (2 r0) (Fig. 4.1), l_bar = lam(0) / r0 (4.4), phi_c1, phi_c2 the
+contact edges (4.2, 4.3), p the pressure, h_d the indenter tip height.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from . import events as ev
+from . import results as R
+from .bvp import COARSE_TOL, SolveFailure, State, measure, pruned_mesh, solve_state
+from .guesses import convert_params, full_params
+from .materials import Material
+from .model import LAYOUT3, LAYOUT3W, LAYOUT4, LAYOUT4W, Problem
+from .sphere import first_contact_edges, penetration_energies, sphere_guess, sphere_row
+from .wrinkling import edge_slopes, merge_free, zone_guess
+
+#: node cap of one solve: NODE_FLOOR, or NODE_GROWTH times its guess's mesh, if more.  A solve
+#: from a poor guess that wanders refines without end (first contact of J0 200, rho 0.01,
+#: r0 1.01 spent 16 s reaching 20000 nodes before failing); a converging one needs a few times
+#: its guess's nodes at most, so a capped failure is cut and retried at once
+NODE_FLOOR, NODE_GROWTH = 5000, 10
+#: node cap of the coarse first-contact solves (tol 1e-3 needs a few dozen to a few hundred)
+FIRST_CONTACT_NODES = 2000
+#: first contact is tried at the requested d/(2 r0), then at these fractions of it: a barely
+#: inflated sphere (r0 1.001-1.01) under a small indenter converges nearer the point-contact limit
+#: where the guess of first_contact_edges is best (J0 200, rho 0.01, r0 1.01: 1e-4 fails, 1e-5
+#: converges on 41 nodes), and the path steps up from there
+FIRST_CONTACT_FRACTIONS = (1.0, 0.1, 0.01)
+
+
+@dataclass
+class Point:
+    """A converged state on the path with its row and path coordinates."""
+
+    state: State
+    row: dict
+    d_bar: float
+    l_bar: float  # lam(0) / r0
+
+    def coordinate(self, control: str) -> float:
+        """The path coordinate prescribed by ``control`` ("d" or "lambda_0")."""
+        return self.l_bar if control == "lambda_0" else self.d_bar
+
+
+class Continuation:
+    """One case's solves, rows and event functions (the path's state between steps).
+
+    ``until`` and ``profiles_at`` are the displacements the run lands on; ``shank`` is True once
+    the contact has reached the shank (four-region model), ``wrinkled`` once a hoop-wrinkled
+    zone has opened (``wrinkling="relax"``; ``"stop"`` ends the run at onset instead).
+    """
+
+    def __init__(self, material: Material, r0: float, rho: float, pressure: str, tol: float,
+                 max_nodes: int, until: float | None = None, profiles_at: Sequence[float] = (),
+                 wrinkling: str = "relax"):
+        self.material, self.r0, self.rho, self.pressure = material, r0, rho, pressure
+        self.wrinkling = wrinkling
+        self.wrinkled = False
+        self.closing_watched = False  # the zone has been wide enough to watch it close
+        self.tol, self.max_nodes = tol, max_nodes
+        self.until, self.profiles_at = until, [float(v) for v in profiles_at]
+        self.p0 = float(material.inflation_pressure(r0))
+        self.E_p, self.E_p_thesis = penetration_energies(material, rho)
+        # tension scale of the wrinkling function: the inflated sphere's meridional tension
+        self.T0 = float(material.tensions(r0, r0)[0])
+        self.n_solves = 0
+        self.solve_time = 0.0  # in solve_bvp
+        self.measure_time = 0.0  # in measuring the converged states
+        self.shank = False
+
+    # --- problems and solves ------------------------------------------------------------------
+    def problem(self, control: str, value: float) -> Problem:
+        r0 = self.r0
+        kw = dict(material=self.material, r0=r0, rho=self.rho, pressure=self.pressure,
+                  control=control, p_fixed=self.p0, shank=self.shank, wrinkled=self.wrinkled)
+        if control == "d":
+            kw["h_d"] = 2.0 * r0 * (1.0 - value)
+        else:
+            kw["lam0"] = value * r0
+        return Problem(**kw)
+
+    def solve(self, control: str, value: float, x, y, params, tol: float | None = None,
+              cold: bool = False, max_nodes: int | None = None) -> Point:
+        """Solve at ``control = value`` from guess mesh x, states y, full params
+        (phi_c1, phi_c2, p, h_d, phi_s, phi_w1, phi_w2).
+
+        ``cold``: the guess is rough (first contact, model switch): solve in two passes.  A
+        warm start from the predictor goes straight to the tolerance; if that fails it is
+        retried in two passes before the step is given up.
+        """
+        pr = self.problem(control, value)
+        params = convert_params(params, pr)
+        t0 = time.perf_counter()
+        tol = self.tol if tol is None else tol
+        if max_nodes is None:
+            max_nodes = max(NODE_FLOOR, NODE_GROWTH * np.size(x))
+        nodes = min(self.max_nodes, max_nodes)
+        try:
+            try:
+                st = solve_state(pr, x, y, params, tol=tol, max_nodes=nodes, two_pass=cold)
+            except SolveFailure:
+                if cold or tol >= COARSE_TOL:
+                    raise
+                st = solve_state(pr, x, y, params, tol=tol, max_nodes=nodes, two_pass=True)
+        finally:
+            self.n_solves += 1
+            self.solve_time += time.perf_counter() - t0
+        if pr.wrinkled and min(edge_slopes(st)) < 0.0:
+            # a zero-width zone at a zero of a compressed taut hoop solves the zone model too
+            # (wrinkling.edge_slopes): not the physical branch, so the step is cut and retried
+            raise SolveFailure(3, "converged to a spurious wrinkled zone (compressed hoop next "
+                                  "to its edge)")
+        # a prescribed displacement is reported exactly as asked (not via 1 - h_d / (2 r0),
+        # which rounds 0.1 to 0.09999999999999998 and would miss an exact --until)
+        d_bar = float(value) if control == "d" else 1.0 - st.h_d / (2.0 * self.r0)
+        t0 = time.perf_counter()
+        row = measure(st, E_p=self.E_p, E_p_thesis=self.E_p_thesis, p0=self.p0, d_bar=d_bar)
+        self.measure_time += time.perf_counter() - t0
+        return Point(st, row, d_bar, st.lam0 / self.r0)
+
+    def sphere_row(self) -> dict:
+        return sphere_row(self.material, self.r0, self.E_p, self.E_p_thesis)
+
+    def first_contact(self, d_bar: float) -> Point:
+        """First state after contact, from the sphere cut at the point-load contact edges of
+        :func:`~membrane_cli.core.sphere.first_contact_edges`.
+
+        Solved coarse (tol 1e-3, at most FIRST_CONTACT_NODES nodes) and then refined to the
+        path tolerance; tried at ``d_bar`` and, if that fails, nearer the point-contact limit
+        (FIRST_CONTACT_FRACTIONS), where the guess is better.
+        """
+        r0, rho = self.r0, self.rho
+        failure = None
+        for frac in FIRST_CONTACT_FRACTIONS:
+            d = d_bar * frac
+            a, b = first_contact_edges(r0, rho, d)
+            h_d = 2.0 * r0 - 2.0 * r0 * d
+            x, y = sphere_guess(r0, rho, a, b, h_d)
+            try:
+                pt = self.solve("d", d, x, y, (a, b, self.p0, h_d), tol=max(self.tol, COARSE_TOL),
+                                cold=True, max_nodes=FIRST_CONTACT_NODES)
+                if self.tol >= COARSE_TOL:
+                    return pt
+                return self.solve("d", d, pt.state.x, pt.state.y, full_params(pt))
+            except SolveFailure as exc:
+                failure = failure or exc
+        raise failure
+
+    def to_shank(self, pt: Point, control: str, target: float, x=None) -> Point:
+        """Switch to the four-region model at a located shank contact and step past it.
+
+        The guess puts a shank region of length 1e-3 phi_c1 after the cap; the cap, free and
+        support states are the three-region ones at the contact, on the mesh ``x`` if given
+        (a coarser one than the contact state's, for a path looser than the reporting tolerance).
+        """
+        st = pt.state
+        x, y3 = (st.x, st.y) if x is None else (x, st.sol(x))
+        l3, l4 = (LAYOUT3W, LAYOUT4W) if self.wrinkled else (LAYOUT3, LAYOUT4)
+        y4 = np.empty((l4.n, x.size))
+        pairs = [(l3.cap, l4.cap), (l3.free, l4.free), (l3.base, l4.base)]
+        if self.wrinkled:
+            pairs += [(l3.zone, l4.zone), (l3.outer, l4.outer)]
+        for r3, r4 in pairs:
+            y4[list(r4)] = y3[list(r3)]
+        full = full_params(pt)
+        a = full[0]
+        eps = 1e-3 * a
+        lam_e = y3[l3.cap[0], -1]
+        s_lam, s_h, s_v = l4.shank
+        y4[s_lam] = lam_e
+        y4[s_h] = full[3] + self.rho + x * eps * lam_e
+        y4[s_v] = y3[l3.cap[3], -1]
+        self.shank = True
+        full[0], full[4] = a + eps, a
+        return self.solve(control, target, x, y4, full, cold=True)
+
+    def to_wrinkled(self, pt: Point, control: str, target: float) -> Point:
+        """Switch to the zone model at a located wrinkling onset and step past it.
+
+        The zone model is singular at zero width, so its first state sits a small step past the
+        onset.  The taut model solved at that step has a negative hoop tension on an interval
+        ~ sqrt(step) wide: that interval and the taut states are the zone model's guess
+        (:func:`~membrane_cli.core.wrinkling.zone_guess`).
+        """
+        idx = pruned_mesh(pt.state)
+        taut = self.solve(control, target, pt.state.x[idx], pt.state.y[:, idx], full_params(pt))
+        x, y, (w1, w2) = zone_guess(taut.state)
+        full = full_params(taut)
+        full[5], full[6] = w1, w2
+        self.wrinkled, self.closing_watched = True, False
+        try:
+            return self.solve(control, target, x, y, full, cold=True)
+        except SolveFailure:
+            self.wrinkled = False
+            raise
+
+    def to_taut(self, pt: Point, control: str, target: float) -> Point:
+        """Back to the taut model where the wrinkled zone has closed, a small step past it."""
+        x = pt.state.x
+        y = merge_free(pt.state, x)
+        full = full_params(pt)
+        full[5] = full[6] = np.nan
+        self.wrinkled = False
+        try:
+            return self.solve(control, target, x, y, full, cold=True)
+        except SolveFailure:
+            self.wrinkled = True
+            raise
+
+    # --- event functions (> 0 before the event, <= 0 at and after it) -----------------------
+    def event_functions(self, row: dict) -> dict[str, float]:
+        g = ev.failure_functions(row, self.material.J_limit is not None)
+        if self.wrinkled:
+            # the zone model holds while the meridians stay taut (a zone's T2 = 0 is no event),
+            # the zone stays inside the free membrane and has not closed
+            g[R.SLACK_MERIDIAN] = row["min_meridional_tension"] / self.T0
+            g.update(ev.wrinkle_functions(row, self.closing_watched))
+        else:
+            # onset located as with wrinkling="stop": min of both tensions; which one reached
+            # zero decides between the zone model and a slack meridian (_Run.emit_event)
+            g[R.WRINKLING] = row["min_tension"] / self.T0
+        g[R.CONTACT_LOSS] = row["min_contact_pressure"] / self.p0
+        if not self.shank:
+            g[R.SHANK_CONTACT] = ev.shank_function(row)
+        g[R.BOTTOMED_OUT] = min(row["h_d"], row["min_gap"] + ev.GAP_SLACK) / self.r0
+        g.update(ev.target_functions(row, self.until, self.profiles_at))
+        return g
