@@ -12,6 +12,10 @@ rules (imported from that module, so the rules are one):
 * every converged row is checked (first-integral spread, volume error, boundary residual, the
   dE/dd balance with its neighbour) and either passes or is flagged in its row.
 
+Issue 16 adds one case from each failure it reported, each asserted to end in its physical stop
+(:data:`ISSUE16`), and a property checked on every case's table: the path is monotone (never
+back in d, so monotone in arclength) and never has d < 0.
+
 Run only these with ``.venv/bin/pytest -q -m stress``; CI runs them with the rest (under 5 min on
 2 cores).
 """
@@ -31,18 +35,34 @@ pytestmark = pytest.mark.stress
 CAP_S = 240.0
 
 
+#: one case from each failure issue 16 reported, and the physical stop it must end in:
+#: first contact of a barely inflated sphere under a tiny indenter ("singular Jacobian" after
+#: 15 s), a path that ran backwards to d < 0 (a fold in d), a time-out at the same corner, the
+#: slow neo-Hookean main case, and a constant-pressure sphere past the pressure maximum
+ISSUE16 = {
+    sm.Case(200.0, 0.01, 1.01, "1.01", "volume", 1e-3): "slack_meridian",
+    sm.Case(200.0, 1.0, 2.0, "2", "volume", 1e-3): "limit_point",
+    sm.Case(200.0, 0.9, 2.0, "2", "volume", 1e-3): "limit_point",
+    sm.Case(math.nan, 0.5, 1.5, "1.5", "volume", 1e-3, sm.NEO): "bottomed_out",
+    sm.Case(200.0, 1.0, 2.0, "2", "constant", 1e-3): "unstable_sphere",
+}
+
+
 def subset_cases():
-    """The corners (see the module docstring), in the matrix's own case objects."""
+    """The corners (see the module docstring), in the matrix's own case objects, then ISSUE16."""
     from membrane_cli.core.penetration import rho_max
 
+    varga = dict(materials=("varga",))
     loose = []
     for J0 in (1.05, 200.0):
-        loose += sm.matrix_cases(J0s=(J0,), rhos=(0.01, float(rho_max(J0))), r0s=(1.01, "pmax"), tols=(1e-3,))
+        loose += sm.matrix_cases(J0s=(J0,), rhos=(0.01, float(rho_max(J0))), r0s=(1.01, "pmax"), tols=(1e-3,),
+                                 **varga)
     tight = []
     for J0 in (1.05, 200.0):
-        tight += [c for c in sm.matrix_cases(J0s=(J0,), rhos=(float(rho_max(J0)),), r0s=(1.01, "pmax"), tols=(1e-8,))
+        tight += [c for c in sm.matrix_cases(J0s=(J0,), rhos=(float(rho_max(J0)),), r0s=(1.01, "pmax"),
+                                             tols=(1e-8,), **varga)
                   if not c.prefailed]
-    return loose + tight
+    return loose + tight + list(ISSUE16)
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +81,7 @@ def stress_results():
 
 def test_subset_covers_the_corners():
     """Both extreme J0, both extreme rho, r0 near 1 and at the pressure maximum, both modes and tols."""
-    cases = subset_cases()
+    cases = [c for c in subset_cases() if c not in ISSUE16]
     assert {c.J0 for c in cases} == {1.05, 200.0}
     assert {c.rho for c in cases} >= {0.01, 0.05, 1.0}
     assert {c.r0_label for c in cases} == {"1.01", "pmax"}
@@ -89,7 +109,7 @@ def test_every_converged_row_passes_or_is_flagged(stress_results):
         assert len(recs) == s["n_rows"], cid
         for rec in recs:
             flags = set(filter(None, rec["flags"].split(";")))
-            assert flags <= {"bc", "volume", "spread", "nan", "dEdd"}, (cid, rec["k"], flags)
+            assert flags <= set(sm.FLAGS), (cid, rec["k"], flags)
             if rec["continuation"] == "exact":
                 continue
             # what "passes" means, restated from the row itself: an unflagged row meets every rule
@@ -128,3 +148,30 @@ def test_work_check_flags_a_corrupted_state():
     rows[6]["E_over_AG"] *= 1 + 1e-4
     flagged = [w["k"] for w in sm.work_check(rows, case) if w["flagged"]]
     assert flagged == [6, 7]
+
+
+def test_issue16_cases_end_in_their_physical_stop(stress_results):
+    """Each failure issue 16 reported now ends in its physical stop, located, with no flagged row."""
+    for case, stop in ISSUE16.items():
+        _, s, _ = stress_results[case.id]
+        assert s["stop_reason"] == stop, (case.id, s["stop_reason"], s["message"])
+        assert s["n_flagged_rows"] == 0, (case.id, {k: s[k] for k in s if k.startswith("n_flag")})
+    fold = stress_results[sm.Case(200.0, 1.0, 2.0, "2", "volume", 1e-3).id][1]
+    assert "d_max/(2 r0) = " in fold["message"] and "F/(G r0) = " in fold["message"]
+    assert fold["events"].split(";")[-1].startswith("limit_point@")
+
+
+def test_every_path_is_monotone_and_never_below_d_0(stress_results):
+    """On every case's table d never falls (a fold ends the run) and never goes below 0."""
+    for cid, (case, s, recs) in stress_results.items():
+        d = [rec["d_bar"] for rec in recs]
+        assert min(d) >= 0.0, (cid, min(d))
+        back = [k for k in range(1, len(d)) if d[k] < max(d[:k]) - sm.BACKWARD_SLACK * case.tol]
+        assert not back, (cid, back[:5], [d[k] for k in back[:5]])
+        assert s["n_flag_backward"] == s["n_flag_negative_d"] == 0, cid
+
+
+def test_path_flags_catch_a_path_that_goes_back():
+    """The path rule is not vacuous: a row below 0 and a row back in d are flagged."""
+    rows = [dict(d_bar=v) for v in (0.0, 0.1, 0.2, 0.2 - 1e-6, 0.15, 0.3, -0.01)]
+    assert sm.path_flags(rows, 1e-3) == [[], [], [], [], ["backward"], [], ["negative_d", "backward"]]

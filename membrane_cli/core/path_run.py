@@ -42,8 +42,12 @@ REL_STEP = 1.0
 #: a fall of d/(2 r0) by more than this from one state to the next, after a rise, is a fold;
 #: d of a path state at tol 1e-3 is ~1e-6 R off (events.GAP_SLACK), the steps are far longer
 FOLD_NOISE = 1e-7
-#: a converged step more than this many step lengths off its prediction jumped branches
-JUMP = 5.0
+#: a converged step more than JUMP step lengths off its prediction jumped branches, and is cut
+#: (the main case's dense steps turn by up to 3.3 step lengths and are cut too, 2-3 more solves);
+#: below JUMP_MIN_STEP the step is taken as it is: there the (d, lam(0)) parametrisation itself
+#: is near singular (J0 200, rho 0.9, r0 2: steps of 1e-6 still 0.2 off), and cutting on ends
+#: in a solver failure
+JUMP, JUMP_MIN_STEP = 1.0, 1e-3
 #: the first state of a new model (shank, wrinkled zone) sits 1e-4 of a step past the switch,
 #: or, where the new model does not converge that close (a zone too narrow for its guess: J0 200,
 #: rho 0.01, r0 1.01), 10 or 100 times as far; an event crossed in between is recorded there
@@ -144,15 +148,11 @@ class PathRun:
                             f"continuation step failed at d/(2 r0) = {cur.d_bar:.6g}: "
                             f"{exc.message}", dict(cur.row))
             return None
-        if self.prev is not None and self.jumped(guess, new):
+        if self.prev is not None and self.h > JUMP_MIN_STEP and self.jumped(guess, new):
             # converged, but to a state far off the predicted one: another branch (J0 200,
             # rho 1, r0 2: d 0.602 -> 0.645 took lam(0)/r0 from 1.02 to 2.07, past a fold
             # at d 0.7 on the far branch); a shorter step stays on this one
             self.h *= 0.3
-            if self.h < 1e-9:
-                return Stop(R.SOLVER_FAILURE, cur.d_bar, "continuation step failed at "
-                            f"d/(2 r0) = {cur.d_bar:.6g}: every step, however short, converged "
-                            "off the path (another branch)", dict(cur.row))
             return None
         if self.prev is not None and cur.d_bar > self.prev.d_bar \
                 and cur.d_bar - new.d_bar > FOLD_NOISE:

@@ -27,11 +27,13 @@ from .model import LAYOUT3, LAYOUT3W, LAYOUT4, LAYOUT4W, Problem
 from .sphere import first_contact_edges, penetration_energies, sphere_guess, sphere_row
 from .wrinkling import edge_slopes, merge_free, zone_guess
 
-#: node cap of one solve: NODE_FLOOR, or NODE_GROWTH times its guess's mesh, if more.  A solve
-#: from a poor guess that wanders refines without end (first contact of J0 200, rho 0.01,
-#: r0 1.01 spent 16 s reaching 20000 nodes before failing); a converging one needs a few times
-#: its guess's nodes at most, so a capped failure is cut and retried at once
-NODE_FLOOR, NODE_GROWTH = 5000, 10
+#: node cap of one solve: NODE_FLOOR (at tol 1e-3, scaled like tol^(-1/4), the node count of
+#: fourth-order collocation) or NODE_GROWTH times its guess's mesh, if more.  A solve from a poor
+#: guess that wanders refines without end (first contact of J0 200, rho 0.01, r0 1.01 spent 16 s
+#: reaching 20000 nodes before failing; J0 1.5, rho 0.001, r0 1.001 two zone-model solves at tol
+#: 1e-3 36 s reaching 5000); a converging one needs a few times its guess's nodes at most, so a
+#: capped failure is cut and retried at once
+NODE_FLOOR, NODE_GROWTH = 500, 10
 #: node cap of the coarse first-contact solves (tol 1e-3 needs a few dozen to a few hundred)
 FIRST_CONTACT_NODES = 2000
 #: first contact is tried at the requested d/(2 r0), then at these fractions of it: a barely
@@ -106,8 +108,8 @@ class Continuation:
         t0 = time.perf_counter()
         tol = self.tol if tol is None else tol
         if max_nodes is None:
-            max_nodes = max(NODE_FLOOR, NODE_GROWTH * np.size(x))
-        nodes = min(self.max_nodes, max_nodes)
+            max_nodes = max(NODE_FLOOR * (COARSE_TOL / tol) ** 0.25, NODE_GROWTH * np.size(x))
+        nodes = int(min(self.max_nodes, max_nodes))
         try:
             try:
                 st = solve_state(pr, x, y, params, tol=tol, max_nodes=nodes, two_pass=cold)

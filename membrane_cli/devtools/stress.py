@@ -1,15 +1,19 @@
-"""Stress matrix of issue 7: every corner of the parameter space through ``run_indentation``.
+"""Stress matrix of issues 7 and 16: every corner of the parameter space through ``run_indentation``.
 
 The matrix is every admissible combination of
 
 ==========  ==================================================================================
-J0          1.05, 1.5, 2, 5, 15, 50, 200
-rho/R       0.01, 0.05, 0.2, 0.5, 0.9, min(J0 - 1, 1), kept where <= min(J0 - 1, 1) (2.232)
-r0/R        1.01, 1.1, 1.5, the inflation-pressure maximum of J0, 2, 3 (all > 1; r0 >= sqrt(J0)
-            is local failure of the inflated sphere, a stop at d = 0, and is kept)
+J0          1.01, 1.05, 1.5, 2, 5, 15, 50, 200, 1000 (Varga), and the neo-Hookean material
+rho/R       0.001, 0.01, 0.05, 0.2, 0.5, 0.9, min(J0 - 1, 1), kept where <= min(J0 - 1, 1) (2.232;
+            1 for the neo-Hookean material)
+r0/R        1.001, 1.01, 1.1, 1.5, the inflation-pressure maximum ("pmax"), 2, 3 (all > 1;
+            r0 >= sqrt(J0) is local failure of the inflated sphere, a stop at d = 0, and is kept;
+            under constant pressure r0 past pmax is ``unstable_sphere``, also a stop at d = 0)
 pressure    volume (V = V0), constant (p = p0)
 tol         1e-3, 1e-6, 1e-8
 ==========  ==================================================================================
+
+Issue 7's matrix is the subset J0 1.05-200, rho 0.01-0.9 and top, r0 1.01-3 (:data:`ISSUE7`).
 
 Each case runs in its own forked process (:func:`membrane_cli.parallel.run_isolated`), at most
 ``workers`` at a time, with a wall-time cap: a case over the cap is killed and recorded as
@@ -43,11 +47,17 @@ import numpy as np
 
 from membrane_cli.specs.values import clean
 
-J0_VALUES = (1.05, 1.5, 2.0, 5.0, 15.0, 50.0, 200.0)
-RHO_VALUES = (0.01, 0.05, 0.2, 0.5, 0.9)  # and min(J0 - 1, 1)
-R0_VALUES = (1.01, 1.1, 1.5, "pmax", 2.0, 3.0)
+J0_VALUES = (1.01, 1.05, 1.5, 2.0, 5.0, 15.0, 50.0, 200.0, 1000.0)
+RHO_VALUES = (0.001, 0.01, 0.05, 0.2, 0.5, 0.9)  # and min(J0 - 1, 1)
+R0_VALUES = (1.001, 1.01, 1.1, 1.5, "pmax", 2.0, 3.0)
 PRESSURES = ("volume", "constant")
 TOLS = (1e-3, 1e-6, 1e-8)
+#: the materials: Varga at each J0, and the neo-Hookean (no J0: no local or energy failure)
+MATERIALS = ("varga", "neo-hookean")
+NEO = "neo-hookean"
+#: issue 7's matrix (before issue 16 widened it), as keyword arguments of :func:`matrix_cases`
+ISSUE7 = dict(J0s=(1.05, 1.5, 2.0, 5.0, 15.0, 50.0, 200.0), rhos=None, r0s=(1.01, 1.1, 1.5, "pmax", 2.0, 3.0),
+              materials=("varga",), rho_list=(0.01, 0.05, 0.2, 0.5, 0.9))
 
 #: the outcomes this harness adds to the core's stop reasons (core.results.STOP_REASONS), each a defect
 HARNESS_OUTCOMES = ("exception", "timeout", "crash")
@@ -70,45 +80,56 @@ RESOLVED = 0.1
 
 @dataclass(frozen=True)
 class Case:
-    J0: float
+    J0: float  # NaN for the neo-Hookean material
     rho: float
     r0: float
     r0_label: str  # "pmax" for the inflation-pressure maximum, else the number
     pressure: str
     tol: float
+    material: str = "varga"
 
     @property
     def id(self) -> str:
-        return (f"J{self.J0:g}_rho{self.rho:g}_r{self.r0_label}_{self.pressure}_tol{self.tol:g}")
+        mat = "neo" if self.material == NEO else f"J{self.J0:g}"
+        return f"{mat}_rho{self.rho:g}_r{self.r0_label}_{self.pressure}_tol{self.tol:g}"
 
     @property
     def prefailed(self) -> bool:
         """r0 >= sqrt(J0): the inflated sphere already meets local failure (a stop at d = 0)."""
-        return self.r0 * self.r0 >= self.J0
+        return self.material != NEO and self.r0 * self.r0 >= self.J0
+
+    def make_material(self):
+        from membrane_cli.core.materials import make_material
+
+        return make_material(self.material, None if self.material == NEO else self.J0)
 
     def params(self) -> dict:
         return dict(J0=self.J0, rho=self.rho, r0=self.r0, r0_label=self.r0_label,
-                    pressure=self.pressure, tol=self.tol)
+                    pressure=self.pressure, tol=self.tol, material=self.material)
 
 
-def matrix_cases(J0s=J0_VALUES, rhos=None, r0s=R0_VALUES, pressures=PRESSURES, tols=TOLS) -> list[Case]:
-    """Every admissible case, J0 slowest, tol fastest (so a J0's cheap tolerances come first)."""
-    from membrane_cli.core.critical import pressure_maximum
+def matrix_cases(J0s=J0_VALUES, rhos=None, r0s=R0_VALUES, pressures=PRESSURES, tols=TOLS,
+                 materials=MATERIALS, rho_list=RHO_VALUES) -> list[Case]:
+    """Every admissible case, J0 slowest (the neo-Hookean material last), tol fastest (so a J0's
+    cheap tolerances come first).  ``rhos`` None: ``rho_list`` and min(J0 - 1, 1)."""
+    from membrane_cli.core.materials import NeoHookean, Varga
     from membrane_cli.core.penetration import in_domain, rho_max
+    from membrane_cli.core.sphere import inflation_pressure_maximum
 
     out = []
-    for J0 in J0s:
-        top = float(rho_max(J0))
-        rho_list = list(RHO_VALUES if rhos is None else rhos)
-        if rhos is None:
-            rho_list.append(top)
+    mats = [("varga", J0) for J0 in J0s if "varga" in materials]
+    mats += [(NEO, math.nan)] if NEO in materials else []
+    for name, J0 in mats:
+        neo = name == NEO
+        top = 1.0 if neo else float(rho_max(J0))
+        cand = list(rho_list if rhos is None else rhos) + ([top] if rhos is None else [])
         seen_rho: list[float] = []
-        for rho in rho_list:
+        for rho in cand:
             rho = clean(rho)
-            if not in_domain(rho, J0) or rho in seen_rho:
+            if (rho > 1.0 if neo else not in_domain(rho, J0)) or rho in seen_rho:
                 continue
             seen_rho.append(rho)
-        r_pmax = pressure_maximum(J0)[0]
+        r_pmax = inflation_pressure_maximum(NeoHookean() if neo else Varga(J0))
         r_list = []
         for r in r0s:
             if r == "pmax":
@@ -116,7 +137,7 @@ def matrix_cases(J0s=J0_VALUES, rhos=None, r0s=R0_VALUES, pressures=PRESSURES, t
             elif r > 1.0:
                 r_list.append((float(r), f"{r:g}"))
         for rho, (r0, label), pressure, tol in itertools.product(seen_rho, r_list, pressures, tols):
-            out.append(Case(float(J0), rho, r0, label, pressure, float(tol)))
+            out.append(Case(float(J0), rho, r0, label, pressure, float(tol), name))
     return out
 
 
@@ -154,6 +175,32 @@ def row_flags(row: dict, case: Case) -> list[str]:
     return flags
 
 
+#: a row's d/(2 r0) may fall below the largest before it by this times tol before the path counts
+#: as going back: a state's positions are ~1e-3 tol R off (events.GAP_SLACK), and the first state
+#: of the four-region model, 1e-4 of a step past a shank contact located under lam(0) control
+#: (where d barely moves), came out 1.7e-6 below the contact at tol 1e-3 (main case)
+BACKWARD_SLACK = 1e-2
+
+
+def path_flags(rows: list[dict], tol: float) -> list[list[str]]:
+    """Per row, the path rules it breaks: ``negative_d`` (d < 0) and ``backward`` (d below the
+    largest d before it, beyond BACKWARD_SLACK tol).  Every fold in d ends a run
+    (``limit_point``), so the table of a case is monotone in d, hence in arclength, from the
+    sphere to the stop."""
+    out = []
+    top = None
+    for r in rows:
+        d = r.get("d_bar", math.nan)
+        fl = []
+        if d < 0.0:
+            fl.append("negative_d")
+        if top is not None and d < top - BACKWARD_SLACK * tol:
+            fl.append("backward")
+        top = d if top is None else max(top, d)
+        out.append(fl)
+    return out
+
+
 def _quadratic_derivs(s3, f3, s_mid):
     """First derivative at s_mid and second derivative of the quadratic through three points."""
     c = np.polyfit(np.asarray(s3) - s_mid, np.asarray(f3), 2)
@@ -177,8 +224,9 @@ def work_check(rows: list[dict], case: Case) -> list[dict]:
     (Taylor expansion of both; with d = s it is the familiar -F'' h^3 / 12).  The derivatives come
     from the quadratics through each neighbouring triple of states; the larger estimate is kept.
     Each row's E, V, F carry an error of about the solve tolerance, so the residual may also be
-    ``noise = NOISE_K tol (|E_k| + |E_{k+1}| + p0 (V_k + V_{k+1}) + |W|)`` (E, V from quadrature of
-    the collocation solution; F from its end values).  A segment is flagged when
+    ``noise = NOISE_K tol (|E_k| + |E_{k+1}| + p0 (V_k + V_{k+1}) + |W| + p_k V_k + p_{k+1} V_{k+1})``
+    (E, V from quadrature of the collocation solution; F from its end values; p V is the size of
+    E's terms, tension x area, which near r0 = 1 is far above |E|).  A segment is flagged when
 
         |residual| > DEDD_SAFETY * |trapezoid estimate| + noise.
 
@@ -198,6 +246,7 @@ def work_check(rows: list[dict], case: Case) -> list[dict]:
     F = np.array([r0 * r["F_bar"] for r in rows])
     V = np.array([r["V_over_V0"] * 4.0 * math.pi * r0**3 / 3.0 for r in rows])
     lam = np.array([r["lambda_0_bar"] for r in rows])
+    P = np.array([r.get("p", 0.0) for r in rows])  # p R / G of each state
     p0 = 0.0
     if case.pressure == "constant":
         pb = rows[0]["p_bar"]
@@ -222,7 +271,11 @@ def work_check(rows: list[dict], case: Case) -> list[dict]:
             F_s, F_ss = _quadratic_derivs(s[idx], F[idx], s_mid)
             d_s, d_ss = _quadratic_derivs(s[idx], d[idx], s_mid)
             trap = max(trap, abs(F_ss * d_s - F_s * d_ss) * h**3 / 12.0)
-        noise = NOISE_K * tol * (abs(E[k]) + abs(E[k - 1]) + p0 * (V[k] + V[k - 1]) + abs(W))
+        # E's error is tol times the size of its terms, tension x area ~ p V (a sphere:
+        # p V = 2/3 T A), not tol |E|: near r0 = 1 E ~ strain^2 but its error ~ tol strain
+        # (J0 1.05, rho 0.001, r0 1.001 at tol 1e-3: residuals 1.5 |W| where tol |E| allowed 1)
+        noise = NOISE_K * tol * (abs(E[k]) + abs(E[k - 1]) + p0 * (V[k] + V[k - 1]) + abs(W)
+                                 + abs(P[k]) * V[k] + abs(P[k - 1]) * V[k - 1])
         allowed = DEDD_SAFETY * trap + noise
         # relative to the size of the balance's terms: at constant pressure F dd and p0 dV nearly
         # cancel where E turns, and |dE| alone would make any residual look huge there
@@ -239,14 +292,18 @@ def work_check(rows: list[dict], case: Case) -> list[dict]:
 # one case (in a child process)
 # --------------------------------------------------------------------------------------------
 
+#: the rules a row can break (:func:`row_flags`, :func:`path_flags`, :func:`work_check`)
+FLAGS = ("bc", "volume", "spread", "nan", "dEdd", "negative_d", "backward")
+
 #: columns of stress_matrix.csv
 CASE_COLUMNS = (
-    "id", "J0", "rho", "r0", "r0_label", "pressure", "tol", "prefailed",
+    "id", "material", "J0", "rho", "r0", "r0_label", "pressure", "tol", "prefailed",
     "outcome", "stop_reason", "stop_d_bar", "message", "n_rows", "time_s", "n_solves",
     "max_first_integral_spread", "max_volume_error", "max_bc_residual", "max_rms_residual",
     "max_mesh_nodes", "n_segments", "n_segments_resolved", "max_dEdd_rel_resolved",
     "max_dEdd_rel", "dEdd_rel_allowed_at_max", "worst_dEdd_excess",
-    "n_flag_bc", "n_flag_volume", "n_flag_spread", "n_flag_nan", "n_flag_dEdd", "n_flagged_rows",
+    "n_flag_bc", "n_flag_volume", "n_flag_spread", "n_flag_nan", "n_flag_dEdd", "n_flag_negative_d",
+    "n_flag_backward", "n_flagged_rows",
     "events", "n_warnings", "first_warning", "error_type", "error", "traceback",
 )
 
@@ -269,7 +326,7 @@ def analyse(case: Case, result) -> tuple[dict, list[dict]]:
             return math.nan
         return float(max(vals))
 
-    flags = [row_flags(r, case) for r in rows]
+    flags = [row_flags(r, case) + f for r, f in zip(rows, path_flags(rows, case.tol))]
     seg = {w["k"]: w for w in work_check(rows, case)}
     recs = []
     for k, (r, fl) in enumerate(zip(rows, flags)):
@@ -281,7 +338,7 @@ def analyse(case: Case, result) -> tuple[dict, list[dict]]:
             "dEdd_allowed": None if w is None else w["allowed"],
             "flags": ";".join(fl),
         })
-    counts = {f: sum(f in rec["flags"].split(";") for rec in recs) for f in ("bc", "volume", "spread", "nan", "dEdd")}
+    counts = {f: sum(f in rec["flags"].split(";") for rec in recs) for f in FLAGS}
     segs = list(seg.values())
     if segs:
         wmax = max(segs, key=lambda w: w["rel"])
@@ -319,13 +376,12 @@ def analyse(case: Case, result) -> tuple[dict, list[dict]]:
 def run_case(case: Case, **kw) -> tuple[dict, list[dict]]:
     """Run one case in this process; exceptions become an ``exception`` outcome (a defect)."""
     from membrane_cli.core.continuation import run_indentation
-    from membrane_cli.core.materials import Varga
 
     t0 = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            result = run_indentation(Varga(case.J0), r0=case.r0, rho=case.rho, pressure=case.pressure,
+            result = run_indentation(case.make_material(), r0=case.r0, rho=case.rho, pressure=case.pressure,
                                      tol=case.tol, **kw)
             summary, recs = analyse(case, result)
         except Exception as exc:  # noqa: BLE001 - an exception is a defect: record it whole
@@ -412,6 +468,27 @@ def read_summaries(path: Path) -> list[dict]:
         return list(csv.DictReader(fh))
 
 
+def counts_table(summaries: list[dict]) -> str:
+    """Markdown table of outcomes per material and pressure mode (the README's stress counts):
+    one column per outcome met, then the cases with flagged rows and the total time."""
+    from collections import Counter, defaultdict
+
+    groups: dict = defaultdict(list)
+    for s in summaries:
+        groups[(s.get("material") or "varga", s["pressure"])].append(s)
+    kinds = sorted({s["outcome"] for s in summaries})
+    head = ["material", "pressure", "cases"] + kinds + ["flagged rows", "time s"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for (mat, pressure), group in sorted(groups.items()):
+        c = Counter(s["outcome"] for s in group)
+        flagged = sum(int(number(s.get("n_flagged_rows")) or 0) for s in group
+                      if math.isfinite(number(s.get("n_flagged_rows"))))
+        t = np.nansum([number(s.get("time_s")) for s in group])
+        lines.append("| " + " | ".join([mat, pressure, str(len(group))] + [str(c.get(k, 0)) for k in kinds]
+                                       + [str(flagged), f"{t:.0f}"]) + " |")
+    return "\n".join(lines)
+
+
 def report(summaries: list[dict], file=sys.stdout) -> None:
     """Counts by outcome, the worst diagnostics and where, every defect with a reproducer."""
     from collections import Counter
@@ -443,16 +520,18 @@ def report(summaries: list[dict], file=sys.stdout) -> None:
             extra += f", allowed there {number(s['dEdd_rel_allowed_at_max']):.3g}"
         pr(f"  {key:28s} {v:.3g} at {s['id']}{extra}" + (f"; {nan} case(s) non-finite" if nan else ""))
     pr("flagged rows (row breaks a pass rule, see row_flags / work_check):")
-    for f in ("bc", "volume", "spread", "nan", "dEdd"):
+    for f in FLAGS:
         col = f"n_flag_{f}"
         tot = sum(int(number(s.get(col)) or 0) for s in summaries if math.isfinite(number(s.get(col))))
         ncase = sum(1 for s in summaries if number(s.get(col)) > 0)
         pr(f"  {f:8s} {tot} rows in {ncase} cases")
+    pr("outcomes per material and pressure mode:")
+    pr(counts_table(summaries))
     bad = [s for s in summaries if s["outcome"] in HARNESS_OUTCOMES or s["outcome"] == "solver_failure"]
     if bad:
         pr("defects and solver stops (reproducer: J0, rho, r0, pressure, tol):")
     for s in bad:
         what = s.get("error") or s.get("message") or ""
-        pr(f"  {s['outcome']:14s} J0={s['J0']} rho={s['rho']} r0={s['r0']} ({s['r0_label']}) "
+        pr(f"  {s['outcome']:14s} {s.get('material') or 'varga'} J0={s['J0']} rho={s['rho']} r0={s['r0']} ({s['r0_label']}) "
            f"pressure={s['pressure']} tol={s['tol']} t={number(s['time_s']):.1f}s "
            f"{s.get('error_type') or ''} {what}"[:400])
