@@ -111,7 +111,8 @@ def _at_sphere(P: Continuation, rec: PathRecord, stop_on_energy: bool | str) -> 
     if stop is None and beyond:
         # the physics ends before indentation: no stable state to indent (an indented state
         # near it, where one converges, lies on an unstable branch), so a stop at d = 0
-        rec.warnings.append("constant pressure" + beyond)
+        rec.warnings.append("constant pressure" + beyond
+                            + ", where a sphere held at fixed pressure is unstable")
         row0["event"] = ";".join(filter(None, (row0["event"], R.UNSTABLE_SPHERE)))
         rec.events.append(Event(R.UNSTABLE_SPHERE, 0.0, None, True, True, dict(row0)))
         stop = Stop(R.UNSTABLE_SPHERE, 0.0, ev.STOP_TEXT[R.UNSTABLE_SPHERE] + beyond, dict(row0))

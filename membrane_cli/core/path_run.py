@@ -39,15 +39,20 @@ MAX_STEP = 0.05
 #: past the shank a neo-Hookean pole stretches without bound (lam(0)/r0 to 17 at bottoming out),
 #: and steps of fixed arclength then took 340 steps where the path is smooth in log lam(0)
 REL_STEP = 1.0
-#: a fall of d/(2 r0) by more than this from one state to the next, after a rise, is a fold;
-#: d of a path state at tol 1e-3 is ~1e-6 R off (events.GAP_SLACK), the steps are far longer
-FOLD_NOISE = 1e-7
+#: a fall of d/(2 r0) below the largest of the recent states by more than this times the path
+#: tolerance is a fold: d of a path state at tol 1e-3 is ~1e-6 R off (events.GAP_SLACK), and a
+#: smaller fall is taken as that noise (the steps near a fold are far longer)
+FOLD_NOISE = 1e-3
 #: a converged step more than JUMP step lengths off its prediction jumped branches, and is cut
 #: (the main case's dense steps turn by up to 3.3 step lengths and are cut too, 2-3 more solves);
-#: below JUMP_MIN_STEP the step is taken as it is: there the (d, lam(0)) parametrisation itself
-#: is near singular (J0 200, rho 0.9, r0 2: steps of 1e-6 still 0.2 off), and cutting on ends
-#: in a solver failure
+#: below JUMP_MIN_STEP times d/(2 r0) the step is taken as it is: there the (d, lam(0))
+#: parametrisation itself is near singular (J0 200, rho 0.9, r0 2 at d 0.617: steps of 1e-6
+#: still 0.2 off), and cutting on ends in a solver failure.  Relative to d, since a path near
+#: first contact takes steps of 1e-4 and jumps there too (J0 200, rho 0.001, r0 at the pressure
+#: maximum, constant pressure: d 0.0009 -> -0.0008 in one step of lam(0))
 JUMP, JUMP_MIN_STEP = 1.0, 1e-3
+#: accepted states kept for locating a fold
+RECENT = 3
 #: the first state of a new model (shank, wrinkled zone) sits 1e-4 of a step past the switch,
 #: or, where the new model does not converge that close (a zone too narrow for its guess: J0 200,
 #: rho 0.01, r0 1.01), 10 or 100 times as far; an event crossed in between is recorded there
@@ -84,6 +89,10 @@ class PathRun:
         self.target_err, self.max_step = (DENSE_TARGET, DENSE_MAX_STEP) if dense else (0.2, MAX_STEP)
         self.states: dict[int, Point] = {}  # id(row) -> the state of each emitted row
         self.prev: Point | None = None
+        # the last accepted states of this model, each with the row count after it: where the
+        # path turns back in d, the fold lies around the largest d among them (a fall within
+        # FOLD_NOISE is accepted, so the largest need not be the latest)
+        self.recent: list[tuple[Point, int]] = []
         self.cur: Point | None = None
         self.g_cur: dict = {}
         self.ds: float | None = None  # arclength of the last step in (d_bar, l_bar)
@@ -112,6 +121,7 @@ class PathRun:
                 return stop
         if self.dense:
             self.emit(cur.row, cur)
+        self.recent = [(cur, len(self.rec.rows))]
         return None
 
     def predict(self):
@@ -148,14 +158,14 @@ class PathRun:
                             f"continuation step failed at d/(2 r0) = {cur.d_bar:.6g}: "
                             f"{exc.message}", dict(cur.row))
             return None
-        if self.prev is not None and self.h > JUMP_MIN_STEP and self.jumped(guess, new):
+        if self.prev is not None and self.h > JUMP_MIN_STEP * cur.d_bar \
+                and self.jumped(guess, new):
             # converged, but to a state far off the predicted one: another branch (J0 200,
             # rho 1, r0 2: d 0.602 -> 0.645 took lam(0)/r0 from 1.02 to 2.07, past a fold
             # at d 0.7 on the far branch); a shorter step stays on this one
             self.h *= 0.3
             return None
-        if self.prev is not None and cur.d_bar > self.prev.d_bar \
-                and cur.d_bar - new.d_bar > FOLD_NOISE:
+        if self.recent and max(p.d_bar for p, _ in self.recent) - new.d_bar > FOLD_NOISE * self.P.tol:
             return self.fold(new, direction)
         err = predictor_error(guess, new)
         new_ds = math.hypot(new.d_bar - cur.d_bar, new.l_bar - cur.l_bar)
@@ -174,6 +184,7 @@ class PathRun:
             self.P.closing_watched = True
             g_new = self.P.event_functions(new.row)
         self.prev, self.cur, self.g_cur = cur, new, g_new
+        self.recent = (self.recent + [(new, len(self.rec.rows))])[-RECENT:]
         self.ds = new_ds if new_ds > 0 else (self.ds or 1e-6)
         fac = 0.9 * math.sqrt(self.target_err / max(err, 1e-12))
         self.h = min(new_ds * min(3.0, max(0.25, fac)),
@@ -193,26 +204,31 @@ class PathRun:
         d_pred = 1.0 - guess[2][3] / (2.0 * self.P.r0)
         off = math.hypot(new.d_bar - d_pred, new.l_bar - l_pred)
         h = math.hypot(d_pred - cur.d_bar, l_pred - cur.l_bar)
-        return off > JUMP * max(h, 1e-12)
+        # a state's lam(0)/r0 scatters by ~0.1 tol (tol 1e-3 near first contact: 7e-5 between
+        # states 1e-6 apart in d), so no deviation below tol is taken for a jump
+        return off > JUMP * max(h, self.P.tol)
 
     def fold(self, new: Point, direction: float) -> Stop | None:
-        """The path turned back in d between prev and new: locate the fold (the maximum of d,
-        :func:`locate_fold`), record the events met before it, and stop there (``limit_point``).
+        """The path turned back in d: locate the fold (the maximum of d, :func:`locate_fold`,
+        between the neighbours of the recent state of largest d), record the events met
+        before it, and stop there (``limit_point``).
 
         Under displacement control there is no equilibrium nearby past the largest d, so the
-        path beyond (d falling as lam(0) rises) is not followed.  A fold found between prev and
-        cur ends the path before cur: cur's row, past the fold, is taken back.
+        path beyond (d falling as lam(0) goes on) is not followed.  Rows emitted past the fold
+        (a fold found behind the current state) are taken back.
         """
         P, cur = self.P, self.cur
+        seq = [p for p, _ in self.recent] + [new]
+        i = max(range(len(seq) - 1), key=lambda k: seq[k].d_bar)
+        bracket = seq[max(i - 1, 0):i + 2]
         try:
-            f = locate_fold(P, (self.prev, cur, new), self.tol)
+            f = locate_fold(P, bracket, self.tol)
         except SolveFailure as exc:
             return Stop(R.SOLVER_FAILURE, cur.d_bar, f"locating the limit point in d: "
                                                      f"{exc.message}", dict(cur.row))
-        ahead = direction * (f.l_bar - cur.l_bar) > 0.0
-        if ahead:
-            g_f = P.event_functions(f.row)
-            crossed = self.new_crossings(self.g_cur, g_f)
+        sgn = 1.0 if new.l_bar > bracket[0].l_bar else -1.0  # lam(0)'s direction at the fold
+        if sgn * (f.l_bar - cur.l_bar) > 0.0:  # ahead of cur: events met on the way to it
+            crossed = self.new_crossings(self.g_cur, P.event_functions(f.row))
             if crossed:
                 stop = self.record(cur, f, crossed, self.g_cur, "lambda_0")
                 if isinstance(stop, Switch):
@@ -220,8 +236,8 @@ class PathRun:
                 if stop is not None:
                     return stop
         else:
-            self.rec.retract(lambda row: direction * (row["lambda_0_bar"] - f.l_bar) > 0.0
-                             and row is not self.prev.row and id(row) in self.states)
+            first = self.recent[max(i - 1, 0)][1]  # rows after the bracket's first state
+            self.rec.retract(lambda k, row: k >= first and sgn * (row["lambda_0_bar"] - f.l_bar) > 0.0)
         row = dict(f.row, event=R.LIMIT_POINT)
         self.rec.events.append(Event(R.LIMIT_POINT, f.d_bar, None, True, False, row))
         self.emit(row, f)
@@ -274,6 +290,7 @@ class PathRun:
         if self.dense:
             self.emit(new.row, new)
         self.prev, self.cur, self.g_cur = None, new, g_new
+        self.recent = [(new, len(self.rec.rows))]
         # the next step has no secant yet (zero order): past the shank a tenth of the step that
         # met it (with 1e-3 of it, three or four steps went by before the path was under way
         # again); a newly opened or closed zone, whose model is singular at zero width, at 1e-3
@@ -391,6 +408,8 @@ class PathRun:
                         f"{key}: its function is below zero at d/(2 r0) = {pt.d_bar:.6g}, "
                         f"between two path states above it ({a.d_bar:.6g}, {b.d_bar:.6g}): "
                         "the path stepped over that event and back (not located)")
+            if pt.d_bar < min(a.d_bar, b.d_bar) - FOLD_NOISE * P.tol:
+                continue  # converged on another branch, back in d (the path between is monotone)
             out.append(pt)
         return out
 

@@ -105,11 +105,19 @@ class Continuation:
         """
         pr = self.problem(control, value)
         params = convert_params(params, pr)
-        t0 = time.perf_counter()
         tol = self.tol if tol is None else tol
         if max_nodes is None:
             max_nodes = max(NODE_FLOOR * (COARSE_TOL / tol) ** 0.25, NODE_GROWTH * np.size(x))
         nodes = int(min(self.max_nodes, max_nodes))
+        # Newton's trial iterates may leave the physical states (a negative stretch, an angle
+        # logit overflowing): solve_bvp rejects them or fails, which is handled here, so
+        # numpy's RuntimeWarnings about them are noise and kept off stderr
+        with np.errstate(all="ignore"):
+            return self._solve(pr, control, value, x, y, params, tol, cold, nodes)
+
+    def _solve(self, pr: Problem, control: str, value: float, x, y, params, tol: float,
+               cold: bool, nodes: int) -> Point:
+        t0 = time.perf_counter()
         try:
             try:
                 st = solve_state(pr, x, y, params, tol=tol, max_nodes=nodes, two_pass=cold)

@@ -234,9 +234,9 @@ class PathRecord:
             self.on_state(row)
 
     def retract(self, past) -> None:
-        """Take back the rows (and their states) for which ``past(row)`` holds: rows the path
-        emitted beyond a fold located afterwards.  ``on_state`` has seen them already."""
-        keep = [i for i, row in enumerate(self.rows) if not past(row)]
+        """Take back the rows (and their states) for which ``past(index, row)`` holds: rows the
+        path emitted beyond a fold located afterwards.  ``on_state`` has seen them already."""
+        keep = [i for i, row in enumerate(self.rows) if not past(i, row)]
         if self.states is not None:
             self.states = [self.states[i] for i in keep]
         self.rows = [self.rows[i] for i in keep]

@@ -161,7 +161,8 @@ def inflation_pressure_maximum(material: Material) -> float:
 
 def unstable_sphere_note(material: Material, r0: float, pressure: str) -> str:
     """Why a constant-pressure case cannot be indented: "; r0 = ... lies beyond the
-    inflation-pressure maximum ..." where r0 is past it under constant pressure, else ""."""
+    inflation-pressure maximum r0 = ... (material)" where r0 is past it under constant
+    pressure, else ""."""
     if pressure != "constant":
         return ""
     r0_max = inflation_pressure_maximum(material)
@@ -169,4 +170,4 @@ def unstable_sphere_note(material: Material, r0: float, pressure: str) -> str:
         return ""
     of = "" if material.J_limit is None else f", J0 = {material.J_limit:g}"
     return (f"; r0 = {r0:g} lies beyond the inflation-pressure maximum r0 = {r0_max:.6g} "
-            f"({material.name}{of}), where a sphere held at fixed pressure is unstable")
+            f"({material.name}{of})")
