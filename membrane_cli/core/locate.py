@@ -67,6 +67,13 @@ class Locator:
             cache[sig] = P.solve(self.control, sig, *guess, tol=at_tol)
         return cache[sig]
 
+    def nearest(self, start: Point) -> Point:
+        """The converged trial state (or ``start``) whose event function is the smallest
+        above zero: how near the search got where it could go no further."""
+        g = lambda pt: self.P.event_functions(pt.row)[self.key]  # noqa: E731
+        tried = [pt for cache in self.caches.values() for pt in cache.values() if g(pt) > 0.0]
+        return min(tried + [start], key=g)
+
     def f_at(self, at_tol: float):
         return lambda sig: self.P.event_functions(self.solve_at(sig, at_tol).row)[self.key]
 

@@ -53,6 +53,12 @@ FOLD_NOISE = 1e-3
 JUMP, JUMP_MIN_STEP = 1.0, 1e-3
 #: accepted states kept for locating a fold
 RECENT = 3
+#: a zone edge within this many WRINKLE_GAPs (1 % of the free width) of a contact edge, where
+#: no step or trial converges any more, ends the run as wrinkled_contact at the last state, its
+#: gap in the message (J0 5, rho 0.5, r0 1.5, constant pressure: steps failed from a gap of
+#: 3.7e-5 at d/(2 r0) = 0.9869; J0 15, rho 0.5, r0 at the pressure maximum: trials failed from
+#: 3.4e-3; before, solver_failure)
+NEAR_CONTACT = 1000.0
 #: the first state of a new model (shank, wrinkled zone) sits 1e-4 of a step past the switch,
 #: or, where the new model does not converge that close (a zone too narrow for its guess: J0 200,
 #: rho 0.01, r0 1.01), 10 or 100 times as far; an event crossed in between is recorded there
@@ -154,9 +160,7 @@ class PathRun:
             c, dr, dsig = self.restart
             self.restart = (c, dr, dsig * 0.3)
             if self.h < 1e-9 or self.restart[2] < 1e-10:
-                return Stop(R.SOLVER_FAILURE, cur.d_bar,
-                            f"continuation step failed at d/(2 r0) = {cur.d_bar:.6g}: "
-                            f"{exc.message}", dict(cur.row))
+                return self.stuck(exc)
             return None
         if self.prev is not None and self.h > JUMP_MIN_STEP * cur.d_bar \
                 and self.jumped(guess, new):
@@ -190,6 +194,31 @@ class PathRun:
         self.h = min(new_ds * min(3.0, max(0.25, fac)),
                      self.max_step * max(1.0, REL_STEP * new.l_bar))
         return None
+
+    def stuck(self, exc: SolveFailure, pt: Point | None = None, what: str = "",
+              beyond: Point | None = None) -> Stop:
+        """Every step from ``pt`` (the current state), however short, failed, or (``what``)
+        locating an event from it did.  Where a wrinkled zone's edge is already within
+        NEAR_CONTACT gaps of a contact edge, the zone model ends there (it cannot be solved
+        with a taut part of zero width): the run stops as ``wrinkled_contact`` at ``pt``, its
+        gap (and ``beyond``, a state past the contact, where known) in the message.  Otherwise
+        a solver failure."""
+        pt = self.cur if pt is None else pt
+        g = self.P.event_functions(pt.row).get(R.WRINKLED_CONTACT) if self.P.wrinkled else None
+        if g is None or g > NEAR_CONTACT:
+            why = what or f"continuation step failed at d/(2 r0) = {pt.d_bar:.6g}"
+            return Stop(R.SOLVER_FAILURE, pt.d_bar, f"{why}: {exc}", dict(pt.row))
+        row = pt.row if self.dense and id(pt.row) in self.states else dict(pt.row)
+        row["event"] = R.WRINKLED_CONTACT
+        self.rec.events.append(Event(R.WRINKLED_CONTACT, pt.d_bar, None, True, False, row))
+        if row is not pt.row:
+            self.emit(row, pt)
+        gap = (g + 1.0) * ev.WRINKLE_GAP
+        where = "" if beyond is None else f", and touches it before d/(2 r0) = {beyond.d_bar:.6g}"
+        return Stop(R.WRINKLED_CONTACT, pt.d_bar,
+                    f"{ev.STOP_TEXT[R.WRINKLED_CONTACT]}: the zone's edge is {gap:.2g} of the free "
+                    "width from the contact edge at this, the last converged state" + where
+                    + " (the zone model converges no closer)", row)
 
     def jumped(self, guess, new: Point) -> bool:
         """Whether ``new`` lies more than JUMP step lengths off the predicted state, in the
@@ -324,12 +353,12 @@ class PathRun:
                 continue
             if end is not b and P.event_functions(end.row)[key] > 0.0:
                 continue  # crosses after the terminal event already located
+            loc = Locator(P, a, end, key, control, self.tol)
             try:
-                loc = Locator(P, a, end, key, control, self.tol)
                 sig = loc.root()
                 pt = loc.loose(sig)
             except (SolveFailure, ValueError, ZeroDivisionError) as exc:
-                return Stop(R.SOLVER_FAILURE, a.d_bar, f"locating {key}: {exc}", dict(a.row))
+                return self.stuck(exc, loc.nearest(a), f"locating {key}", b)
             located.append((key, (loc, sig), pt))
             if ev.is_terminal(key, self.stop_on_energy) or key == R.UNWRINKLING:
                 end = pt  # past it the run ends, or another model holds
