@@ -162,8 +162,14 @@ class PathRun:
             if self.h < 1e-9 or self.restart[2] < 1e-10:
                 return self.stuck(exc)
             return None
-        if self.prev is not None and self.h > JUMP_MIN_STEP * cur.d_bar \
+        if self.prev is not None and self.h <= JUMP_MIN_STEP * cur.d_bar \
                 and self.jumped(guess, new):
+            # not cut any more (see JUMP_MIN_STEP), but said: what follows may be another branch
+            self.rec.warnings.append(
+                f"the path jumped at d/(2 r0) = {cur.d_bar:.6g} (lam(0)/r0 {cur.l_bar:.6g} -> "
+                f"{new.l_bar:.6g} in a step of {self.h:.2g}): the states beyond may lie on another "
+                "branch, past a fold of this one")
+        elif self.prev is not None and self.jumped(guess, new):
             # converged, but to a state far off the predicted one: another branch (J0 200,
             # rho 1, r0 2: d 0.602 -> 0.645 took lam(0)/r0 from 1.02 to 2.07, past a fold
             # at d 0.7 on the far branch); a shorter step stays on this one
@@ -437,8 +443,14 @@ class PathRun:
                         f"{key}: its function is below zero at d/(2 r0) = {pt.d_bar:.6g}, "
                         f"between two path states above it ({a.d_bar:.6g}, {b.d_bar:.6g}): "
                         "the path stepped over that event and back (not located)")
-            if pt.d_bar < min(a.d_bar, b.d_bar) - FOLD_NOISE * P.tol:
-                continue  # converged on another branch, back in d (the path between is monotone)
+            span = 0.25 * (abs(dd) + abs(dl))
+            if pt.d_bar < min(a.d_bar, b.d_bar) - FOLD_NOISE * P.tol \
+                    or max(min(a.l_bar, b.l_bar) - pt.l_bar, pt.l_bar - max(a.l_bar, b.l_bar)) > span:
+                # converged on another branch: back in d (the path between is monotone), or
+                # lam(0) outside both neighbours' range by more than a quarter of their distance
+                # (J0 50, rho 0.9, r0 2: a row at d 0.642 with lam(0)/r0 0.91 between 1.19 and
+                # 1.05)
+                continue
             out.append(pt)
         return out
 
