@@ -11,6 +11,10 @@ model         the boundary-value problem in solve_bvp's form: regions stacked on
 bvp           one solve (``solve_state``) and the measurements of a state (``measure``)
 sphere        the inflated sphere (d = 0): exact row, events it meets, first-contact guess
 events        event functions, which events end a run, the Illinois root finder
+path_state    one case's solves: a state at prescribed d or lam(0), first contact, model switches
+guesses       guesses between states (secant blends in the solver's coordinates)
+locate        an event's zero between two states; the fold of a path in d (``limit_point``)
+path_run      the continuation loop: steps, events, model switches, folds, rows for the figures
 continuation  the path from the sphere to its first terminal stop (``run_indentation``)
 penetration   penetration energy E_p / (A G) (2.212; the printed 2.227 is off by A G)
 critical      critical inflation (4.0.4) and the inflation pressure (3.12)
