@@ -34,7 +34,7 @@ from membrane_cli.parallel import one_blas_thread  # noqa: E402
 
 one_blas_thread()  # the pool, not BLAS, uses the cores (before numpy loads)
 
-from membrane_cli.devtools import stress  # noqa: E402
+from membrane_cli.devtools import stress, stress_report  # noqa: E402
 from membrane_cli.tables import AppendTable  # noqa: E402
 
 OUT_DIR = Path(__file__).resolve().parent / "out" / "stress"  # own folder: out/ is shared
@@ -96,7 +96,7 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     case_csv, rows_csv = args.out / "stress_matrix.csv", args.out / "stress_rows.csv"
     if args.report_only:
-        stress.report(stress.read_summaries(case_csv))
+        stress_report.report(stress_report.read_summaries(case_csv))
         return 0
     sel = _parse_only(args.only)
     cases = [c for c in stress.matrix_cases() if _selected(c, sel)]
@@ -105,7 +105,7 @@ def main(argv=None) -> int:
             print(c.id)
         print(f"{len(cases)} cases", file=sys.stderr)
         return 0
-    done = {s["id"] for s in stress.read_summaries(case_csv)} if args.resume else set()
+    done = {s["id"] for s in stress_report.read_summaries(case_csv)} if args.resume else set()
     # loose tolerances first: the whole matrix's shape shows early, the slow 1e-8 cases last
     todo = sorted((c for c in cases if c.id not in done), key=lambda c: -c.tol)
     _write_meta(args.out / "stress_meta.json", args, len(cases))
@@ -125,8 +125,8 @@ def main(argv=None) -> int:
             if args.all_rows or rec["flags"]:
                 rw.append(rec)
         print(f"[{n_done}/{len(todo)} {time.perf_counter() - t0:.0f}s] {case.id}: {summary['outcome']}"
-              f" d={stress.number(summary.get('stop_d_bar')):.4g} rows={summary.get('n_rows', '')}"
-              f" flagged={summary.get('n_flagged_rows', '')} {stress.number(summary.get('time_s')):.1f}s",
+              f" d={stress_report.number(summary.get('stop_d_bar')):.4g} rows={summary.get('n_rows', '')}"
+              f" flagged={summary.get('n_flagged_rows', '')} {stress_report.number(summary.get('time_s')):.1f}s",
               file=sys.stderr, flush=True)
 
     try:
@@ -135,7 +135,7 @@ def main(argv=None) -> int:
         cw.close()
         rw.close()
     wanted = {c.id for c in cases}
-    stress.report([s for s in stress.read_summaries(case_csv) if s["id"] in wanted])
+    stress_report.report([s for s in stress_report.read_summaries(case_csv) if s["id"] in wanted])
     return 0
 
 

@@ -433,7 +433,7 @@ def failure_map(spec: FailureMapSpec | Mapping[str, Any] | None = None, /, *,
     kw = dict(tol=spec.tol, path_tol=spec.path_tol, energy_formula=spec.energy_formula, keep_rows=False,
               wrinkling=spec.wrinkling)
     cases = spec.cases()
-    tasks, function = [((J0_, rho_, r0_), kw) for J0_, rho_, r0_ in cases], fc.solve_case
+    tasks = [((J0_, rho_, r0_), kw) for J0_, rho_, r0_ in cases]
     if spec.method == "curve":
         # cases the inflated sphere decides need no curve; the others go by (J0, rho)
         tasks = [t for t in tasks if fc.decided_by_inflation(t[0][0], t[0][2])]

@@ -214,7 +214,9 @@ class IndentResult(CoreIndentResult):
 
     def _profile_from_states(self, d_bar: float):
         from membrane_cli.core.bvp import SolveFailure, profile
-        from membrane_cli.core.continuation import Continuation, Point, blend
+        from membrane_cli.core.guesses import blend
+        from membrane_cli.core.path_state import Continuation
+        from membrane_cli.core.point import Point
 
         kept = [(r, s) for r, s in zip(self.rows, self.states) if s is not None]
         for r, s in kept:

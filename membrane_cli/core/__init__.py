@@ -13,6 +13,7 @@ sphere        the inflated sphere (d = 0): exact row, events it meets, first-con
 events        event functions, which events end a run, the Illinois root finder
 path_state    one case's solves: a state at prescribed d or lam(0), first contact, model switches
 guesses       guesses between states (secant blends in the solver's coordinates)
+point         ``Point``, a converged state on the path with its row and coordinates
 locate        an event's zero between two states; the fold of a path in d (``limit_point``)
 path_run      the continuation loop: steps, events, model switches, folds, rows for the figures
 continuation  the path from the sphere to its first terminal stop (``run_indentation``)

@@ -29,7 +29,8 @@ from .guesses import blend, full_params, predictor_error, shifted
 from .locate import Locator, locate, locate_fold
 from .materials import Material
 from .path_run import PathRun
-from .path_state import Continuation, Point
+from .path_state import Continuation
+from .point import Point
 from .results import Event, IndentResult, PathRecord, Stop
 from .sphere import sphere_events, unstable_sphere_note
 

@@ -42,7 +42,10 @@ from dataclasses import dataclass
 from . import events as ev
 from . import results as R
 from .bvp import SolveFailure
-from .continuation import Continuation, Point, blend, full_params, run_indentation
+from .continuation import run_indentation
+from .guesses import blend, full_params
+from .path_state import Continuation
+from .point import Point
 from .materials import Material
 from .results import Event, IndentResult, Stop
 

@@ -8,15 +8,11 @@ stay admissible (0 < phi_c1 < phi_w1 < phi_w2 < phi_c2 < pi).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from .bvp import pruned_mesh
 from .model import PI, Problem
-
-if TYPE_CHECKING:  # the type only: a state on the path (path_state.Point)
-    from .path_state import Point
+from .point import Point
 
 
 def logit(x):

@@ -15,7 +15,8 @@ from . import events as ev
 from . import results as R
 from .bvp import SolveFailure, pruned_mesh
 from .guesses import blend, full_params, shifted
-from .path_state import Continuation, Point
+from .path_state import Continuation
+from .point import Point
 
 #: relative secant step below which a polished event is taken as converged
 POLISH_STEP = 1e-11

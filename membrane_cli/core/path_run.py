@@ -26,7 +26,8 @@ from . import results as R
 from .bvp import SolveFailure, profile, pruned_mesh
 from .guesses import blend, full_params, predictor_error
 from .locate import Locator, locate_fold
-from .path_state import Continuation, Point
+from .path_state import Continuation
+from .point import Point
 from .results import Event, PathRecord, Stop
 
 #: predictor-error target and longest step of a dense run's continuation (its rows for the

@@ -13,16 +13,16 @@ contact edges (4.2, 4.3), p the pressure, h_d the indenter tip height.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
 from . import events as ev
 from . import results as R
-from .bvp import COARSE_TOL, SolveFailure, State, measure, pruned_mesh, solve_state
+from .bvp import COARSE_TOL, SolveFailure, measure, pruned_mesh, solve_state
 from .guesses import convert_params, full_params
 from .materials import Material
+from .point import Point
 from .model import LAYOUT3, LAYOUT3W, LAYOUT4, LAYOUT4W, Problem
 from .sphere import first_contact_edges, penetration_energies, sphere_guess, sphere_row
 from .wrinkling import edge_slopes, merge_free, zone_guess
@@ -41,20 +41,6 @@ FIRST_CONTACT_NODES = 2000
 #: where the guess of first_contact_edges is best (J0 200, rho 0.01, r0 1.01: 1e-4 fails, 1e-5
 #: converges on 41 nodes), and the path steps up from there
 FIRST_CONTACT_FRACTIONS = (1.0, 0.1, 0.01)
-
-
-@dataclass
-class Point:
-    """A converged state on the path with its row and path coordinates."""
-
-    state: State
-    row: dict
-    d_bar: float
-    l_bar: float  # lam(0) / r0
-
-    def coordinate(self, control: str) -> float:
-        """The path coordinate prescribed by ``control`` ("d" or "lambda_0")."""
-        return self.l_bar if control == "lambda_0" else self.d_bar
 
 
 class Continuation:

@@ -442,7 +442,3 @@ def run_pool(cases: list[Case], *, workers: int = 2, timeout: float = 600.0, on_
     run_isolated(cases, lambda case: run_case(case, **kw), workers=workers, timeout=timeout, on_done=finish,
                  preload=PRELOAD)
     return results
-
-
-# the report (counts, worst diagnostics, defects): its own module, named here for the scripts
-from .stress_report import counts_table, number, read_summaries, report  # noqa: E402,F401

@@ -121,7 +121,6 @@ class Estimate:
 
 def estimate(obj: Objective, z: np.ndarray, free: Sequence[str]) -> Estimate:
     """Values, 95% intervals and correlations at the optimum ``z`` (module docstring)."""
-    data = obj.data
     values = obj.values(z)
     cur = obj.curve(z)
     q = obj.q(cur)
