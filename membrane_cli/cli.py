@@ -333,6 +333,25 @@ def critical_inflation(
 # --------------------------------------------------------------------------------------------
 
 
+def _resume_failure_map(run_dir: Path, given: dict, *, workers, scheduler, figures, json_out: bool,
+                        quiet: bool) -> None:
+    """``membrane failure-map --resume RUN_DIR``: the map's options come from RUN_DIR/spec.json, so
+    any other option of the map given with it (``given``: flag -> value or None) is bad input."""
+    extra = [k for k, v in given.items() if v is not None]
+    if extra:
+        _fail(f"'resume' takes the map's options from RUN_DIR/spec.json; only --workers, --scheduler, "
+              f"--no-figures, --json and --quiet may be given with it: {', '.join(extra)}")
+    from membrane_cli.commands.failure_map import resume as resume_map
+    from membrane_cli.errors import MembraneError
+
+    try:
+        code, _ = resume_map(run_dir, workers=workers, scheduler=scheduler, figures=figures, argv=list(sys.argv),
+                             json_out=json_out, quiet=quiet)
+    except MembraneError as exc:  # not a resumable folder (2), or its manifest cannot be rewritten (4)
+        _fail(str(exc), exc.exit_code)
+    raise typer.Exit(code)
+
+
 @app.command("failure-map", epilog=UNITS)
 def failure_map(
     J0: Annotated[Optional[str], _opt("--J0", "Varga parameter(s) J0 > 1 [default: 5].", LIST)] = None,
@@ -391,9 +410,9 @@ def failure_map(
     Every combination of J0, rho and r0 is a case.  --method path (default) indents every case to
     its first terminal stop; --method curve follows each failure event in r0 per (J0, rho), solves
     by the path method only the cases the curves do not certify, and locates the mode changes
-    (tables/failure_map_changes.csv).  The work runs in a
-    pool of worker processes (or on a Dask cluster); finished cases are appended to
-    tables/failure_map.csv at once, so --resume RUN_DIR finishes an interrupted map.
+    (tables/failure_map_changes.csv).  The work runs in a pool of worker processes (or on a Dask
+    cluster); finished cases are appended to tables/failure_map.csv at once, so --resume RUN_DIR
+    finishes an interrupted map.
     """
     if resume is not None:
         given = {"--J0": J0, "--rho": rho, "--r0": r0, "--r0-step": r0_step, "--energy-formula": energy_formula,
@@ -401,19 +420,8 @@ def failure_map(
                  "--method": method, "--out": out,
                  "--format": fmt, "--figure-size": figure_size, "--font-size": font_size, "--style": style,
                  "--spec": spec}
-        extra = [k for k, v in given.items() if v is not None]
-        if extra:
-            _fail(f"'resume' takes the map's options from RUN_DIR/spec.json; only --workers, --scheduler, "
-                  f"--no-figures, --json and --quiet may be given with it: {', '.join(extra)}")
-        from membrane_cli.commands.failure_map import resume as resume_map
-        from membrane_cli.errors import MembraneError
-
-        try:
-            code, _ = resume_map(resume, workers=workers, scheduler=scheduler, figures=figures, argv=list(sys.argv),
-                                 json_out=json_out, quiet=quiet)
-        except MembraneError as exc:  # not a resumable folder (2), or its manifest cannot be rewritten (4)
-            _fail(str(exc), exc.exit_code)
-        raise typer.Exit(code)
+        _resume_failure_map(resume, given, workers=workers, scheduler=scheduler, figures=figures,
+                            json_out=json_out, quiet=quiet)
     flags = dict(J0=J0, rho=rho, r0=r0, r0_step=r0_step, energy_formula=energy_formula, tol=tol, path_tol=path_tol,
                  workers=workers, scheduler=scheduler, keep_tables=keep_tables, wrinkling=wrinkling, method=method,
                  **_output_flags(out, figures, fmt, figure_size, font_size, style))
