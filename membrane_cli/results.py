@@ -163,7 +163,7 @@ class IndentResult(CoreIndentResult):
     def stop_profile_arrays(self) -> dict[str, Any]:
         i = self._stop_index()
         if self._stop_state() is not None:
-            from membrane_cli.core.bvp import profile
+            from membrane_cli.core.measures import profile
 
             return profile(self._stop_state())
         if self.stop.d_bar == 0.0 or not self.rows or self.rows[i].get("continuation") == "exact":
@@ -201,7 +201,7 @@ class IndentResult(CoreIndentResult):
         keyed by the state's own d_bar).  Empty without kept states."""
         if self.states is None:
             return {}
-        from membrane_cli.core.bvp import profile
+        from membrane_cli.core.measures import profile
 
         have = [(r["d_bar"], s) for r, s in zip(self.rows, self.states) if s is not None]
         out = {}
@@ -213,7 +213,8 @@ class IndentResult(CoreIndentResult):
         return out
 
     def _profile_from_states(self, d_bar: float):
-        from membrane_cli.core.bvp import SolveFailure, profile
+        from membrane_cli.core.bvp import SolveFailure
+        from membrane_cli.core.measures import profile
         from membrane_cli.core.guesses import blend
         from membrane_cli.core.path_state import Continuation
         from membrane_cli.core.point import Point
@@ -265,7 +266,7 @@ class IndentResult(CoreIndentResult):
         return dict(res.profiles[d_bar])
 
     def _stop_profile_by_rerun(self) -> dict[str, Any]:
-        from membrane_cli.core.bvp import profile
+        from membrane_cli.core.measures import profile
 
         res = self._rerun(keep_states=True)
         states = [s for s in res.states or [] if s is not None]

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from scipy.integrate._bvp import estimate_bc_jac, estimate_fun_jac
 
-from membrane_cli.core.bvp import measure, solve_state
+from membrane_cli.core.bvp import solve_state
+from membrane_cli.core.measures import measure
 from membrane_cli.core.continuation import Continuation, full_params, run_indentation
 from membrane_cli.core.sphere import sphere_guess
 from membrane_cli.core.materials import NeoHookean, Varga

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from scipy.integrate._bvp import estimate_bc_jac, estimate_fun_jac
 
-from membrane_cli.core.bvp import WRINKLED, measure, profile, regions_at, solve_state
+from membrane_cli.core.bvp import WRINKLED, regions_at, solve_state
+from membrane_cli.core.measures import measure, profile
 from membrane_cli.core.continuation import Continuation, full_params
 from membrane_cli.core.sphere import sphere_guess
 from membrane_cli.core.materials import NeoHookean, Varga

@@ -74,7 +74,7 @@ class TensionFieldState(ShootingState):
         return np.array(xs)
 
     def row(self) -> dict[str, float]:
-        """The core's scaled outputs (bvp.measure names) of this state, zone edges included."""
+        """The core's scaled outputs (measures.measure names) of this state, zone edges included."""
         return {**super().row(), "wrinkle_phi1_bar": self.phi_w1 / PI,
                 "wrinkle_phi2_bar": self.phi_w2 / PI}
 

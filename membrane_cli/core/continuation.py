@@ -78,7 +78,7 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
     keep_states : bool
         Keep each row's converged :class:`~membrane_cli.core.bvp.State` in ``result.states``
         (memory only, no solve), so profiles can be evaluated afterwards at any computed state
-        (:func:`~membrane_cli.core.bvp.profile`) or solved between two of them.
+        (:func:`~membrane_cli.core.measures.profile`) or solved between two of them.
     wrinkling : {"relax", "stop"}
         At wrinkling onset (hoop tension zero, located and recorded as ``wrinkling``): go on
         with a hoop-wrinkled zone (tension-field theory) to the first terminal stop, or end

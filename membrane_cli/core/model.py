@@ -4,7 +4,7 @@ Symbols: the table of :mod:`membrane_cli.core` (thesis numbering; nondimensional
 
 Equations: lam' (2.173), tau' (2.174), mu' (2.172), h' = -lam sin(tau) (2.180),
 V' = pi u^2 lam sin(tau) (the disk sum 3.13 written along the meridian).  The stored energy
-E = 2 pi int w sin(phi) dphi is a quadrature of the converged solution (``bvp.stored_energy``):
+E = 2 pi int w sin(phi) dphi is a quadrature of the converged solution (``measures.stored_energy``):
 carrying it as three more states made every Newton step about 1.6 times dearer for no gain in
 accuracy.
 

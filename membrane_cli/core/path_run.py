@@ -23,9 +23,10 @@ from dataclasses import dataclass
 from . import densify
 from . import events as ev
 from . import results as R
-from .bvp import SolveFailure, profile, pruned_mesh
+from .bvp import SolveFailure, pruned_mesh
 from .guesses import blend, full_params, predictor_error
 from .locate import Locator, locate_fold
+from .measures import profile
 from .path_state import Continuation
 from .point import Point
 from .results import Event, PathRecord, Stop

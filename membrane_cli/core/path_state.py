@@ -19,11 +19,12 @@ import numpy as np
 
 from . import events as ev
 from . import results as R
-from .bvp import COARSE_TOL, SolveFailure, measure, pruned_mesh, solve_state
+from .bvp import COARSE_TOL, SolveFailure, pruned_mesh, solve_state
 from .guesses import convert_params, full_params
 from .materials import Material
-from .point import Point
+from .measures import measure
 from .model import LAYOUT3, LAYOUT3W, LAYOUT4, LAYOUT4W, Problem
+from .point import Point
 from .sphere import first_contact_edges, penetration_energies, sphere_guess, sphere_row
 from .wrinkling import edge_slopes, merge_free, zone_guess
 
