@@ -325,6 +325,19 @@ def test_failure_map_corner_cases_reach_their_physical_stop(J0, rho, r0, path_to
     assert all(e.kind != "bottomed_out" for e in res.events)
 
 
+def test_a_fall_of_d_within_the_path_tolerance_is_no_fold():
+    """J0 10, rho 0.01, r0 1.1 at a failure map's path tolerance 1e-2: just after first contact
+    the path's states gave d/(2 r0) 3.0e-4 and then 2.4e-4 at a larger lam(0), a "limit point"
+    at 2.7e-4; solved at the reporting tolerance d rises, and the path goes on to the local
+    failure the dense path at 1e-3 finds.  A real fold (J0 200, rho 1, r0 2) stays one."""
+    loose = run_indentation(Varga(10.0), r0=1.1, rho=0.01, dense=False, path_tol=1e-2)
+    tight = run_indentation(Varga(10.0), r0=1.1, rho=0.01, dense=False, path_tol=1e-3)
+    assert loose.stop.reason == tight.stop.reason == "local_failure"
+    assert abs(loose.stop.d_bar - tight.stop.d_bar) < 1e-6
+    fold = run_indentation(Varga(200.0), r0=2.0, rho=1.0, dense=False, path_tol=1e-2)
+    assert fold.stop.reason == "limit_point" and abs(fold.stop.d_bar - 0.62042) < 1e-4
+
+
 def test_constant_pressure_beyond_the_pressure_maximum_says_why():
     """A permeable sphere inflated past the pressure maximum is flagged: warning, and any solver
     stop names the limit point (J0 = 15: r0* = 1.524)."""

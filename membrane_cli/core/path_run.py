@@ -177,7 +177,8 @@ class PathRun:
             # at d 0.7 on the far branch); a shorter step stays on this one
             self.h *= 0.3
             return None
-        if self.recent and max(p.d_bar for p, _ in self.recent) - new.d_bar > FOLD_NOISE * self.P.tol:
+        if self.recent and max(p.d_bar for p, _ in self.recent) - new.d_bar > FOLD_NOISE * self.P.tol \
+                and self.falls_back(new):
             return self.fold(new, direction)
         err = predictor_error(guess, new)
         new_ds = math.hypot(new.d_bar - cur.d_bar, new.l_bar - cur.l_bar)
@@ -244,6 +245,27 @@ class PathRun:
         # a state's lam(0)/r0 scatters by ~0.1 tol (tol 1e-3 near first contact: 7e-5 between
         # states 1e-6 apart in d), so no deviation below tol is taken for a jump
         return off > JUMP * max(h, self.P.tol)
+
+    def falls_back(self, new: Point) -> bool:
+        """Whether a fall of d seen at the path tolerance holds at the reporting tolerance.
+
+        A path state's d is only as good as the path tolerance: J0 10, rho 0.01, r0 1.1 at
+        path tol 1e-2 (a failure map's) gave d/(2 r0) 3.0e-4 and then 2.4e-4 at a larger lam(0)
+        just after first contact, and stopped at a "limit point" there, while the path at 1e-3
+        rises monotonically to local failure at 0.0762.  So the largest recent state and the
+        new one are solved again at the reporting tolerance (two solves, only where d fell) and
+        the fold is taken only if d still falls there.
+        """
+        if self.tol >= self.P.tol:
+            return True  # the path's states are already at the reporting tolerance
+        top = max((p for p, _ in self.recent), key=lambda p: p.d_bar)
+        try:
+            a, b = (self.P.solve("lambda_0", p.l_bar, p.state.x[idx], p.state.y[:, idx], full_params(p),
+                                 tol=self.tol)
+                    for p, idx in ((q, pruned_mesh(q.state)) for q in (top, new)))
+        except SolveFailure:
+            return True  # no tight state to weigh it by: the fold as the path saw it
+        return a.d_bar - b.d_bar > FOLD_NOISE * self.tol
 
     def fold(self, new: Point, direction: float) -> Stop | None:
         """The path turned back in d: locate the fold (the maximum of d, :func:`locate_fold`,
