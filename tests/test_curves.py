@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from pathlib import Path
 
 import pytest
 
@@ -155,3 +156,21 @@ def test_curve_units_resume_after_an_interrupt(monkeypatch, invoke, tmp_path):
     with open(run / "tables" / fc.CHANGES_TABLE, newline="") as fh:
         changes = list(csv.DictReader(fh))
     assert len(changes) == 4 and changes == sorted(changes, key=lambda c: (float(c["J0"]), float(c["rho"])))
+
+
+def test_a_unit_the_core_fails_keeps_every_case_in_the_table(monkeypatch, invoke, tmp_path):
+    """A (J0, rho) whose curve map raises in the core is one solver_failure row per case, with
+    the message: no case of the unit may go missing from tables/failure_map.csv (the rows of a
+    failed unit carry no "methods", and were dropped by the zip with them)."""
+    from membrane_cli.core import curve_map
+
+    def broken(*args, **kw):
+        raise KeyError("limit_point")
+
+    monkeypatch.setattr(curve_map, "solve_group", broken)
+    r = invoke("failure-map", "--J0", "15", "--rho", "0.01", "--r0", "1.05,1.1,1.15", "--method", "curve",
+               "--workers", "1", "--no-figures", "--json", "--out", tmp_path)
+    assert r.exit_code == 3, r.stderr
+    rows, _ = fc.read_rows(Path(json.loads(r.stdout)["run_dir"]) / "tables" / fc.TABLE)
+    assert [row["r0"] for row in rows] == [1.05, 1.1, 1.15]
+    assert all(row["stop_reason"] == "solver_failure" and "KeyError" in row["stop_message"] for row in rows)

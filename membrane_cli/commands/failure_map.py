@@ -109,7 +109,10 @@ class _Collector:
             for row in result["changes"]:
                 self.changes.append(row)
             self.curve_stats.update({k: v for k, v in result["stats"].items() if isinstance(v, int)})
-            for r0, row, how in zip(args[2], result["group_rows"], result.get("methods", ())):
+            # "methods" is missing where the core failed for the whole unit: every row still goes
+            # in the table (each a solver_failure saying why), never dropped by the zip
+            methods = result.get("methods") or ["path"] * len(result["group_rows"])
+            for r0, row, how in zip(args[2], result["group_rows"], methods, strict=True):
                 self.case((args[0], args[1], r0), {"row": row, "rows": None}, how)
             return
         self.case(args, result, "path")

@@ -67,6 +67,9 @@ PASSIVE = ("energy_failure:corrected", "energy_failure:thesis")
 FLAT = (R.BOTTOMED_OUT,)
 #: keys of the event functions that never enter a signature (requested displacements)
 _IGNORED = (R.END_REACHED,)
+#: stops located without an event function of their own (a fold of the path in d, found from
+#: its states; the sphere unstable under pressure control): a case ending so is the path's
+NO_EVENT_FUNCTION = (R.LIMIT_POINT, R.UNSTABLE_SPHERE)
 
 
 class NotCertified(Exception):
@@ -150,6 +153,8 @@ def path_case(material: Material, r0: float, rho: float, *, tol: float, path_tol
     if curvable and (not res.events or res.stop.reason != res.events[-1].kind
                      or not res.events[-1].terminal):
         curvable = False  # a stop that is not a located event (step limit, ...)
+    if res.stop.reason in NO_EVENT_FUNCTION:
+        curvable = False  # a fold or an unstable sphere: no event function for a curve to follow
     return Case(r0, marks, res.stop, "path", n, res, curvable)
 
 
