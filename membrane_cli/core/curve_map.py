@@ -31,7 +31,8 @@ from scipy.optimize import brentq
 
 from . import events as ev
 from . import results as R
-from .curves import PASSIVE, Case, Group, Mark, NotCertified, case_result, curve_case, locate_mark, path_case
+from .curves import (NO_EVENT_FUNCTION, PASSIVE, Case, Group, Mark, NotCertified, case_result, curve_case,
+                     locate_mark, path_case)
 from .materials import Material
 from .results import governing_failure
 
@@ -105,7 +106,7 @@ def solve_group(material: Material, rho: float, r0s, *, tol: float, path_tol: fl
     t0, n0 = time.perf_counter(), G.n_solves
     try:
         out.changes = mode_changes(G, cases, energy_formula) + critical_inflations(G, cases)
-    except (ValueError, ArithmeticError, IndexError, np.linalg.LinAlgError) as exc:
+    except (ValueError, ArithmeticError, LookupError, np.linalg.LinAlgError) as exc:
         # the rows stand without the changes: say so in the changes table, not by losing them
         out.changes = [dict(J0=G.J0, rho=G.rho, formula=energy_formula, change="", r0=None, d_bar=None,
                             r0_before=None, r0_after=None, status="not located",
@@ -199,7 +200,8 @@ def mode_changes(G: Group, cases: list[Case], formula: str) -> list[dict]:
             continue
         row = dict(J0=G.J0, rho=G.rho, formula=formula, change=f"{mode_a}->{mode_b}", r0=None,
                    d_bar=None, r0_before=a.r0, r0_after=b.r0, status="located", message="")
-        if key_a is None or key_b is None or key_a == key_b:
+        if key_a is None or key_b is None or key_a == key_b or {key_a, key_b} & set(NO_EVENT_FUNCTION):
+            # a fold (limit_point) has no event function whose curve could cross another's
             row.update(status="not located", message="the change is not between two event curves")
             out.append(row)
             continue
