@@ -174,3 +174,14 @@ def test_a_unit_the_core_fails_keeps_every_case_in_the_table(monkeypatch, invoke
     rows, _ = fc.read_rows(Path(json.loads(r.stdout)["run_dir"]) / "tables" / fc.TABLE)
     assert [row["r0"] for row in rows] == [1.05, 1.1, 1.15]
     assert all(row["stop_reason"] == "solver_failure" and "KeyError" in row["stop_message"] for row in rows)
+
+
+def test_a_mode_change_next_to_a_limit_point_is_not_located_and_the_rows_stand():
+    """J0 15, rho 0.01: r0 1.35 ends at a fold (limit_point, no event function), r0 1.4 in local
+    failure.  The none->local change between them cannot be a crossing of two event curves: it
+    is written 'not located', and both cases keep their own stops (locating it raised a
+    KeyError that made every case of the unit a solver_failure)."""
+    out = fc.solve_group_unit(15.0, 0.01, (1.35, 1.4), tol=1e-6, path_tol=1e-2, energy_formula="thesis")
+    assert [r["stop_reason"] for r in out["group_rows"]] == ["limit_point", "local_failure"]
+    (change,) = [c for c in out["changes"] if c["change"] == "none->local"]
+    assert change["status"] == "not located"
