@@ -169,8 +169,20 @@ class _Curve:
 
     def __init__(self, key: str, seeds: list[tuple[float, Mark]]):
         self.key, self.samples = key, list(seeds)
+        #: bottoming out with the tip at the support is d/(2 r0) = 1 (h_d = 0) at every r0: its
+        #: curve is that line, not a state to solve (the pinched states next to it are where
+        #: tight solves exceed their nodes: J0 10, rho 0.5, r0 1.05-1.1 spent 15 s failing)
+        self.fixed = None
+        if key == R.BOTTOMED_OUT and self.samples and all(
+                m.point.row["h_d"] <= m.point.row["min_gap"] + ev.GAP_SLACK for _, m in self.samples):
+            self.fixed = 1.0
+
+    def has(self, r0: float) -> bool:
+        return self.fixed is not None or any(r == r0 for r, _ in self.samples)
 
     def d_at(self, G: Group, r0: float) -> float:
+        if self.fixed is not None:
+            return self.fixed
         P = G.continuation(r0)
         if P.event_functions(P.sphere_row()).get(self.key, 1.0) <= 0.0:
             return 0.0  # the inflated sphere meets it: the curve has reached d = 0
@@ -194,7 +206,7 @@ def _seeds(cases: list[Case], key: str) -> list[tuple[float, Mark]]:
 def mode_changes(G: Group, cases: list[Case], formula: str) -> list[dict]:
     """Each change of the governing failure between neighbouring cases, located in r0."""
     out = []
-    for a, b in zip(cases, cases[1:]):
+    for i, (a, b) in enumerate(zip(cases, cases[1:])):
         (mode_a, key_a), (mode_b, key_b) = _governing_key(a, formula), _governing_key(b, formula)
         if mode_a == mode_b:
             continue
@@ -205,7 +217,7 @@ def mode_changes(G: Group, cases: list[Case], formula: str) -> list[dict]:
             row.update(status="not located", message="the change is not between two event curves")
             out.append(row)
             continue
-        curves = [_Curve(k, _seeds([a, b], k)) for k in (key_a, key_b)]
+        curves = [_Curve(k, _seeds(cases[max(i - 1, 0):i + 3], k)) for k in (key_a, key_b)]
         if not all(c.samples for c in curves):
             row.update(status="not located", message="an event without a located state on either side")
             out.append(row)
@@ -219,21 +231,81 @@ def mode_changes(G: Group, cases: list[Case], formula: str) -> list[dict]:
     return out
 
 
-#: steps between two cases when a mode change is bracketed: a curve continued past the end of
-#: its stretch in one step of the map's r0 grid often does not converge; in eighths it does
+#: steps between two cases when a mode change is bracketed by walking: a curve continued past the
+#: end of its stretch in one step of the map's r0 grid often does not converge; in eighths it does
 BRACKET_STEPS = 8
+#: secant steps in r0 of the gap between the two curves before the walk takes over
+CROSS_SECANT = 6
+
+
+def _slope(curve: "_Curve", r0: float) -> float | None:
+    """dd/dr0 of a curve at its sample at ``r0``, from its nearest other sample (None: one only)."""
+    if curve.fixed is not None:
+        return 0.0
+    here = [m for r, m in curve.samples if r == r0]
+    other = [(r, m) for r, m in curve.samples if r != r0 and here and m.model == here[0].model]
+    if not other:
+        return None
+    r1, m1 = min(other, key=lambda t: abs(t[0] - r0))
+    return (m1.d_bar - here[0].d_bar) / (r1 - r0)
 
 
 def _crossing(G: Group, curves: list[_Curve], a: Case, b: Case) -> float:
-    """The r0 in [a.r0, b.r0] where the two curves cross: walked from the side where both
-    curves have their own states towards the other in :data:`BRACKET_STEPS` steps until the gap
-    changes sign, then the Illinois method in that step."""
+    """The r0 in [a.r0, b.r0] where the two curves cross.
+
+    Both curves are smooth in r0 and their gap nearly linear over one step of the map's grid:
+    secant steps on the gap from the side where both curves have their own states, the first
+    one predicted from the curves' slopes there (each trial the two events' states at that r0,
+    warm-started from their nearest states), then the Illinois method once the root is
+    bracketed.  Measured on the thesis grid (J0 10, rho 0.5, local -> energy): 12 trials in r0
+    before (8 walked, 4 Illinois), 3-4 now.  Where a secant step leaves [a.r0, b.r0] or a trial
+    does not converge, :func:`_walked_crossing` walks in :data:`BRACKET_STEPS` steps as before.
+    """
     gap = lambda r: curves[1].d_at(G, r) - curves[0].d_at(G, r)  # noqa: E731
-    both_b = all(any(r == b.r0 for r, _ in c.samples) for c in curves)
+    both_b = all(c.has(b.r0) for c in curves)
     r_from, r_to = (b.r0, a.r0) if both_b else (a.r0, b.r0)
     g_from = gap(r_from)
     if g_from == 0.0:
         return r_from
+    lo, hi = min(a.r0, b.r0), max(a.r0, b.r0)
+    slopes = [_slope(c, r_from) for c in curves]
+    try:
+        x0, g0 = r_from, g_from
+        if None in slopes or slopes[1] == slopes[0]:
+            # a curve with one state on this side: one walking step gives the gap's slope
+            x1 = r_from + (r_to - r_from) / BRACKET_STEPS
+            g1 = gap(x1)
+            if g1 == 0.0:
+                return x1
+            if g1 * g0 < 0.0:
+                return ev.illinois(gap, x0, g0, x1, g1, xtol=R0_TOL, ftol=1e-13)
+            if g1 == g0:
+                raise NotCertified("the gap between the curves does not change with r0")
+            x0, g0, x1 = x1, g1, x1 - g1 * (x1 - x0) / (g1 - g0)
+        else:
+            x1 = r_from - g_from / (slopes[1] - slopes[0])
+        for _ in range(CROSS_SECANT):
+            # a step past an end is cut to it: a crossing next to a case (J0 15, rho 1: 1.3e-4
+            # above r0 1.5) is then bracketed by that case itself
+            x1 = min(max(x1, lo), hi)
+            if x1 == x0:
+                raise NotCertified("the secant in r0 leaves the cases' interval")
+            g1 = gap(x1)
+            if g1 == 0.0 or abs(x1 - x0) <= R0_TOL:
+                return x1
+            if g1 * g0 < 0.0:
+                return ev.illinois(gap, x0, g0, x1, g1, xtol=R0_TOL, ftol=1e-13)
+            if g1 == g0:
+                raise NotCertified("the gap between the curves does not change with r0")
+            x0, g0, x1 = x1, g1, x1 - g1 * (x1 - x0) / (g1 - g0)
+        raise NotCertified("the secant in r0 did not bracket the crossing")
+    except NotCertified:
+        return _walked_crossing(gap, r_from, g_from, r_to)
+
+
+def _walked_crossing(gap, r_from: float, g_from: float, r_to: float) -> float:
+    """The crossing walked from ``r_from`` towards ``r_to`` in :data:`BRACKET_STEPS` steps until
+    the gap changes sign, then the Illinois method in that step."""
     h = (r_to - r_from) / BRACKET_STEPS
     for k in range(1, BRACKET_STEPS + 1):
         r1 = r_to if k == BRACKET_STEPS else r_from + h
