@@ -75,6 +75,25 @@ def test_located_mode_change_separates_the_modes(subset_maps):
     assert abs(below["d_local_bar"] - row["d_bar"]) < 1e-3 and abs(above["d_energy_thesis_bar"] - row["d_bar"]) < 1e-3
 
 
+def test_bottoming_out_to_local_failure_change_separates_the_modes(subset_maps):
+    """rho 0.5: where local failure first comes before the indenter's tip reaches the support
+    (bottoming out, d/(2 r0) = 1), the path method just below and just above the located r0 gives
+    modes none and local."""
+    curve, _ = subset_maps
+    ch = curve.attrs["changes"]
+    row = ch[(ch["rho"] == 0.5) & (ch["change"] == "none->local")].iloc[0]
+    assert row["status"] == "located", row["message"]
+    r_star = float(row["r0"])
+    assert row["r0_before"] < r_star < row["r0_after"] and float(row["d_bar"]) == pytest.approx(1.0, abs=1e-6)
+    eps = 2e-4
+    df = api.failure_map(J0=5, rho=0.5, r0=[r_star - eps, r_star + eps], energy_formula="thesis", method="path",
+                         workers=1)
+    below, above = _rows(df)
+    assert (below["stop_reason"], below["mode"]) == ("bottomed_out", "none")
+    assert (above["stop_reason"], above["mode"]) == ("local_failure", "local")
+    assert above["d_local_bar"] == pytest.approx(1.0, abs=1e-3)
+
+
 def test_curve_end_at_d_zero_agrees_with_critical_inflation(subset_maps, invoke, tmp_path):
     """Where the energy-failure curve reaches d = 0 equals `membrane critical-inflation`'s r0_energy (1e-9)."""
     curve, _ = subset_maps

@@ -80,7 +80,13 @@ def solve_group(material: Material, rho: float, r0s, *, tol: float, path_tol: fl
     for r0 in sorted(r0s):
         t0, n0, why = time.perf_counter(), G.n_solves, ""
         case = None
-        if history and history[-1].curvable:
+        if history and history[-1].curvable and _ends_at_tip(history[-1]):
+            # the curves' answer would end at the tip too, which certify() never accepts: on
+            # the thesis grid each such attempt (29 cases, rho 1) was a wasted ~0.3-0.7 s of
+            # flat-function bracketing before the path decided the case anyway
+            why = ("the previous case bottomed out with the tip at the support, which the curves "
+                   "do not certify")
+        elif history and history[-1].curvable:
             try:
                 case = curve_case(G, r0, history)
                 case.n_solves = G.n_solves - n0
@@ -173,16 +179,29 @@ class _Curve:
         #: curve is that line, not a state to solve (the pinched states next to it are where
         #: tight solves exceed their nodes: J0 10, rho 0.5, r0 1.05-1.1 spent 15 s failing)
         self.fixed = None
-        if key == R.BOTTOMED_OUT and self.samples and all(
-                m.point.row["h_d"] <= m.point.row["min_gap"] + ev.GAP_SLACK for _, m in self.samples):
+        if key == R.BOTTOMED_OUT and self.samples and all(_at_tip(m) for _, m in self.samples):
             self.fixed = 1.0
 
     def has(self, r0: float) -> bool:
         return self.fixed is not None or any(r == r0 for r, _ in self.samples)
 
+    def beyond_tip(self, r0: float) -> bool:
+        """Is ``r0`` past a tip-at-the-support state of this bottoming-out curve, seen from its
+        nearest pinched state?  Measured (J0 5, rho 0.5): the pinched bottoming out at r0 1.05
+        (d/(2 r0) 0.99456) is the tip's at 1.05625; past that the curve is the line d = 1 too."""
+        if self.key != R.BOTTOMED_OUT:
+            return False
+        tips = [r for r, m in self.samples if _at_tip(m)]
+        pinched = [r for r, m in self.samples if not _at_tip(m)]
+        if not tips or not pinched:
+            return bool(tips)
+        rp = min(pinched, key=lambda r: abs(r - r0))
+        rt = min(tips, key=lambda r: abs(r - rp))
+        return (rt - rp) * (r0 - rt) >= 0.0
+
     def d_at(self, G: Group, r0: float) -> float:
-        if self.fixed is not None:
-            return self.fixed
+        if self.fixed is not None or self.beyond_tip(r0):
+            return 1.0
         P = G.continuation(r0)
         if P.event_functions(P.sphere_row()).get(self.key, 1.0) <= 0.0:
             return 0.0  # the inflated sphere meets it: the curve has reached d = 0
@@ -197,6 +216,16 @@ class _Curve:
         mark = locate_mark(G, P, prev[-1], prev, [r for r, _ in near])
         self.samples.append((r0, mark))
         return mark.d_bar
+
+
+def _at_tip(m: Mark) -> bool:
+    """Bottoming out with the tip at the support (not the membrane pinched elsewhere)."""
+    return m.point.row["h_d"] <= m.point.row["min_gap"] + ev.GAP_SLACK
+
+
+def _ends_at_tip(case: Case) -> bool:
+    last = case.marks[-1] if case.marks else None
+    return last is not None and last.key == R.BOTTOMED_OUT and last.point is not None and _at_tip(last)
 
 
 def _seeds(cases: list[Case], key: str) -> list[tuple[float, Mark]]:
