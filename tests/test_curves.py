@@ -204,3 +204,16 @@ def test_a_mode_change_next_to_a_limit_point_is_not_located_and_the_rows_stand()
     assert [r["stop_reason"] for r in out["group_rows"]] == ["limit_point", "local_failure"]
     (change,) = [c for c in out["changes"] if c["change"] == "none->local"]
     assert change["status"] == "not located"
+
+
+def test_a_fold_is_followed_as_a_curve_and_agrees_with_the_path():
+    """J0 15, rho 0.01, r0 1.05-1.2: every case ends at a fold of the path in d (limit_point); from
+    the first case's fold the others are curve cases (the largest d over lam(0) at each r0), each
+    within 1e-6 of the path method's d_max."""
+    r0s = (1.05, 1.1, 1.15, 1.2)
+    out = fc.solve_group_unit(15.0, 0.01, r0s, tol=1e-6, path_tol=1e-2, energy_formula="thesis")
+    assert out["methods"] == ["path", "curve", "curve", "curve"]
+    for r0, row in zip(r0s, out["group_rows"]):
+        path = fc.solve_case(15.0, 0.01, r0, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
+        assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("limit_point", "none")
+        assert row["stop_d_bar"] == pytest.approx(path["stop_d_bar"], abs=1e-6), r0

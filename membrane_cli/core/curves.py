@@ -9,6 +9,8 @@ continuation packages (AUTO-07p, BifurcationKit.jl) follow a fold in a second pa
 
 * local failure at the pole: lam(0) = sqrt(J0) prescribed, the tip height unknown, one solve
   (``Problem(control="lambda_0")``); off the pole, the root of 1 - max J / J0 in lam(0);
+* a fold of the path in d (``limit_point``): the largest d over lam(0), by parabolas through
+  three states at prescribed lam(0) (:func:`locate_fold_mark`);
 * every other event: the root of its event function (:mod:`.events`) in the control the path
   located it in (d, or lam(0) near local failure), by secant steps from a predicted root, each
   step one solve warm-started from the previous one.
@@ -68,7 +70,9 @@ FLAT = (R.BOTTOMED_OUT,)
 #: keys of the event functions that never enter a signature (requested displacements)
 _IGNORED = (R.END_REACHED,)
 #: stops located without an event function of their own (a fold of the path in d, found from
-#: its states; the sphere unstable under pressure control): a case ending so is the path's
+#: its states; the sphere unstable under pressure control): no curve of theirs can cross
+#: another's (mode changes next to them are not located).  A fold in the three-region model is
+#: still followed in r0 as the largest d over lam(0) (:func:`locate_fold_mark`)
 NO_EVENT_FUNCTION = (R.LIMIT_POINT, R.UNSTABLE_SPHERE)
 
 
@@ -153,8 +157,14 @@ def path_case(material: Material, r0: float, rho: float, *, tol: float, path_tol
     if curvable and (not res.events or res.stop.reason != res.events[-1].kind
                      or not res.events[-1].terminal):
         curvable = False  # a stop that is not a located event (step limit, ...)
-    if res.stop.reason in NO_EVENT_FUNCTION:
-        curvable = False  # a fold or an unstable sphere: no event function for a curve to follow
+    if res.stop.reason == R.UNSTABLE_SPHERE:
+        curvable = False  # an unstable sphere: no state for a curve to follow
+    if res.stop.reason == R.LIMIT_POINT and marks and marks[-1].model != (False, False):
+        # a fold after a switch of model (onto the shank, a wrinkled zone): measured at J0 15,
+        # rho 0.2, r0 1.2-1.25, the path folds in the three-region model before shank contact
+        # while the fold's curve went on in the four-region one; no sign at its states shows
+        # that, only the coarse paths did (two fallbacks, each a coarse path and a path more)
+        curvable = False
     return Case(r0, marks, res.stop, "path", n, res, curvable)
 
 
@@ -219,6 +229,12 @@ def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[
     control it was located in, by secant steps.  Raises :class:`NotCertified`.
     """
     r0 = P.r0
+    if m.key == R.LIMIT_POINT:
+        try:
+            return locate_fold_mark(G, P, m, prev, r0s)
+        finally:
+            G.n_solves += P.n_solves
+            P.n_solves = 0
     pole = m.key == R.LOCAL_FAILURE and m.control == "lambda_0" \
         and prev[-1].point.row.get("phi_J_max_bar", 1.0) == 0.0
     fixed = math.sqrt(G.J0) / r0 if pole else None
@@ -262,6 +278,73 @@ def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[
         G.n_solves += P.n_solves
         P.n_solves = 0
     return Mark(m.key, m.kind, m.formula, m.model, m.control, solved[sig], slope)
+
+
+#: a fold's three first states lie this far apart in lam(0)/r0 (relative), at least: the
+#: fold's d is quadratic in lam(0) over ~1e-2 around it (J0 15, rho 0.01-0.2), so the parabola
+#: through them already lands within ~1e-4 of the vertex
+FOLD_SPREAD = 2e-3
+#: moves of the three states towards larger d before a fold is given up to the path
+FOLD_SHIFTS = 6
+
+
+def locate_fold_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[float]) -> Mark:
+    """The fold of the path in d (``limit_point``: the largest d over lam(0)) at ``P.r0``: three
+    states at prescribed lam(0) around the fold's predicted lam(0), shifted towards larger d
+    until the middle one is the largest, then the path's own successive parabolas
+    (:func:`~membrane_cli.core.locate.locate_fold`) at the reporting tolerance.
+
+    The fold is no event function's root, so :func:`certify` checks it as the path would meet
+    it: every event function is > 0 at the fold (nothing ends the path before it), and the
+    stretch's coarse path must stop at a fold too.  Raises :class:`NotCertified`.
+    """
+    from .locate import locate_fold
+
+    r0 = P.r0
+    P.shank, P.wrinkled = m.model
+    guess, l_mid = _predict(prev, r0s, r0, None)
+    moved = abs(l_mid - prev[-1].point.l_bar) if len(prev) > 1 else 0.0
+    h = max(FOLD_SPREAD * l_mid, 0.5 * moved)
+    pts: dict[float, Point] = {}
+
+    def at(l: float) -> Point:
+        if l not in pts:
+            if pts:
+                near = pts[min(pts, key=lambda v: abs(v - l))]
+                g = (near.state.x, near.state.y, full_params(near))
+            else:
+                g = guess
+            try:
+                pts[l] = P.solve("lambda_0", l, *g, max_nodes=G.max_nodes)
+            except SolveFailure as exc:
+                raise NotCertified(f"limit_point at r0 = {r0:.9g}: {exc.message}") from None
+        return pts[l]
+
+    lo, mid, hi = (at(l) for l in (l_mid, l_mid - h, l_mid + h))
+    lo, mid, hi = sorted((lo, mid, hi), key=lambda q: q.l_bar)
+    for _ in range(FOLD_SHIFTS):
+        if mid.d_bar >= max(lo.d_bar, hi.d_bar):
+            break
+        # d still rises towards one end: the fold moved further than predicted (from one
+        # state only, J0 15, rho 0.01: 3 % of lam(0) per 0.05 of r0, 14 spacings).  d is
+        # quadratic in lam(0) there, so the three states' parabola's vertex is the next centre
+        # (a jump of at most 8 spacings; towards the larger end where the parabola is convex)
+        (l1, d1), (l2, d2), (l3, d3) = ((q.l_bar, q.d_bar) for q in (lo, mid, hi))
+        den = (l2 - l1) * (d2 - d3) - (l2 - l3) * (d2 - d1)
+        towards = 1.0 if d3 > d1 else -1.0
+        lv = l2 - 0.5 * ((l2 - l1) ** 2 * (d2 - d3) - (l2 - l3) ** 2 * (d2 - d1)) / den if den else l2
+        if den == 0.0 or (lv - l2) * towards <= 0.0:
+            lv = l2 + 8.0 * h * towards
+        lv = l2 + max(min(lv - l2, 8.0 * h), -8.0 * h)
+        lo, mid, hi = (at(l) for l in (lv - h, lv, lv + h))
+    else:
+        raise NotCertified(f"limit_point at r0 = {r0:.9g}: no largest d within {FOLD_SHIFTS} shifts "
+                           "(the fold has left the predicted neighbourhood, or gone)")
+    try:
+        f = locate_fold(P, [lo, mid, hi], G.tol)
+    except SolveFailure as exc:
+        raise NotCertified(f"limit_point at r0 = {r0:.9g}: {exc.message}") from None
+    return Mark(m.key, m.kind, m.formula, m.model, "lambda_0", f, None)
 
 
 def _secant(f, x0: float, g0: float, slope: float | None) -> tuple[float, float]:
@@ -345,7 +428,11 @@ def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e
     certify(G, P, marks, first_d_bar)
     stop_mark = marks[-1]
     row = dict(stop_mark.point.row, event=stop_mark.kind)
-    stop = Stop(stop_mark.kind, stop_mark.d_bar, ev.STOP_TEXT.get(stop_mark.kind, stop_mark.kind), row)
+    text = ev.STOP_TEXT.get(stop_mark.kind, stop_mark.kind)
+    if stop_mark.kind == R.LIMIT_POINT:  # the path's message (PathRun.fold)
+        text += (f": d_max/(2 r0) = {stop_mark.d_bar:.9g}, F/(G r0) = {row['F_bar']:.9g} at "
+                 f"lam(0)/r0 = {stop_mark.point.l_bar:.9g}")
+    stop = Stop(stop_mark.kind, stop_mark.d_bar, text, row)
     return Case(r0, marks, stop, "curve", 0)
 
 
