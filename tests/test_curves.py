@@ -217,3 +217,21 @@ def test_a_fold_is_followed_as_a_curve_and_agrees_with_the_path():
         path = fc.solve_case(15.0, 0.01, r0, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
         assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("limit_point", "none")
         assert row["stop_d_bar"] == pytest.approx(path["stop_d_bar"], abs=1e-6), r0
+
+
+def test_a_located_change_from_a_case_without_failure_starts_the_branch():
+    """Figure: a none->local change the curves located (bottoming out, then local failure where its
+    curve reaches d/(2 r0) = 1) starts the local branch at the located point, drawn as a located
+    change; without it the branch starts at the first local case."""
+    import pandas as pd
+
+    from membrane_cli.figures.failure_map import branches
+
+    g = pd.DataFrame(dict(r0=[1.05, 1.1, 1.15], d_local_bar=[None, 0.977, 0.919], d_energy_bar=[0.6, 0.58, 0.56],
+                          d_energy_thesis_bar=[None, None, None], stop_reason=["bottomed_out", "local_failure", "local_failure"],
+                          stop_d_bar=[1.0, 0.977, 0.919]))
+    pieces, located, _ = branches(g, "thesis", 5.0, 0.5, {(1.05, 1.1): (1.0818937, 1.0)})
+    assert pieces[0][0][:2] == [1.0818937, 1.1] and pieces[0][1][:2] == [1.0, 0.977]
+    assert (1.0818937, 1.0, "curve") in located
+    pieces, located, _ = branches(g, "thesis", 5.0, 0.5, {})
+    assert pieces[0][0][0] == 1.1 and not [p for p in located if p[2] == "curve"]

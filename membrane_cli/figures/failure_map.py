@@ -58,10 +58,22 @@ def branches(g, formula: str, J0: float, rho: float, changes: dict | None = None
     pieces, located = [], []
     cur = None
     for i, (r0, d, mode, dl, de) in enumerate(rows):
+        # a change to or from a case without failure that the curves located (bottoming out ->
+        # local failure where the local curve reaches d/(2 r0) = 1): the branch ends or starts
+        # there instead of at the last case with a failure
+        edge = (changes or {}).get((rows[i - 1][0], r0)) if i else None
         if mode not in ("local", "energy"):
+            if cur is not None and edge is not None:
+                cur[0].append(edge[0])
+                cur[1].append(edge[1])
+                located.append((edge[0], edge[1], "curve"))
             cur = None
             continue
-        prev = rows[i - 1] if i and cur is not None else None
+        if cur is None and edge is not None and rows[i - 1][2] not in ("local", "energy"):
+            cur = ([edge[0]], [edge[1]], mode)
+            pieces.append(cur)
+            located.append((edge[0], edge[1], "curve"))
+        prev = rows[i - 1] if i and cur is not None and rows[i - 1][2] in ("local", "energy") else None
         if prev is not None and prev[2] != mode:
             # the mode changes between two cases: where d_local = d_energy, linearly
             pr0, _, pmode, pdl, pde = prev
