@@ -235,3 +235,14 @@ def test_a_located_change_from_a_case_without_failure_starts_the_branch():
     assert (1.0818937, 1.0, "curve") in located
     pieces, located, _ = branches(g, "thesis", 5.0, 0.5, {})
     assert pieces[0][0][0] == 1.1 and not [p for p in located if p[2] == "curve"]
+
+
+def test_a_fallback_row_counts_the_curve_attempt_that_did_not_decide_it():
+    """J0 5, rho 0.5, r0 1.3 after 1.25: the curves cross there (local failure no longer after shank
+    contact), the path decides the case, and its row's n_solves is the path's plus the failed
+    curve attempt's (the path's count alone hid the attempt)."""
+    out = fc.solve_group_unit(5.0, 0.5, (1.25, 1.3), tol=1e-6, path_tol=1e-2, energy_formula="thesis")
+    assert out["methods"] == ["path", "path"] and "cross" in out["why"][1]
+    alone = fc.solve_case(5.0, 0.5, 1.3, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
+    assert out["group_rows"][1]["n_solves"] > alone["n_solves"]
+    assert out["group_rows"][1]["stop_d_bar"] == pytest.approx(alone["stop_d_bar"], abs=1e-12)

@@ -467,6 +467,9 @@ def certify(G: Group, P: Continuation, marks: list[Mark], first_d_bar: float) ->
 def case_result(G: Group, case: Case) -> IndentResult:
     """The :class:`IndentResult` a map row is made of (events, stop, solve count)."""
     if case.result is not None:
+        # a fallback's count includes the curve attempt and coarse path that did not decide it
+        # (the path's own count alone hid 31 solves per attempt after a tip-at-support case)
+        case.result.timings["n_solves"] = max(case.n_solves, int(case.result.timings.get("n_solves", 0)))
         return case.result
     events = []
     for m in case.marks:
