@@ -427,7 +427,8 @@ class FailureMapSpec(RunSpec):
     #: at wrinkling onset: go on with a tension-field zone (to the failure), or stop there
     wrinkling: Literal["relax", "stop"] = "relax"
     #: event curves continued in r0 per (J0, rho), certified, with the path method as fallback;
-    #: or every case by the path method.  Same rows (within 1e-6, README); part of the hash
+    #: or every case by the path method.  Same rows (within 1e-6 on the thesis grid but one fold,
+    #: where the path's own d_max is 1.3e-6 below the vertex: README); part of the hash
     #: because the solve counts and times in the table differ
     method: Literal["curve", "path"] = "path"
 
