@@ -75,6 +75,25 @@ def test_located_mode_change_separates_the_modes(subset_maps):
     assert abs(below["d_local_bar"] - row["d_bar"]) < 1e-3 and abs(above["d_energy_thesis_bar"] - row["d_bar"]) < 1e-3
 
 
+def test_bottoming_out_to_local_failure_change_separates_the_modes(subset_maps):
+    """rho 0.5: where local failure first comes before the indenter's tip reaches the support
+    (bottoming out, d/(2 r0) = 1), the path method just below and just above the located r0 gives
+    modes none and local."""
+    curve, _ = subset_maps
+    ch = curve.attrs["changes"]
+    row = ch[(ch["rho"] == 0.5) & (ch["change"] == "none->local")].iloc[0]
+    assert row["status"] == "located", row["message"]
+    r_star = float(row["r0"])
+    assert row["r0_before"] < r_star < row["r0_after"] and float(row["d_bar"]) == pytest.approx(1.0, abs=1e-6)
+    eps = 2e-4
+    df = api.failure_map(J0=5, rho=0.5, r0=[r_star - eps, r_star + eps], energy_formula="thesis", method="path",
+                         workers=1)
+    below, above = _rows(df)
+    assert (below["stop_reason"], below["mode"]) == ("bottomed_out", "none")
+    assert (above["stop_reason"], above["mode"]) == ("local_failure", "local")
+    assert above["d_local_bar"] == pytest.approx(1.0, abs=1e-3)
+
+
 def test_curve_end_at_d_zero_agrees_with_critical_inflation(subset_maps, invoke, tmp_path):
     """Where the energy-failure curve reaches d = 0 equals `membrane critical-inflation`'s r0_energy (1e-9)."""
     curve, _ = subset_maps
@@ -185,3 +204,45 @@ def test_a_mode_change_next_to_a_limit_point_is_not_located_and_the_rows_stand()
     assert [r["stop_reason"] for r in out["group_rows"]] == ["limit_point", "local_failure"]
     (change,) = [c for c in out["changes"] if c["change"] == "none->local"]
     assert change["status"] == "not located"
+
+
+def test_a_fold_is_followed_as_a_curve_and_agrees_with_the_path():
+    """J0 15, rho 0.01, r0 1.05-1.2: every case ends at a fold of the path in d (limit_point); from
+    the first case's fold the others are curve cases (the largest d over lam(0) at each r0), each
+    within 1e-6 of the path method's d_max."""
+    r0s = (1.05, 1.1, 1.15, 1.2)
+    out = fc.solve_group_unit(15.0, 0.01, r0s, tol=1e-6, path_tol=1e-2, energy_formula="thesis")
+    assert out["methods"] == ["path", "curve", "curve", "curve"]
+    for r0, row in zip(r0s, out["group_rows"]):
+        path = fc.solve_case(15.0, 0.01, r0, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
+        assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("limit_point", "none")
+        assert row["stop_d_bar"] == pytest.approx(path["stop_d_bar"], abs=1e-6), r0
+
+
+def test_a_located_change_from_a_case_without_failure_starts_the_branch():
+    """Figure: a none->local change the curves located (bottoming out, then local failure where its
+    curve reaches d/(2 r0) = 1) starts the local branch at the located point, drawn as a located
+    change; without it the branch starts at the first local case."""
+    import pandas as pd
+
+    from membrane_cli.figures.failure_map import branches
+
+    g = pd.DataFrame(dict(r0=[1.05, 1.1, 1.15], d_local_bar=[None, 0.977, 0.919], d_energy_bar=[0.6, 0.58, 0.56],
+                          d_energy_thesis_bar=[None, None, None], stop_reason=["bottomed_out", "local_failure", "local_failure"],
+                          stop_d_bar=[1.0, 0.977, 0.919]))
+    pieces, located, _ = branches(g, "thesis", 5.0, 0.5, {(1.05, 1.1): (1.0818937, 1.0)})
+    assert pieces[0][0][:2] == [1.0818937, 1.1] and pieces[0][1][:2] == [1.0, 0.977]
+    assert (1.0818937, 1.0, "curve") in located
+    pieces, located, _ = branches(g, "thesis", 5.0, 0.5, {})
+    assert pieces[0][0][0] == 1.1 and not [p for p in located if p[2] == "curve"]
+
+
+def test_a_fallback_row_counts_the_curve_attempt_that_did_not_decide_it():
+    """J0 5, rho 0.5, r0 1.3 after 1.25: the curves cross there (local failure no longer after shank
+    contact), the path decides the case, and its row's n_solves is the path's plus the failed
+    curve attempt's (the path's count alone hid the attempt)."""
+    out = fc.solve_group_unit(5.0, 0.5, (1.25, 1.3), tol=1e-6, path_tol=1e-2, energy_formula="thesis")
+    assert out["methods"] == ["path", "path"] and "cross" in out["why"][1]
+    alone = fc.solve_case(5.0, 0.5, 1.3, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
+    assert out["group_rows"][1]["n_solves"] > alone["n_solves"]
+    assert out["group_rows"][1]["stop_d_bar"] == pytest.approx(alone["stop_d_bar"], abs=1e-12)

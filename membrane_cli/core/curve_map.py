@@ -80,7 +80,13 @@ def solve_group(material: Material, rho: float, r0s, *, tol: float, path_tol: fl
     for r0 in sorted(r0s):
         t0, n0, why = time.perf_counter(), G.n_solves, ""
         case = None
-        if history and history[-1].curvable:
+        if history and history[-1].curvable and _ends_at_tip(history[-1]):
+            # the curves' answer would end at the tip too, which certify() never accepts: on
+            # the thesis grid each such attempt (29 cases, rho 1) was a wasted ~0.3-0.7 s of
+            # flat-function bracketing before the path decided the case anyway
+            why = ("the previous case bottomed out with the tip at the support, which the curves "
+                   "do not certify")
+        elif history and history[-1].curvable:
             try:
                 case = curve_case(G, r0, history)
                 case.n_solves = G.n_solves - n0
@@ -169,8 +175,33 @@ class _Curve:
 
     def __init__(self, key: str, seeds: list[tuple[float, Mark]]):
         self.key, self.samples = key, list(seeds)
+        #: bottoming out with the tip at the support is d/(2 r0) = 1 (h_d = 0) at every r0: its
+        #: curve is that line, not a state to solve (the pinched states next to it are where
+        #: tight solves exceed their nodes: J0 10, rho 0.5, r0 1.05-1.1 spent 15 s failing)
+        self.fixed = None
+        if key == R.BOTTOMED_OUT and self.samples and all(_at_tip(m) for _, m in self.samples):
+            self.fixed = 1.0
+
+    def has(self, r0: float) -> bool:
+        return self.fixed is not None or any(r == r0 for r, _ in self.samples)
+
+    def beyond_tip(self, r0: float) -> bool:
+        """Is ``r0`` past a tip-at-the-support state of this bottoming-out curve, seen from its
+        nearest pinched state?  Measured (J0 5, rho 0.5): the pinched bottoming out at r0 1.05
+        (d/(2 r0) 0.99456) is the tip's at 1.05625; past that the curve is the line d = 1 too."""
+        if self.key != R.BOTTOMED_OUT:
+            return False
+        tips = [r for r, m in self.samples if _at_tip(m)]
+        pinched = [r for r, m in self.samples if not _at_tip(m)]
+        if not tips or not pinched:
+            return bool(tips)
+        rp = min(pinched, key=lambda r: abs(r - r0))
+        rt = min(tips, key=lambda r: abs(r - rp))
+        return (rt - rp) * (r0 - rt) >= 0.0
 
     def d_at(self, G: Group, r0: float) -> float:
+        if self.fixed is not None or self.beyond_tip(r0):
+            return 1.0
         P = G.continuation(r0)
         if P.event_functions(P.sphere_row()).get(self.key, 1.0) <= 0.0:
             return 0.0  # the inflated sphere meets it: the curve has reached d = 0
@@ -187,6 +218,16 @@ class _Curve:
         return mark.d_bar
 
 
+def _at_tip(m: Mark) -> bool:
+    """Bottoming out with the tip at the support (not the membrane pinched elsewhere)."""
+    return m.point.row["h_d"] <= m.point.row["min_gap"] + ev.GAP_SLACK
+
+
+def _ends_at_tip(case: Case) -> bool:
+    last = case.marks[-1] if case.marks else None
+    return last is not None and last.key == R.BOTTOMED_OUT and last.point is not None and _at_tip(last)
+
+
 def _seeds(cases: list[Case], key: str) -> list[tuple[float, Mark]]:
     return [(c.r0, c.mark(key)) for c in cases if c.mark(key) is not None and c.mark(key).point is not None]
 
@@ -194,7 +235,7 @@ def _seeds(cases: list[Case], key: str) -> list[tuple[float, Mark]]:
 def mode_changes(G: Group, cases: list[Case], formula: str) -> list[dict]:
     """Each change of the governing failure between neighbouring cases, located in r0."""
     out = []
-    for a, b in zip(cases, cases[1:]):
+    for i, (a, b) in enumerate(zip(cases, cases[1:])):
         (mode_a, key_a), (mode_b, key_b) = _governing_key(a, formula), _governing_key(b, formula)
         if mode_a == mode_b:
             continue
@@ -205,7 +246,7 @@ def mode_changes(G: Group, cases: list[Case], formula: str) -> list[dict]:
             row.update(status="not located", message="the change is not between two event curves")
             out.append(row)
             continue
-        curves = [_Curve(k, _seeds([a, b], k)) for k in (key_a, key_b)]
+        curves = [_Curve(k, _seeds(cases[max(i - 1, 0):i + 3], k)) for k in (key_a, key_b)]
         if not all(c.samples for c in curves):
             row.update(status="not located", message="an event without a located state on either side")
             out.append(row)
@@ -219,21 +260,81 @@ def mode_changes(G: Group, cases: list[Case], formula: str) -> list[dict]:
     return out
 
 
-#: steps between two cases when a mode change is bracketed: a curve continued past the end of
-#: its stretch in one step of the map's r0 grid often does not converge; in eighths it does
+#: steps between two cases when a mode change is bracketed by walking: a curve continued past the
+#: end of its stretch in one step of the map's r0 grid often does not converge; in eighths it does
 BRACKET_STEPS = 8
+#: secant steps in r0 of the gap between the two curves before the walk takes over
+CROSS_SECANT = 6
+
+
+def _slope(curve: "_Curve", r0: float) -> float | None:
+    """dd/dr0 of a curve at its sample at ``r0``, from its nearest other sample (None: one only)."""
+    if curve.fixed is not None:
+        return 0.0
+    here = [m for r, m in curve.samples if r == r0]
+    other = [(r, m) for r, m in curve.samples if r != r0 and here and m.model == here[0].model]
+    if not other:
+        return None
+    r1, m1 = min(other, key=lambda t: abs(t[0] - r0))
+    return (m1.d_bar - here[0].d_bar) / (r1 - r0)
 
 
 def _crossing(G: Group, curves: list[_Curve], a: Case, b: Case) -> float:
-    """The r0 in [a.r0, b.r0] where the two curves cross: walked from the side where both
-    curves have their own states towards the other in :data:`BRACKET_STEPS` steps until the gap
-    changes sign, then the Illinois method in that step."""
+    """The r0 in [a.r0, b.r0] where the two curves cross.
+
+    Both curves are smooth in r0 and their gap nearly linear over one step of the map's grid:
+    secant steps on the gap from the side where both curves have their own states, the first
+    one predicted from the curves' slopes there (each trial the two events' states at that r0,
+    warm-started from their nearest states), then the Illinois method once the root is
+    bracketed.  Measured on the thesis grid (J0 10, rho 0.5, local -> energy): 12 trials in r0
+    before (8 walked, 4 Illinois), 3-4 now.  Where a secant step leaves [a.r0, b.r0] or a trial
+    does not converge, :func:`_walked_crossing` walks in :data:`BRACKET_STEPS` steps as before.
+    """
     gap = lambda r: curves[1].d_at(G, r) - curves[0].d_at(G, r)  # noqa: E731
-    both_b = all(any(r == b.r0 for r, _ in c.samples) for c in curves)
+    both_b = all(c.has(b.r0) for c in curves)
     r_from, r_to = (b.r0, a.r0) if both_b else (a.r0, b.r0)
     g_from = gap(r_from)
     if g_from == 0.0:
         return r_from
+    lo, hi = min(a.r0, b.r0), max(a.r0, b.r0)
+    slopes = [_slope(c, r_from) for c in curves]
+    try:
+        x0, g0 = r_from, g_from
+        if None in slopes or slopes[1] == slopes[0]:
+            # a curve with one state on this side: one walking step gives the gap's slope
+            x1 = r_from + (r_to - r_from) / BRACKET_STEPS
+            g1 = gap(x1)
+            if g1 == 0.0:
+                return x1
+            if g1 * g0 < 0.0:
+                return ev.illinois(gap, x0, g0, x1, g1, xtol=R0_TOL, ftol=1e-13)
+            if g1 == g0:
+                raise NotCertified("the gap between the curves does not change with r0")
+            x0, g0, x1 = x1, g1, x1 - g1 * (x1 - x0) / (g1 - g0)
+        else:
+            x1 = r_from - g_from / (slopes[1] - slopes[0])
+        for _ in range(CROSS_SECANT):
+            # a step past an end is cut to it: a crossing next to a case (J0 15, rho 1: 1.3e-4
+            # above r0 1.5) is then bracketed by that case itself
+            x1 = min(max(x1, lo), hi)
+            if x1 == x0:
+                raise NotCertified("the secant in r0 leaves the cases' interval")
+            g1 = gap(x1)
+            if g1 == 0.0 or abs(x1 - x0) <= R0_TOL:
+                return x1
+            if g1 * g0 < 0.0:
+                return ev.illinois(gap, x0, g0, x1, g1, xtol=R0_TOL, ftol=1e-13)
+            if g1 == g0:
+                raise NotCertified("the gap between the curves does not change with r0")
+            x0, g0, x1 = x1, g1, x1 - g1 * (x1 - x0) / (g1 - g0)
+        raise NotCertified("the secant in r0 did not bracket the crossing")
+    except NotCertified:
+        return _walked_crossing(gap, r_from, g_from, r_to)
+
+
+def _walked_crossing(gap, r_from: float, g_from: float, r_to: float) -> float:
+    """The crossing walked from ``r_from`` towards ``r_to`` in :data:`BRACKET_STEPS` steps until
+    the gap changes sign, then the Illinois method in that step."""
     h = (r_to - r_from) / BRACKET_STEPS
     for k in range(1, BRACKET_STEPS + 1):
         r1 = r_to if k == BRACKET_STEPS else r_from + h
