@@ -338,6 +338,18 @@ def test_a_fall_of_d_within_the_path_tolerance_is_no_fold():
     assert fold.stop.reason == "limit_point" and abs(fold.stop.d_bar - 0.62042) < 1e-4
 
 
+@pytest.mark.parametrize("J0, rho, r0", [(15.0, 0.1, 1.15), (200.0, 0.9, 2.0)])
+def test_a_fold_is_located_alike_at_every_path_tolerance(J0, rho, r0):
+    """d_max of a limit point is searched again on states solved at the reporting tolerance:
+    from the path's states at a failure map's path tolerance 1e-2 the parabola's vertex was off
+    in lam(0) (J0 15, rho 0.1, r0 1.15: 1.3e-6 below the fold; J0 200, rho 0.9, r0 2: 7.5e-6),
+    or the largest d sat at the end of the bracket and the search stopped there."""
+    loose, tight = (run_indentation(Varga(J0), r0=r0, rho=rho, dense=False, path_tol=pt).stop
+                    for pt in (1e-2, 1e-3))
+    assert loose.reason == tight.reason == "limit_point"
+    assert abs(loose.d_bar - tight.d_bar) < 2e-8
+
+
 def test_constant_pressure_beyond_the_pressure_maximum_says_why():
     """A permeable sphere inflated past the pressure maximum is flagged: warning, and any solver
     stop names the limit point (J0 = 15: r0* = 1.524)."""

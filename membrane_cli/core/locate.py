@@ -142,48 +142,80 @@ def _polish(f, sig, sa, ga, sb, gb, xtol, key, tol) -> float:
 
 
 def locate_fold(P: Continuation, pts: Sequence[Point], tol: float) -> Point:
-    """The state of largest d between the first and last of ``pts`` (states in lam(0) order,
-    the middle one of largest d), at the reporting tolerance ``tol``.
+    """The state of largest d near the largest d of ``pts`` (states of one branch around the
+    fold), at the reporting tolerance ``tol``.
 
     Successive parabolas through the three states around the largest d, each vertex a solve at
     prescribed lam(0): d is quadratic in lam(0) near the fold, so the vertex converges fast and
-    d_max is insensitive (to second order) to where in lam(0) the search stops.
+    d_max is insensitive (to second order) to where in lam(0) the search stops.  The search
+    runs first on the path's states, at the path tolerance, then again on states solved at
+    ``tol``: a path state's d is only as good as the path tolerance, and near a fold d is so flat
+    in lam(0) that the noise moves the vertex (J0 15, rho 0.1, r0 1.15 at a failure map's path
+    tolerance 1e-2 stopped at lam(0)/r0 2.9789, 1.3e-6 below the fold at 2.9677).
     """
     pts = sorted(pts, key=lambda p: p.l_bar)
+    # the tight search's spacing: half the path's around the fold (the path-tolerance vertex
+    # is off by less than that; much closer states would leave d's differences to the noise)
+    h = 0.5 * min(b.l_bar - a.l_bar for a, b in zip(pts, pts[1:]))
+    best = _vertex(P, pts, P.tol)
+    if tol == P.tol and best.state.tol == tol:
+        return best
+    tight = [_tight(P, best, tol)]
+    for lv in (best.l_bar - h, best.l_bar + h):
+        trial = _fold_trial(P, tight[0], None, lv, tol)
+        if trial is not None:
+            tight.append(trial)
+    return _vertex(P, sorted(tight, key=lambda p: p.l_bar), tol)
+
+
+def _tight(P: Continuation, p: Point, tol: float) -> Point:
+    """``p`` solved again at ``tol`` from its own (pruned) mesh."""
+    idx = pruned_mesh(p.state)
+    return P.solve("lambda_0", p.l_bar, p.state.x[idx], p.state.y[:, idx], full_params(p), tol=tol)
+
+
+def _vertex(P: Continuation, pts: list[Point], tol: float) -> Point:
+    """Parabola steps at ``tol`` on ``pts`` (lam(0) order) to the largest d; a largest d at an
+    end steps outward by the spacing there, so the fold is bracketed before it is refined."""
     best = max(pts, key=lambda p: p.d_bar)
     for _ in range(FOLD_ITER):
         i = pts.index(best)
+        if len(pts) < 2:
+            break
         if i == 0 or i == len(pts) - 1:
-            break  # the largest d at an end: already the fold to the path tolerance
-        (l1, d1), (l2, d2), (l3, d3) = ((p.l_bar, p.d_bar) for p in pts[i - 1:i + 2])
-        den = (l2 - l1) * (d2 - d3) - (l2 - l3) * (d2 - d1)
-        if den == 0.0:
-            break
-        lv = l2 - 0.5 * ((l2 - l1) ** 2 * (d2 - d3) - (l2 - l3) ** 2 * (d2 - d1)) / den
-        lv = min(max(lv, l1), l3)
-        if abs(lv - l2) <= FOLD_LTOL * max(1.0, abs(l2)):
-            break
-        trial = _fold_trial(P, pts[i - 1:i + 2], lv)
+            inner = pts[1] if i == 0 else pts[-2]
+            lv = best.l_bar + (best.l_bar - inner.l_bar)  # outward: the fold lies beyond best
+            trial = _fold_trial(P, best, inner, lv, tol)
+        else:
+            (l1, d1), (l2, d2), (l3, d3) = ((p.l_bar, p.d_bar) for p in pts[i - 1:i + 2])
+            den = (l2 - l1) * (d2 - d3) - (l2 - l3) * (d2 - d1)
+            if den == 0.0:
+                break
+            lv = l2 - 0.5 * ((l2 - l1) ** 2 * (d2 - d3) - (l2 - l3) ** 2 * (d2 - d1)) / den
+            lv = min(max(lv, l1), l3)
+            if abs(lv - l2) <= FOLD_LTOL * max(1.0, abs(l2)):
+                break
+            trial = _fold_trial(P, best, pts[i - 1] if lv < l2 else pts[i + 1], lv, tol)
         if trial is None:
             break
         pts = sorted(pts + [trial], key=lambda p: p.l_bar)
         best = max(pts, key=lambda p: p.d_bar)
-    if tol == P.tol and best.state.tol == tol:
-        return best
-    idx = pruned_mesh(best.state)
-    return P.solve("lambda_0", best.l_bar, best.state.x[idx], best.state.y[:, idx],
-                   full_params(best), tol=tol)
+    return best
 
 
-def _fold_trial(P: Continuation, three: Sequence[Point], lv: float) -> Point | None:
-    """The state at lam(0)/r0 = lv between the outer two of ``three`` (the middle one the
-    largest d so far); where a solve fails, halfway nearer the middle one, whose neighbourhood
-    the guess (interpolated between two states) fits better.  None if four tries fail."""
-    mid = three[1]
+def _fold_trial(P: Continuation, near: Point, far: Point | None, lv: float, tol: float) -> Point | None:
+    """The state at lam(0)/r0 = lv next to ``near`` (the largest d so far), at ``tol``, from a
+    guess on near's mesh: interpolated (or extrapolated) along the chord from ``far``, or near's
+    own state if ``far`` is None.  Where a solve fails, halfway nearer ``near``, whose
+    neighbourhood the guess fits better.  None if four tries fail."""
     for _ in range(4):
-        lo, hi = (three[0], mid) if lv < mid.l_bar else (mid, three[2])
         try:
-            return P.solve("lambda_0", lv, *blend(lo, hi, (lv - hi.l_bar) / (hi.l_bar - lo.l_bar)))
+            if far is None:
+                idx = pruned_mesh(near.state)
+                guess = (near.state.x[idx], near.state.y[:, idx], full_params(near))
+            else:
+                guess = blend(far, near, (lv - near.l_bar) / (near.l_bar - far.l_bar))
+            return P.solve("lambda_0", lv, *guess, tol=tol)
         except SolveFailure:
-            lv = mid.l_bar + 0.5 * (lv - mid.l_bar)
+            lv = near.l_bar + 0.5 * (lv - near.l_bar)
     return None
