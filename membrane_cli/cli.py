@@ -653,7 +653,16 @@ def benchmark(
 
 def main() -> None:
     """Console entry point (``membrane``)."""
-    app()
+    try:
+        app()
+    finally:
+        # At exit the interpreter's last garbage collections walk every object the run made and
+        # every module it imported (numpy, scipy, pydantic: a few hundred thousand objects), which
+        # cost a run ~0.1-0.2 s of CPU after its work was done.  Frozen objects are skipped by
+        # those walks; they are still freed, files closed and atexit handlers run as before.
+        import gc
+
+        gc.freeze()
 
 
 if __name__ == "__main__":  # pragma: no cover
