@@ -46,7 +46,45 @@ def pyplot():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    _share_mathtext()
     return plt
+
+
+class _SharedMathText:
+    """``RendererAgg.mathtext_parser`` while :func:`save` writes a figure: one parser for every
+    figure of the process.
+
+    matplotlib caches a parsed ``$...$`` label per parser, and every figure's renderer makes its
+    own parser, so each figure parsed its labels again (the x label of the 11 path figures, the
+    y labels, the thresholds): pyparsing was 15 % of the drawing time.  A parse depends only on
+    the text, dpi, font and hinting, which are its cache key, so a shared parser draws the
+    same pixels (measured: 12 figures of the main case 2.35 -> 2.21 s of CPU, best of 6).
+    Outside :func:`save` (a notebook's own figures) each renderer keeps its own parser.
+    """
+
+    active = False
+    parser = None
+
+    def __get__(self, renderer, cls=None):
+        if renderer is None:
+            return self
+        if _SharedMathText.active:
+            if _SharedMathText.parser is None:
+                from matplotlib.mathtext import MathTextParser
+
+                _SharedMathText.parser = MathTextParser("path")
+            return _SharedMathText.parser
+        return renderer.__dict__["_own_mathtext_parser"]
+
+    def __set__(self, renderer, parser):
+        renderer.__dict__["_own_mathtext_parser"] = parser
+
+
+def _share_mathtext() -> None:
+    from matplotlib.backends import backend_agg
+
+    if not isinstance(backend_agg.RendererAgg.__dict__.get("mathtext_parser"), _SharedMathText):
+        backend_agg.RendererAgg.mathtext_parser = _SharedMathText()
 
 
 @contextlib.contextmanager
@@ -171,6 +209,10 @@ def save(fig, path: Path, dpi: int = 150) -> Path:
     _claimed = None
     if mine:
         kw = {"pil_kwargs": {"compress_level": 1}} if Path(path).suffix.lower() == ".png" else {}
-        fig.savefig(path, dpi=dpi, bbox_inches="tight", **kw)
+        _SharedMathText.active = True
+        try:
+            fig.savefig(path, dpi=dpi, bbox_inches="tight", **kw)
+        finally:
+            _SharedMathText.active = False
     pyplot().close(fig)
     return Path(path)
