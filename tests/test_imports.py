@@ -62,10 +62,16 @@ def test_indent_with_figures_draws_them_in_workers(tmp_path):
 @pytest.mark.parametrize("figures", [False, True])
 def test_closed_forms_import_no_scipy_or_pandas(command, figures, tmp_path):
     """The closed forms need numpy only: no scipy (critical-inflation's roots are a port of brentq),
-    no pandas (their figures read the tables into numpy columns), matplotlib and the figure code only
-    for figures."""
+    no pandas (their figures read the tables into numpy columns), the figure code only for figures:
+    penetration-energy draws its figure itself (matplotlib), critical-inflation in a worker forked at
+    the command's start (multiprocessing; matplotlib only in the worker)."""
     mods = _imported([command, "--figures" if figures else "--no-figures", "--json", "--out", tmp_path], tmp_path)
-    assert mods == (["matplotlib", "membrane_cli.figures"] if figures else []), mods
+    drawn = ["matplotlib", "membrane_cli.figures"] if command == "penetration-energy" else \
+        ["membrane_cli.figures", "multiprocessing"]
+    assert mods == (drawn if figures else []), mods
+    if figures:
+        (run,) = tmp_path.glob(f"*-{command}-*")
+        assert len(list((run / "figures").glob("*.png"))) == (1 if command == "penetration-energy" else 2)
 
 
 @pytest.mark.parametrize("command", ["penetration-energy", "critical-inflation"])

@@ -45,6 +45,17 @@ def _penetration_summary(spec: PenetrationEnergySpec, table: dict) -> str:
 
 
 def critical_inflation_job(spec: CriticalInflationSpec, run: RunFolder, ui: UI, payload: dict):
+    if not spec.figures:
+        return _critical_inflation_job(spec, run, ui, payload, None)
+    from membrane_cli.figures.workers import Painters
+
+    # a worker imports matplotlib while this process tabulates, then forks itself so that the
+    # two figures are drawn at once (figures/workers.py)
+    with Painters("critical", log=ui.debug) as painters:
+        return _critical_inflation_job(spec, run, ui, payload, painters)
+
+
+def _critical_inflation_job(spec: CriticalInflationSpec, run: RunFolder, ui: UI, payload: dict, painters):
     res = api.critical_inflation_data(spec)
     crit_path = tables.write_table(run.tables / "critical_inflation.csv", res["table"], api.CRITICAL_COLUMNS)
     p_path = tables.write_table(run.tables / "inflation_pressure.csv", res["pressure_table"], api.PRESSURE_COLUMNS)
@@ -71,12 +82,9 @@ def critical_inflation_job(spec: CriticalInflationSpec, run: RunFolder, ui: UI, 
         else:
             ui.info(f"rho = {c['rho']:g}: the governing mode changes at J0 = {c['crossover_J0']:.10g} "
                     f"({spec.formula} formula)")
-    if spec.figures:
-        from membrane_cli.figures.closed_forms import critical_figures
-
+    if painters is not None:
         run.write_manifest()  # the figure marks the located crossovers of the manifest
-
-        critical_figures(run.path, spec)
+        painters.draw(run.path, spec)
     return EXIT_OK, (lambda: _critical_summary(spec, payload))
 
 
