@@ -132,6 +132,24 @@ def pruned_mesh(state: State, keep_below: float = 0.02) -> np.ndarray:
     return np.flatnonzero(keep)
 
 
+def refined_mesh(state: State, tol: float, margin: float = 4.0) -> np.ndarray:
+    """A finer mesh for solving near ``state`` at the tighter ``tol``: each interval split evenly
+    into k parts, k the smallest with ``rms * k^-4 <= tol / margin`` (the collocation's
+    residual falls like h^4; at most 20 parts).
+
+    solve_bvp refines a mesh by one or two nodes per interval and a whole Newton solve per
+    round: from a 31-node path state at tol 1e-3 an event polished at 1e-6 took three rounds
+    to its ~220 nodes, and started here it takes one or none.
+    """
+    x = state.x
+    if state.rms is None or x.size < 2:
+        return x
+    k = np.ceil((np.maximum(state.rms, 0.0) * margin / tol) ** 0.25)
+    k = np.clip(np.nan_to_num(k, nan=1.0), 1, 20).astype(int)
+    parts = [x[i] + (x[i + 1] - x[i]) * np.arange(k[i]) / k[i] for i in range(x.size - 1)]
+    return np.concatenate(parts + [x[-1:]])
+
+
 # ------------------------------------------------------------------------------------------
 # measurements
 

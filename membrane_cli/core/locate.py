@@ -13,7 +13,7 @@ from typing import Sequence
 
 from . import events as ev
 from . import results as R
-from .bvp import SolveFailure, pruned_mesh
+from .bvp import SolveFailure, pruned_mesh, refined_mesh
 from .guesses import blend, full_params, shifted
 from .path_state import Continuation
 from .point import Point
@@ -63,6 +63,14 @@ class Locator:
                 # path states every tight solve refined a coarse mesh again, at 3-6 times the cost
                 near = min(cache, key=lambda v: abs(v - sig))
                 guess = shifted(cache[near], a, b, (sig - near) / (sb - sa))
+            elif at_tol < P.tol:
+                # the first state at the reporting tolerance: on the path state's mesh refined
+                # where its residuals say the tighter tolerance needs it (bvp.refined_mesh), not
+                # on the coarse one solve_bvp would refine round by round
+                t = (sig - sb) / (sb - sa)
+                x = refined_mesh(b.state, at_tol)
+                yb = b.state.sol(x)
+                guess = (x, yb + t * (yb - a.state.sol(x)), blend(a, b, t)[2])
             else:
                 guess = blend(a, b, (sig - sb) / (sb - sa))  # relative to b, in steps
             cache[sig] = P.solve(self.control, sig, *guess, tol=at_tol)
