@@ -52,6 +52,11 @@ class Locator:
         self.target = None
         if control == "d" and (key == R.END_REACHED or key.startswith("profile:")):
             self.target = P.until if key == R.END_REACHED else P.profiles_at[int(key.split(":")[1])]
+        # local failure with max J at the indenter's pole on both sides, under lam(0) control:
+        # J = lam(0)^2 there, so the root is lam(0) = sqrt(J0), landed on at once (the search
+        # took five path solves to find it); checked at the landed state (:meth:`root`)
+        self.pole_failure = (control == "lambda_0" and key == R.LOCAL_FAILURE
+                             and a.row.get("phi_J_max_bar") == 0.0 and b.row.get("phi_J_max_bar") == 0.0)
 
     def solve_at(self, sig: float, at_tol: float) -> Point:
         P, a, b, sa, sb = self.P, self.a, self.b, self.sa, self.sb
@@ -96,6 +101,12 @@ class Locator:
         if gb == 0.0:
             self.caches.setdefault(P.tol, {})[self.sb] = self.b
             return self.sb
+        if self.pole_failure:
+            sig = P.material.J_limit ** 0.5 / P.r0
+            if min(self.sa, self.sb) < sig < max(self.sa, self.sb):
+                pt = self.solve_at(sig, P.tol)
+                if pt.row["phi_J_max_bar"] == 0.0 and abs(P.event_functions(pt.row)[key]) <= 1e-12:
+                    return sig
         return ev.illinois(self.f_at(P.tol), self.sa, ga, self.sb, gb, xtol=self.xtol,
                            ftol=1e-12)
 
