@@ -660,11 +660,12 @@ def main() -> None:
     """Console entry point (``membrane``)."""
     import os
 
-    # One BLAS thread unless the user says otherwise (read when numpy loads OpenBLAS, which no
+    # One BLAS thread unless the user set a thread count OpenBLAS reads (when numpy loads it, which no
     # command has done yet).  The solves' dense algebra is on blocks of a few dozen rows, where
     # OpenBLAS's second thread only spins and synchronises: measured 0.1 s of CPU and of wall
     # time on the main case's --no-figures run; the failure map's parallelism is processes.
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    if not any(os.environ.get(v) for v in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")):
+        os.environ["OPENBLAS_NUM_THREADS"] = "1"
     try:
         app()
     finally:
