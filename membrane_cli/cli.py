@@ -325,11 +325,6 @@ def critical_inflation(
     """
     flags = dict(J0=J0, rho=rho, formula=formula, r0=r0, pressure_J0=pressure_J0,
                  **_output_flags(out, figures, fmt, figure_size, font_size, style))
-    if figures is not False and spec is None:
-        # the figure worker imports matplotlib while this process imports the rest (figures/workers.py)
-        from membrane_cli.figures.workers import prestart
-
-        prestart("critical")
     _run("critical-inflation", spec, flags, json_out=json_out, quiet=quiet)
 
 

@@ -63,8 +63,8 @@ def test_indent_with_figures_draws_them_in_workers(tmp_path):
 def test_closed_forms_import_no_scipy_or_pandas(command, figures, tmp_path):
     """The closed forms need numpy only: no scipy (critical-inflation's roots are a port of brentq),
     no pandas (their figures read the tables into numpy columns), the figure code only for figures:
-    penetration-energy draws its figure itself (matplotlib), critical-inflation in a worker forked at
-    the command's start (multiprocessing; matplotlib only in the worker)."""
+    penetration-energy draws its figure itself (matplotlib), critical-inflation in a worker forked when
+    its job starts (multiprocessing; matplotlib only in the worker)."""
     mods = _imported([command, "--figures" if figures else "--no-figures", "--json", "--out", tmp_path], tmp_path)
     drawn = ["matplotlib", "membrane_cli.figures"] if command == "penetration-energy" else \
         ["membrane_cli.figures", "multiprocessing"]

@@ -15,13 +15,16 @@ If a worker cannot be started, dies or reports an error, the figures are drawn i
 as they were without workers, so a failing figure fails the run as it always did.  Where fork
 is not available the workers are spawned (they then import numpy and the specs too).
 
-``membrane critical-inflation`` draws its two figures the same way: one worker, started before
-the tables are computed (a tenth of a second), imports matplotlib, then forks itself so that
-the two figures are drawn at once; on a quiet 2-core machine that is one figure's drawing
-(0.2-0.4 s) of wall time saved, for the CPU of a fork.  (Two *spawned* workers, each importing
-matplotlib, had taken it from 3.1 to 3.8 s on a loaded machine.)  ``penetration-energy``
-draws its one figure in-process: a worker would import matplotlib no sooner than the run itself
-(measured: two workers for one figure cost it 1.3 -> 2.5 s CPU and gained no wall time).
+``membrane critical-inflation`` draws its two figures the same way: one worker, forked when the
+job starts (a tenth of a second before its tables are written), imports matplotlib, then forks
+itself so that the two figures are drawn at once; on a quiet 2-core machine that is one
+figure's drawing (0.15-0.3 s) of wall time saved, for the CPU of a fork.  (Forked earlier, at
+the command line's start, it had to import numpy and the specs itself: on a loaded machine
+that cost 0.3 s of CPU and wall time, 2.65 -> 2.94 floors, and no quiet machine was at hand to
+show the gain; two *spawned* workers, each importing matplotlib, had taken it from 3.1 to
+3.8 s.)  ``penetration-energy`` draws its one figure in-process: a worker would import
+matplotlib no sooner than the run itself (measured: two workers for one figure cost it
+1.3 -> 2.5 s CPU and gained no wall time).
 """
 
 from __future__ import annotations
@@ -118,46 +121,6 @@ def _warm_mathtext() -> None:
     MathTextParser("agg").parse(r"$d/(2r_0)$", dpi=150, prop=FontProperties(size=10))
 
 
-#: workers started by :func:`prestart`, by kind, until a :class:`Painters` adopts one
-_PRESTARTED: dict[str, tuple] = {}
-
-
-def prestart(kind: str) -> None:
-    """Fork the worker of ``kind`` now, at the command line's start, so that it imports
-    matplotlib while this process still imports numpy, scipy and the specs (half a second on
-    the other core) rather than after them.  The job's :class:`Painters` adopts it; one that no
-    job adopts (bad input) is killed at exit.  Only where fork is available (spawned, it would import
-    everything itself and gain nothing).
-    """
-    import multiprocessing as mp
-
-    if kind in _PRESTARTED or "fork" not in mp.get_all_start_methods() or not hasattr(os, "fork"):
-        return
-    try:
-        ctx = mp.get_context("fork")
-        here, there = ctx.Pipe()
-        proc = ctx.Process(target=_serve, args=(there, kind), daemon=True)
-        proc.start()
-        there.close()
-    except OSError:
-        return  # the job starts its own worker (or draws here)
-    _PRESTARTED[kind] = (proc, here)
-    import atexit
-
-    atexit.register(_end_prestarted, kind)
-
-
-def _end_prestarted(kind: str) -> None:
-    """At exit, a worker no job adopted: killed at once (it has written nothing, and may still be
-    importing matplotlib, which a closed pipe would only interrupt afterwards)."""
-    worker = _PRESTARTED.pop(kind, None)
-    if worker is not None:
-        proc, conn = worker
-        proc.kill()
-        proc.join()
-        conn.close()
-
-
 class Painters:
     """Worker processes for a job's figures; a context manager that ends them.
 
@@ -179,9 +142,7 @@ class Painters:
         self.forks = fork  # one worker forks the others' shares
         self.helpers: list[int] = []  # the pids of those forks while they may be drawing
         self.workers = []
-        if fork and self.n and kind in _PRESTARTED:
-            self.workers.append(_PRESTARTED.pop(kind))  # forked at the command line's start
-        for _ in range(min(self.n, 1) - len(self.workers) if fork else self.n):
+        for _ in range(min(self.n, 1) if fork else self.n):
             try:
                 here, there = ctx.Pipe()
                 proc = ctx.Process(target=_serve, args=(there, kind), daemon=True)
