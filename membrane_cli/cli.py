@@ -653,7 +653,24 @@ def benchmark(
 
 def main() -> None:
     """Console entry point (``membrane``)."""
-    app()
+    import os
+
+    # One BLAS thread unless the user set a thread count OpenBLAS reads (when numpy loads it, which no
+    # command has done yet).  The solves' dense algebra is on blocks of a few dozen rows, where
+    # OpenBLAS's second thread only spins and synchronises: measured 0.1 s of CPU and of wall
+    # time on the main case's --no-figures run; the failure map's parallelism is processes.
+    if not any(os.environ.get(v) for v in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")):
+        os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    try:
+        app()
+    finally:
+        # At exit the interpreter's last garbage collections walk every object the run made and
+        # every module it imported (numpy, scipy, pydantic: a few hundred thousand objects), which
+        # cost a run ~0.1-0.2 s of CPU after its work was done.  Frozen objects are skipped by
+        # those walks; they are still freed, files closed and atexit handlers run as before.
+        import gc
+
+        gc.freeze()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -15,11 +15,16 @@ If a worker cannot be started, dies or reports an error, the figures are drawn i
 as they were without workers, so a failing figure fails the run as it always did.  Where fork
 is not available the workers are spawned (they then import numpy and the specs too).
 
-The closed forms draw one or two figures after a computation of a few hundredths of a second:
-a worker would import matplotlib no sooner than the run itself, so they draw in-process
-(measured: two workers for one figure cost penetration-energy 1.3 -> 2.5 s CPU and gained no
-wall time; two workers drawing critical-inflation's two figures at once took it from 3.1 to
-3.8 s on a loaded machine, where no core waits idle for them).
+``membrane critical-inflation`` draws its two figures the same way: one worker, forked when the
+job starts (a tenth of a second before its tables are written), imports matplotlib, then forks
+itself so that the two figures are drawn at once; on a quiet 2-core machine that is one
+figure's drawing (0.15-0.3 s) of wall time saved, for the CPU of a fork.  (Forked earlier, at
+the command line's start, it had to import numpy and the specs itself: on a loaded machine
+that cost 0.3 s of CPU and wall time, 2.65 -> 2.94 floors, and no quiet machine was at hand to
+show the gain; two *spawned* workers, each importing matplotlib, had taken it from 3.1 to
+3.8 s.)  ``penetration-energy`` draws its one figure in-process: a worker would import
+matplotlib no sooner than the run itself (measured: two workers for one figure cost it
+1.3 -> 2.5 s CPU and gained no wall time).
 """
 
 from __future__ import annotations
@@ -30,11 +35,13 @@ from pathlib import Path
 #: what a worker can draw: name -> (module, function); each takes (run_dir, spec, *args)
 DRAW = {
     "indent": ("membrane_cli.figures.indent", "indent_figures"),
+    "critical": ("membrane_cli.figures.closed_forms", "critical_figures"),
 }
 #: what the figures of a kind import when they draw, imported by a worker while the run solves
 PRELOAD = {
     "indent": ("membrane_cli.figures.paths", "membrane_cli.figures.shapes", "scipy.interpolate",
                "matplotlib.legend_handler", "matplotlib.colors"),
+    "critical": ("matplotlib.legend_handler",),
 }
 
 
