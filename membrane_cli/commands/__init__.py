@@ -33,3 +33,15 @@ def job_for(command: str):
 
     module, name = JOBS[command]
     return getattr(importlib.import_module(module), name)
+
+
+def with_painters(kind: str, figures: bool, ui, body):
+    """``body(painters)``: with the figure workers of ``kind`` when the run draws figures
+    (:class:`~membrane_cli.figures.workers.Painters`, started now so that a worker imports
+    matplotlib while this process computes), with None, and no figure code imported, when not."""
+    if not figures:
+        return body(None)
+    from membrane_cli.figures.workers import Painters
+
+    with Painters(kind, log=ui.debug) as painters:
+        return body(painters)

@@ -8,6 +8,7 @@ Both tabulate :mod:`membrane_cli.api` results (``tables/penetration_energy.csv``
 from __future__ import annotations
 
 from membrane_cli import api, tables
+from membrane_cli.commands import with_painters
 from membrane_cli.rundir import RunFolder
 from membrane_cli.runner import EXIT_OK, UI
 from membrane_cli.specs import CriticalInflationSpec, PenetrationEnergySpec, fmt
@@ -45,14 +46,10 @@ def _penetration_summary(spec: PenetrationEnergySpec, table: dict) -> str:
 
 
 def critical_inflation_job(spec: CriticalInflationSpec, run: RunFolder, ui: UI, payload: dict):
-    if not spec.figures:
-        return _critical_inflation_job(spec, run, ui, payload, None)
-    from membrane_cli.figures.workers import Painters
-
     # a worker imports matplotlib while this process tabulates, then forks itself so that the
     # two figures are drawn at once (figures/workers.py)
-    with Painters("critical", log=ui.debug) as painters:
-        return _critical_inflation_job(spec, run, ui, payload, painters)
+    return with_painters("critical", spec.figures, ui,
+                         lambda painters: _critical_inflation_job(spec, run, ui, payload, painters))
 
 
 def _critical_inflation_job(spec: CriticalInflationSpec, run: RunFolder, ui: UI, payload: dict, painters):

@@ -17,6 +17,7 @@ import time
 from typing import Any
 
 from membrane_cli import api, tables
+from membrane_cli.commands import with_painters
 from membrane_cli.rundir import RunFolder
 from membrane_cli.runner import EXIT_OK, EXIT_SOLVER, UI
 from membrane_cli.specs import IndentSpec, fmt
@@ -137,13 +138,8 @@ def _timed(timings: dict, key: str):
 
 
 def indent_job(spec: IndentSpec, run: RunFolder, ui: UI, payload: dict):
-    if not spec.figures:
-        return _indent_job(spec, run, ui, payload, None)
-    from membrane_cli.figures.workers import Painters
-
-    # started before the solve: the workers import matplotlib while this process solves
-    with Painters("indent", log=ui.debug) as painters:
-        return _indent_job(spec, run, ui, payload, painters)
+    # the figure workers start before the solve: they import matplotlib while this process solves
+    return with_painters("indent", spec.figures, ui, lambda painters: _indent_job(spec, run, ui, payload, painters))
 
 
 def _indent_job(spec: IndentSpec, run: RunFolder, ui: UI, payload: dict, painters):

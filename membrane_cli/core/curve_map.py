@@ -301,19 +301,11 @@ def _crossing(G: Group, curves: list[_Curve], a: Case, b: Case) -> float:
     try:
         x0, g0 = r_from, g_from
         if None in slopes or slopes[1] == slopes[0]:
-            # a curve with one state on this side: one walking step gives the gap's slope
-            x1 = r_from + (r_to - r_from) / BRACKET_STEPS
-            g1 = gap(x1)
-            if g1 == 0.0:
-                return x1
-            if g1 * g0 < 0.0:
-                return ev.illinois(gap, x0, g0, x1, g1, xtol=R0_TOL, ftol=1e-13)
-            if g1 == g0:
-                raise NotCertified("the gap between the curves does not change with r0")
-            x0, g0, x1 = x1, g1, x1 - g1 * (x1 - x0) / (g1 - g0)
+            # a curve with one state on this side: a first walking step gives the gap's slope
+            x1, steps = r_from + (r_to - r_from) / BRACKET_STEPS, CROSS_SECANT + 1
         else:
-            x1 = r_from - g_from / (slopes[1] - slopes[0])
-        for _ in range(CROSS_SECANT):
+            x1, steps = r_from - g_from / (slopes[1] - slopes[0]), CROSS_SECANT
+        for _ in range(steps):
             # a step past an end is cut to it: a crossing next to a case (J0 15, rho 1: 1.3e-4
             # above r0 1.5) is then bracketed by that case itself
             x1 = min(max(x1, lo), hi)
