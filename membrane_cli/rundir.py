@@ -87,17 +87,47 @@ def check_out_dir(out: str | Path) -> Path:
     return out
 
 
-def versions() -> dict[str, str | None]:
-    """Versions of Python and the numerical stack, read from package metadata (no imports)."""
-    from importlib import metadata
+#: the distributions whose versions a manifest records
+VERSIONED = ("numpy", "scipy", "pandas", "matplotlib", "pydantic", "typer")
 
+
+def versions() -> dict[str, str | None]:
+    """Versions of Python and the numerical stack, from the installed distributions' folder
+    names (``numpy-1.26.4.dist-info``): importing :mod:`importlib.metadata` (and the email
+    parser it reads METADATA with) cost every run 0.05 s; :func:`_dist_versions` lists the
+    same folders in a few ms, and the metadata is read only for a distribution not found so."""
     out: dict[str, str | None] = {"python": platform.python_version(), "membrane": __version__}
-    for dist in ("numpy", "scipy", "pandas", "matplotlib", "pydantic", "typer"):
-        try:
-            out[dist] = metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            out[dist] = None
+    found = _dist_versions(VERSIONED)
+    for dist in VERSIONED:
+        if dist not in found:
+            from importlib import metadata
+
+            try:
+                found[dist] = metadata.version(dist)
+            except metadata.PackageNotFoundError:
+                found[dist] = None
+        out[dist] = found[dist]
     return out
+
+
+def _dist_versions(names) -> dict[str, str]:
+    """``name -> version`` of the ``NAME-VERSION.dist-info`` folders on ``sys.path``, first one
+    found for each name (the one Python imports), as pip writes them for wheels and editables."""
+    wanted, found = set(names), {}
+    for entry in sys.path:
+        try:
+            listing = os.listdir(entry or ".")
+        except OSError:
+            continue
+        for item in listing:
+            if item.endswith(".dist-info"):
+                name, _, version = item[:-len(".dist-info")].partition("-")
+                name = name.lower().replace("-", "_")
+                if name in wanted and name not in found and version:
+                    found[name] = version
+        if len(found) == len(wanted):
+            break
+    return found
 
 
 def git_state() -> dict[str, Any]:

@@ -134,3 +134,19 @@ def test_internal_error_is_one_line_and_logged(fake_core, invoke, tmp_path):
     (run,) = run_folders(tmp_path)
     assert _manifest(run)["status"] == "FAILED"
     assert "Traceback" in (run / "run.log").read_text()
+
+
+def test_manifest_versions_are_the_installed_distributions():
+    """The versions read from the dist-info folder names are the ones the package metadata
+    gives (the manifest's provenance, without importing the metadata reader on every run)."""
+    from importlib import metadata
+
+    from membrane_cli.rundir import VERSIONED, versions
+
+    got = versions()
+    for dist in VERSIONED:
+        try:
+            want = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            want = None
+        assert got[dist] == want, dist
