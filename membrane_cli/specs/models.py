@@ -47,7 +47,9 @@ from membrane_cli.specs.values import (
 class RunSpec(BaseModel):
     """Options every command shares: where the run folder goes and which figures it gets."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    # defer_build: a command builds the validator of its own model on first use, not all seven
+    # at import (0.03 s of every run's start-up)
+    model_config = ConfigDict(frozen=True, extra="forbid", defer_build=True)
 
     #: CLI command name, also the ``command`` key of a spec file
     command: str
