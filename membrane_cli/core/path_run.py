@@ -53,6 +53,9 @@ FOLD_NOISE = 1e-3
 #: first contact takes steps of 1e-4 and jumps there too (J0 200, rho 0.001, r0 at the pressure
 #: maximum, constant pressure: d 0.0009 -> -0.0008 in one step of lam(0))
 JUMP, JUMP_MIN_STEP = 1.0, 1e-3
+#: a long step whose middle state lies off the chord by more than its end's prediction error,
+#: and more than this fraction of the step, passed a fold onto another branch (PathRun.overshot)
+OVERSHOOT_FLOOR = 0.05
 #: accepted states kept for locating a fold
 RECENT = 3
 #: a zone edge within this many WRINKLE_GAPs (1 % of the free width) of a contact edge, where
@@ -101,6 +104,10 @@ class PathRun:
         # path turns back in d, the fold lies around the largest d among them (a fall within
         # FOLD_NOISE is accepted, so the largest need not be the latest)
         self.recent: list[tuple[Point, int]] = []
+        self.mid: Point | None = None
+        # (id(row a), id(row b)) -> (control, the state halfway between them): the middle
+        # states overshot solved, for densify to take instead of solving them again
+        self.mids: dict[tuple[int, int], tuple[str, Point]] = {}
         self.cur: Point | None = None
         self.g_cur: dict = {}
         self.ds: float | None = None  # arclength of the last step in (d_bar, l_bar)
@@ -155,6 +162,7 @@ class PathRun:
         """One continuation step: solve, locate what it crossed, accept it and size the next."""
         cur = self.cur
         control, direction, target, guess = self.predict()
+        self.mid = None  # the middle state of a long step (overshot)
         try:
             new = self.P.solve(control, target, *guess)
         except SolveFailure as exc:
@@ -171,10 +179,11 @@ class PathRun:
                 f"the path jumped at d/(2 r0) = {cur.d_bar:.6g} (lam(0)/r0 {cur.l_bar:.6g} -> "
                 f"{new.l_bar:.6g} in a step of {self.h:.2g}): the states beyond may lie on another "
                 "branch, past a fold of this one")
-        elif self.prev is not None and self.jumped(guess, new):
+        elif self.prev is not None and (self.jumped(guess, new) or self.overshot(guess, new, control)):
             # converged, but to a state far off the predicted one: another branch (J0 200,
             # rho 1, r0 2: d 0.602 -> 0.645 took lam(0)/r0 from 1.02 to 2.07, past a fold
-            # at d 0.7 on the far branch); a shorter step stays on this one
+            # at d 0.7 on the far branch), or a long step that passed a fold of this branch
+            # and landed on another one near the prediction; a shorter step stays on this one
             self.h *= 0.3
             return None
         if self.recent and max(p.d_bar for p, _ in self.recent) - new.d_bar > FOLD_NOISE * self.P.tol \
@@ -192,6 +201,8 @@ class PathRun:
                 return stop
         if self.dense:
             self.emit(new.row, new)
+            if self.mid is not None:  # densify's middle row of this chord, if it wants one
+                self.mids[(id(cur.row), id(new.row))] = (control, self.mid)
         if self.P.wrinkled and not self.P.closing_watched \
                 and ev.zone_width(new.row) > ev.UNWRINKLE_ARMED:
             self.P.closing_watched = True
@@ -233,18 +244,54 @@ class PathRun:
         """Whether ``new`` lies more than JUMP step lengths off the predicted state, in the
         path coordinates (d/(2 r0), lam(0)/r0).  A smooth path deviates from the secant by
         its curvature times the step squared (sharp turns of the main case: ~2 steps)."""
-        cur = self.cur
-        lay = new.state.problem.layout
-        if guess[1].shape[0] != lay.n:
-            return False
-        i0 = lay.cap[0]
-        l_pred = guess[1][i0, 0] / self.P.r0
-        d_pred = 1.0 - guess[2][3] / (2.0 * self.P.r0)
-        off = math.hypot(new.d_bar - d_pred, new.l_bar - l_pred)
-        h = math.hypot(d_pred - cur.d_bar, l_pred - cur.l_bar)
+        off, h = self.offset(guess, new)
         # a state's lam(0)/r0 scatters by ~0.1 tol (tol 1e-3 near first contact: 7e-5 between
         # states 1e-6 apart in d), so no deviation below tol is taken for a jump
         return off > JUMP * max(h, self.P.tol)
+
+    def offset(self, guess, new: Point) -> tuple[float, float]:
+        """(distance of ``new`` from the predicted state, length of the predicted step), in
+        the path coordinates (d/(2 r0), lam(0)/r0); (0, 0) for a guess of another model."""
+        cur = self.cur
+        lay = new.state.problem.layout
+        if guess[1].shape[0] != lay.n:
+            return 0.0, 0.0
+        l_pred = guess[1][lay.cap[0], 0] / self.P.r0
+        d_pred = 1.0 - guess[2][3] / (2.0 * self.P.r0)
+        return (math.hypot(new.d_bar - d_pred, new.l_bar - l_pred),
+                math.hypot(d_pred - cur.d_bar, l_pred - cur.l_bar))
+
+    def overshot(self, guess, new: Point, control: str) -> bool:
+        """Whether a long step (longer than an event run's cap, MAX_STEP times max(1, lam(0)/r0):
+        only a dense run takes such steps) passed a fold in d and converged on another branch.
+
+        Such a step lands near its prediction, so :meth:`jumped` does not see it (J0 50,
+        rho 0.9, r0 2, dense: a step from d/(2 r0) 0.479 to 0.670, 0.04 off its prediction in a
+        step of 0.20, while this branch folds at d_max 0.6676, as DOP853 shooting confirms; the
+        far branch then ran to a fold of its own at 0.8125).  One solve at the middle of the
+        step, from the secant of the two states before it (this branch), tells: on one smooth
+        branch the middle state lies off the chord by curvature x step^2 / 8, a quarter of the
+        end's prediction error (curvature x step^2 / 2 at least); off the far branch's chord by
+        far more.  A failed middle solve is taken as a jump too (the step is only cut).
+        """
+        cur, prev = self.cur, self.prev
+        h = math.hypot(new.d_bar - cur.d_bar, new.l_bar - cur.l_bar)
+        if h <= MAX_STEP * max(1.0, REL_STEP * cur.l_bar):
+            return False
+        s_cur, s_new = cur.coordinate(control), new.coordinate(control)
+        mid_s = 0.5 * (s_cur + s_new)
+        s_prev = prev.coordinate(control)
+        if s_cur == s_prev:
+            return False
+        try:
+            mid = self.P.solve(control, mid_s, *blend(prev, cur, (mid_s - s_cur) / (s_cur - s_prev)))
+        except SolveFailure:
+            return True
+        dev = math.hypot(mid.d_bar - 0.5 * (cur.d_bar + new.d_bar), mid.l_bar - 0.5 * (cur.l_bar + new.l_bar))
+        if dev > max(self.offset(guess, new)[0], self.P.tol, OVERSHOOT_FLOOR * h):
+            return True
+        self.mid = mid  # a state of this branch, kept for densify
+        return False
 
     def falls_back(self, new: Point) -> bool:
         """Whether a fall of d seen at the path tolerance holds at the reporting tolerance.
@@ -452,15 +499,19 @@ class PathRun:
         P.shank, P.wrinkled = model_of(a)
         g_a, g_b = P.event_functions(a.row), P.event_functions(b.row)
         out = []
+        kept = self.mids.get((id(a.row), id(b.row)))
         for j in range(1, k + 1):
             sig = sa + j * (sb - sa) / (k + 1)
             # on the coarser of the two meshes (an event row next to a path row is refined)
             lo, hi = (a, b) if a.state.x.size >= b.state.x.size else (b, a)
             s_lo, s_hi = lo.coordinate(control), hi.coordinate(control)
-            try:
-                pt = P.solve(control, sig, *blend(lo, hi, (sig - s_hi) / (s_hi - s_lo)))
-            except SolveFailure:
-                continue
+            if kept is not None and kept[0] == control and 2 * j == k + 1:
+                pt = kept[1]  # solved at this very sig when the step was checked (overshot)
+            else:
+                try:
+                    pt = P.solve(control, sig, *blend(lo, hi, (sig - s_hi) / (s_hi - s_lo)))
+                except SolveFailure:
+                    continue
             for key, g in P.event_functions(pt.row).items():
                 if g <= 0.0 < min(g_a.get(key, 1.0), g_b.get(key, 1.0)):
                     self.rec.warnings.append(

@@ -1,0 +1,70 @@
+"""A fold in d (``limit_point``) checked against an independent computation (issue 16).
+
+A path that reaches a maximum of the indenter displacement d before any event stops there: under
+displacement control no equilibrium lies nearby at a larger d, and the membrane would snap.  The
+fold is located by the ``solve_bvp`` core alone, so it is checked here with the DOP853 shooting
+reference (:mod:`membrane_cli.baselines.dop853`, which shares nothing with the core but the
+material): next to the fold, on the path's side, DOP853 reproduces the core's state at the core's
+d; just above the located d_max Newton finds no state from the fold state or from that one.
+
+Cases: J0 15, rho 0.01, r0 1.2 (a nearly point indenter on the thesis's failure-map grid, whose
+fold the failure map reports in place of the local failure the path reached before the stop
+existed); J0 200, rho 0.9, r0 2 (a fold value that moved under heuristic changes, 0.6291 against
+0.6187); J0 50, rho 0.9, r0 2 (a dense run whose long step passed the fold at 0.6676 onto another
+branch that folded at 0.8125).
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from membrane_cli.baselines.dop853 import ivp_state
+from membrane_cli.core.continuation import Continuation, Point, full_params, run_indentation
+from membrane_cli.core.materials import Varga
+from membrane_cli.errors import SolverError
+
+#: relative distance in d above the located fold at which DOP853 is asked for a state
+ABOVE = 2e-4
+
+#: (J0, rho, r0, the core's d_max/(2 r0), tol, dense, next, tol_next): ``next`` is the distance in
+#: lam(0)/r0 from the fold (towards the path's side) of the core's state that DOP853 must
+#: reproduce, solved at ``tol_next``.  Far enough from the fold for a regular Newton problem (at
+#: the fold its Jacobian is singular; the fold of rho 0.01 is flat, and at 0.02 from it Newton
+#: still stalls at a residual of 1e-9, so 0.1 at tol 1e-8), and short of the turn of lam(0) that
+#: J0 200, rho 0.9 has 0.05 before its fold
+CASES = [(15.0, 0.01, 1.2, 0.05056972, 1e-6, False, 0.1, 1e-8),
+         (200.0, 0.9, 2.0, 0.62910108, 1e-3, True, 0.01, 1e-6),
+         (50.0, 0.9, 2.0, 0.66764394, 1e-3, True, 0.02, 1e-6)]
+
+
+def shooting_x(row: dict, r0: float):
+    """DOP853 unknowns (phi_c1, phi_c2, lam0, lampi, p) of a core row (volume control)."""
+    return [row["phi_c1_bar"] * math.pi, row["phi_c2_bar"] * math.pi, row["lambda_0_bar"] * r0,
+            row["lambda_pi_bar"] * r0, row["p"]]
+
+
+@pytest.mark.parametrize("J0, rho, r0, d_max, tol, dense, step, tol_next", CASES)
+def test_a_located_fold_is_a_maximum_of_d_for_an_independent_solver(J0, rho, r0, d_max, tol, dense, step,
+                                                                     tol_next):
+    """DOP853 shooting agrees with the core's state next to its fold and finds none just above d_max."""
+    mat = Varga(J0)
+    res = run_indentation(mat, r0=r0, rho=rho, pressure="volume", tol=tol, path_tol=1e-3, dense=dense,
+                          keep_states=True)
+    assert res.stop.reason == "limit_point", res.stop.message
+    assert res.stop.d_bar == pytest.approx(d_max, abs=1e-7)
+    if J0 == 50.0:  # the long dense step that jumped to another branch did so without a warning
+        assert not res.warnings, res.warnings
+    fold, st = res.rows[-1], res.states[-1]
+    side = math.copysign(1.0, res.rows[-2]["lambda_0_bar"] - fold["lambda_0_bar"])
+    P = Continuation(mat, r0, rho, "volume", tol_next, 20000)
+    pt = Point(st, fold, fold["d_bar"], fold["lambda_0_bar"])
+    near = P.solve("lambda_0", pt.l_bar + side * step, st.x, st.y, full_params(pt), max_nodes=20000)
+    assert near.d_bar < d_max
+    got = ivp_state(mat, r0=r0, rho=rho, d_bar=near.d_bar, guess=shooting_x(near.row, r0), tol=1e-10)
+    assert got.lam0 / r0 == pytest.approx(near.l_bar, abs=1e-5)
+    assert got.F / r0 == pytest.approx(near.row["F_bar"], abs=1e-5)
+    for row in (fold, near.row):
+        with pytest.raises(SolverError):
+            ivp_state(mat, r0=r0, rho=rho, d_bar=d_max * (1 + ABOVE), guess=shooting_x(row, r0), tol=1e-10)
