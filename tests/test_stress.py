@@ -45,6 +45,9 @@ ISSUE16 = {
     sm.Case(200.0, 0.9, 2.0, "2", "volume", 1e-3): "limit_point",
     sm.Case(math.nan, 0.5, 1.5, "1.5", "volume", 1e-3, sm.NEO): "bottomed_out",
     sm.Case(200.0, 1.0, 2.0, "2", "constant", 1e-3): "unstable_sphere",
+    # the pole of a neo-Hookean membrane under a tiny indenter stretched without bound until the
+    # mesh exceeded its node cap (24 solver failures at tol 1e-3, 15 s each)
+    sm.Case(math.nan, 0.01, 1.5, "1.5", "volume", 1e-3, sm.NEO): "stretch_limit",
 }
 
 

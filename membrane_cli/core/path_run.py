@@ -349,7 +349,11 @@ class PathRun:
         self.emit(row, f)
         return Stop(R.LIMIT_POINT, f.d_bar,
                     f"{ev.STOP_TEXT[R.LIMIT_POINT]}: d_max/(2 r0) = {f.d_bar:.9g}, "
-                    f"F/(G r0) = {f.row['F_bar']:.9g} at lam(0)/r0 = {f.l_bar:.9g}", row)
+                    f"F/(G r0) = {f.row['F_bar']:.9g} at lam(0)/r0 = {f.l_bar:.9g}"
+                    # how near local failure the snap starts (past the fold d falls, on the
+                    # grid's small indenters down to J = J0: tests/test_folds.py)
+                    + (f", max J/J0 = {f.row['J_max_over_J0']:.4g}"
+                       if math.isfinite(f.row.get("J_max_over_J0", math.nan)) else ""), row)
 
     def enter(self, switch: Switch, new: Point, control: str, direction: float) -> Stop | None:
         """A located event changes the model at ``switch.point``: go on with the four-region
