@@ -48,6 +48,12 @@ ISSUE16 = {
     # the pole of a neo-Hookean membrane under a tiny indenter stretched without bound until the
     # mesh exceeded its node cap (24 solver failures at tol 1e-3, 15 s each)
     sm.Case(math.nan, 0.01, 1.5, "1.5", "volume", 1e-3, sm.NEO): "stretch_limit",
+    # the wrinkled zone of a barely inflated sphere under the tiniest indenter failed to open
+    # ("singular Jacobian"): now it opens 1000 x 1e-4 of a step past onset
+    sm.Case(200.0, 0.001, 1.01, "1.01", "volume", 1e-3): "limit_point",
+    # a wrinkled step crossed shank contact, local failure and bottoming out; locating the shank
+    # met a singular Jacobian, the free membrane already touching the support
+    sm.Case(1.5, 0.2, 1.01, "1.01", "volume", 1e-3): "bottomed_out",
 }
 
 

@@ -64,10 +64,19 @@ RECENT = 3
 #: 3.7e-5 at d/(2 r0) = 0.9869; J0 15, rho 0.5, r0 at the pressure maximum: trials failed from
 #: 3.4e-3; before, solver_failure)
 NEAR_CONTACT = 1000.0
+#: a bottoming out whose location fails with the free membrane within this many GAP_SLACKs of
+#: a rigid body ends there as bottomed_out (PathRun.touching): J0 1.5, rho 0.2, r0 1.01, wrinkled,
+#: lay 1e-7 from the support at d/(2 r0) 0.607 and no state nearer converged
+NEAR_BODY = 2.0
 #: the first state of a new model (shank, wrinkled zone) sits 1e-4 of a step past the switch,
 #: or, where the new model does not converge that close (a zone too narrow for its guess: J0 200,
-#: rho 0.01, r0 1.01), 10 or 100 times as far; an event crossed in between is recorded there
-SWITCH_OFFSETS = (1.0, 10.0, 100.0)
+#: rho 0.01, r0 1.01), 10, 100 or 1000 times as far; an event crossed in between is recorded
+#: there.  J0 200 and 1000, rho 0.001, r0 1.01 (volume) open their zone only at 1000: nearer
+#: onset the taut state past it has no negative hoop tension to sample (a zone 1e-6 wide is put
+#: at the minimum) or one 1.5e-3 wide, and the zone model's Jacobian is singular from both
+#: (a solver failure before; now the zone opens and the path folds at d/(2 r0) 0.03642 and
+#: 0.03622)
+SWITCH_OFFSETS = (1.0, 10.0, 100.0, 1000.0)
 
 
 def model_of(pt: Point) -> tuple[bool, bool]:
@@ -239,6 +248,22 @@ class PathRun:
                     f"{ev.STOP_TEXT[R.WRINKLED_CONTACT]}: the zone's edge is {gap:.2g} of the free "
                     "width from the contact edge at this, the last converged state" + where
                     + " (the zone model converges no closer)", row)
+
+    def touching(self, pt: Point, beyond: Point, exc: SolveFailure) -> Stop:
+        """Bottoming out whose location failed next to the contact: the free membrane is
+        already within NEAR_BODY x GAP_SLACK of a rigid body at ``pt`` (its gap counts as
+        contact within GAP_SLACK), and every trial closer met a degenerate state.  The run
+        stops as ``bottomed_out`` at ``pt``, its gap and the solver's message in the message."""
+        row = pt.row if self.dense and id(pt.row) in self.states else dict(pt.row)
+        row["event"] = R.BOTTOMED_OUT
+        self.rec.events.append(Event(R.BOTTOMED_OUT, pt.d_bar, None, True, False, row))
+        if row is not pt.row:
+            self.emit(row, pt)
+        return Stop(R.BOTTOMED_OUT, pt.d_bar,
+                    f"{ev.STOP_TEXT[R.BOTTOMED_OUT]}: the free membrane's gap to a rigid body is "
+                    f"{pt.row['min_gap']:.2g} (contact within {ev.GAP_SLACK:g}) at this, the last "
+                    "converged state, and it overlaps the body before "
+                    f"d/(2 r0) = {beyond.d_bar:.6g} (no state between converges: {exc})", row)
 
     def jumped(self, guess, new: Point) -> bool:
         """Whether ``new`` lies more than JUMP step lengths off the predicted state, in the
@@ -422,11 +447,11 @@ class PathRun:
         P = self.P
         end, located = b, []
         order = ev.crossing_order(crossed, g_a, P.event_functions(b.row))
+        switches = (R.SHANK_CONTACT, R.WRINKLING, R.UNWRINKLING)
         if a is not None:
             # past a change of model (the shank, a wrinkled zone opening or closing) this
             # model's states do not hold: located first, such an event ends the bracket and no
             # event beyond it is searched for in this model
-            switches = (R.SHANK_CONTACT, R.WRINKLING, R.UNWRINKLING)
             order = [k for k in order if k in switches] + [k for k in order if k not in switches]
         for key in order:
             if a is None:
@@ -439,7 +464,14 @@ class PathRun:
                 sig = loc.root()
                 pt = loc.loose(sig)
             except (SolveFailure, ValueError, ZeroDivisionError) as exc:
-                return self.stuck(exc, loc.nearest(a), f"locating {key}", b)
+                if end is b and key in switches and self.terminal_first(a, b, key, crossed, control):
+                    # a terminal event ends the run before the model would change: the switch,
+                    # whose location failed, is never needed
+                    return self.record(a, b, [k for k in crossed if k not in switches], g_a, control)
+                near = loc.nearest(a)
+                if key == R.BOTTOMED_OUT and P.event_functions(near.row)[key] <= NEAR_BODY * ev.GAP_SLACK / P.r0:
+                    return self.touching(near, b, exc)
+                return self.stuck(exc, near, f"locating {key}", b)
             located.append((key, (loc, sig), pt))
             if ev.is_terminal(key, self.stop_on_energy) or key == R.UNWRINKLING:
                 end = pt  # past it the run ends, or another model holds
@@ -459,6 +491,27 @@ class PathRun:
             if out is not None:
                 return out
         return None
+
+    def terminal_first(self, a: Point, b: Point, switch: str, crossed, control: str) -> bool:
+        """Whether a terminal event crossed between a and b lies before ``switch`` (whose
+        location failed): located at the path tolerance, the switch's function is still > 0
+        there.  J0 1.5, rho 0.2, r0 1.01 (volume, wrinkled): the step from d/(2 r0) 0.607 to
+        0.798 crossed shank contact, local failure and bottoming out; the free membrane already
+        lay 1e-7 from the support at 0.607, and every shank trial met a singular Jacobian (a
+        solver failure before)."""
+        P = self.P
+        terminal = [k for k in crossed if k != switch
+                    and ev.is_terminal(k, self.stop_on_energy, self.stop_at_shank)
+                    and k not in (R.SHANK_CONTACT, R.WRINKLING, R.UNWRINKLING)]
+        for key in terminal:
+            loc = Locator(P, a, b, key, control, self.tol)
+            try:
+                pt = loc.loose(loc.root())
+            except (SolveFailure, ValueError, ZeroDivisionError):
+                continue
+            if P.event_functions(pt.row).get(switch, 1.0) > 0.0:
+                return True
+        return False
 
     def emit(self, row: dict, pt: Point) -> None:
         """Emit a row and keep its state (:meth:`densify` solves between them)."""
