@@ -54,6 +54,9 @@ ISSUE16 = {
     # a wrinkled step crossed shank contact, local failure and bottoming out; locating the shank
     # met a singular Jacobian, the free membrane already touching the support
     sm.Case(1.5, 0.2, 1.01, "1.01", "volume", 1e-3): "bottomed_out",
+    # a closing wrinkled zone whose steps converged to spurious zones, cut to 1e-7 for 37 s: now
+    # the zone closes at the last state and the taut path goes on to its fold
+    sm.Case(200.0, 0.5, 1.1, "1.1", "volume", 1e-3): "limit_point",
 }
 
 

@@ -68,6 +68,9 @@ NEAR_CONTACT = 1000.0
 #: a rigid body ends there as bottomed_out (PathRun.touching): J0 1.5, rho 0.2, r0 1.01, wrinkled,
 #: lay 1e-7 from the support at d/(2 r0) 0.607 and no state nearer converged
 NEAR_BODY = 2.0
+#: a step that fails with a watched zone narrower than this many UNWRINKLE_WIDTHs at a recent
+#: state closes the zone there (PathRun.close_zone)
+CLOSE_NEAR = 2.0
 #: the first state of a new model (shank, wrinkled zone) sits 1e-4 of a step past the switch,
 #: or, where the new model does not converge that close (a zone too narrow for its guess: J0 200,
 #: rho 0.01, r0 1.01), 10, 100 or 1000 times as far; an event crossed in between is recorded
@@ -175,6 +178,9 @@ class PathRun:
         try:
             new = self.P.solve(control, target, *guess)
         except SolveFailure as exc:
+            closing = self.closing_zone()
+            if closing is not None:
+                return self.close_zone(closing, control, direction, exc)
             self.h *= 0.3
             c, dr, dsig = self.restart
             self.restart = (c, dr, dsig * 0.3)
@@ -248,6 +254,35 @@ class PathRun:
                     f"{ev.STOP_TEXT[R.WRINKLED_CONTACT]}: the zone's edge is {gap:.2g} of the free "
                     "width from the contact edge at this, the last converged state" + where
                     + " (the zone model converges no closer)", row)
+
+    def closing_zone(self) -> tuple[Point, int] | None:
+        """The recent state (and the row count after it) of a watched wrinkled zone already
+        narrower than CLOSE_NEAR x UNWRINKLE_WIDTH, the narrowest of them; None otherwise."""
+        if not (self.P.wrinkled and self.P.closing_watched):
+            return None
+        g = lambda p: self.P.event_functions(p.row).get(R.UNWRINKLING, math.inf)  # noqa: E731
+        near = min(self.recent, key=lambda t: g(t[0]))
+        return near if g(near[0]) < CLOSE_NEAR - 1.0 else None
+
+    def close_zone(self, near: tuple[Point, int], control: str, direction: float,
+                   exc: SolveFailure) -> Stop | None:
+        """A step failed next to a closing zone: the zone closes at ``near`` (recorded as
+        ``unwrinkling`` there, its width in a warning) and the taut model goes on from it.
+
+        A zone closes like the square root of the distance to its closure, so the zone model
+        is singular there and its steps converge to spurious zones (J0 200, rho 0.5, r0 1.1,
+        volume: steps cut to 1e-7 from d/(2 r0) 0.93722, where the zone was 1.0e-3 of the free
+        width, for 37-230 s, then a solver failure).  Rows emitted after ``near`` are taken back.
+        """
+        pt, count = near
+        self.rec.retract(lambda k, row: k >= count)
+        self.cur, self.g_cur = pt, self.P.event_functions(pt.row)
+        self.rec.warnings.append(
+            f"the wrinkled zone closed at d/(2 r0) = {pt.d_bar:.6g}, {ev.zone_width(pt.row):.2g} of the "
+            f"free width (not located: the next step failed, {exc.message})")
+        switch = self.emit_event(R.UNWRINKLING, pt)
+        # the new model starts from the last step's length (no step crossed the closure)
+        return self.enter(switch, pt, control, direction, step=self.ds or self.h)
 
     def touching(self, pt: Point, beyond: Point, exc: SolveFailure) -> Stop:
         """Bottoming out whose location failed next to the contact: the free membrane is
@@ -380,7 +415,8 @@ class PathRun:
                     + (f", max J/J0 = {f.row['J_max_over_J0']:.4g}"
                        if math.isfinite(f.row.get("J_max_over_J0", math.nan)) else ""), row)
 
-    def enter(self, switch: Switch, new: Point, control: str, direction: float) -> Stop | None:
+    def enter(self, switch: Switch, new: Point, control: str, direction: float,
+              step: float | None = None) -> Stop | None:
         """A located event changes the model at ``switch.point``: go on with the four-region
         model (shank contact) or the zone model (wrinkling onset) from there.
 
@@ -390,7 +426,8 @@ class PathRun:
         """
         sw = switch.point
         g_sw = self.P.event_functions(sw.row)
-        step = abs(new.coordinate(control) - self.cur.coordinate(control))
+        if step is None:  # the step that crossed the event
+            step = abs(new.coordinate(control) - self.cur.coordinate(control))
         dsig = 1e-4 * step
         # the contact state is polished at the reporting tolerance, its mesh fit for that; the
         # path goes on at its own tolerance, so the switch to the shank starts on the path's
