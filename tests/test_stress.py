@@ -45,6 +45,18 @@ ISSUE16 = {
     sm.Case(200.0, 0.9, 2.0, "2", "volume", 1e-3): "limit_point",
     sm.Case(math.nan, 0.5, 1.5, "1.5", "volume", 1e-3, sm.NEO): "bottomed_out",
     sm.Case(200.0, 1.0, 2.0, "2", "constant", 1e-3): "unstable_sphere",
+    # the pole of a neo-Hookean membrane under a tiny indenter stretched without bound until the
+    # mesh exceeded its node cap (24 solver failures at tol 1e-3, 15 s each)
+    sm.Case(math.nan, 0.01, 1.5, "1.5", "volume", 1e-3, sm.NEO): "stretch_limit",
+    # the wrinkled zone of a barely inflated sphere under the tiniest indenter failed to open
+    # ("singular Jacobian"): now it opens 1000 x 1e-4 of a step past onset
+    sm.Case(200.0, 0.001, 1.01, "1.01", "volume", 1e-3): "limit_point",
+    # a wrinkled step crossed shank contact, local failure and bottoming out; locating the shank
+    # met a singular Jacobian, the free membrane already touching the support
+    sm.Case(1.5, 0.2, 1.01, "1.01", "volume", 1e-3): "bottomed_out",
+    # a closing wrinkled zone whose steps converged to spurious zones, cut to 1e-7 for 37 s: now
+    # the zone closes at the last state and the taut path goes on to its fold
+    sm.Case(200.0, 0.5, 1.1, "1.1", "volume", 1e-3): "limit_point",
 }
 
 

@@ -53,6 +53,9 @@ FOLD_NOISE = 1e-3
 #: first contact takes steps of 1e-4 and jumps there too (J0 200, rho 0.001, r0 at the pressure
 #: maximum, constant pressure: d 0.0009 -> -0.0008 in one step of lam(0))
 JUMP, JUMP_MIN_STEP = 1.0, 1e-3
+#: a long step whose middle state lies off the chord by more than its end's prediction error,
+#: and more than this fraction of the step, passed a fold onto another branch (PathRun.overshot)
+OVERSHOOT_FLOOR = 0.05
 #: accepted states kept for locating a fold
 RECENT = 3
 #: a zone edge within this many WRINKLE_GAPs (1 % of the free width) of a contact edge, where
@@ -61,10 +64,22 @@ RECENT = 3
 #: 3.7e-5 at d/(2 r0) = 0.9869; J0 15, rho 0.5, r0 at the pressure maximum: trials failed from
 #: 3.4e-3; before, solver_failure)
 NEAR_CONTACT = 1000.0
+#: a bottoming out whose location fails with the free membrane within this many GAP_SLACKs of
+#: a rigid body ends there as bottomed_out (PathRun.touching): J0 1.5, rho 0.2, r0 1.01, wrinkled,
+#: lay 1e-7 from the support at d/(2 r0) 0.607 and no state nearer converged
+NEAR_BODY = 2.0
+#: a step that fails with a watched zone narrower than this many UNWRINKLE_WIDTHs at a recent
+#: state closes the zone there (PathRun.close_zone)
+CLOSE_NEAR = 2.0
 #: the first state of a new model (shank, wrinkled zone) sits 1e-4 of a step past the switch,
 #: or, where the new model does not converge that close (a zone too narrow for its guess: J0 200,
-#: rho 0.01, r0 1.01), 10 or 100 times as far; an event crossed in between is recorded there
-SWITCH_OFFSETS = (1.0, 10.0, 100.0)
+#: rho 0.01, r0 1.01), 10, 100 or 1000 times as far; an event crossed in between is recorded
+#: there.  J0 200 and 1000, rho 0.001, r0 1.01 (volume) open their zone only at 1000: nearer
+#: onset the taut state past it has no negative hoop tension to sample (a zone 1e-6 wide is put
+#: at the minimum) or one 1.5e-3 wide, and the zone model's Jacobian is singular from both
+#: (a solver failure before; now the zone opens and the path folds at d/(2 r0) 0.03642 and
+#: 0.03622)
+SWITCH_OFFSETS = (1.0, 10.0, 100.0, 1000.0)
 
 
 def model_of(pt: Point) -> tuple[bool, bool]:
@@ -101,6 +116,10 @@ class PathRun:
         # path turns back in d, the fold lies around the largest d among them (a fall within
         # FOLD_NOISE is accepted, so the largest need not be the latest)
         self.recent: list[tuple[Point, int]] = []
+        self.mid: Point | None = None
+        # (id(row a), id(row b)) -> (control, the state halfway between them): the middle
+        # states overshot solved, for densify to take instead of solving them again
+        self.mids: dict[tuple[int, int], tuple[str, Point]] = {}
         self.cur: Point | None = None
         self.g_cur: dict = {}
         self.ds: float | None = None  # arclength of the last step in (d_bar, l_bar)
@@ -155,9 +174,13 @@ class PathRun:
         """One continuation step: solve, locate what it crossed, accept it and size the next."""
         cur = self.cur
         control, direction, target, guess = self.predict()
+        self.mid = None  # the middle state of a long step (overshot)
         try:
             new = self.P.solve(control, target, *guess)
         except SolveFailure as exc:
+            closing = self.closing_zone()
+            if closing is not None:
+                return self.close_zone(closing, control, direction, exc)
             self.h *= 0.3
             c, dr, dsig = self.restart
             self.restart = (c, dr, dsig * 0.3)
@@ -171,10 +194,11 @@ class PathRun:
                 f"the path jumped at d/(2 r0) = {cur.d_bar:.6g} (lam(0)/r0 {cur.l_bar:.6g} -> "
                 f"{new.l_bar:.6g} in a step of {self.h:.2g}): the states beyond may lie on another "
                 "branch, past a fold of this one")
-        elif self.prev is not None and self.jumped(guess, new):
+        elif self.prev is not None and (self.jumped(guess, new) or self.overshot(guess, new, control)):
             # converged, but to a state far off the predicted one: another branch (J0 200,
             # rho 1, r0 2: d 0.602 -> 0.645 took lam(0)/r0 from 1.02 to 2.07, past a fold
-            # at d 0.7 on the far branch); a shorter step stays on this one
+            # at d 0.7 on the far branch), or a long step that passed a fold of this branch
+            # and landed on another one near the prediction; a shorter step stays on this one
             self.h *= 0.3
             return None
         if self.recent and max(p.d_bar for p, _ in self.recent) - new.d_bar > FOLD_NOISE * self.P.tol \
@@ -192,6 +216,8 @@ class PathRun:
                 return stop
         if self.dense:
             self.emit(new.row, new)
+            if self.mid is not None:  # densify's middle row of this chord, if it wants one
+                self.mids[(id(cur.row), id(new.row))] = (control, self.mid)
         if self.P.wrinkled and not self.P.closing_watched \
                 and ev.zone_width(new.row) > ev.UNWRINKLE_ARMED:
             self.P.closing_watched = True
@@ -229,22 +255,103 @@ class PathRun:
                     "width from the contact edge at this, the last converged state" + where
                     + " (the zone model converges no closer)", row)
 
+    def closing_zone(self) -> tuple[Point, int] | None:
+        """The recent state (and the row count after it) of a watched wrinkled zone already
+        narrower than CLOSE_NEAR x UNWRINKLE_WIDTH, the narrowest of them; None otherwise."""
+        if not (self.P.wrinkled and self.P.closing_watched):
+            return None
+        g = lambda p: self.P.event_functions(p.row).get(R.UNWRINKLING, math.inf)  # noqa: E731
+        near = min(self.recent, key=lambda t: g(t[0]))
+        return near if g(near[0]) < CLOSE_NEAR - 1.0 else None
+
+    def close_zone(self, near: tuple[Point, int], control: str, direction: float,
+                   exc: SolveFailure) -> Stop | None:
+        """A step failed next to a closing zone: the zone closes at ``near`` (recorded as
+        ``unwrinkling`` there, its width in a warning) and the taut model goes on from it.
+
+        A zone closes like the square root of the distance to its closure, so the zone model
+        is singular there and its steps converge to spurious zones (J0 200, rho 0.5, r0 1.1,
+        volume: steps cut to 1e-7 from d/(2 r0) 0.93722, where the zone was 1.0e-3 of the free
+        width, for 37-230 s, then a solver failure).  Rows emitted after ``near`` are taken back.
+        """
+        pt, count = near
+        self.rec.retract(lambda k, row: k >= count)
+        self.cur, self.g_cur = pt, self.P.event_functions(pt.row)
+        self.rec.warnings.append(
+            f"the wrinkled zone closed at d/(2 r0) = {pt.d_bar:.6g}, {ev.zone_width(pt.row):.2g} of the "
+            f"free width (not located: the next step failed, {exc.message})")
+        switch = self.emit_event(R.UNWRINKLING, pt)
+        # the new model starts from the last step's length (no step crossed the closure)
+        return self.enter(switch, pt, control, direction, step=self.ds or self.h)
+
+    def touching(self, pt: Point, beyond: Point, exc: SolveFailure) -> Stop:
+        """Bottoming out whose location failed next to the contact: the free membrane is
+        already within NEAR_BODY x GAP_SLACK of a rigid body at ``pt`` (its gap counts as
+        contact within GAP_SLACK), and every trial closer met a degenerate state.  The run
+        stops as ``bottomed_out`` at ``pt``, its gap and the solver's message in the message."""
+        row = pt.row if self.dense and id(pt.row) in self.states else dict(pt.row)
+        row["event"] = R.BOTTOMED_OUT
+        self.rec.events.append(Event(R.BOTTOMED_OUT, pt.d_bar, None, True, False, row))
+        if row is not pt.row:
+            self.emit(row, pt)
+        return Stop(R.BOTTOMED_OUT, pt.d_bar,
+                    f"{ev.STOP_TEXT[R.BOTTOMED_OUT]}: the free membrane's gap to a rigid body is "
+                    f"{pt.row['min_gap']:.2g} (contact within {ev.GAP_SLACK:g}) at this, the last "
+                    "converged state, and it overlaps the body before "
+                    f"d/(2 r0) = {beyond.d_bar:.6g} (no state between converges: {exc})", row)
+
     def jumped(self, guess, new: Point) -> bool:
         """Whether ``new`` lies more than JUMP step lengths off the predicted state, in the
         path coordinates (d/(2 r0), lam(0)/r0).  A smooth path deviates from the secant by
         its curvature times the step squared (sharp turns of the main case: ~2 steps)."""
-        cur = self.cur
-        lay = new.state.problem.layout
-        if guess[1].shape[0] != lay.n:
-            return False
-        i0 = lay.cap[0]
-        l_pred = guess[1][i0, 0] / self.P.r0
-        d_pred = 1.0 - guess[2][3] / (2.0 * self.P.r0)
-        off = math.hypot(new.d_bar - d_pred, new.l_bar - l_pred)
-        h = math.hypot(d_pred - cur.d_bar, l_pred - cur.l_bar)
+        off, h = self.offset(guess, new)
         # a state's lam(0)/r0 scatters by ~0.1 tol (tol 1e-3 near first contact: 7e-5 between
         # states 1e-6 apart in d), so no deviation below tol is taken for a jump
         return off > JUMP * max(h, self.P.tol)
+
+    def offset(self, guess, new: Point) -> tuple[float, float]:
+        """(distance of ``new`` from the predicted state, length of the predicted step), in
+        the path coordinates (d/(2 r0), lam(0)/r0); (0, 0) for a guess of another model."""
+        cur = self.cur
+        lay = new.state.problem.layout
+        if guess[1].shape[0] != lay.n:
+            return 0.0, 0.0
+        l_pred = guess[1][lay.cap[0], 0] / self.P.r0
+        d_pred = 1.0 - guess[2][3] / (2.0 * self.P.r0)
+        return (math.hypot(new.d_bar - d_pred, new.l_bar - l_pred),
+                math.hypot(d_pred - cur.d_bar, l_pred - cur.l_bar))
+
+    def overshot(self, guess, new: Point, control: str) -> bool:
+        """Whether a long step (longer than an event run's cap, MAX_STEP times max(1, lam(0)/r0):
+        only a dense run takes such steps) passed a fold in d and converged on another branch.
+
+        Such a step lands near its prediction, so :meth:`jumped` does not see it (J0 50,
+        rho 0.9, r0 2, dense: a step from d/(2 r0) 0.479 to 0.670, 0.04 off its prediction in a
+        step of 0.20, while this branch folds at d_max 0.6676, as DOP853 shooting confirms; the
+        far branch then ran to a fold of its own at 0.8125).  One solve at the middle of the
+        step, from the secant of the two states before it (this branch), tells: on one smooth
+        branch the middle state lies off the chord by curvature x step^2 / 8, a quarter of the
+        end's prediction error (curvature x step^2 / 2 at least); off the far branch's chord by
+        far more.  A failed middle solve is taken as a jump too (the step is only cut).
+        """
+        cur, prev = self.cur, self.prev
+        h = math.hypot(new.d_bar - cur.d_bar, new.l_bar - cur.l_bar)
+        if h <= MAX_STEP * max(1.0, REL_STEP * cur.l_bar):
+            return False
+        s_cur, s_new = cur.coordinate(control), new.coordinate(control)
+        mid_s = 0.5 * (s_cur + s_new)
+        s_prev = prev.coordinate(control)
+        if s_cur == s_prev:
+            return False
+        try:
+            mid = self.P.solve(control, mid_s, *blend(prev, cur, (mid_s - s_cur) / (s_cur - s_prev)))
+        except SolveFailure:
+            return True
+        dev = math.hypot(mid.d_bar - 0.5 * (cur.d_bar + new.d_bar), mid.l_bar - 0.5 * (cur.l_bar + new.l_bar))
+        if dev > max(self.offset(guess, new)[0], self.P.tol, OVERSHOOT_FLOOR * h):
+            return True
+        self.mid = mid  # a state of this branch, kept for densify
+        return False
 
     def falls_back(self, new: Point) -> bool:
         """Whether a fall of d seen at the path tolerance holds at the reporting tolerance.
@@ -302,9 +409,14 @@ class PathRun:
         self.emit(row, f)
         return Stop(R.LIMIT_POINT, f.d_bar,
                     f"{ev.STOP_TEXT[R.LIMIT_POINT]}: d_max/(2 r0) = {f.d_bar:.9g}, "
-                    f"F/(G r0) = {f.row['F_bar']:.9g} at lam(0)/r0 = {f.l_bar:.9g}", row)
+                    f"F/(G r0) = {f.row['F_bar']:.9g} at lam(0)/r0 = {f.l_bar:.9g}"
+                    # how near local failure the snap starts (past the fold d falls, on the
+                    # grid's small indenters down to J = J0: tests/test_folds.py)
+                    + (f", max J/J0 = {f.row['J_max_over_J0']:.4g}"
+                       if math.isfinite(f.row.get("J_max_over_J0", math.nan)) else ""), row)
 
-    def enter(self, switch: Switch, new: Point, control: str, direction: float) -> Stop | None:
+    def enter(self, switch: Switch, new: Point, control: str, direction: float,
+              step: float | None = None) -> Stop | None:
         """A located event changes the model at ``switch.point``: go on with the four-region
         model (shank contact) or the zone model (wrinkling onset) from there.
 
@@ -314,7 +426,8 @@ class PathRun:
         """
         sw = switch.point
         g_sw = self.P.event_functions(sw.row)
-        step = abs(new.coordinate(control) - self.cur.coordinate(control))
+        if step is None:  # the step that crossed the event
+            step = abs(new.coordinate(control) - self.cur.coordinate(control))
         dsig = 1e-4 * step
         # the contact state is polished at the reporting tolerance, its mesh fit for that; the
         # path goes on at its own tolerance, so the switch to the shank starts on the path's
@@ -371,11 +484,11 @@ class PathRun:
         P = self.P
         end, located = b, []
         order = ev.crossing_order(crossed, g_a, P.event_functions(b.row))
+        switches = (R.SHANK_CONTACT, R.WRINKLING, R.UNWRINKLING)
         if a is not None:
             # past a change of model (the shank, a wrinkled zone opening or closing) this
             # model's states do not hold: located first, such an event ends the bracket and no
             # event beyond it is searched for in this model
-            switches = (R.SHANK_CONTACT, R.WRINKLING, R.UNWRINKLING)
             order = [k for k in order if k in switches] + [k for k in order if k not in switches]
         for key in order:
             if a is None:
@@ -388,7 +501,14 @@ class PathRun:
                 sig = loc.root()
                 pt = loc.loose(sig)
             except (SolveFailure, ValueError, ZeroDivisionError) as exc:
-                return self.stuck(exc, loc.nearest(a), f"locating {key}", b)
+                if end is b and key in switches and self.terminal_first(a, b, key, crossed, control):
+                    # a terminal event ends the run before the model would change: the switch,
+                    # whose location failed, is never needed
+                    return self.record(a, b, [k for k in crossed if k not in switches], g_a, control)
+                near = loc.nearest(a)
+                if key == R.BOTTOMED_OUT and P.event_functions(near.row)[key] <= NEAR_BODY * ev.GAP_SLACK / P.r0:
+                    return self.touching(near, b, exc)
+                return self.stuck(exc, near, f"locating {key}", b)
             located.append((key, (loc, sig), pt))
             if ev.is_terminal(key, self.stop_on_energy) or key == R.UNWRINKLING:
                 end = pt  # past it the run ends, or another model holds
@@ -408,6 +528,27 @@ class PathRun:
             if out is not None:
                 return out
         return None
+
+    def terminal_first(self, a: Point, b: Point, switch: str, crossed, control: str) -> bool:
+        """Whether a terminal event crossed between a and b lies before ``switch`` (whose
+        location failed): located at the path tolerance, the switch's function is still > 0
+        there.  J0 1.5, rho 0.2, r0 1.01 (volume, wrinkled): the step from d/(2 r0) 0.607 to
+        0.798 crossed shank contact, local failure and bottoming out; the free membrane already
+        lay 1e-7 from the support at 0.607, and every shank trial met a singular Jacobian (a
+        solver failure before)."""
+        P = self.P
+        terminal = [k for k in crossed if k != switch
+                    and ev.is_terminal(k, self.stop_on_energy, self.stop_at_shank)
+                    and k not in (R.SHANK_CONTACT, R.WRINKLING, R.UNWRINKLING)]
+        for key in terminal:
+            loc = Locator(P, a, b, key, control, self.tol)
+            try:
+                pt = loc.loose(loc.root())
+            except (SolveFailure, ValueError, ZeroDivisionError):
+                continue
+            if P.event_functions(pt.row).get(switch, 1.0) > 0.0:
+                return True
+        return False
 
     def emit(self, row: dict, pt: Point) -> None:
         """Emit a row and keep its state (:meth:`densify` solves between them)."""
@@ -452,15 +593,19 @@ class PathRun:
         P.shank, P.wrinkled = model_of(a)
         g_a, g_b = P.event_functions(a.row), P.event_functions(b.row)
         out = []
+        kept = self.mids.get((id(a.row), id(b.row)))
         for j in range(1, k + 1):
             sig = sa + j * (sb - sa) / (k + 1)
             # on the coarser of the two meshes (an event row next to a path row is refined)
             lo, hi = (a, b) if a.state.x.size >= b.state.x.size else (b, a)
             s_lo, s_hi = lo.coordinate(control), hi.coordinate(control)
-            try:
-                pt = P.solve(control, sig, *blend(lo, hi, (sig - s_hi) / (s_hi - s_lo)))
-            except SolveFailure:
-                continue
+            if kept is not None and kept[0] == control and 2 * j == k + 1:
+                pt = kept[1]  # solved at this very sig when the step was checked (overshot)
+            else:
+                try:
+                    pt = P.solve(control, sig, *blend(lo, hi, (sig - s_hi) / (s_hi - s_lo)))
+                except SolveFailure:
+                    continue
             for key, g in P.event_functions(pt.row).items():
                 if g <= 0.0 < min(g_a.get(key, 1.0), g_b.get(key, 1.0)):
                     self.rec.warnings.append(
