@@ -151,10 +151,32 @@ class Continuation:
                                 cold=True, max_nodes=FIRST_CONTACT_NODES)
                 if self.tol >= COARSE_TOL:
                     return pt
-                return self.solve("d", d, pt.state.x, pt.state.y, full_params(pt))
+                try:
+                    return self.solve("d", d, pt.state.x, pt.state.y, full_params(pt))
+                except SolveFailure:
+                    try:
+                        return self.refined(pt, d)
+                    except SolveFailure as exc:
+                        # the tolerance is what fails, not the state: say which one works
+                        failure = failure or SolveFailure(exc.status, (
+                            f"{exc.message}; the first state converges at tol {COARSE_TOL:g} but "
+                            f"not at {self.tol:g} (the tolerance is unreachable here)"))
+                        continue
             except SolveFailure as exc:
                 failure = failure or exc
         raise failure
+
+    def refined(self, pt: Point, d: float) -> Point:
+        """``pt`` (at the prescribed ``d``) solved again at the path tolerance one decade of
+        tolerance at a time, each solve from the last one's mesh.  Where the sphere is nearly
+        neutral (constant pressure at the inflation-pressure maximum, J0 200, rho 0.05: 101
+        nodes at 1e-3) the refinement straight to 1e-6 overshoots to 17,841 nodes and the node
+        cap, while 1e-4, 1e-5, 1e-6 in turn converge on 2,250 in a fifth of the time."""
+        tol = COARSE_TOL / 10.0
+        while tol > self.tol:
+            pt = self.solve("d", d, pt.state.x, pt.state.y, full_params(pt), tol=tol)
+            tol /= 10.0
+        return self.solve("d", d, pt.state.x, pt.state.y, full_params(pt))
 
     def to_shank(self, pt: Point, control: str, target: float, x=None) -> Point:
         """Switch to the four-region model at a located shank contact and step past it.
