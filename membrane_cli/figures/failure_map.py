@@ -206,7 +206,8 @@ def _map_figures(run_dir: Path, formula: str, fmt: str) -> list[Path]:
         ax.set_xlabel(r"inflation $r_0/R$")
         ax.set_ylabel(r"indenter displacement at failure $d/(2r_0)$")
         ax.set_ylim(0.0, 1.0)
-        ax.set_title(parameters(J0=J0, pressure="volume") + ", " + FORMULA_WORDS[formula], fontsize="medium")
+        # pad: the markers of cases at the support (d/(2 r0) = 1) stand half above the axes
+        ax.set_title(parameters(J0=J0, pressure="volume") + ", " + FORMULA_WORDS[formula], fontsize="medium", pad=10)
         legend(ax, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         number = THESIS_FIGURES.get(float(J0))
         stem = f"fig{number}_failure_map_J{J0:g}" if number else f"failure_map_J{J0:g}"
