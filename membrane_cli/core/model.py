@@ -241,38 +241,38 @@ class Problem:
     def _stretch_rhs(self, lam, mu, ct, st, S, C, pole):
         """lam' (2.173) and mu' (2.172) per unit phi, with the removable pole singularity."""
         w_l, w_m, w_ll, w_lm, w_mm = self.material.second(lam, mu)
-        Sx = np.where(pole, 1.0, S)
+        Sx = S if pole is None else np.where(pole, 1.0, S)
         N = (w_m - lam * w_lm) * ct - (w_l - mu * w_lm) * C
-        L = np.where(pole, 0.0, N / (w_ll * Sx))
-        M = np.where(pole, 0.0, (lam * ct - mu * C) / Sx)
+        L = _zero_at(N / (w_ll * Sx), pole)
+        M = _zero_at((lam * ct - mu * C) / Sx, pole)
         return L, M, (w_l, w_m, w_ll, w_lm, w_mm), Sx
 
     def _stretch_jac(self, lam, mu, ct, st, S, C, pole, L, M, der, Sx):
         """Partial derivatives of (L, M) with respect to lam, mu, tau and phi."""
         w_l, w_m, w_ll, w_lm, w_mm = der
         w_lll, w_llm, w_lmm, _ = self.material.third(lam, mu)
-        inv = np.where(pole, 0.0, 1.0 / (w_ll * Sx))
+        inv = _zero_at(1.0 / (w_ll * Sx), pole)
         dN_dl = -lam * w_llm * ct - (w_ll - mu * w_llm) * C
         dN_dm = (w_mm - lam * w_lmm) * ct + mu * w_lmm * C
         dN_dt = -(w_m - lam * w_lm) * st
         dN_dp = (w_l - mu * w_lm) * S
-        cot = np.where(pole, 0.0, C / Sx)
+        cot = _zero_at(C / Sx, pole)
         L_l = dN_dl * inv - L * w_lll / w_ll
         L_m = dN_dm * inv - L * w_llm / w_ll
         L_t = dN_dt * inv
         L_p = dN_dp * inv - L * cot
-        iS = np.where(pole, 0.0, 1.0 / Sx)
+        iS = _zero_at(1.0 / Sx, pole)
         M_l = ct * iS
         M_m = -C * iS
         M_t = -lam * st * iS
-        M_p = np.where(pole, 0.0, mu - M * cot)
+        M_p = _zero_at(mu - M * cot, pole)
         return (L_l, L_m, L_t, L_p), (M_l, M_m, M_t, M_p)
 
     # --- regions: each returns f (k, m) and, with jac, (J (k, k, m), {endpoint: df (k, m)}) ---
     def _cap(self, s, y, e, jac):
         """On the cap, phi = s e (e = phi_c1, or phi_s with the shank)."""
         lam, mu, tau = y[0], y[1], y[2]
-        pole = s == 0.0
+        pole = _poles(s)
         phi = s * e
         S, C = np.sin(phi), np.cos(phi)
         ct, st = np.cos(tau), np.sin(tau)
@@ -301,15 +301,14 @@ class Problem:
         phi = a + s * (b - a)
         S, C = np.sin(phi), np.cos(phi)
         mu = self.rho / S
-        nopole = np.zeros(s.shape, dtype=bool)
-        L, _, der, Sx = self._stretch_rhs(lam, mu, 0.0, -1.0, S, C, nopole)
+        L, _, der, Sx = self._stretch_rhs(lam, mu, 0.0, -1.0, S, C, None)
         kV = PI / self.V0
         D = b - a
         g = np.array([L, lam, -kV * self.rho**2 * lam])
         f = D * g
         if not jac:
             return f, None
-        (L_l, L_m, _, L_p), _ = self._stretch_jac(lam, mu, 0.0, -1.0, S, C, nopole, L, 0.0 * L,
+        (L_l, L_m, _, L_p), _ = self._stretch_jac(lam, mu, 0.0, -1.0, S, C, None, L, 0.0 * L,
                                                   der, Sx)
         L_phi = L_p + L_m * (-mu * C / S)  # mu = rho / sin(phi) moves with phi
         J = np.zeros((3, 3, s.size))
@@ -325,8 +324,7 @@ class Problem:
         phi, D = free_map(s, a, b)
         S, C = np.sin(phi), np.cos(phi)
         ct, st = np.cos(tau), np.sin(tau)
-        nopole = np.zeros(s.shape, dtype=bool)
-        L, M, der, Sx = self._stretch_rhs(lam, mu, ct, st, S, C, nopole)
+        L, M, der, Sx = self._stretch_rhs(lam, mu, ct, st, S, C, None)
         w_l, w_m, w_ll, w_lm, w_mm = der
         kV = PI / self.V0
         T = (lam * mu * p - w_m * st / S) / w_l
@@ -336,7 +334,7 @@ class Problem:
         if not jac:
             return f, None
         (L_l, L_m, L_t, L_p), (M_l, M_m, M_t, M_p) = self._stretch_jac(
-            lam, mu, ct, st, S, C, nopole, L, M, der, Sx)
+            lam, mu, ct, st, S, C, None, L, M, der, Sx)
         T_l = (mu * p - w_lm * st / S - T * w_ll) / w_l
         T_m = (lam * p - w_mm * st / S - T * w_lm) / w_l
         T_t = (-w_m * ct / S) / w_l
@@ -396,7 +394,7 @@ class Problem:
     def _base(self, s, y, b, jac):
         """On the support, integrated from the pole phi = pi: phi = pi - s c, c = pi - phi_c2."""
         lam, mu = y[0], y[1]
-        pole = s == 0.0
+        pole = _poles(s)
         c = PI - b
         S = np.sin(s * c)  # sin(phi) from the distance to the pole phi = pi
         C = -np.cos(s * c)
@@ -602,6 +600,21 @@ class Problem:
         return A, B, P
 
 
+def _poles(s):
+    """The mask of the nodes at a pole (s = 0) of a cap or base region, None if there is none
+    (solve_bvp's midpoints and Lobatto points never are): the regions then skip the masking."""
+    pole = s == 0.0
+    return pole if pole.any() else None
+
+
+def _zero_at(v, pole):
+    """``v`` (a new array) with its pole nodes set to 0, the value the equations take at the
+    removable singularity (a masked copy by np.where cost each evaluation 15 such copies)."""
+    if pole is not None:
+        v[pole] = 0.0
+    return v
+
+
 def _logit(x):
     return np.log(x / (1.0 - x))
 
@@ -650,6 +663,12 @@ def free_map(s, a, b):
     return hit[:2]
 
 
+#: the inverse of w -> z = w + KAPPA pi expit(w) tabulated on w in [-40, 40] (phi from 1e-17 to
+#: pi - 1e-17), where linear interpolation starts Newton within ~2e-5 of the root
+_W_TABLE = np.linspace(-40.0, 40.0, 4097)
+_Z_TABLE = _W_TABLE + KAPPA * PI / (1.0 + np.exp(-_W_TABLE))
+
+
 def _free_map(s, a, b, w_start=None):
     """Free-region map: z(phi(s)) = (1 - s) z(a) + s z(b), z(phi) = logit(phi/pi) + KAPPA phi.
 
@@ -659,23 +678,29 @@ def _free_map(s, a, b, w_start=None):
     (the KAPPA term; a pure logistic map would stretch the middle three-fold).  phi(s) is found
     by Newton iterations on w = logit(phi/pi), in which z = w + KAPPA pi expit(w) is monotone
     with slope in [1, 1 + KAPPA pi / 4], vectorised over the nodes, from ``w_start`` (a map on
-    the same nodes for nearby edges) or from w linear in s (the map for KAPPA = 0, the start
-    :func:`free_map` uses); the iterates stay in [logit(a/pi), logit(b/pi)].  Returns
+    the same nodes for nearby edges) or from the tabulated inverse (:data:`_W_TABLE`: the
+    start :func:`free_map` uses); the iterates stay in [logit(a/pi), logit(b/pi)].  Returns
     ``(phi, dphi/ds, w)``.
+
+    Newton converges quadratically here, |error after a step| <= (KAPPA pi / 8) step^2, so the
+    iteration stops after a step below 3e-9 (the error is then below 1e-17 in w, and phi is
+    exact to rounding relative to itself, also next to a pole): two steps from the table.  (From
+    w linear in s, stopping at |d phi| <= 1e-15 pi, it took 5-6 steps, 50 us of a right-hand
+    side's 140 us on a path state's 44 nodes; now 31 us.)
     """
     s = np.asarray(s, dtype=float)
     za, zb = _z(a), _z(b)
     zt = za + s * (zb - za)
     wa, wb = np.log(a / (PI - a)), np.log(b / (PI - b))
-    w = wa + s * (wb - wa) if w_start is None else np.minimum(np.maximum(w_start, wa), wb)
+    w = np.interp(zt, _Z_TABLE, _W_TABLE) if w_start is None else w_start
+    w = np.minimum(np.maximum(w, wa), wb)
     kp = KAPPA * PI
     for _ in range(50):
         sg = 1.0 / (1.0 + np.exp(-w))
         q = sg * (1.0 - sg)
         dw = (w + kp * sg - zt) / (1.0 + kp * q)
         w = np.minimum(np.maximum(w - dw, wa), wb)
-        # |d phi| = pi q |dw|: stop where the phi-space iteration did, |d phi| <= 1e-15 pi
-        if not (q * np.abs(dw)).max() > 1e-15:
+        if not np.abs(dw).max() > 3e-9:
             break
     phi = PI / (1.0 + np.exp(-w))
     phi = np.where(s == 0.0, a, np.where(s == 1.0, b, phi))
