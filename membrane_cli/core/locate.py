@@ -127,13 +127,30 @@ class Locator:
         ga = P.event_functions(self.a.row)[self.key]
         gb = P.event_functions(self.b.row)[self.key]
         return self.solve_at(_polish(self.f_at(tol), sig, self.sa, ga, self.sb, gb, self.xtol,
-                                     self.key, tol), tol)
+                                     self.key, tol, self.local_slope(sig)), tol)
+
+    def local_slope(self, sig: float) -> float | None:
+        """dg/d(control) at the root from the two path-tolerance trials nearest it (None if
+        there are not two apart): the root search ends with trials close around the root, whose
+        secant is the slope there; the bracket's chord is a whole step long, and where g bends
+        over the step (local failure near the shank: 20% off) each polish step is 20% short."""
+        pts = sorted(((s, self.P.event_functions(p.row)[self.key])
+                      for s, p in self.caches.get(self.P.tol, {}).items()),
+                     key=lambda t: abs(t[0] - sig))
+        for (s1, g1), (s2, g2) in zip(pts, pts[1:]):
+            if s1 != s2 and g1 != g2:
+                return (g2 - g1) / (s2 - s1)
+        return None
 
 
-def _polish(f, sig, sa, ga, sb, gb, xtol, key, tol) -> float:
+def _polish(f, sig, sa, ga, sb, gb, xtol, key, tol, slope=None) -> float:
     """Root of f (the event function at the reporting tolerance) from the path tolerance's root
-    ``sig``: secant steps with the bracket's slope, a bracketed search if they do not converge."""
-    slope = (gb - ga) / (sb - sa)
+    ``sig``: secant steps, the first with ``slope`` (the path tolerance's slope at the root) or
+    the bracket's, then a bracketed search if they do not converge."""
+    bracket = (gb - ga) / (sb - sa)
+    # a slope of the other sign or far off the bracket's is noise (trials a few ulps apart)
+    if slope is None or not 0.1 <= slope / bracket <= 10.0:
+        slope = bracket
     lo, hi = min(sa, sb), max(sa, sb)
     x0, g0 = sig, f(sig)
     converged = abs(g0) <= 1e-12

@@ -118,7 +118,9 @@ class PathRun:
         self.recent: list[tuple[Point, int]] = []
         self.mid: Point | None = None
         # (id(row a), id(row b)) -> (control, the state halfway between them): the middle
-        # states overshot solved, for densify to take instead of solving them again
+        # states overshot solved, for densify to take instead of solving them again.  (Not rows
+        # of their own: densify's rows depend on the rows around them, and a run past
+        # wrinkling onset would then differ before it from a run that stops there.)
         self.mids: dict[tuple[int, int], tuple[str, Point]] = {}
         self.cur: Point | None = None
         self.g_cur: dict = {}
@@ -207,6 +209,9 @@ class PathRun:
         err = predictor_error(guess, new)
         new_ds = math.hypot(new.d_bar - cur.d_bar, new.l_bar - cur.l_bar)
         g_new = self.P.event_functions(new.row)
+        if self.mid is not None and self.crossed_and_back(self.P.event_functions(self.mid.row), g_new):
+            self.h *= 0.3  # an event crossed and crossed back within the step: a shorter one sees it
+            return None
         crossed = self.new_crossings(self.g_cur, g_new)
         if crossed:
             stop = self.record(cur, new, crossed, self.g_cur, control)
@@ -229,6 +234,12 @@ class PathRun:
         self.h = min(new_ds * min(3.0, max(0.25, fac)),
                      self.max_step * max(1.0, REL_STEP * new.l_bar))
         return None
+
+    def crossed_and_back(self, g_mid: dict, g_new: dict) -> bool:
+        """Whether an event function is at or below zero at a step's middle state while above
+        zero at both its ends (an event the step crossed and crossed back, unseen at the ends)."""
+        return any(g <= 0.0 < min(self.g_cur.get(k, 1.0), g_new.get(k, 1.0))
+                   for k, g in g_mid.items() if k not in self.rec.recorded_energy)
 
     def stuck(self, exc: SolveFailure, pt: Point | None = None, what: str = "",
               beyond: Point | None = None) -> Stop:
