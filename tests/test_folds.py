@@ -68,3 +68,22 @@ def test_a_located_fold_is_a_maximum_of_d_for_an_independent_solver(J0, rho, r0,
     for row in (fold, near.row):
         with pytest.raises(SolverError):
             ivp_state(mat, r0=r0, rho=rho, d_bar=d_max * (1 + ABOVE), guess=shooting_x(row, r0), tol=1e-10)
+
+
+def test_an_event_crossed_and_back_within_a_long_step_is_seen_at_its_middle():
+    """PathRun.crossed_and_back: a function at or below zero at the middle state of a step and
+    above zero at both ends means an event the step passed twice (the step is then cut); an
+    energy event already recorded, or one below zero at an end, is not that."""
+    from types import SimpleNamespace
+
+    from membrane_cli.core.path_run import PathRun
+
+    run = PathRun(SimpleNamespace(), SimpleNamespace(recorded_energy={"energy_failure:corrected"}),
+                  tol=1e-6, dense=True, stop_on_energy=False, stop_at_shank=False, max_steps=10)
+    run.g_cur = {"wrinkling": 0.2, "local_failure": 0.5, "energy_failure:corrected": 0.1}
+    end = {"wrinkling": 0.1, "local_failure": 0.4, "energy_failure:corrected": 0.3}
+    assert not run.crossed_and_back({"wrinkling": 0.05, "local_failure": 0.45}, end)
+    assert run.crossed_and_back({"wrinkling": -1e-3, "local_failure": 0.45}, end)
+    assert run.crossed_and_back({"wrinkling": 0.05, "local_failure": 0.0}, end)
+    assert not run.crossed_and_back({"energy_failure:corrected": -0.2}, end)  # recorded already
+    assert not run.crossed_and_back({"wrinkling": -1e-3}, {**end, "wrinkling": -2e-3})  # crossed
