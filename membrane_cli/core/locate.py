@@ -133,7 +133,7 @@ class Locator:
         """dg/d(control) at the root from the two path-tolerance trials nearest it (None if
         there are not two apart): the root search ends with trials close around the root, whose
         secant is the slope there; the bracket's chord is a whole step long, and where g bends
-        over the step (local failure near the shank: 20% off) each polish step is 20% short."""
+        over the step (shank contact in the main case: 20% off) each polish step is 20% short."""
         pts = sorted(((s, self.P.event_functions(p.row)[self.key])
                       for s, p in self.caches.get(self.P.tol, {}).items()),
                      key=lambda t: abs(t[0] - sig))
