@@ -26,6 +26,8 @@ STATUS = {
     1: "the maximum number of mesh nodes was exceeded (loosen tol or raise max_nodes)",
     2: "a singular Jacobian was encountered (the state is degenerate: a contact region vanished?)",
     3: "the solver could not satisfy the boundary conditions to tolerance",
+    # not solve_bvp's: _newton_first gave up
+    4: "Newton's iterations stalled far from a solution on the guess's mesh (a guess too far)",
 }
 
 
@@ -68,26 +70,46 @@ class SolveFailure(Exception):
 
 #: tolerance of the first, coarse pass of a two-pass solve
 COARSE_TOL = 1e-3
+#: solve_bvp calls of Newton alone on a warm guess's mesh (each at most 4 Jacobians, scipy's
+#: limit), for as long as one lowers the largest residual NEWTON_GAIN-fold (see _newton_first)
+NEWTON_PASSES, NEWTON_GAIN = 6, 10.0
+#: a warm solve whose Newton stalls on its guess's mesh with residuals above STALL_FACTOR times
+#: the tolerance of the states the guess came from is given up there: the guess is too far, and
+#: a shorter step is cheaper than refining (see _newton_first).  Measured on seven cases (J0 15
+#: and 200, r0 1.001-1.5, tol 1e-3 and 1e-6): the warm solves that converged after a stall had
+#: stalled at most 40 guess tolerances above, but for four long steps (2.5e4-3.3e5: given up,
+#: shorter steps reach the same stops); those that failed after refining their mesh 3-9-fold
+#: (1-10 s each) had stalled 170 (tol 1e-3) and 7,900 (1e-6) guess tolerances above and more
+STALL_FACTOR = 1e3
 
 
 def solve_state(problem: Problem, x, y, params, *, tol: float = 1e-6, max_nodes: int = 20000,
-                bc_tol: float | None = None, two_pass: bool = True) -> State:
+                bc_tol: float | None = None, two_pass: bool = True,
+                stall: float | None = None) -> State:
     """Solve the BVP from the initial guess ``(x, y, params)``; raise :class:`SolveFailure`.
 
     A tight tolerance is reached in two passes: a coarse solve from the guess, then a refining
     solve from the coarse solution.  Newton from a rough guess on a fine mesh at a tight
     tolerance can wander and inflate the mesh; the coarse pass converges on few nodes and the
     refining pass then only adds nodes where the converged solution needs them.
+
+    ``stall``: the guess is warm, from converged states (a continuation step's predictor, a
+    state refined to a tighter tolerance) on a mesh that resolves them: Newton runs on that mesh
+    before it is refined, and where it stalls with residuals above ``stall`` the solve is given
+    up (:func:`_newton_first`).  The refining pass of a two-pass solve starts so from the coarse
+    pass's state (with STALL_FACTOR times COARSE_TOL).
     """
     t0 = time.perf_counter()
     kw = dict(fun_jac=problem.jac, bc_jac=problem.bc_jac, max_nodes=max_nodes)
+    bc_tol = tol if bc_tol is None else bc_tol
     if two_pass and tol < COARSE_TOL:  # (tol 1e-3: a few dozen nodes, Newton is robust there)
-        res = solve_bvp(problem.fun, problem.bc, x, y, p=params, tol=COARSE_TOL,
-                        bc_tol=COARSE_TOL, **kw)
+        res = _solve_bvp(problem, x, y, params, COARSE_TOL, COARSE_TOL, kw, stall)
+        if res.status == 4:  # stalled: so would the refining pass from the same guess
+            raise SolveFailure(4, STATUS[4])
         if res.status == 0:
             x, y, params = res.x, res.y, res.p
-    res = solve_bvp(problem.fun, problem.bc, x, y, p=params, tol=tol,
-                    bc_tol=tol if bc_tol is None else bc_tol, **kw)
+            stall = max(stall or 0.0, STALL_FACTOR * COARSE_TOL)
+    res = _solve_bvp(problem, x, y, params, tol, bc_tol, kw, stall)
     dt = time.perf_counter() - t0
     if res.status != 0:
         raise SolveFailure(res.status, STATUS.get(res.status, res.message))
@@ -106,6 +128,52 @@ def solve_state(problem: Problem, x, y, params, *, tol: float = 1e-6, max_nodes:
         raise SolveFailure(3, "converged to a state with a non-positive stretch")
     return State(problem, res.x, res.y, res.p, res.sol, float(np.max(res.rms_residuals)), dt,
                  res.rms_residuals, tol)
+
+
+def _solve_bvp(problem: Problem, x, y, params, tol: float, bc_tol: float, kw: dict,
+               stall: float | None):
+    """One solve_bvp result at ``tol`` from the guess: :func:`_newton_first` for a warm guess."""
+    if stall is not None:
+        return _newton_first(problem, x, y, params, tol, bc_tol, kw, stall)
+    return solve_bvp(problem.fun, problem.bc, x, y, p=params, tol=tol, bc_tol=bc_tol, **kw)
+
+
+def _newton_first(problem: Problem, x, y, params, tol: float, bc_tol: float, kw: dict,
+                  stall: float):
+    """solve_bvp from a warm guess: Newton on the guess's mesh first, then the mesh refined.
+
+    solve_bvp refines every interval whose residual is above ``tol`` after its (at most four)
+    Newton Jacobians, so where Newton has not converged by then the residuals of the unconverged
+    iterate pass for discretisation error, and one or two nodes go into every interval: the mesh
+    doubles or triples, and Newton goes on on the tripled mesh.  A path at tol 1e-6 so carried
+    10-20 times the nodes it needed (J0 15, rho 0.05, r0 1.01, wrinkled: 11,734 nodes where 231
+    converge from scratch) and a step that failed refined up to the node cap first (59 s).  Here
+    Newton runs on the guess's mesh alone (max_nodes = its size: solve_bvp returns where it
+    would refine), again from its iterate for as long as each call lowers the largest residual
+    NEWTON_GAIN-fold; what remains is the mesh's, and solve_bvp refines for it from the best
+    iterate.  A Newton that stalls with residuals above ``stall`` is given up (status 4).
+    """
+    m = np.size(x)
+    best = prev = None
+    for _ in range(NEWTON_PASSES):
+        res = solve_bvp(problem.fun, problem.bc, x, y, p=params, tol=tol, bc_tol=bc_tol,
+                        **dict(kw, max_nodes=m))
+        if res.status != 1:  # converged on this mesh, or failed otherwise
+            return res
+        r = float(np.max(res.rms_residuals))
+        if not np.isfinite(r):
+            break
+        if best is None or r < best[0]:
+            best = (r, res)
+        if prev is not None and r > prev / NEWTON_GAIN:
+            break
+        prev = r
+        x, y, params = res.x, res.y, res.p
+    if best is None or best[0] > stall:
+        res.status = 4
+        return res
+    res = best[1]
+    return solve_bvp(problem.fun, problem.bc, res.x, res.y, p=res.p, tol=tol, bc_tol=bc_tol, **kw)
 
 
 def pruned_mesh(state: State, keep_below: float = 0.02) -> np.ndarray:

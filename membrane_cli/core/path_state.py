@@ -19,7 +19,7 @@ import numpy as np
 
 from . import events as ev
 from . import results as R
-from .bvp import COARSE_TOL, SolveFailure, pruned_mesh, solve_state
+from .bvp import COARSE_TOL, STALL_FACTOR, SolveFailure, pruned_mesh, solve_state
 from .guesses import convert_params, full_params
 from .materials import Material
 from .measures import measure
@@ -82,13 +82,16 @@ class Continuation:
         return Problem(**kw)
 
     def solve(self, control: str, value: float, x, y, params, tol: float | None = None,
-              cold: bool = False, max_nodes: int | None = None) -> Point:
+              cold: bool = False, max_nodes: int | None = None,
+              guess_tol: float | None = None) -> Point:
         """Solve at ``control = value`` from guess mesh x, states y, full params
         (phi_c1, phi_c2, p, h_d, phi_s, phi_w1, phi_w2).
 
         ``cold``: the guess is rough (first contact, model switch): solve in two passes.  A
         warm start from the predictor goes straight to the tolerance; if that fails it is
-        retried in two passes before the step is given up.
+        retried in two passes before the step is given up.  A warm guess comes from states
+        converged at ``guess_tol`` (default: the path tolerance); its Newton is given up where
+        it stalls far above that (bvp.STALL_FACTOR).
         """
         pr = self.problem(control, value)
         params = convert_params(params, pr)
@@ -96,22 +99,27 @@ class Continuation:
         if max_nodes is None:
             max_nodes = max(NODE_FLOOR * (COARSE_TOL / tol) ** 0.25, NODE_GROWTH * np.size(x))
         nodes = int(min(self.max_nodes, max_nodes))
+        # (tol 1e-3 and looser: solve_bvp as it is, every run at the default tolerances unchanged)
+        stall = (None if cold or tol >= COARSE_TOL
+                 else STALL_FACTOR * max(tol, self.tol if guess_tol is None else guess_tol))
         # Newton's trial iterates may leave the physical states (a negative stretch, an angle
         # logit overflowing): solve_bvp rejects them or fails, which is handled here, so
         # numpy's RuntimeWarnings about them are noise and kept off stderr
         with np.errstate(all="ignore"):
-            return self._solve(pr, control, value, x, y, params, tol, cold, nodes)
+            return self._solve(pr, control, value, x, y, params, tol, cold, nodes, stall)
 
     def _solve(self, pr: Problem, control: str, value: float, x, y, params, tol: float,
-               cold: bool, nodes: int) -> Point:
+               cold: bool, nodes: int, stall: float | None) -> Point:
         t0 = time.perf_counter()
         try:
             try:
-                st = solve_state(pr, x, y, params, tol=tol, max_nodes=nodes, two_pass=cold)
+                st = solve_state(pr, x, y, params, tol=tol, max_nodes=nodes, two_pass=cold,
+                                 stall=stall)
             except SolveFailure:
                 if cold or tol >= COARSE_TOL:
                     raise
-                st = solve_state(pr, x, y, params, tol=tol, max_nodes=nodes, two_pass=True)
+                st = solve_state(pr, x, y, params, tol=tol, max_nodes=nodes, two_pass=True,
+                                 stall=stall)
         finally:
             self.n_solves += 1
             self.solve_time += time.perf_counter() - t0
@@ -152,7 +160,8 @@ class Continuation:
                 if self.tol >= COARSE_TOL:
                     return pt
                 try:
-                    return self.solve("d", d, pt.state.x, pt.state.y, full_params(pt))
+                    return self.solve("d", d, pt.state.x, pt.state.y, full_params(pt),
+                                      guess_tol=pt.state.tol)
                 except SolveFailure:
                     try:
                         return self.refined(pt, d)
@@ -174,9 +183,10 @@ class Continuation:
         cap, while 1e-4, 1e-5, 1e-6 in turn converge on 2,250 in a fifth of the time."""
         tol = COARSE_TOL / 10.0
         while tol > self.tol:
-            pt = self.solve("d", d, pt.state.x, pt.state.y, full_params(pt), tol=tol)
+            pt = self.solve("d", d, pt.state.x, pt.state.y, full_params(pt), tol=tol,
+                            guess_tol=pt.state.tol)
             tol /= 10.0
-        return self.solve("d", d, pt.state.x, pt.state.y, full_params(pt))
+        return self.solve("d", d, pt.state.x, pt.state.y, full_params(pt), guess_tol=pt.state.tol)
 
     def to_shank(self, pt: Point, control: str, target: float, x=None) -> Point:
         """Switch to the four-region model at a located shank contact and step past it.
