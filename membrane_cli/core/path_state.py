@@ -115,8 +115,11 @@ class Continuation:
             try:
                 st = solve_state(pr, x, y, params, tol=tol, max_nodes=nodes, two_pass=cold,
                                  stall=stall)
-            except SolveFailure:
-                if cold or tol >= COARSE_TOL:
+            except SolveFailure as exc:
+                # a Newton stalled on the guess's mesh (status 4) stalls again from the same guess
+                # in the retry's coarse pass (the same iterates; barely inflated spheres at tol
+                # 1e-6: 0 of 25 such retries converged, 0.4 s each)
+                if cold or tol >= COARSE_TOL or exc.status == 4:
                     raise
                 st = solve_state(pr, x, y, params, tol=tol, max_nodes=nodes, two_pass=True,
                                  stall=stall)
