@@ -73,6 +73,12 @@ COARSE_TOL = 1e-3
 #: solve_bvp calls of Newton alone on a warm guess's mesh (each at most 4 Jacobians, scipy's
 #: limit), for as long as one lowers the largest residual NEWTON_GAIN-fold (see _newton_first)
 NEWTON_PASSES, NEWTON_GAIN = 6, 10.0
+#: a Newton-alone pass whose largest residual is within this factor of the tolerance has
+#: converged on its mesh, and what is left is the mesh's: it is refined at once.  (An event's
+#: first state at --tol, on the path state's mesh refined for it: 1.9 tol after the first pass,
+#: and a second pass on the same mesh only repeated it; the main case's two such solves took
+#: 20 and 27 ms in one solve_bvp call, 38 and 51 ms in three)
+MESH_SHORT = 10.0
 #: a warm solve whose Newton stalls on its guess's mesh with residuals above STALL_FACTOR times
 #: the tolerance of the states the guess came from is given up there: the guess is too far, and
 #: a shorter step is cheaper than refining (see _newton_first).  Measured on seven cases (J0 15
@@ -165,7 +171,7 @@ def _newton_first(problem: Problem, x, y, params, tol: float, bc_tol: float, kw:
             break
         if best is None or r < best[0]:
             best = (r, res)
-        if prev is not None and r > prev / NEWTON_GAIN:
+        if r <= MESH_SHORT * tol or (prev is not None and r > prev / NEWTON_GAIN):
             break
         prev = r
         x, y, params = res.x, res.y, res.p
@@ -200,14 +206,18 @@ def pruned_mesh(state: State, keep_below: float = 0.02) -> np.ndarray:
     return np.flatnonzero(keep)
 
 
-def refined_mesh(state: State, tol: float, margin: float = 4.0) -> np.ndarray:
+def refined_mesh(state: State, tol: float, margin: float = 16.0) -> np.ndarray:
     """A finer mesh for solving near ``state`` at the tighter ``tol``: each interval split evenly
     into k parts, k the smallest with ``rms * k^-4 <= tol / margin`` (the collocation's
     residual falls like h^4; at most 20 parts).
 
     solve_bvp refines a mesh by one or two nodes per interval and a whole Newton solve per
     round: from a 31-node path state at tol 1e-3 an event polished at 1e-6 took three rounds
-    to its ~220 nodes, and started here it takes one or none.
+    to its ~220 nodes, and started here it takes one or none.  ``margin`` 16 (it was 4): the
+    h^4 estimate is rough, and at 4 the main case's events landed on 166 nodes at 1.9 tol, so a
+    refining round followed (to 217; since a warm solve runs Newton on its mesh first
+    (:func:`_newton_first`) that round was two more solve_bvp calls); at 16 they converge on
+    their 223 nodes at once: 20 and 27 ms -> 13 and 17 ms.
     """
     x = state.x
     if state.rms is None or x.size < 2:
