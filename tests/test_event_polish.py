@@ -1,0 +1,59 @@
+"""An event's first state at the reporting tolerance, from a path state (issue 12): on the path
+state's mesh refined for the tolerance (bvp.refined_mesh), in as few solve_bvp calls as it needs."""
+
+from __future__ import annotations
+
+import pytest
+
+from membrane_cli.core import bvp
+from membrane_cli.core.bvp import refined_mesh
+from membrane_cli.core.continuation import Continuation, full_params
+from membrane_cli.core.materials import Varga
+
+
+@pytest.fixture(scope="module")
+def path_state():
+    """The main case at d/(2 r0) = 0.3 solved at the path tolerance 1e-3, and its Continuation."""
+    P = Continuation(Varga(15.0), 1.5, 0.5, "volume", 1e-3, 20000)
+    pt = P.first_contact(1e-3)
+    for d in (0.01, 0.05, 0.15, 0.3):
+        pt = P.solve("d", d, pt.state.x, pt.state.y, full_params(pt))
+    return P, pt
+
+
+def _tight(P, pt, x, monkeypatch):
+    """The state at pt's d at tol 1e-6 from pt interpolated onto mesh x; (point, solve_bvp calls)."""
+    calls = []
+    real = bvp.solve_bvp
+
+    def counted(*args, **kw):
+        calls.append(kw.get("max_nodes"))
+        return real(*args, **kw)
+
+    monkeypatch.setattr(bvp, "solve_bvp", counted)
+    got = P.solve("d", pt.d_bar, x, pt.state.sol(x), full_params(pt), tol=1e-6)
+    return got, len(calls)
+
+
+def test_an_event_state_converges_on_its_refined_mesh_in_one_call(path_state, monkeypatch):
+    """The refined mesh resolves the tighter tolerance (margin 16 on the h^4 estimate): one
+    solve_bvp call, no node added (at margin 4 the mesh was short and a refining round followed)."""
+    P, pt = path_state
+    x = refined_mesh(pt.state, 1e-6)
+    got, n = _tight(P, pt, x, monkeypatch)
+    assert n == 1
+    assert got.state.x.size == x.size
+    assert got.state.rms_max <= 1e-6
+
+
+def test_a_mesh_short_of_the_tolerance_is_refined_after_one_newton_pass(path_state, monkeypatch):
+    """On a mesh too coarse for 1e-6 (refined for a residual 4 times the tolerance), Newton alone
+    converges to within 10 tol, and the mesh is refined at once: two calls (a second Newton pass
+    on the same mesh only repeated the first), the same state as from the finer mesh."""
+    P, pt = path_state
+    fine, _ = _tight(P, pt, refined_mesh(pt.state, 1e-6), monkeypatch)
+    got, n = _tight(P, pt, refined_mesh(pt.state, 1e-6, margin=0.25), monkeypatch)
+    assert n == 2
+    assert got.state.rms_max <= 1e-6
+    for key in ("p", "F_bar", "phi_c1_bar", "lambda_0_bar"):
+        assert got.row[key] == pytest.approx(fine.row[key], rel=1e-6), key
