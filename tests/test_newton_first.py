@@ -62,3 +62,17 @@ def test_a_barely_inflated_sphere_reaches_its_stop_at_tol_1e_6_on_few_nodes():
     assert s["stop_d_bar"] == pytest.approx(0.0715496026, abs=2e-8)
     assert s["max_mesh_nodes"] < 1500
     assert s["n_flagged_rows"] == 0
+
+
+def test_first_contact_at_the_pressure_maximum_refines_from_newtons_first_iterate():
+    """J0 15, rho 0.2, constant pressure at the inflation-pressure maximum (a neutral sphere):
+    the first state at tol 1e-6 refined from Newton's iterate on the coarse mesh after a second,
+    drifting Newton call there exceeded the node cap (a solver failure at first contact); refined
+    as solve_bvp goes on from its first Newton, it converges (and the path folds at 0.5655265)."""
+    from membrane_cli.core.sphere import inflation_pressure_maximum
+
+    mat = Varga(15.0)
+    P = Continuation(mat, float(inflation_pressure_maximum(mat)), 0.2, "constant", 1e-6, 20000)
+    pt = P.first_contact(1e-4)
+    assert pt.state.tol == 1e-6 and pt.d_bar == pytest.approx(1e-4, rel=1e-9)
+    assert pt.row["rms_residual"] <= 1e-6

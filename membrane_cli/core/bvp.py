@@ -150,30 +150,41 @@ def _newton_first(problem: Problem, x, y, params, tol: float, bc_tol: float, kw:
     converge from scratch) and a step that failed refined up to the node cap first (59 s).  Here
     Newton runs on the guess's mesh alone (max_nodes = its size: solve_bvp returns where it
     would refine), again from its iterate for as long as each call lowers the largest residual
-    NEWTON_GAIN-fold; what remains is the mesh's, and solve_bvp refines for it from the best
-    iterate.  A Newton that stalls with residuals above ``stall`` is given up (status 4).
+    NEWTON_GAIN-fold; what remains is the mesh's, and solve_bvp refines for it from the last
+    iterate so gained on.  A Newton that stalls with residuals above ``stall`` is given up
+    (status 4).
     """
     m = np.size(x)
-    best = prev = None
+    last = None  # (largest residual, result) of the last call that gained NEWTON_GAIN-fold
     for _ in range(NEWTON_PASSES):
         res = solve_bvp(problem.fun, problem.bc, x, y, p=params, tol=tol, bc_tol=bc_tol,
                         **dict(kw, max_nodes=m))
         if res.status != 1:  # converged on this mesh, or failed otherwise
             return res
         r = float(np.max(res.rms_residuals))
-        if not np.isfinite(r):
-            break
-        if best is None or r < best[0]:
-            best = (r, res)
-        if prev is not None and r > prev / NEWTON_GAIN:
-            break
-        prev = r
+        if last is not None and not r <= last[0] / NEWTON_GAIN:
+            break  # Newton has done what it can on this mesh
+        last = (r, res)
         x, y, params = res.x, res.y, res.p
-    if best is None or best[0] > stall:
+    r, res = last
+    if not r <= stall:
         res.status = 4
         return res
-    res = best[1]
-    return solve_bvp(problem.fun, problem.bc, res.x, res.y, p=res.p, tol=tol, bc_tol=bc_tol, **kw)
+    # refined from the iterate Newton last gained on, as solve_bvp itself goes on from its
+    # Newton's: not solved again on this mesh first (at constant pressure and the pressure
+    # maximum, where the sphere is neutral, Newton drifts on the coarse mesh, and from the drifted
+    # iterate first contact refined up to the node cap)
+    x = _inserted(res.x, res.rms_residuals, tol)
+    return solve_bvp(problem.fun, problem.bc, x, res.sol(x), p=res.p, tol=tol, bc_tol=bc_tol, **kw)
+
+
+def _inserted(x, rms, tol: float) -> np.ndarray:
+    """The mesh solve_bvp refines ``x`` to after a Newton with residuals ``rms``: one node in the
+    middle of each interval above ``tol``, two at its thirds from 100 ``tol`` (its modify_mesh)."""
+    i1 = np.flatnonzero((rms > tol) & (rms < 100.0 * tol))
+    i2 = np.flatnonzero(rms >= 100.0 * tol)
+    return np.sort(np.concatenate([x, 0.5 * (x[i1] + x[i1 + 1]), (2.0 * x[i2] + x[i2 + 1]) / 3.0,
+                                   (x[i2] + 2.0 * x[i2 + 1]) / 3.0]))
 
 
 def pruned_mesh(state: State, keep_below: float = 0.02) -> np.ndarray:
