@@ -60,6 +60,23 @@ ISSUE16 = {
 }
 
 
+def _pmax_constant(material: str, J0: float, rho: float, tol: float) -> sm.Case:
+    """The case at r0 of the inflation-pressure maximum under constant pressure (the neutral
+    sphere)."""
+    return next(c for c in sm.matrix_cases(J0s=(J0,), rhos=(rho,), r0s=("pmax",), pressures=("constant",),
+                                           tols=(tol,), materials=(material,)))
+
+
+ISSUE16.update({
+    # rows densify solved between two path states went back in d by 1.3e-5 (d's own error at
+    # the path tolerance next to the neutral sphere): the table is monotone now
+    _pmax_constant(sm.NEO, math.nan, 0.001, 1e-3): "limit_point",
+    # first contact at tol 1e-6 next to the neutral sphere did not converge (solver_failure,
+    # "the tolerance is unreachable here", 24 s): now it is reached from a deeper state
+    _pmax_constant("varga", 5.0, 0.2, 1e-6): "local_failure",
+})
+
+
 def subset_cases():
     """The corners (see the module docstring), in the matrix's own case objects, then ISSUE16."""
     from membrane_cli.core.penetration import rho_max

@@ -129,6 +129,11 @@ def _follow(P: Continuation, rec: PathRecord, *, first_d_bar: float, tol: float,
         first = P.first_contact(first_d_bar)
     except SolveFailure as exc:
         return Stop(R.SOLVER_FAILURE, 0.0, f"first contact: {exc.message}", dict(rec.rows[0]))
+    if first.d_bar > first_d_bar * (1.0 + 1e-9):  # reached from a deeper state (from_above)
+        rec.warnings.append(
+            f"the first indented state at d/(2 r0) = {first_d_bar:.3g} does not converge at tol "
+            f"{P.tol:g} (the sphere is nearly neutral there); the path starts at d/(2 r0) = "
+            f"{first.d_bar:.3g}, and an event crossed before it is recorded there")
     run = PathRun(P, rec, tol=tol, dense=dense, stop_on_energy=stop_on_energy,
                   stop_at_shank=stop_at_shank, max_steps=max_steps)
     stop = run.start(first)

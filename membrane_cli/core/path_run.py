@@ -604,6 +604,8 @@ class PathRun:
         P.shank, P.wrinkled = model_of(a)
         g_a, g_b = P.event_functions(a.row), P.event_functions(b.row)
         out = []
+        noise = FOLD_NOISE * P.tol
+        low, b_top = min(a.d_bar, b.d_bar), max(a.d_bar, b.d_bar)  # rows rise from a to b in d
         kept = self.mids.get((id(a.row), id(b.row)))
         for j in range(1, k + 1):
             sig = sa + j * (sb - sa) / (k + 1)
@@ -624,13 +626,20 @@ class PathRun:
                         f"between two path states above it ({a.d_bar:.6g}, {b.d_bar:.6g}): "
                         "the path stepped over that event and back (not located)")
             span = 0.25 * (abs(dd) + abs(dl))
-            if pt.d_bar < min(a.d_bar, b.d_bar) - FOLD_NOISE * P.tol \
-                    or max(min(a.l_bar, b.l_bar) - pt.l_bar, pt.l_bar - max(a.l_bar, b.l_bar)) > span:
-                # converged on another branch: back in d (the path between is monotone), or
-                # lam(0) outside both neighbours' range by more than a quarter of their distance
-                # (J0 50, rho 0.9, r0 2: a row at d 0.642 with lam(0)/r0 0.91 between 1.19 and
-                # 1.05)
+            if max(min(a.l_bar, b.l_bar) - pt.l_bar, pt.l_bar - max(a.l_bar, b.l_bar)) > span:
+                # converged on another branch: lam(0) outside both neighbours' range by more
+                # than a quarter of their distance (J0 50, rho 0.9, r0 2: a row at d 0.642 with
+                # lam(0)/r0 0.91 between 1.19 and 1.05)
                 continue
+            if not low - noise <= pt.d_bar <= b_top + noise:
+                # the path between a and b is monotone in d (every fold ends it), so a row
+                # outside [the last row kept, b] is another branch or d's own error at the path
+                # tolerance (neo-Hookean, rho 0.001, r0 at the pressure maximum, constant
+                # pressure, tol 1e-3: lam(0) rows at d/(2 r0) 0.000465 and 0.000493 between
+                # 0.0003 and 0.00048, lam(0) within 6e-5 of monotone), and would put the table
+                # back in d
+                continue
+            low = max(low, pt.d_bar)
             out.append(pt)
         return out
 

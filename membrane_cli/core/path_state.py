@@ -12,6 +12,7 @@ contact edges (4.2, 4.3), p the pressure, h_d the indenter tip height.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Sequence
 
@@ -42,6 +43,11 @@ FIRST_CONTACT_NODES = 2000
 #: where the guess of first_contact_edges is best (J0 200, rho 0.01, r0 1.01: 1e-4 fails, 1e-5
 #: converges on 41 nodes), and the path steps up from there
 FIRST_CONTACT_FRACTIONS = (1.0, 0.1, 0.01)
+#: where the first state converges coarse but not at the path tolerance, it is approached
+#: from these multiples of its d (Continuation.from_above)
+FROM_ABOVE = (10.0, 100.0)
+#: how many times the deep state's nodes a state on the way back from it may take
+BACK_NODES = 4
 
 
 class Continuation:
@@ -147,35 +153,78 @@ class Continuation:
         :func:`~membrane_cli.core.sphere.first_contact_edges`.
 
         Solved coarse (tol 1e-3, at most FIRST_CONTACT_NODES nodes) and then refined to the
-        path tolerance; tried at ``d_bar`` and, if that fails, nearer the point-contact limit
-        (FIRST_CONTACT_FRACTIONS), where the guess is better.
+        path tolerance (:meth:`tightened`, else :meth:`from_above`); tried at ``d_bar`` and, if
+        the coarse solve fails, nearer the point-contact limit (FIRST_CONTACT_FRACTIONS), where
+        the guess is better.
         """
-        r0, rho = self.r0, self.rho
         failure = None
         for frac in FIRST_CONTACT_FRACTIONS:
             d = d_bar * frac
-            a, b = first_contact_edges(r0, rho, d)
-            h_d = 2.0 * r0 - 2.0 * r0 * d
-            x, y = sphere_guess(r0, rho, a, b, h_d)
             try:
-                pt = self.solve("d", d, x, y, (a, b, self.p0, h_d), tol=max(self.tol, COARSE_TOL),
-                                cold=True, max_nodes=FIRST_CONTACT_NODES)
-                if self.tol >= COARSE_TOL:
-                    return pt
-                try:
-                    return self.solve("d", d, pt.state.x, pt.state.y, full_params(pt),
-                                      guess_tol=pt.state.tol)
-                except SolveFailure:
-                    try:
-                        return self.refined(pt, d)
-                    except SolveFailure as exc:
-                        # the tolerance is what fails, not the state: say which one works
-                        failure = failure or SolveFailure(exc.status, (
-                            f"{exc.message}; the first state converges at tol {COARSE_TOL:g} but "
-                            f"not at {self.tol:g} (the tolerance is unreachable here)"))
-                        continue
+                pt = self.coarse_contact(d)
             except SolveFailure as exc:
                 failure = failure or exc
+                continue
+            if self.tol >= COARSE_TOL:
+                return pt
+            try:
+                return self.tightened(pt, d)
+            except SolveFailure as exc:
+                try:
+                    return self.from_above(d)
+                except SolveFailure:
+                    # the tolerance is what fails, not the state: say which one works
+                    failure = failure or SolveFailure(exc.status, (
+                        f"{exc.message}; the first state converges at tol {COARSE_TOL:g} but "
+                        f"not at {self.tol:g} (the tolerance is unreachable here)"))
+        raise failure
+
+    def coarse_contact(self, d: float) -> Point:
+        """The state at ``d`` from the cut sphere, at tol COARSE_TOL (or the path's, if looser)."""
+        a, b = first_contact_edges(self.r0, self.rho, d)
+        h_d = 2.0 * self.r0 - 2.0 * self.r0 * d
+        x, y = sphere_guess(self.r0, self.rho, a, b, h_d)
+        return self.solve("d", d, x, y, (a, b, self.p0, h_d), tol=max(self.tol, COARSE_TOL),
+                          cold=True, max_nodes=FIRST_CONTACT_NODES)
+
+    def tightened(self, pt: Point, d: float) -> Point:
+        """The coarse state ``pt`` at the path tolerance: straight, else :meth:`refined`."""
+        try:
+            return self.solve("d", d, pt.state.x, pt.state.y, full_params(pt), guess_tol=pt.state.tol)
+        except SolveFailure:
+            return self.refined(pt, d)
+
+    def from_above(self, d_bar: float) -> Point:
+        """A first state at or just above ``d_bar``, reached from a deeper one: solved at
+        FROM_ABOVE times ``d_bar`` (coarse, then at the path tolerance) and continued back in d
+        in geometric steps (shorter where one fails) for as long as a state needs at most
+        BACK_NODES times the deep state's nodes.
+
+        Next to a neutral sphere (constant pressure at the inflation-pressure maximum) the
+        indented state at a tight tolerance needs ever more nodes as d falls, and its
+        refinement from the coarse state does not converge (J0 5, rho 0.2, tol 1e-6: at
+        d/(2 r0) 1e-4 the node cap after 6.5 s), while 10 times deeper it converges at once on
+        294 nodes; continued back from there, 3.5e-4 needs 349, 1.8e-4 1,599 and 1e-4 13,314
+        (9.7 s), and the path's first steps from it 8,000-15,000 each (40 s in all).  So the path
+        starts where the state is still cheap, and the run says so (:func:`_follow`).
+        """
+        failure = None
+        for up in FROM_ABOVE:
+            try:
+                pt = self.tightened(self.coarse_contact(d_bar * up), d_bar * up)
+            except SolveFailure as exc:
+                failure = failure or exc
+                continue
+            budget = BACK_NODES * pt.state.x.size
+            ratio = 0.5
+            while pt.d_bar > d_bar and ratio < 0.9:
+                d = max(d_bar, pt.d_bar * ratio)
+                try:
+                    pt = self.solve("d", d, pt.state.x, pt.state.y, full_params(pt), max_nodes=budget)
+                    ratio = max(ratio * ratio, 0.25)  # longer again after a success
+                except SolveFailure:
+                    ratio = math.sqrt(ratio)
+            return pt
         raise failure
 
     def refined(self, pt: Point, d: float) -> Point:
