@@ -87,3 +87,21 @@ def test_an_event_crossed_and_back_within_a_long_step_is_seen_at_its_middle():
     assert run.crossed_and_back({"wrinkling": 0.05, "local_failure": 0.0}, end)
     assert not run.crossed_and_back({"energy_failure:corrected": -0.2}, end)  # recorded already
     assert not run.crossed_and_back({"wrinkling": -1e-3}, {**end, "wrinkling": -2e-3})  # crossed
+
+
+def test_a_fold_next_to_the_sphere_at_a_loose_tolerance_is_said_to_be_unconverged():
+    """Neo-Hookean, rho 0.001, constant pressure at the inflation-pressure maximum: at tol 1e-3
+    the fold lies at d/(2 r0) ~0.0019, within FOLD_NEAR tolerances of the sphere, where its d is
+    the tolerance's; the run warns.  A fold far from the sphere (the CASES above) does not."""
+    from membrane_cli.core.materials import NeoHookean
+    from membrane_cli.core.path_run import FOLD_NEAR
+    from membrane_cli.core.sphere import inflation_pressure_maximum
+
+    mat = NeoHookean()
+    res = run_indentation(mat, r0=float(inflation_pressure_maximum(mat)), rho=0.001, pressure="constant",
+                          tol=1e-3)
+    assert res.stop.reason == "limit_point" and res.stop.d_bar < FOLD_NEAR * 1e-3
+    assert any("not converged" in w and "limit point" in w for w in res.warnings)
+    far = run_indentation(Varga(200.0), r0=2.0, rho=0.9, tol=1e-3)
+    assert far.stop.reason == "limit_point"
+    assert not any("not converged" in w for w in far.warnings)

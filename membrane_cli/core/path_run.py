@@ -45,6 +45,11 @@ REL_STEP = 1.0
 #: tolerance is a fold: d of a path state at tol 1e-3 is ~1e-6 R off (events.GAP_SLACK), and a
 #: smaller fall is taken as that noise (the steps near a fold are far longer)
 FOLD_NOISE = 1e-3
+#: a fold located at d/(2 r0) below this many reporting tolerances is not converged in d: next to
+#: the neutral sphere (rho 0.001, constant pressure) tol 1e-3 put J0 1000, r0 1.5's at 0.00061
+#: and J0 200, r0 at the pressure maximum's at 0.0029, where tol 1e-5 puts them at 0.00150 and
+#: 0.00118; the run says so in a warning
+FOLD_NEAR = 10.0
 #: a converged step more than JUMP step lengths off its prediction jumped branches, and is cut
 #: (the main case's dense steps turn by up to 3.3 step lengths and are cut too, 2-3 more solves);
 #: below JUMP_MIN_STEP times d/(2 r0) the step is taken as it is: there the (d, lam(0))
@@ -416,6 +421,11 @@ class PathRun:
             first = self.recent[max(i - 1, 0)][1]  # rows after the bracket's first state
             self.rec.retract(lambda k, row: k >= first and sgn * (row["lambda_0_bar"] - f.l_bar) > 0.0)
         row = dict(f.row, event=R.LIMIT_POINT)
+        if f.d_bar < FOLD_NEAR * self.tol:
+            self.rec.warnings.append(
+                f"the limit point at d/(2 r0) = {f.d_bar:.3g} lies within {FOLD_NEAR:g} tolerances "
+                f"(tol {self.tol:g}) of the sphere, where its d is not converged: a tighter --tol "
+                f"(e.g. {self.tol / 100:g}) locates it")
         self.rec.events.append(Event(R.LIMIT_POINT, f.d_bar, None, True, False, row))
         self.emit(row, f)
         return Stop(R.LIMIT_POINT, f.d_bar,
