@@ -48,6 +48,9 @@ FIRST_CONTACT_FRACTIONS = (1.0, 0.1, 0.01)
 FROM_ABOVE = (10.0, 100.0)
 #: how many times the deep state's nodes a state on the way back from it may take
 BACK_NODES = 4
+#: largest difference in lam(0)/r0 between that state and the coarse one at the same d (tol
+#: 1e-3 puts lam(0)/r0 near the tight value: J0 5, rho 0.2 at d/(2 r0) 1e-4 differ by 1.2e-6)
+BRANCH_GAP = 1e-2
 
 
 class Continuation:
@@ -171,7 +174,7 @@ class Continuation:
                 return self.tightened(pt, d)
             except SolveFailure as exc:
                 try:
-                    return self.from_above(d)
+                    return self.from_above(d, pt)
                 except SolveFailure:
                     # the tolerance is what fails, not the state: say which one works
                     failure = failure or SolveFailure(exc.status, (
@@ -194,7 +197,7 @@ class Continuation:
         except SolveFailure:
             return self.refined(pt, d)
 
-    def from_above(self, d_bar: float) -> Point:
+    def from_above(self, d_bar: float, coarse: Point | None = None) -> Point:
         """A first state at or just above ``d_bar``, reached from a deeper one: solved at
         FROM_ABOVE times ``d_bar`` (coarse, then at the path tolerance) and continued back in d
         in geometric steps (shorter where one fails) for as long as a state needs at most
@@ -206,7 +209,9 @@ class Continuation:
         d/(2 r0) 1e-4 the node cap after 6.5 s), while 10 times deeper it converges at once on
         294 nodes; continued back from there, 3.5e-4 needs 349, 1.8e-4 1,599 and 1e-4 13,314
         (9.7 s), and the path's first steps from it 8,000-15,000 each (40 s in all).  So the path
-        starts where the state is still cheap, and the run says so (:func:`_follow`).
+        starts where the state is still cheap, and the run says so (:func:`_follow`).  A state
+        that lands at ``d_bar`` is checked against ``coarse`` (the coarse state there): its pole
+        stretch within BRANCH_GAP, or it is another branch and the way fails.
         """
         failure = None
         for up in FROM_ABOVE:
@@ -224,6 +229,11 @@ class Continuation:
                     ratio = max(ratio * ratio, 0.25)  # longer again after a success
                 except SolveFailure:
                     ratio = math.sqrt(ratio)
+            if coarse is not None and pt.d_bar == d_bar and abs(pt.l_bar - coarse.l_bar) > BRANCH_GAP:
+                failure = failure or SolveFailure(3, (
+                    f"the state reached from d/(2 r0) = {d_bar * up:.3g} has lam(0)/r0 = {pt.l_bar:.6g}, "
+                    f"the coarse state {coarse.l_bar:.6g}: another branch"))
+                continue
             return pt
         raise failure
 
