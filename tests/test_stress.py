@@ -177,6 +177,34 @@ def test_work_check_flags_a_corrupted_state():
     rows[6]["E_over_AG"] *= 1 + 1e-4
     flagged = [w["k"] for w in sm.work_check(rows, case) if w["flagged"]]
     assert flagged == [6, 7]
+    # and at the path's ends, where each end segment's allowance also takes the triple next in
+    rows[6]["E_over_AG"] /= 1 + 1e-4
+    for k, segment in ((len(rows) - 1, len(rows) - 1), (0, 1)):
+        rows[k]["E_over_AG"] *= 1 + 1e-4
+        assert [w["k"] for w in sm.work_check(rows, case) if w["flagged"]] == [segment], k
+        rows[k]["E_over_AG"] /= 1 + 1e-4
+
+
+def test_an_end_segment_allowance_takes_the_curvature_next_in():
+    """The work balance's allowance of the last segment: F's curvature on the triple next in
+    counts too (its own triple can be nearly straight where F turns, J0 15, rho 1, r0 1.1)."""
+    case = sm.Case(15.0, 0.5, 1.5, "1.5", "volume", 1e-8)
+    # F = d^2 up to d_bar 0.2, then straight on with its slope there; E its integral
+    rows = []
+    for i in range(8):
+        db = 0.04 * i
+        d = 2 * case.r0 * db
+        dk = 2 * case.r0 * 0.2
+        F = d * d if db <= 0.2 else dk * dk + 2 * dk * (d - dk)
+        E = d**3 / 3 if db <= 0.2 else dk**3 / 3 + dk * dk * (d - dk) + dk * (d - dk) ** 2
+        rows.append(dict(d_bar=db, lambda_0_bar=1.0, F_bar=F / case.r0, V_over_V0=1.0, p=1.0, p_bar=1.0,
+                         E_over_AG=E / (4 * math.pi)))
+    checks = sm.work_check(rows, case)
+    last = checks[-1]
+    # the trapezoid rule's error on the last segment is zero (F linear there), but the segment
+    # before the kink has one; the last allowance is not smaller than its inner neighbour's trap
+    assert last["trap"] >= checks[-2]["trap"] * 0.5
+    assert not any(w["flagged"] for w in checks)
 
 
 def test_issue16_cases_end_in_their_physical_stop(stress_results):

@@ -263,7 +263,12 @@ def work_check(rows: list[dict], case: Case) -> list[dict]:
         resid = dE - target
         s_mid = 0.5 * (s[k] + s[k - 1])
         trap = 0.0
-        for lo in (k - 2, k - 1):
+        # the two triples of states nearest the segment: the one either side of it, and at the
+        # path's ends the one inside it and the next one in (the last segment of J0 15, rho 1,
+        # r0 1.1, constant, tol 1e-8, up to slack_meridian: F's second difference fell twentyfold
+        # over the last triple, whose quadratic alone allowed a third of the residual that the
+        # triple before it accounts for)
+        for lo in ((k - 2, k - 1) if 1 < k < n - 1 else (k - 3, k - 2) if k > 1 else (k - 1, k)):
             idx = [lo, lo + 1, lo + 2]
             if idx[0] < 0 or idx[-1] >= n or len(set(s[idx])) < 3:
                 continue
