@@ -458,13 +458,26 @@ class PathRun:
                     R.WRINKLING: (self.P.to_wrinkled, "opening the wrinkled zone"),
                     R.UNWRINKLING: (self.P.to_taut, "closing the wrinkled zone")}[switch.kind]
         new = failure = None
+        P, used = self.P, 1.0
         for offset in SWITCH_OFFSETS:
+            kept = (P.shank, P.wrinkled, P.closing_watched)
             try:
-                new = to(sw, control, sw.coordinate(control) + direction * offset * dsig)
-                dsig *= offset
-                break
+                cand = to(sw, control, sw.coordinate(control) + direction * offset * dsig)
             except SolveFailure as exc:
                 failure = failure or exc
+                if new is not None:  # a farther try failed: back to the model of the state kept
+                    P.shank, P.wrinkled, P.closing_watched = kept
+                    break
+                continue
+            new, used = cand, offset
+            if new.d_bar >= sw.d_bar - FOLD_NOISE * P.tol:
+                break
+            # the new model's first state lies below the switch in d, where the two models
+            # differ by more than the step's rise: farther on, so the table does not go back in
+            # d (J0 200, rho 0.5, r0 1.1, volume, tol 1e-8: a zone closed 1e-3 of the free width
+            # wide, the taut state 4e-8 further in lam(0) 1.65e-10 lower in d; lam(0) rises
+            # 0.037 d per unit there, so 10 times farther lies 1.3e-9 above)
+        dsig *= used
         if new is None:
             return Stop(R.SOLVER_FAILURE, sw.d_bar, f"{what}: {failure.message}", dict(sw.row))
         g_new = self.P.event_functions(new.row)
