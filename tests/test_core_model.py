@@ -383,11 +383,12 @@ def test_main_case_failure_says_what_governs():
     assert abs(res.failure["thesis"]["d_bar"] - 0.6640311770234) < 1e-6
 
 
-def test_first_contact_at_the_pressure_maximum_refines_a_decade_at_a_time():
+def test_first_contact_at_the_pressure_maximum_refines_a_decade_at_a_time(monkeypatch):
     """Constant pressure at the inflation-pressure maximum (J0 200: r0 1.50187), where the sphere
     is nearly neutral: the first state at tol 1e-6 straight from the coarse one overshot the node
-    cap (a solver failure at first contact); refined 1e-4, 1e-5, 1e-6 in turn it converges, and
-    where even that fails the message says that the tolerance, not the state, is unreachable."""
+    cap (a solver failure at first contact); refined 1e-4, 1e-5, 1e-6 in turn it converges.  J0
+    15, rho 0.5 does not even so; it converges from a deeper state (``from_above``), and where
+    that fails too the message says that the tolerance, not the state, is unreachable."""
     from membrane_cli.core.bvp import SolveFailure
     from membrane_cli.core.path_state import Continuation
     from membrane_cli.core.sphere import inflation_pressure_maximum as r0_pmax
@@ -397,5 +398,13 @@ def test_first_contact_at_the_pressure_maximum_refines_a_decade_at_a_time():
     assert pt.state.tol == 1e-6 and pt.d_bar == pytest.approx(1e-4, rel=1e-9)
     assert pt.row["rms_residual"] < 1e-6
     P = Continuation(Varga(15.0), r0_pmax(Varga(15.0)), 0.5, "constant", 1e-6, 20000)
+    pt = P.first_contact(1e-4)
+    assert pt.state.tol == 1e-6 and pt.d_bar == pytest.approx(1e-4, rel=1e-9)
+    assert pt.row["rms_residual"] < 1e-6
+
+    def fails(*a, **k):
+        raise SolveFailure(1, "no way from above")
+
+    monkeypatch.setattr(P, "from_above", fails)
     with pytest.raises(SolveFailure, match="converges at tol 0.001 but not at 1e-06"):
         P.first_contact(1e-4)

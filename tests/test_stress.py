@@ -74,6 +74,9 @@ ISSUE16.update({
     # first contact at tol 1e-6 next to the neutral sphere did not converge (solver_failure,
     # "the tolerance is unreachable here", 24 s): now it is reached from a deeper state
     _pmax_constant("varga", 5.0, 0.2, 1e-6): "local_failure",
+    # a step crossed local failure (0.6345) and bottoming out, whose gap had been ~0 since 0.52;
+    # bottoming out, first by interpolation, failed to locate and the run stopped there at 0.7168
+    sm.Case(1.5, 0.2, 1.01, "1.01", "volume", 1e-8): "local_failure",
 })
 
 

@@ -540,7 +540,20 @@ class PathRun:
                     # whose location failed, is never needed
                     return self.record(a, b, [k for k in crossed if k not in switches], g_a, control)
                 near = loc.nearest(a)
-                if key == R.BOTTOMED_OUT and P.event_functions(near.row)[key] <= NEAR_BODY * ev.GAP_SLACK / P.r0:
+                g_near = P.event_functions(near.row)
+                earlier = [k for k in order if k != key and k not in {done for done, _, _ in located}
+                           and g_near.get(k, 1.0) <= 0.0]
+                if earlier:
+                    # another event is crossed already at the state nearest this one's root, so
+                    # it comes first and is located in [a, near] (J0 1.5, rho 0.2, r0 1.01, tol
+                    # 1e-8: the free membrane lay on the support, its gap ~0 from d/(2 r0) 0.52,
+                    # so the interpolated order put bottoming out first; its location failed
+                    # at 0.7168, and the stop was bottomed_out there, past the local failure
+                    # at 0.6345 the same step had crossed)
+                    stop = self.record(a, near, earlier, g_a, control)
+                    if stop is not None:
+                        return stop
+                if key == R.BOTTOMED_OUT and g_near[key] <= NEAR_BODY * ev.GAP_SLACK / P.r0:
                     return self.touching(near, b, exc)
                 return self.stuck(exc, near, f"locating {key}", b)
             located.append((key, (loc, sig), pt))
