@@ -207,11 +207,13 @@ class Continuation:
         indented state at a tight tolerance needs ever more nodes as d falls, and its
         refinement from the coarse state does not converge (J0 5, rho 0.2, tol 1e-6: at
         d/(2 r0) 1e-4 the node cap after 6.5 s), while 10 times deeper it converges at once on
-        294 nodes; continued back from there, 3.5e-4 needs 349, 1.8e-4 1,599 and 1e-4 13,314
-        (9.7 s), and the path's first steps from it 8,000-15,000 each (40 s in all).  So the path
-        starts where the state is still cheap, and the run says so (:func:`_follow`).  A state
-        that lands at ``d_bar`` is checked against ``coarse`` (the coarse state there): its pole
-        stretch within BRANCH_GAP, or it is another branch and the way fails.
+        294 nodes.  Continued back without a limit, 1e-4 took 13,314 nodes (9.7 s) and the
+        path's first steps from it 8,000-15,000 each (40 s in all): Newton inflating the meshes.
+        With the allowance such a solve fails early and the step back is shortened instead:
+        1e-4 is reached on 778 nodes.  Where the allowance stops it short of ``d_bar``, the path
+        starts there and the run says so (:func:`_follow`).  A state that lands at ``d_bar`` is
+        checked against ``coarse`` (the coarse state there): its pole stretch within
+        BRANCH_GAP, or it is another branch and the way fails.
         """
         failure = None
         for up in FROM_ABOVE:
