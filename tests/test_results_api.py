@@ -3,6 +3,7 @@ IndentResult (repr, frame, profiles on demand, figures into an Axes), the defaul
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import json
 
@@ -11,6 +12,7 @@ import pytest
 
 from conftest import run_folders
 from membrane_cli import api
+from membrane_cli.core.results import IndentResult as CoreIndentResult
 from membrane_cli.errors import SpecError
 from membrane_cli.specs import CriticalInflationSpec, FailureMapSpec, IndentSpec, PenetrationEnergySpec, validate
 
@@ -68,6 +70,11 @@ def test_result_repr_frame_and_failure(main_to_03):
     df = res.to_frame()
     assert list(df.columns) == list(ALL_COLUMNS) and len(df) == len(res.rows) and df["d_bar"].iloc[-1] == 0.3
     assert res.failure == {"corrected": {"mode": "energy", "d_bar": 0.0}, "thesis": {"mode": "none", "d_bar": None}}
+    # the core's records print short too: their rows stay out of the repr
+    assert "'F_bar'" not in repr(res.stop) and len(repr(res.stop)) < 120
+    assert all("'F_bar'" not in repr(e) and len(repr(e)) < 150 for e in res.events)
+    core = CoreIndentResult(**{f.name: getattr(res, f.name) for f in dataclasses.fields(CoreIndentResult)})
+    assert len(repr(core)) < 250 and "stop end_reached at d_bar=0.3" in repr(core)
 
 
 def test_profile_on_demand_matches_an_exact_one(main_to_03):

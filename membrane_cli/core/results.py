@@ -117,7 +117,7 @@ class Event:
     formula: str | None = None
     terminal: bool = False
     before_indentation: bool = False
-    row: dict[str, Any] = field(default_factory=dict)
+    row: dict[str, Any] = field(default_factory=dict, repr=False)  # the located state's row
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -136,7 +136,7 @@ class Stop:
     reason: str
     d_bar: float
     message: str = ""
-    row: dict[str, Any] = field(default_factory=dict)
+    row: dict[str, Any] = field(default_factory=dict, repr=False)  # the last state's row
 
 
 @dataclass
@@ -170,6 +170,14 @@ class IndentResult:
         """The governing failure under each E_p formula: ``{"corrected": {"mode", "d_bar"},
         "thesis": {...}}``; see :func:`governing_failure`."""
         return {f: governing_failure(self.events, self.stop, f) for f in ENERGY_FORMULAS}
+
+    def __repr__(self) -> str:  # short: a notebook shows the case and its stop, not every row
+        p = self.params
+        case = ", ".join(f"{k}={p[k]!r}" for k in ("material", "J0", "rho", "r0", "pressure", "tol")
+                         if k in p)
+        events = ", ".join(f"{e.kind}@{e.d_bar:.6g}" for e in self.events) or "none"
+        return (f"IndentResult({case}; stop {self.stop.reason} at d_bar={self.stop.d_bar:.10g}; "
+                f"{len(self.rows)} rows; events: {events})")
 
 
 #: the two penetration energies the failure criteria are judged under
