@@ -172,7 +172,7 @@ def indent_case(spec: IndentSpec, case: Case, *, on_state: Callable[[dict], None
     from membrane_cli.core.materials import make_material
     from membrane_cli.results import IndentResult
 
-    material = make_material(spec.material, case.J0)
+    material = make_material(spec.material, case.J0, spec.stretch_limit)
     stop_on_energy = spec.energy_formula if spec.stop_on_energy else False
     res = _run_indentation(
         material,
@@ -203,6 +203,7 @@ def indent(spec: IndentSpec | Mapping[str, Any] | None = None, /, *,
            r0: float | Sequence[float] | str = 1.5,
            pressure: str = "volume",
            material: str = "varga",
+           stretch_limit: float = 100.0,
            until: float | None = None,
            stop_on_energy: bool = False,
            stop_at_shank: bool = False,
@@ -228,6 +229,9 @@ def indent(spec: IndentSpec | Mapping[str, Any] | None = None, /, *,
     pressure : {"volume", "constant"}
         V = V0 (fluid-filled), or p = p0 (a permeable membrane, thesis 4.0.3).
     material : {"varga", "neo-hookean"}
+    stretch_limit : float
+        The neo-Hookean run's end: the pole stretch lam(0) > r0 at which it stops (stop
+        ``stretch_limit``; that material has no local failure).  Not used by ``varga``.
     until : float, optional
         End at d/(2 r0) = ``until`` (stop ``end_reached``).
     stop_on_energy : bool

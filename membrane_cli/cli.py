@@ -163,6 +163,10 @@ IPressureOpt = Annotated[
                         "volume|constant")
 ]
 IMaterialOpt = Annotated[Optional[str], _opt("--material", "Strain energy [default: varga].", "varga|neo-hookean")]
+IStretchLimitOpt = Annotated[
+    Optional[str], _opt("--stretch-limit", "neo-Hookean only (it has no local failure): end where the pole "
+                        "stretch lam(0) reaches L > r0 (stop stretch_limit) [default: 100].", "L")
+]
 IUntilOpt = Annotated[
     Optional[str], _opt("--until", "End at this d/(2 r0) in (0, 1) [default: the first terminal stop].", "D")
 ]
@@ -222,6 +226,7 @@ def indent(
     r0: IR0Opt = None,
     pressure: IPressureOpt = None,
     material: IMaterialOpt = None,
+    stretch_limit: IStretchLimitOpt = None,
     until: IUntilOpt = None,
     stop_on_energy: IStopOnEnergyOpt = None,
     stop_at_shank: IStopAtShankOpt = None,
@@ -253,7 +258,8 @@ def indent(
     its governing failure under each E_p formula are in the summary, in tables/summary.csv and
     in --json (cases[i].failure); shapes_<case> shows the deformed membrane.
     """
-    flags = dict(J0=J0, rho=rho, r0=r0, pressure=pressure, material=material, until=until,
+    flags = dict(J0=J0, rho=rho, r0=r0, pressure=pressure, material=material, stretch_limit=stretch_limit,
+                 until=until,
                  stop_on_energy=stop_on_energy, stop_at_shank=stop_at_shank, wrinkling=wrinkling,
                  energy_formula=energy_formula, profiles_at=profiles_at,
                  tol=tol, path_tol=path_tol, method=method, radius=radius, inflated_radius=inflated_radius,
@@ -502,8 +508,8 @@ def run(
     \b
     Keys (the options' Python names, hyphens allowed; lists as arrays or as
     text such as "0.1,0.2" or "1.1:1.5:0.1"):
-    command = "indent": J0, rho, r0, pressure, material, until, stop_on_energy,
-        stop_at_shank, wrinkling, energy_formula, profiles_at, tol, method,
+    command = "indent": J0, rho, r0, pressure, material, stretch_limit, until, stop_on_energy,
+        stop_at_shank, wrinkling, energy_formula, profiles_at, tol, path_tol, method,
         radius, inflated_radius, modulus, length_unit, force_unit
     command = "penetration-energy": J0, rho, formula
     command = "critical-inflation": J0, rho, formula, r0, pressure_J0

@@ -118,7 +118,7 @@ class IndentResult(CoreIndentResult):
     def _material(self):
         from membrane_cli.core.materials import make_material
 
-        return make_material(self.material_name, self.params.get("J0"))
+        return make_material(self.material_name, self.params.get("J0"), self.params.get("stretch_limit"))
 
     def _stop_index(self) -> int:
         """Row index of the stop's state (the stop's own row, else the last row)."""

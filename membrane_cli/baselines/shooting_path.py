@@ -175,7 +175,7 @@ class _Baseline:
 
     # --- events (> 0 before, <= 0 at and after) -----------------------------------------
     def event_functions(self, row: dict) -> dict[str, float]:
-        g = ev.failure_functions(row, self.material.J_limit is not None)
+        g = ev.failure_functions(row, self.material)
         g[R.SHANK_CONTACT] = ev.shank_function(row)
         return g
 
@@ -229,6 +229,8 @@ def run_indentation_shooting(material: Material, *, r0: float, rho: float,
     profiles, emit = rec.profiles, rec.emit
     params = dict(J0=material.J_limit, rho=rho, r0=r0, pressure=pressure,
                   material=material.name, method="shooting", n_div=int(n_div), tol=tol)
+    if material.stretch_limit is not None:
+        params["stretch_limit"] = material.stretch_limit
 
     def result(stop: Stop) -> IndentResult:
         return B.result(rec, stop, params)
@@ -354,7 +356,9 @@ def _record(B: _Baseline, a: _Node | None, b: _Node, crossed, g_a, g_b, rec: Pat
         rec.events.append(Event(kind, node.d_bar, formula, terminal, False, row))
         rec.emit(row)
         if terminal:
-            return Stop(kind, node.d_bar, _STOP_TEXT.get(kind, kind), row)
+            text = (ev.stop_text(kind, B.material) if kind == R.STRETCH_LIMIT
+                    else _STOP_TEXT.get(kind, kind))
+            return Stop(kind, node.d_bar, text, row)
     return None
 
 

@@ -91,6 +91,8 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
     rec = PathRecord(on_state, profiles_at, keep_states)
     params = dict(J0=material.J_limit, rho=rho, r0=r0, pressure=pressure, material=material.name,
                   tol=tol, path_tol=path_tol, wrinkling=wrinkling)
+    if material.stretch_limit is not None:
+        params["stretch_limit"] = material.stretch_limit
     stop = _at_sphere(P, rec, stop_on_energy)
     if stop is None:
         stop = _follow(P, rec, first_d_bar=min(first_d_bar, until) if until else first_d_bar,

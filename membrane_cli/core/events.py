@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import Callable, Iterable
 
 from . import results as R
+from .materials import Material
 from .model import PI
 
 #: overlap beyond which the free membrane counts as touching indenter or support (R = 1).  The
@@ -25,15 +26,6 @@ GAP_SLACK = 1e-5
 TERMINAL = (R.LOCAL_FAILURE, R.WRINKLING, R.SLACK_MERIDIAN, R.WRINKLED_CONTACT, R.CONTACT_LOSS,
             R.SHANK_CONTACT, R.BOTTOMED_OUT, R.STRETCH_LIMIT)
 
-#: pole stretch lam(0) that ends the run of a material without an extensibility limit
-#: (neo-Hookean; ``stretch_limit``).  Such a membrane has no local failure, and under a small
-#: indenter its pole stretches without bound: neo-Hookean, rho 0.01, r0 1.5 (volume) reaches
-#: lam(0)/r0 = 6.8 at d/(2 r0) 0.036, where the force stops growing (F/(G r0) = 0.04215 to 4
-#: digits from there on), and then lam(0) doubles every 0.0024 in d, to 1.2e6 at 0.0764, where no
-#: mesh within the node cap holds the tolerance 1e-3 any more (24 such solver failures in the
-#: tol 1e-3 matrix, 15 s each).  100 is ten times the break stretch of any rubber and the pole
-#: thinned to 1e-4 of its thickness; the main neo-Hookean case bottoms out at lam(0) = 25.5
-STRETCH_LIMIT = 100.0
 
 #: relative gap (of the free membrane's width phi_c2 - phi_c1) at which a wrinkled zone counts as
 #: touching a contact edge.  The zone model cannot be solved with a taut part of zero width (the
@@ -64,7 +56,7 @@ STOP_TEXT = {
     R.END_REACHED: "requested end displacement",
     R.LIMIT_POINT: "the path folds back in d (a limit point): no equilibrium at a larger "
                    "displacement nearby, the membrane would snap",
-    R.STRETCH_LIMIT: f"the pole stretch lam(0) reached {STRETCH_LIMIT:g}: a material without an "
+    R.STRETCH_LIMIT: "the pole stretch lam(0) reached the stretch limit: a material without an "
                      "extensibility limit has no local failure, and past this its pole stretches "
                      "without bound at a nearly constant force (not followed)",
     R.UNSTABLE_SPHERE: "under constant pressure the inflated sphere lies past the "
@@ -72,11 +64,20 @@ STOP_TEXT = {
 }
 
 
-def failure_functions(row: dict, has_limit: bool) -> dict[str, float]:
-    """Local failure (max J = J0, 2.96) and energy failure (E = E_p, both formulas); without an
-    extensibility limit (``has_limit`` False) the pole stretch bound STRETCH_LIMIT instead."""
-    if not has_limit:
-        return {R.STRETCH_LIMIT: 1.0 - row["lambda_0"] / STRETCH_LIMIT}
+def stop_text(kind: str, material: Material) -> str:
+    """The stop message of ``kind``; the stretch limit's names its value."""
+    text = STOP_TEXT.get(kind, kind)
+    if kind == R.STRETCH_LIMIT:
+        text = text.replace("the stretch limit", f"the stretch limit {material.stretch_limit:g}", 1)
+    return text
+
+
+def failure_functions(row: dict, material: Material) -> dict[str, float]:
+    """Local failure (max J = J0, 2.96) and energy failure (E = E_p, both formulas); for a
+    material without an extensibility limit (``J_limit`` None) its ``stretch_limit`` on the pole
+    stretch lam(0) instead."""
+    if material.J_limit is None:
+        return {R.STRETCH_LIMIT: 1.0 - row["lambda_0"] / material.stretch_limit}
     return {
         R.LOCAL_FAILURE: 1.0 - row["J_max_over_J0"],
         "energy_failure:corrected": 1.0 - row["E_over_Ep"],

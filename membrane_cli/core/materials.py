@@ -29,6 +29,9 @@ class Material:
     name: str = "material"
     #: dilation at which the material stops being locally convex (None: never)
     J_limit: float | None = None
+    #: pole stretch lam(0) at which a run of a material without ``J_limit`` ends
+    #: (``stretch_limit``; None for a material that fails locally)
+    stretch_limit: float | None = None
 
     def w(self, lam, mu):  # pragma: no cover - interface
         raise NotImplementedError
@@ -124,10 +127,28 @@ class Varga(Material):
         return -2.0 * c * self.J0 / lam**3, zero, zero, -2.0 * c * self.J0 / mu**3
 
 
+#: default pole stretch lam(0) that ends the run of a material without an extensibility limit
+#: (neo-Hookean; ``stretch_limit``).  Such a membrane has no local failure, and under a small
+#: indenter its pole stretches without bound: neo-Hookean, rho 0.01, r0 1.5 (volume) reaches
+#: lam(0)/r0 = 6.8 at d/(2 r0) 0.036, where the force stops growing (F/(G r0) = 0.04215 to 4
+#: digits from there on), and then lam(0) doubles every 0.0024 in d, to 1.2e6 at 0.0764, where no
+#: mesh within the node cap holds the tolerance 1e-3 any more (24 such solver failures in the
+#: tol 1e-3 matrix, 15 s each).  100 is ten times the break stretch of any rubber and the pole
+#: thinned to 1e-4 of its thickness; the main neo-Hookean case bottoms out at lam(0) = 25.5.
+#: ``--stretch-limit`` sets another (``NeoHookean(stretch_limit)``)
+STRETCH_LIMIT = 100.0
+
+
 @dataclass(frozen=True)
 class NeoHookean(Material):
-    """Incompressible neo-Hookean membrane, w = (lam^2 + mu^2 + lam^-2 mu^-2 - 3) / 2."""
+    """Incompressible neo-Hookean membrane, w = (lam^2 + mu^2 + lam^-2 mu^-2 - 3) / 2.
 
+    It has no extensibility limit, so no local failure: a run ends where the pole stretch
+    lam(0) reaches ``stretch_limit`` (the stop ``stretch_limit``; why 100 by default:
+    :data:`STRETCH_LIMIT`).
+    """
+
+    stretch_limit: float = STRETCH_LIMIT
     name: str = "neo-hookean"
 
     def w(self, lam, mu):
@@ -151,12 +172,13 @@ class NeoHookean(Material):
         return (-12.0 * il**5 * im**2, -6.0 * il**4 * im**3, -6.0 * il**3 * im**4, -12.0 * il**2 * im**5)
 
 
-def make_material(name: str, J0: float | None = None) -> Material:
-    """Material by its CLI name (``varga`` needs ``J0``)."""
+def make_material(name: str, J0: float | None = None, stretch_limit: float | None = None) -> Material:
+    """Material by its CLI name (``varga`` needs ``J0``; ``stretch_limit``, the neo-Hookean
+    run's bound on lam(0), is its default where None and not used by ``varga``)."""
     if name == "varga":
         if J0 is None:
             raise ValueError("the Varga material needs J0")
         return Varga(float(J0))
     if name in ("neo-hookean", "neohookean"):
-        return NeoHookean()
+        return NeoHookean() if stretch_limit is None else NeoHookean(float(stretch_limit))
     raise ValueError(f"unknown material {name!r}")

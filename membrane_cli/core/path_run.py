@@ -709,5 +709,5 @@ class PathRun:
         if kind in (R.SHANK_CONTACT, R.WRINKLING, R.UNWRINKLING) and not terminal:
             return Switch(pt, kind)
         if terminal:
-            return Stop(kind, pt.d_bar, ev.STOP_TEXT.get(kind, kind), row)
+            return Stop(kind, pt.d_bar, ev.stop_text(kind, self.P.material), row)
         return None

@@ -315,7 +315,7 @@ class Continuation:
 
     # --- event functions (> 0 before the event, <= 0 at and after it) -----------------------
     def event_functions(self, row: dict) -> dict[str, float]:
-        g = ev.failure_functions(row, self.material.J_limit is not None)
+        g = ev.failure_functions(row, self.material)
         if self.wrinkled:
             # the zone model holds while the meridians stay taut (a zone's T2 = 0 is no event),
             # the zone stays inside the free membrane and has not closed

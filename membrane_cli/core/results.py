@@ -80,8 +80,9 @@ SOLVER_FAILURE = "solver_failure"
 #: the path folds back in d before any event: past the maximum displacement no equilibrium is
 #: near under displacement control (located: the row of the fold holds d_max and its force)
 LIMIT_POINT = "limit_point"
-#: a material without an extensibility limit (neo-Hookean) stretched at the pole to
-#: events.STRETCH_LIMIT: past it the pole stretches exponentially in d at a constant force
+#: a material without an extensibility limit (neo-Hookean) stretched at the pole to its
+#: ``stretch_limit`` (materials.STRETCH_LIMIT by default): past it the pole stretches
+#: exponentially in d at a constant force
 STRETCH_LIMIT = "stretch_limit"
 #: constant pressure with r0 past the inflation-pressure maximum (3.12): the sphere is unstable
 #: before any indentation (stop at d = 0)

@@ -137,6 +137,8 @@ class IndentSpec(RunSpec):
     r0: values_field("r0") = (1.5,)
     pressure: Literal["volume", "constant"] = "volume"
     material: Literal["varga", "neo-hookean"] = "varga"
+    #: the neo-Hookean run's end: the pole stretch lam(0) at which it stops (``stretch_limit``)
+    stretch_limit: number_field("stretch_limit") = 100.0
     until: optional_number_field("until") = None
     stop_on_energy: StrictBool = False
     stop_at_shank: StrictBool = False
@@ -200,6 +202,9 @@ class IndentSpec(RunSpec):
                                      f"{getattr(self, name)!r}")
         if self.material == "varga":  # the Varga energy always needs E_p (energy failure, E/E_p columns)
             _check_rho_in_domain(self.J0, self.rho)
+        elif not self.stretch_limit > max(self.r0):
+            raise ValueError(f"'stretch_limit' must be > r0 (the inflated sphere's stretch lam(0) = r0, "
+                             f"here up to {g(max(self.r0))}): {g(self.stretch_limit)}")
         self._check_units()
         return self
 
@@ -236,6 +241,9 @@ class IndentSpec(RunSpec):
                            + ", ".join(g(d) for d in late))
         if self.material != "varga" and self.J0 != (15.0,):
             out.append(f"'J0' is not used by the {self.material} material")
+        if self.material == "varga" and self.stretch_limit != type(self).model_fields["stretch_limit"].default:
+            out.append("'stretch_limit' is not used by the varga material (it fails locally where "
+                       "J reaches J0)")
         if self.material == "varga":
             out += self._inflation_notes()
         if self.length_unit is not None and not self.dimensional():
