@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .stress import FLAGS, HARNESS_OUTCOMES
+from .stress import FLAGS, HARNESS_OUTCOMES, ISSUE7, matrix_cases
 
 def number(x) -> float:
     """A CSV field as a float (NaN when empty or not a number)."""
@@ -69,6 +69,11 @@ def report(summaries: list[dict], file=sys.stdout) -> None:
         i = int(np.nanargmax(times))
         pr(f"time: total {np.nansum(times):.0f} s, median {np.nanmedian(times):.2f} s, "
            f"max {times[i]:.1f} s ({summaries[i]['id']})")
+        # issue 7's matrix inside the widened one: its cases' time on their own
+        ids = {c.id for c in matrix_cases(**ISSUE7)}
+        sub = [t for s, t in zip(summaries, times) if s["id"] in ids]
+        if sub:
+            pr(f"  of it issue 7's matrix (stress.ISSUE7): {len(sub)} cases, {np.nansum(sub):.0f} s")
     pr("worst diagnostics (over every converged row of every case):")
     for key in ("max_first_integral_spread", "max_volume_error", "max_bc_residual", "max_rms_residual",
                 "max_dEdd_rel_resolved", "max_dEdd_rel", "worst_dEdd_excess", "max_mesh_nodes"):
