@@ -73,7 +73,7 @@ def _write_meta(path: Path, args, n_cases: int) -> None:
             git[key] = None
     meta = {"started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "package": str(pkg), "git": git,
             "n_cases": n_cases, "workers": args.workers, "timeout_s": args.timeout, "resume": args.resume,
-            "only": args.only, "python": sys.version.split()[0], "argv": sys.argv}
+            "only": args.only, "issue7": args.issue7, "python": sys.version.split()[0], "argv": sys.argv}
     path.write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
 
 
@@ -84,6 +84,8 @@ def _arguments(argv):
     ap.add_argument("--out", type=Path, default=OUT_DIR)
     ap.add_argument("--only", action="append", metavar="KEY=VALUE",
                     help="keep cases with J0/rho/r0/pressure/tol = VALUE (r0 by label, e.g. pmax); repeatable")
+    ap.add_argument("--issue7", action="store_true",
+                    help="issue 7's matrix only (stress.ISSUE7: 1296 of the 2478 cases), --only within it")
     ap.add_argument("--resume", action="store_true", help="skip cases already in stress_matrix.csv")
     ap.add_argument("--all-rows", action="store_true", help="write every state to stress_rows.csv")
     ap.add_argument("--report-only", action="store_true", help="print the report of the existing CSV")
@@ -99,7 +101,8 @@ def main(argv=None) -> int:
         stress_report.report(stress_report.read_summaries(case_csv))
         return 0
     sel = _parse_only(args.only)
-    cases = [c for c in stress.matrix_cases() if _selected(c, sel)]
+    matrix = stress.matrix_cases(**stress.ISSUE7) if args.issue7 else stress.matrix_cases()
+    cases = [c for c in matrix if _selected(c, sel)]
     if args.list:
         for c in cases:
             print(c.id)
