@@ -57,3 +57,19 @@ def test_a_mesh_short_of_the_tolerance_is_refined_after_one_newton_pass(path_sta
     assert got.state.rms_max <= 1e-6
     for key in ("p", "F_bar", "phi_c1_bar", "lambda_0_bar"):
         assert got.row[key] == pytest.approx(fine.row[key], rel=1e-6), key
+
+
+def test_an_event_the_new_models_first_state_crossed_is_located_and_polished():
+    """The main case at a failure map's path tolerance 1e-2: the shank model's first state lies
+    past local failure (3.3e-5 after shank contact).  The failure is located between that state
+    and one of the shank model nearer the switch and polished at tol 1e-6; it was reported at
+    the first state itself, at the path tolerance, 3.5e-6 past the failure (0.6640346441)."""
+    from membrane_cli.core.continuation import run_indentation
+
+    res = run_indentation(Varga(15.0), r0=1.5, rho=0.5, tol=1e-6, path_tol=1e-2, dense=False)
+    assert res.stop.reason == "local_failure"
+    assert res.stop.d_bar == pytest.approx(0.6640311770234, abs=5e-9)  # the tight reference
+    assert res.stop.row["tol"] == 1e-6
+    kinds = [e.kind for e in res.events]
+    assert kinds[-2:] == ["shank_contact", "local_failure"]
+    assert res.events[-2].d_bar < res.stop.d_bar

@@ -459,6 +459,7 @@ class PathRun:
                     R.UNWRINKLING: (self.P.to_taut, "closing the wrinkled zone")}[switch.kind]
         new = failure = None
         P, used = self.P, 1.0
+        nearer = []  # the new model's states at the offsets passed over, nearest the switch first
         for offset in SWITCH_OFFSETS:
             kept = (P.shank, P.wrinkled, P.closing_watched)
             try:
@@ -469,6 +470,8 @@ class PathRun:
                     P.shank, P.wrinkled, P.closing_watched = kept
                     break
                 continue
+            if new is not None:
+                nearer.append(new)
             new, used = cand, offset
             if new.d_bar >= sw.d_bar - FOLD_NOISE * P.tol:
                 break
@@ -486,7 +489,22 @@ class PathRun:
             # wide has just gone): a new onset is a later sign change, not this one
             g_sw = dict(g_sw, **{R.WRINKLING: g_new[R.WRINKLING]})
         crossed = self.new_crossings(g_sw, g_new)
-        if crossed:  # within 1e-4 of a step of the switch: recorded at that state
+        # an event the new model's first state has crossed is located between it and a state of
+        # the new model nearer the switch that has not (one passed over above), and polished at
+        # the reporting tolerance.  Recorded at the first state itself, its row was that state
+        # at the path tolerance, up to 1e-3 of a step past the event (the main case at a failure
+        # map's path tolerance 1e-2: the shank's first state 10 offsets on, past local failure
+        # 3.3e-5 after shank contact, reported at 0.6640346441 instead of 0.6640311770)
+        lo = next((c for c in reversed(nearer)
+                   if all(P.event_functions(c.row)[k] > 0.0 for k in crossed)), None)
+        if crossed and lo is not None:
+            stop = self.record(lo, new, crossed, P.event_functions(lo.row), control)
+            if isinstance(stop, Stop):
+                return stop
+            if isinstance(stop, Switch):
+                self.cur = new
+                return self.enter(stop, new, control, direction)
+        elif crossed:  # within 1e-4 of a step of the switch: recorded at that state
             stop = self.record(None, new, crossed, g_sw)
             if isinstance(stop, Stop):
                 return stop
