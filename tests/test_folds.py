@@ -89,19 +89,41 @@ def test_an_event_crossed_and_back_within_a_long_step_is_seen_at_its_middle():
     assert not run.crossed_and_back({"wrinkling": -1e-3}, {**end, "wrinkling": -2e-3})  # crossed
 
 
-def test_a_fold_next_to_the_sphere_at_a_loose_tolerance_is_said_to_be_unconverged():
-    """Neo-Hookean, rho 0.001, constant pressure at the inflation-pressure maximum: at tol 1e-3
-    the fold lies at d/(2 r0) ~0.0019, within FOLD_NEAR tolerances of the sphere, where its d is
-    the tolerance's; the run warns.  A fold far from the sphere (the CASES above) does not."""
-    from membrane_cli.core.materials import NeoHookean
-    from membrane_cli.core.path_run import FOLD_NEAR
+def test_a_step_onto_the_mirror_branch_next_to_the_neutral_sphere_is_no_fold():
+    """Varga J0 1000, rho 0.001, r0 1.5 (3.7e-4 below the inflation-pressure maximum), constant
+    pressure: the path leaves first contact with lam(0) - r0 ~ d^2, and at the same lam(0) lies
+    a mirror state with d < 0.  Steps in lam(0) converged there, and a "limit point" was
+    located between the branches wherever the step happened to land: d/(2 r0) 0.00061, 0.00167,
+    0.00109 at tol 1e-3, 1e-6, 1e-8.  The path goes on rising to its fold at 0.0134712538 (tol
+    1e-6 and 1e-8 agree to 4e-10); DOP853 shooting, which shares nothing with the core but the
+    material, reproduces the core's state at d/(2 r0) 0.005, far past the old stops."""
+    mat = Varga(1000.0)
+    res = run_indentation(mat, r0=1.5, rho=0.001, pressure="constant", tol=1e-3)
+    assert res.stop.reason == "limit_point", res.stop.message
+    assert res.stop.d_bar == pytest.approx(0.0134712538, abs=5e-6)
+    d = [row["d_bar"] for row in res.rows]
+    assert min(d) >= 0.0 and all(b >= a for a, b in zip(d, d[1:]))
+    row = min(res.rows, key=lambda r: abs(r["d_bar"] - 0.005))
+    assert abs(row["d_bar"] - 0.005) < 1e-3
+    x = [row["phi_c1_bar"] * math.pi, row["phi_c2_bar"] * math.pi, row["lambda_0_bar"] * 1.5,
+         row["lambda_pi_bar"] * 1.5]
+    got = ivp_state(mat, r0=1.5, rho=0.001, d_bar=row["d_bar"], pressure="constant", guess=x, tol=1e-10)
+    assert got.lam0 / 1.5 == pytest.approx(row["lambda_0_bar"], abs=1e-4)
+    assert got.F / 1.5 == pytest.approx(row["F_bar"], rel=5e-3)
+
+
+def test_a_bottoming_out_the_tolerance_does_not_resolve_repeats_the_run_tighter():
+    """Varga J0 5, rho 0.001, constant pressure at the inflation-pressure maximum (a neutral
+    sphere): at tol 1e-3 the states next to first contact scatter by 1e-5 R, and the free
+    membrane "touched" the support at d/(2 r0) 0.000214.  Solved again at tol 1e-5 the same
+    state clears it, so the run is repeated at tol 1e-4 and ends where tol 1e-6 and 1e-8 do
+    (local failure at 0.013372, the stress matrix), saying why."""
     from membrane_cli.core.sphere import inflation_pressure_maximum
 
-    mat = NeoHookean()
+    mat = Varga(5.0)
     res = run_indentation(mat, r0=float(inflation_pressure_maximum(mat)), rho=0.001, pressure="constant",
                           tol=1e-3)
-    assert res.stop.reason == "limit_point" and res.stop.d_bar < FOLD_NEAR * 1e-3
-    assert any("not converged" in w and "limit point" in w for w in res.warnings)
-    far = run_indentation(Varga(200.0), r0=2.0, rho=0.9, tol=1e-3)
-    assert far.stop.reason == "limit_point"
-    assert not any("not converged" in w for w in far.warnings)
+    assert res.stop.reason == "local_failure", res.stop.message
+    assert res.stop.d_bar == pytest.approx(0.0133724, abs=2e-5)
+    assert res.params["tol"] == 1e-4 and res.params["path_tol"] == 1e-4
+    assert any("repeated at tol 0.0001" in w and "clears it" in w for w in res.warnings)

@@ -69,8 +69,10 @@ def _pmax_constant(material: str, J0: float, rho: float, tol: float) -> sm.Case:
 
 ISSUE16.update({
     # rows densify solved between two path states went back in d by 1.3e-5 (d's own error at
-    # the path tolerance next to the neutral sphere): the table is monotone now
-    _pmax_constant(sm.NEO, math.nan, 0.001, 1e-3): "limit_point",
+    # the path tolerance next to the neutral sphere): the table is monotone now.  Its "limit
+    # point" at 0.0019 was a step onto the mirror branch (path_run.MIRROR); the path goes on to
+    # the stretch limit at 0.01718, as at tol 1e-6 and 1e-8
+    _pmax_constant(sm.NEO, math.nan, 0.001, 1e-3): "stretch_limit",
     # first contact at tol 1e-6 next to the neutral sphere did not converge (solver_failure,
     # "the tolerance is unreachable here", 24 s): now it is reached from a deeper state
     _pmax_constant("varga", 5.0, 0.2, 1e-6): "local_failure",

@@ -28,7 +28,7 @@ from .bvp import SolveFailure
 from .guesses import blend, full_params, predictor_error, shifted
 from .locate import Locator, locate, locate_fold
 from .materials import Material
-from .path_run import PathRun
+from .path_run import PathRun, Unresolved
 from .path_state import Continuation
 from .point import Point
 from .results import Event, IndentResult, PathRecord, Stop
@@ -65,7 +65,10 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
     profiles_at : sequence of float
         Displacements d / (2 r0) at which a state is computed exactly and its profile kept.
     tol : float
-        Collocation tolerance of every reported state and of event location.
+        Collocation tolerance of every reported state and of event location.  Where a
+        tolerance does not resolve a bottoming out (a tighter solve of the same state clears
+        the body: next to a neutral sphere), the run is repeated at a tenth of the path
+        tolerance, and ``tol`` with it if looser; ``result.params`` and a warning say so.
     path_tol : float, optional
         Tolerance for the continuation steps between events (default ``tol``); with
         ``dense=False`` only event rows are reported, so a loose path costs no accuracy.
@@ -86,18 +89,32 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
         ``slack_meridian``.
     """
     path_tol = tol if path_tol is None else path_tol
-    P = Continuation(material, r0, rho, pressure, path_tol, max_nodes, until, profiles_at,
-                     wrinkling=wrinkling)
-    rec = PathRecord(on_state, profiles_at, keep_states)
-    params = dict(J0=material.J_limit, rho=rho, r0=r0, pressure=pressure, material=material.name,
-                  tol=tol, path_tol=path_tol, wrinkling=wrinkling)
-    if material.stretch_limit is not None:
-        params["stretch_limit"] = material.stretch_limit
-    stop = _at_sphere(P, rec, stop_on_energy)
-    if stop is None:
-        stop = _follow(P, rec, first_d_bar=min(first_d_bar, until) if until else first_d_bar,
-                       tol=tol, dense=dense, stop_on_energy=stop_on_energy,
-                       stop_at_shank=stop_at_shank, max_steps=max_steps)
+    said = []  # why the run was repeated at a tighter tolerance (Unresolved)
+    while True:
+        P = Continuation(material, r0, rho, pressure, path_tol, max_nodes, until, profiles_at,
+                         wrinkling=wrinkling)
+        rec = PathRecord(on_state, profiles_at, keep_states)
+        params = dict(J0=material.J_limit, rho=rho, r0=r0, pressure=pressure, material=material.name,
+                      tol=tol, path_tol=path_tol, wrinkling=wrinkling)
+        if material.stretch_limit is not None:
+            params["stretch_limit"] = material.stretch_limit
+        stop = _at_sphere(P, rec, stop_on_energy)
+        try:
+            if stop is None:
+                stop = _follow(P, rec, first_d_bar=min(first_d_bar, until) if until else first_d_bar,
+                               tol=tol, dense=dense, stop_on_energy=stop_on_energy,
+                               stop_at_shank=stop_at_shank, max_steps=max_steps)
+        except Unresolved as exc:
+            # the path's tolerance does not resolve the states near this stop: the whole run
+            # again, tighter (the result holds the tight run's rows only; on_state has seen
+            # the loose run's as they came)
+            path_tol, tol = exc.path_tol, min(tol, exc.path_tol)
+            said.append(f"{exc}: that tolerance does not resolve these states (next to a nearly "
+                        f"neutral sphere its error is amplified), so the run was repeated at tol "
+                        f"{tol:g}, path tol {path_tol:g}")
+            continue
+        break
+    rec.warnings[:0] = said
     return rec.result(stop, params=params, E_p=P.E_p, E_p_thesis=P.E_p_thesis, p0=P.p0,
                       timings=dict(solve_s=P.solve_time, measure_s=P.measure_time,
                                    n_solves=P.n_solves))

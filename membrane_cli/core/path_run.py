@@ -45,22 +45,38 @@ REL_STEP = 1.0
 #: tolerance is a fold: d of a path state at tol 1e-3 is ~1e-6 R off (events.GAP_SLACK), and a
 #: smaller fall is taken as that noise (the steps near a fold are far longer)
 FOLD_NOISE = 1e-3
-#: a fold located at d/(2 r0) below this many reporting tolerances is not converged in d: next to
-#: the neutral sphere (rho 0.001, constant pressure) tol 1e-3 put J0 1000, r0 1.5's at 0.00061
-#: and J0 200, r0 at the pressure maximum's at 0.0029, where tol 1e-5 puts them at 0.00150 and
-#: 0.00118; the run says so in a warning
-FOLD_NEAR = 10.0
 #: a converged step more than JUMP step lengths off its prediction jumped branches, and is cut
 #: (the main case's dense steps turn by up to 3.3 step lengths and are cut too, 2-3 more solves);
 #: below JUMP_MIN_STEP times d/(2 r0) the step is taken as it is: there the (d, lam(0))
 #: parametrisation itself is near singular (J0 200, rho 0.9, r0 2 at d 0.617: steps of 1e-6
 #: still 0.2 off), and cutting on ends in a solver failure.  Relative to d, since a path near
 #: first contact takes steps of 1e-4 and jumps there too (J0 200, rho 0.001, r0 at the pressure
-#: maximum, constant pressure: d 0.0009 -> -0.0008 in one step of lam(0))
+#: maximum, constant pressure: d 0.0009 -> -0.0008 in one step of lam(0); see MIRROR)
 JUMP, JUMP_MIN_STEP = 1.0, 1e-3
 #: a long step whose middle state lies off the chord by more than its end's prediction error,
 #: and more than this fraction of the step, passed a fold onto another branch (PathRun.overshot)
 OVERSHOOT_FLOOR = 0.05
+#: a step whose d/(2 r0) falls below this fraction of the recent largest is cut, not taken for a
+#: fold.  Under constant pressure next to the neutral sphere (the inflation-pressure maximum)
+#: the path leaves first contact with lam(0) - r0 ~ d^2, and at the same lam(0) lies the mirror
+#: state, d < 0, the sphere grown past the maximum and held down by the indenter.  A step in
+#: lam(0) converged there within JUMP step lengths of its prediction (J0 1000, rho 0.001, r0 1.5:
+#: d/(2 r0) 0.00080 -> -0.00139), and the fold then located between the branches moved with the
+#: step: 0.00061, 0.00167, 0.00109 at tol 1e-3, 1e-6, 1e-8.  A genuine fold stays one on
+#: shorter steps, which meet it before d has fallen this far.
+MIRROR = 0.5
+#: a bottoming out by the free membrane's gap (not the indenter at the support) is confirmed at
+#: this fraction of the tolerance its state was solved at; one the tighter state does not
+#: confirm is the tolerance's noise (:class:`Unresolved`), and the run is repeated at the path
+#: tolerance divided by ESCALATE.  Under constant pressure at the inflation-pressure maximum the
+#: sphere's radius is nearly free, and at tol 1e-3 the states next to first contact scattered by
+#: 1e-5 R: the free membrane dipped 1.0e-5 below the support at d/(2 r0) 2e-4, and 10 such cases
+#: of the stress matrix "bottomed out" there (J0 5, rho 0.001: local failure at 0.01337 at tol
+#: 1e-6 and 1e-8); with the default path tolerance 1e-3 the location at 1e-6 found no root and
+#: ended in a solver failure.  No such check below CONFIRM_FLOOR.
+CONFIRM, ESCALATE, CONFIRM_FLOOR = 1e-2, 10.0, 1e-9
+#: ... and it is confirmed if the tighter state still overlaps by this share of GAP_SLACK
+CONFIRM_SHARE = 0.5
 #: accepted states kept for locating a fold
 RECENT = 3
 #: a zone edge within this many WRINKLE_GAPs (1 % of the free width) of a contact edge, where
@@ -99,6 +115,19 @@ class Switch:
 
     point: Point
     kind: str = R.SHANK_CONTACT
+
+
+class Unresolved(Exception):
+    """A stop the tolerance does not resolve: a bottoming out that a tighter solve of the same
+    state does not confirm (see CONFIRM).  :func:`~.continuation.run_indentation` repeats the
+    run at ``path_tol``."""
+
+    def __init__(self, d_bar: float, gap: float, tight_gap: float, tol: float, tight: float):
+        self.d_bar, self.gap, self.tight_gap, self.tol, self.tight = d_bar, gap, tight_gap, tol, tight
+        self.path_tol = tol / ESCALATE
+        super().__init__(
+            f"at d/(2 r0) = {d_bar:.3g} the free membrane overlapped a rigid body by {-gap:.2g} at "
+            f"tol {tol:g}, while at tol {tight:g} the same state clears it ({tight_gap:.2g})")
 
 
 # --- one run --------------------------------------------------------------------------------
@@ -208,8 +237,13 @@ class PathRun:
             # and landed on another one near the prediction; a shorter step stays on this one
             self.h *= 0.3
             return None
-        if self.recent and max(p.d_bar for p, _ in self.recent) - new.d_bar > FOLD_NOISE * self.P.tol \
-                and self.falls_back(new):
+        top = max((p.d_bar for p, _ in self.recent), default=None)
+        if top is not None and new.d_bar < MIRROR * top and self.h > JUMP_MIN_STEP * cur.d_bar:
+            # a fall of d to below MIRROR of its largest in one step: the mirror branch (see
+            # MIRROR), or a step far past a fold; a shorter step tells them apart
+            self.h *= 0.3
+            return None
+        if top is not None and top - new.d_bar > FOLD_NOISE * self.P.tol and self.falls_back(new):
             return self.fold(new, direction)
         err = predictor_error(guess, new)
         new_ds = math.hypot(new.d_bar - cur.d_bar, new.l_bar - cur.l_bar)
@@ -316,6 +350,27 @@ class PathRun:
                     "converged state, and it overlaps the body before "
                     f"d/(2 r0) = {beyond.d_bar:.6g} (no state between converges: {exc})", row)
 
+    def confirm_overlap(self, pt: Point, tol: float) -> None:
+        """Raise :class:`Unresolved` if the free membrane's overlap with a rigid body at ``pt``
+        (solved at ``tol``) is gone when the same state is solved at CONFIRM x ``tol``.  The
+        indenter reaching the support is no such noise and is not checked."""
+        row = pt.row
+        tight = tol * CONFIRM
+        if tight < CONFIRM_FLOOR or row["h_d"] <= row["min_gap"] + ev.GAP_SLACK:
+            return
+        idx = pruned_mesh(pt.state)
+        try:
+            # at the same d: a noisy state's lam(0) may have no tight state near it (J0 5,
+            # rho 0.001, r0 at the pressure maximum: 20,000 nodes exceeded in lam(0), 1,271
+            # nodes in d)
+            q = self.P.solve("d", pt.d_bar, pt.state.x[idx], pt.state.y[:, idx], full_params(pt), tol=tight)
+        except SolveFailure:
+            return  # nothing to weigh it by: the overlap as solved
+        # located, the overlap is GAP_SLACK: a real one stays so at the tighter tolerance, a
+        # crossing of noise falls to ~0
+        if q.row["min_gap"] + CONFIRM_SHARE * ev.GAP_SLACK > 0.0:
+            raise Unresolved(pt.d_bar, row["min_gap"], q.row["min_gap"], tol, tight)
+
     def jumped(self, guess, new: Point) -> bool:
         """Whether ``new`` lies more than JUMP step lengths off the predicted state, in the
         path coordinates (d/(2 r0), lam(0)/r0).  A smooth path deviates from the secant by
@@ -421,11 +476,6 @@ class PathRun:
             first = self.recent[max(i - 1, 0)][1]  # rows after the bracket's first state
             self.rec.retract(lambda k, row: k >= first and sgn * (row["lambda_0_bar"] - f.l_bar) > 0.0)
         row = dict(f.row, event=R.LIMIT_POINT)
-        if f.d_bar < FOLD_NEAR * self.tol:
-            self.rec.warnings.append(
-                f"the limit point at d/(2 r0) = {f.d_bar:.3g} lies within {FOLD_NEAR:g} tolerances "
-                f"(tol {self.tol:g}) of the sphere, where its d is not converged: a tighter --tol "
-                f"(e.g. {self.tol / 100:g}) locates it")
         self.rec.events.append(Event(R.LIMIT_POINT, f.d_bar, None, True, False, row))
         self.emit(row, f)
         return Stop(R.LIMIT_POINT, f.d_bar,
@@ -571,6 +621,8 @@ class PathRun:
                     stop = self.record(a, near, earlier, g_a, control)
                     if stop is not None:
                         return stop
+                if key == R.BOTTOMED_OUT:
+                    self.confirm_overlap(b, P.tol)  # a root not found may be a crossing of noise
                 if key == R.BOTTOMED_OUT and g_near[key] <= NEAR_BODY * ev.GAP_SLACK / P.r0:
                     return self.touching(near, b, exc)
                 return self.stuck(exc, near, f"locating {key}", b)
@@ -588,6 +640,8 @@ class PathRun:
                 try:
                     pt = loc.polish(sig)
                 except (SolveFailure, ValueError, ZeroDivisionError) as exc:
+                    if key == R.BOTTOMED_OUT:  # no overlap at the reporting tolerance to polish?
+                        self.confirm_overlap(pt, P.tol)
                     return Stop(R.SOLVER_FAILURE, a.d_bar, f"locating {key}: {exc}", dict(a.row))
             out = self.emit_event(key, pt)
             if out is not None:
@@ -721,6 +775,8 @@ class PathRun:
                 kind = R.SLACK_MERIDIAN  # the meridian, not the hoop, lost its tension
             else:
                 terminal = False
+        if kind == R.BOTTOMED_OUT and terminal:
+            self.confirm_overlap(pt, self.tol)
         row["event"] = kind if formula is None else f"{kind}:{formula}"
         rec.events.append(Event(kind, pt.d_bar, formula, terminal, False, row))
         self.emit(row, pt)
