@@ -127,3 +127,17 @@ def test_a_bottoming_out_the_tolerance_does_not_resolve_repeats_the_run_tighter(
     assert res.stop.d_bar == pytest.approx(0.0133724, abs=2e-5)
     assert res.params["tol"] == 1e-4 and res.params["path_tol"] == 1e-4
     assert any("repeated at tol 0.0001" in w and "clears it" in w for w in res.warnings)
+
+
+def test_a_repeated_run_tightens_the_tolerance_whose_state_was_noise():
+    """Unresolved.tightened: a noisy path state (solved at the path tolerance) tightens the path
+    a decade and the reporting tolerance only down to it; a noisy reported state (solved at the
+    reporting tolerance, below the path's) tightens both a decade."""
+    from membrane_cli.core.path_run import Unresolved
+
+    def at(tol):
+        return Unresolved(2e-4, -1e-5, 1e-12, tol, tol * 1e-2)
+
+    assert at(1e-3).tightened(1e-6, 1e-3) == pytest.approx((1e-6, 1e-4))
+    assert at(1e-3).tightened(1e-3, 1e-3) == pytest.approx((1e-4, 1e-4))
+    assert at(1e-6).tightened(1e-6, 1e-3) == pytest.approx((1e-7, 1e-4))

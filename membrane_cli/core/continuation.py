@@ -68,7 +68,8 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
         Collocation tolerance of every reported state and of event location.  Where a
         tolerance does not resolve a bottoming out (a tighter solve of the same state clears
         the body: next to a neutral sphere), the run is repeated at a tenth of the path
-        tolerance, and ``tol`` with it if looser; ``result.params`` and a warning say so.
+        tolerance, and ``tol`` with it if looser (``Unresolved.tightened``); ``result.params``
+        and a warning say so.
     path_tol : float, optional
         Tolerance for the continuation steps between events (default ``tol``); with
         ``dense=False`` only event rows are reported, so a loose path costs no accuracy.
@@ -108,7 +109,7 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
             # the path's tolerance does not resolve the states near this stop: the whole run
             # again, tighter (the result holds the tight run's rows only; on_state has seen
             # the loose run's as they came)
-            path_tol, tol = exc.path_tol, min(tol, exc.path_tol)
+            tol, path_tol = exc.tightened(tol, path_tol)
             said.append(f"{exc}: that tolerance does not resolve these states (next to a nearly "
                         f"neutral sphere its error is amplified), so the run was repeated at tol "
                         f"{tol:g}, path tol {path_tol:g}")

@@ -119,15 +119,23 @@ class Switch:
 
 class Unresolved(Exception):
     """A stop the tolerance does not resolve: a bottoming out that a tighter solve of the same
-    state does not confirm (see CONFIRM).  :func:`~.continuation.run_indentation` repeats the
-    run at ``path_tol``."""
+    state (solved at ``tol``) does not confirm (see CONFIRM).  :func:`~.continuation.run_indentation`
+    repeats the run at the tolerances :meth:`tightened` gives."""
 
     def __init__(self, d_bar: float, gap: float, tight_gap: float, tol: float, tight: float):
         self.d_bar, self.gap, self.tight_gap, self.tol, self.tight = d_bar, gap, tight_gap, tol, tight
-        self.path_tol = tol / ESCALATE
         super().__init__(
             f"at d/(2 r0) = {d_bar:.3g} the free membrane overlapped a rigid body by {-gap:.2g} at "
             f"tol {tol:g}, while at tol {tight:g} the same state clears it ({tight_gap:.2g})")
+
+    def tightened(self, tol: float, path_tol: float) -> tuple[float, float]:
+        """(tol, path_tol) of the repeated run: the path tolerance a decade tighter, and the
+        reporting one too where the noisy state was a reported (polished) one, else no looser
+        than the new path tolerance."""
+        path_tol /= ESCALATE
+        if self.tol < path_tol * ESCALATE:  # solved at the reporting tolerance, below the path's
+            tol /= ESCALATE
+        return min(tol, path_tol), path_tol
 
 
 # --- one run --------------------------------------------------------------------------------
