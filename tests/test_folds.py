@@ -11,7 +11,8 @@ Cases: J0 15, rho 0.01, r0 1.2 (a nearly point indenter on the thesis's failure-
 fold the failure map reports in place of the local failure the path reached before the stop
 existed); J0 200, rho 0.9, r0 2 (a fold value that moved under heuristic changes, 0.6291 against
 0.6187); J0 50, rho 0.9, r0 2 (a dense run whose long step passed the fold at 0.6676 onto another
-branch that folded at 0.8125).
+branch that folded at 0.8125); J0 15, rho 0.2, r0 1.3 (a dense step that passed the fold at 0.43024 and came down
+the far side, still above its start, to local failure at 0.42995, which was reported).
 """
 
 from __future__ import annotations
@@ -28,15 +29,20 @@ from membrane_cli.errors import SolverError
 #: relative distance in d above the located fold at which DOP853 is asked for a state
 ABOVE = 2e-4
 
-#: (J0, rho, r0, the core's d_max/(2 r0), tol, dense, next, tol_next): ``next`` is the distance in
+#: (J0, rho, r0, d_max/(2 r0) of a tight run (tol 1e-8, path tol 1e-6), tol, dense, next, tol_next):
+#: the run at ``tol`` must find d_max within D_MAX_ERR[tol] of it.  ``next`` is the distance in
 #: lam(0)/r0 from the fold (towards the path's side) of the core's state that DOP853 must
 #: reproduce, solved at ``tol_next``.  Far enough from the fold for a regular Newton problem (at
 #: the fold its Jacobian is singular; the fold of rho 0.01 is flat, and at 0.02 from it Newton
 #: still stalls at a residual of 1e-9, so 0.1 at tol 1e-8), and short of the turn of lam(0) that
 #: J0 200, rho 0.9 has 0.05 before its fold
-CASES = [(15.0, 0.01, 1.2, 0.05056972, 1e-6, False, 0.1, 1e-8),
-         (200.0, 0.9, 2.0, 0.62910108, 1e-3, True, 0.01, 1e-6),
-         (50.0, 0.9, 2.0, 0.66764394, 1e-3, True, 0.02, 1e-6)]
+CASES = [(15.0, 0.01, 1.2, 0.0505697177, 1e-6, False, 0.1, 1e-8),
+         (200.0, 0.9, 2.0, 0.6291097323, 1e-3, True, 0.01, 1e-6),
+         (50.0, 0.9, 2.0, 0.6676466192, 1e-3, True, 0.02, 1e-6),
+         (15.0, 0.2, 1.3, 0.4302360618, 1e-6, True, 0.1, 1e-8)]
+#: how far a fold located on states at the tolerance lies from the tight one: at tol 1e-6 1.1e-9
+#: at most here, at tol 1e-3 2.7e-6 and 4.6e-6 (J0 50 and 200)
+D_MAX_ERR = {1e-6: 1e-8, 1e-3: 1e-5}
 
 
 def shooting_x(row: dict, r0: float):
@@ -53,7 +59,7 @@ def test_a_located_fold_is_a_maximum_of_d_for_an_independent_solver(J0, rho, r0,
     res = run_indentation(mat, r0=r0, rho=rho, pressure="volume", tol=tol, path_tol=1e-3, dense=dense,
                           keep_states=True)
     assert res.stop.reason == "limit_point", res.stop.message
-    assert res.stop.d_bar == pytest.approx(d_max, abs=1e-7)
+    assert res.stop.d_bar == pytest.approx(d_max, abs=D_MAX_ERR[tol])
     if J0 == 50.0:  # the long dense step that jumped to another branch did so without a warning
         assert not res.warnings, res.warnings
     fold, st = res.rows[-1], res.states[-1]
@@ -87,6 +93,31 @@ def test_an_event_crossed_and_back_within_a_long_step_is_seen_at_its_middle():
     assert run.crossed_and_back({"wrinkling": 0.05, "local_failure": 0.0}, end)
     assert not run.crossed_and_back({"energy_failure:corrected": -0.2}, end)  # recorded already
     assert not run.crossed_and_back({"wrinkling": -1e-3}, {**end, "wrinkling": -2e-3})  # crossed
+
+
+def test_a_step_in_lam0_whose_d_peaks_inside_it_passed_a_fold():
+    """PathRun.folds_within: the quadratic through the state before the step, its start and its
+    end peaks inside the step above both ends (J0 15, rho 0.2, r0 1.3, the dense step that
+    passed the fold: lam(0)/r0 2.356, 2.495, 2.979 at d/(2 r0) 0.426563, 0.428620, 0.429952);
+    a concave rise that peaks beyond the step, a step in d and a fall of d are not that."""
+    from types import SimpleNamespace
+
+    from membrane_cli.core.path_run import PathRun
+
+    def pt(l_bar, d_bar):
+        return SimpleNamespace(l_bar=l_bar, d_bar=d_bar)
+
+    run = PathRun(SimpleNamespace(tol=1e-6), SimpleNamespace(), tol=1e-6, dense=True,
+                  stop_on_energy=False, stop_at_shank=False, max_steps=10)
+    run.prev, run.cur = pt(2.356252, 0.426563020), pt(2.494546, 0.428620258)
+    assert run.folds_within(pt(2.979218, 0.429952315), "lambda_0")
+    assert not run.folds_within(pt(2.979218, 0.429952315), "d")
+    assert not run.folds_within(pt(2.6, 0.4297), "lambda_0")  # still rising at its end
+    assert not run.folds_within(pt(2.979218, 0.4280), "lambda_0")  # a fall: falls_back's
+    run.mid = pt(2.7369, 0.4301500)  # a long step's middle state decides where it exists
+    assert run.folds_within(pt(2.979218, 0.429952315), "lambda_0")
+    run.mid = pt(2.7369, 0.4293)
+    assert not run.folds_within(pt(2.979218, 0.429952315), "lambda_0")
 
 
 def test_a_step_onto_the_mirror_branch_next_to_the_neutral_sphere_is_no_fold():

@@ -245,6 +245,11 @@ class PathRun:
             # and landed on another one near the prediction; a shorter step stays on this one
             self.h *= 0.3
             return None
+        if self.h > JUMP_MIN_STEP * cur.d_bar and self.folds_within(new, control):
+            # d rose over the step but peaked inside it: a fold passed in one step, its event
+            # crossings on the far side.  A shorter step meets the fold as a fall of d
+            self.h *= 0.3
+            return None
         top = max((p.d_bar for p, _ in self.recent), default=None)
         if top is not None and new.d_bar < MIRROR * top and self.h > JUMP_MIN_STEP * cur.d_bar:
             # a fall of d to below MIRROR of its largest in one step: the mirror branch (see
@@ -431,6 +436,41 @@ class PathRun:
             return True
         self.mid = mid  # a state of this branch, kept for densify
         return False
+
+    def folds_within(self, new: Point, control: str) -> bool:
+        """Whether d/(2 r0) peaks inside a step in lam(0) that ends above where it began.
+
+        The path rises in d up to its first fold, which ends it; a fold is seen as a fall of d
+        below the recent states (:meth:`falls_back`).  A long step can pass the fold and come
+        down the far side to a d still above the step's start: J0 15, rho 0.2, r0 1.3, a dense
+        step from lam(0)/r0 2.49 (d/(2 r0) 0.42862) to 2.98 (0.42995) passed the fold at 2.82
+        (d_max/(2 r0) 0.43024) and crossed local failure on the far branch, which was reported
+        as the failure.  The quadratic in lam(0) through the step's middle state (a long step's,
+        :meth:`overshot`) or the state before it, the step's start and its end (in path order,
+        monotone in lam(0)) peaks inside the step, above both ends by more than the fold noise,
+        only if d turned there.  A peak of the
+        quadratic where the path is smooth and monotone only cuts the step, at no solve.
+        """
+        if control != "lambda_0" or new.d_bar <= self.cur.d_bar:
+            return False  # a step in d cannot turn in d; a fall of d is falls_back's
+        # three states in path order, monotone in lam(0): where lam(0) turns (J0 200, rho 0.9,
+        # r0 2 at d/(2 r0) 0.618) d is no function of it
+        seq = (self.cur, self.mid, new) if self.mid is not None else (self.prev, self.cur, new)
+        if seq[0] is None:
+            return False
+        (s0, d0), (s1, d1), (s2, d2) = ((p.l_bar, p.d_bar) for p in seq)
+        if not (s0 < s1 < s2 or s0 > s1 > s2):
+            return False
+        c1 = (d1 - d0) / (s1 - s0)
+        c2 = ((d2 - d1) / (s2 - s1) - c1) / (s2 - s0)  # half the quadratic's second derivative
+        if c2 >= 0.0:
+            return False  # convex: no interior maximum
+        s_v = 0.5 * (s0 + s1) - 0.5 * c1 / c2  # the vertex, where d' = c1 + c2 (2 s - s0 - s1) = 0
+        lo, hi = sorted((self.cur.l_bar, new.l_bar))
+        if not lo < s_v < hi:
+            return False
+        d_v = d0 + (s_v - s0) * (c1 + c2 * (s_v - s1))
+        return d_v - max(self.cur.d_bar, new.d_bar) > FOLD_NOISE * self.P.tol
 
     def falls_back(self, new: Point) -> bool:
         """Whether a fall of d seen at the path tolerance holds at the reporting tolerance.
