@@ -448,8 +448,8 @@ class PathRun:
         as the failure.  The quadratic in lam(0) through the step's middle state (a long step's,
         :meth:`overshot`) or the state before it, the step's start and its end (in path order,
         monotone in lam(0)) peaks inside the step, above both ends by more than the fold noise,
-        only if d turned there.  A peak of the
-        quadratic where the path is smooth and monotone only cuts the step, at no solve.
+        only if d turned there.  A peak of the quadratic where the path is smooth and monotone
+        only cuts the step, at no solve (J0 200, rho 0.9, r0 2: one cut, 2 solves more).
         """
         if control != "lambda_0" or new.d_bar <= self.cur.d_bar:
             return False  # a step in d cannot turn in d; a fall of d is falls_back's
