@@ -95,6 +95,26 @@ def test_an_event_crossed_and_back_within_a_long_step_is_seen_at_its_middle():
     assert not run.crossed_and_back({"wrinkling": -1e-3}, {**end, "wrinkling": -2e-3})  # crossed
 
 
+def test_a_fold_before_local_failure_under_constant_pressure_is_the_stop():
+    """J0 15, rho 0.05, r0 1.5, constant pressure: the path folds at d/(2 r0) 0.184942619 with
+    max J/J0 0.953 and fails locally only on the far side (0.18491), which a dense step over the
+    fold reported at every tolerance.  The fold must be the stop, and a maximum of d: states
+    solved directly at lam(0) 0.02 either side of it (tol 1e-8) lie lower in d."""
+    mat = Varga(15.0)
+    res = run_indentation(mat, r0=1.5, rho=0.05, pressure="constant", tol=1e-6, path_tol=1e-3,
+                          keep_states=True)
+    assert res.stop.reason == "limit_point", res.stop.message
+    assert res.stop.d_bar == pytest.approx(0.184942619, abs=1e-8)  # tol 1e-8, path tol 1e-6
+    fold, st = res.rows[-1], res.states[-1]
+    assert fold["J_max_over_J0"] == pytest.approx(0.953, abs=1e-3)
+    assert all(e.kind != "local_failure" for e in res.events)
+    P = Continuation(mat, 1.5, 0.05, "constant", 1e-8, 20000)
+    pt = Point(st, fold, fold["d_bar"], fold["lambda_0_bar"])
+    for side in (-1.0, 1.0):
+        q = P.solve("lambda_0", pt.l_bar + side * 0.02, st.x, st.y, full_params(pt), cold=True)
+        assert q.d_bar < res.stop.d_bar - 1e-6
+
+
 def test_a_step_in_lam0_whose_d_peaks_inside_it_passed_a_fold():
     """PathRun.folds_within: the quadratic through the state before the step, its start and its
     end peaks inside the step above both ends (J0 15, rho 0.2, r0 1.3, the dense step that
