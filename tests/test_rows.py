@@ -88,10 +88,11 @@ def test_rows_say_their_tolerance(main_loose):
 
 def test_figures_of_the_loose_dense_table_are_smooth(main_loose):
     """Every chord of every drawn output lies within SAGITTA of its curve, with fewer rows than
-    when every continuation step was a row (76)."""
+    when every continuation step was a row at the first round's step control (76); 52 since
+    dense runs step at most path_run.MAX_STEP (39 with steps of up to 0.2)."""
     res, _ = main_loose
     assert max(densify.chord_errors(res.rows)) <= densify.SAGITTA
-    assert len(res.rows) <= 50
+    assert len(res.rows) <= 60
     # path order (no fold in d in this case; next to an event row at tol, a path row at 1e-3 can
     # sit its own error out of order: the first four-region row lies 1.5e-6 below the shank
     # contact, 2e-6 of the axis)

@@ -52,8 +52,10 @@ ISSUE16 = {
     # ("singular Jacobian"): now it opens 1000 x 1e-4 of a step past onset
     sm.Case(200.0, 0.001, 1.01, "1.01", "volume", 1e-3): "limit_point",
     # a wrinkled step crossed shank contact, local failure and bottoming out; locating the shank
-    # met a singular Jacobian, the free membrane already touching the support
-    sm.Case(1.5, 0.2, 1.01, "1.01", "volume", 1e-3): "bottomed_out",
+    # met a singular Jacobian, the free membrane already touching the support.  Then bottomed
+    # out at 0.6127 (the free membrane grazes the support from 0.52); since dense runs step at
+    # most MAX_STEP, local failure at 0.634528, as at tol 1e-6 and 1e-8 (0.6345253)
+    sm.Case(1.5, 0.2, 1.01, "1.01", "volume", 1e-3): "local_failure",
     # a closing wrinkled zone whose steps converged to spurious zones, cut to 1e-7 for 37 s: now
     # the zone closes at the last state and the taut path goes on to its fold
     sm.Case(200.0, 0.5, 1.1, "1.1", "volume", 1e-3): "limit_point",

@@ -31,11 +31,16 @@ from .path_state import Continuation
 from .point import Point
 from .results import Event, PathRecord, Stop
 
-#: predictor-error target and longest step of a dense run's continuation (its rows for the
-#: figures are added by :mod:`.densify`)
-DENSE_TARGET, DENSE_MAX_STEP = 1.0, 0.2
+#: predictor-error target of the step control (the predictor's distance from the converged
+#: state, relative to the tolerance's scale of the path coordinates)
+TARGET_ERR = 0.2
 #: longest continuation step, in the arclength of (d/(2 r0), lam(0)/r0): a long step can cross
-#: several events, or one and back, unseen
+#: several events, or one and back, unseen.  Dense runs step so too, their rows for the figures
+#: added afterwards (:mod:`.densify`): their steps of up to 0.2 (target 1.0) crossed the slack
+#: meridian of J0 2, rho 0.2, r0 1.01 (d/(2 r0) 0.2045 to ~0.25) and back unseen, and reported
+#: local failure at 0.7133 (densify's rows showed it, in a warning), and passed the folds of
+#: PathRun.folds_within; the main case takes 64 solves instead of 56, in no more time
+#: (0.61 s against 0.81 s, median of 7 in one process: shorter steps converge sooner)
 MAX_STEP = 0.05
 #: longest continuation step relative to lam(0)/r0 (the step is at most max_step * max(1, l_bar)):
 #: past the shank a neo-Hookean pole stretches without bound (lam(0)/r0 to 17 at bottoming out),
@@ -147,11 +152,9 @@ class PathRun:
         self.P, self.rec, self.tol, self.dense = P, rec, tol, dense
         self.stop_on_energy, self.stop_at_shank, self.max_steps = (stop_on_energy, stop_at_shank,
                                                                    max_steps)
-        # step control: the predictor-error target and the longest step.  A dense table gets
-        # the rows its figures need afterwards (:meth:`densify`), so its steps need only serve
-        # Newton and the events; in the main case 0.2 and 0.05 gave it 69 rows, most of them
-        # early (geometric steps) and next to local failure (the cap), for figures that need ~25
-        self.target_err, self.max_step = (DENSE_TARGET, DENSE_MAX_STEP) if dense else (0.2, MAX_STEP)
+        # step control: the predictor-error target and the longest step, the same for a dense
+        # table, which gets the rows its figures need afterwards (:meth:`densify`)
+        self.target_err, self.max_step = TARGET_ERR, MAX_STEP
         self.states: dict[int, Point] = {}  # id(row) -> the state of each emitted row
         self.prev: Point | None = None
         # the last accepted states of this model, each with the row count after it: where the
@@ -406,8 +409,9 @@ class PathRun:
                 math.hypot(d_pred - cur.d_bar, l_pred - cur.l_bar))
 
     def overshot(self, guess, new: Point, control: str) -> bool:
-        """Whether a long step (longer than an event run's cap, MAX_STEP times max(1, lam(0)/r0):
-        only a dense run takes such steps) passed a fold in d and converged on another branch.
+        """Whether a long step (longer than the cap MAX_STEP times max(1, lam(0)/r0), which bounds
+        the predicted step: the converged one is longer where the path turns) passed a fold in d
+        and converged on another branch.
 
         Such a step lands near its prediction, so :meth:`jumped` does not see it (J0 50,
         rho 0.9, r0 2, dense: a step from d/(2 r0) 0.479 to 0.670, 0.04 off its prediction in a
@@ -730,13 +734,22 @@ class PathRun:
         each a solve at the path tolerance from the two neighbours' blend.  A row whose event
         function is below zero while both neighbours' are above means the path stepped over an
         event and back: it is kept, and the run says so in a warning.
+
+        The rows up to a wrinkling onset are placed as a run that stops there places them (on
+        the axes its rows span), so a run past onset is the same as ``wrinkling="stop"`` up to
+        it (issue 14); the chords after it on the whole table's axes.
         """
         P, rec = self.P, self.rec
         model = (P.shank, P.wrinkled, P.closing_watched)
         try:
             for _ in range(passes):
                 added = []
-                for i, k in densify.inserts(rec.rows):
+                onset = next((i for i, r in enumerate(rec.rows)
+                              if R.WRINKLING in str(r.get("event") or "").split(";")), None)
+                wanted = (densify.inserts(rec.rows) if onset is None else
+                          densify.inserts(rec.rows[:onset + 1])
+                          + [(i, k) for i, k in densify.inserts(rec.rows) if i >= onset])
+                for i, k in wanted:
                     a = self.states.get(id(rec.rows[i]))
                     b = self.states.get(id(rec.rows[i + 1]))
                     if a is None or b is None or model_of(a) != model_of(b):
