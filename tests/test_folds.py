@@ -192,3 +192,15 @@ def test_a_repeated_run_tightens_the_tolerance_whose_state_was_noise():
     assert at(1e-3).tightened(1e-6, 1e-3) == pytest.approx((1e-6, 1e-4))
     assert at(1e-3).tightened(1e-3, 1e-3) == pytest.approx((1e-4, 1e-4))
     assert at(1e-6).tightened(1e-6, 1e-3) == pytest.approx((1e-7, 1e-4))
+
+
+def test_a_solver_failure_at_a_loose_path_tolerance_repeats_the_run_tighter():
+    """J0 15, rho 0.001, r0 1.01 (volume) at a failure map's path tol 1e-2 failed (a singular
+    Jacobian at d/(2 r0) 0.0387); the run is repeated at path tol 1e-3, which reaches the fold
+    that the dense run at path tol 1e-6 finds (0.0395298511), and says so."""
+    res = run_indentation(Varga(15.0), r0=1.01, rho=0.001, pressure="volume", tol=1e-6, path_tol=1e-2,
+                          dense=False)
+    assert res.stop.reason == "limit_point", res.stop.message
+    assert res.stop.d_bar == pytest.approx(0.0395298511, abs=1e-8)
+    assert res.params["path_tol"] == 1e-3
+    assert "solver failure" in res.warnings[0] and "repeated at path tol 0.001" in res.warnings[0]

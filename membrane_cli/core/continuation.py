@@ -38,6 +38,10 @@ from .sphere import sphere_events, unstable_sphere_note
 __all__ = ["Continuation", "Locator", "Point", "blend", "full_params", "locate", "locate_fold",
            "predictor_error", "run_indentation", "shifted"]
 
+#: repeats of a run that ended in a solver failure at a path tolerance looser than ``tol``, each
+#: at a tenth of the last path tolerance (not below ``tol``)
+FAILURE_RETRIES = 2
+
 
 def run_indentation(material: Material, *, r0: float, rho: float, pressure: str = "volume",
                     until: float | None = None, stop_on_energy: bool | str = False,
@@ -72,7 +76,9 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
         and a warning say so.
     path_tol : float, optional
         Tolerance for the continuation steps between events (default ``tol``); with
-        ``dense=False`` only event rows are reported, so a loose path costs no accuracy.
+        ``dense=False`` only event rows are reported, so a loose path costs no accuracy.  A run
+        that ends in a solver failure at a path tolerance looser than ``tol`` is repeated at a
+        tenth of it (at most FAILURE_RETRIES times, not below ``tol``), said in a warning.
     on_state : callable, optional
         Called with each row as it is computed (arrival order).
     stop_at_shank : bool
@@ -90,7 +96,8 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
         ``slack_meridian``.
     """
     path_tol = tol if path_tol is None else path_tol
-    said = []  # why the run was repeated at a tighter tolerance (Unresolved)
+    said = []  # why the run was repeated at a tighter tolerance (Unresolved, a solver failure)
+    retries = 0  # repeats after a solver failure at a path tolerance looser than tol
     while True:
         P = Continuation(material, r0, rho, pressure, path_tol, max_nodes, until, profiles_at,
                          wrinkling=wrinkling)
@@ -113,6 +120,16 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
             said.append(f"{exc}: that tolerance does not resolve these states (next to a nearly "
                         f"neutral sphere its error is amplified), so the run was repeated at tol "
                         f"{tol:g}, path tol {path_tol:g}")
+            continue
+        if stop.reason == R.SOLVER_FAILURE and path_tol > tol and retries < FAILURE_RETRIES:
+            # a loose path's states can be too far off for the next step's Newton (a failure
+            # map's path tol 1e-2: J0 15 and 200, rho 0.001, r0 1.01; J0 200, rho 0.5, r0 1.1),
+            # where a tenth of it reaches the stop that tighter runs find
+            retries += 1
+            said.append(f"the path at tol {path_tol:g} ended in a solver failure at d/(2 r0) = "
+                        f"{stop.d_bar:.6g} ({stop.message}), so the run was repeated at path tol "
+                        f"{max(tol, path_tol / 10):g}")
+            path_tol = max(tol, path_tol / 10)
             continue
         break
     rec.warnings[:0] = said
