@@ -109,3 +109,18 @@ def test_only_reported_events_are_polished(main_loose):
     tight = [d for tol, d in solves if tol == 1e-6]
     assert tight and all(min(abs(d - e) for e in events) < 1e-5 for d in tight)
     assert len(tight) <= 5
+
+
+def test_a_dense_table_steps_over_no_event():
+    """J0 2, rho 0.2, r0 1.01 (volume): its meridian goes slack at d/(2 r0) 0.2045 (to ~0.25).
+    Dense steps of up to 0.2 passed that and back and reported local failure at 0.7133; dense
+    runs now step as sparse ones, and both stop at the slack meridian, polished at tol 1e-6."""
+    kw = dict(r0=1.01, rho=0.2, pressure="volume", tol=1e-6, path_tol=1e-3)
+    dense = C.run_indentation(Varga(2.0), dense=True, **kw)
+    sparse = C.run_indentation(Varga(2.0), dense=False, **kw)
+    for res in (dense, sparse):
+        assert res.stop.reason == "slack_meridian", res.stop.message
+        assert res.stop.d_bar == pytest.approx(0.2045213, abs=1e-6)
+        assert not res.warnings, res.warnings
+    assert dense.stop.d_bar == pytest.approx(sparse.stop.d_bar, abs=1e-8)
+    assert all(e.kind != "local_failure" for e in dense.events)
