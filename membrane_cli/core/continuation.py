@@ -126,10 +126,10 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
             # map's path tol 1e-2: J0 15 and 200, rho 0.001, r0 1.01; J0 200, rho 0.5, r0 1.1),
             # where a tenth of it reaches the stop that tighter runs find
             retries += 1
-            said.append(f"the path at tol {path_tol:g} ended in a solver failure at d/(2 r0) = "
+            loose, path_tol = path_tol, max(tol, path_tol / 10)
+            said.append(f"the path at tol {loose:g} ended in a solver failure at d/(2 r0) = "
                         f"{stop.d_bar:.6g} ({stop.message}), so the run was repeated at path tol "
-                        f"{max(tol, path_tol / 10):g}")
-            path_tol = max(tol, path_tol / 10)
+                        f"{path_tol:g}")
             continue
         break
     rec.warnings[:0] = said
