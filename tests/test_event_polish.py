@@ -10,6 +10,11 @@ from membrane_cli.core.bvp import refined_mesh
 from membrane_cli.core.continuation import Continuation, full_params
 from membrane_cli.core.materials import Varga
 
+#: slack meridian d/(2 r0) of barely inflated spheres (volume), by runs at tol 1e-8 and path tol
+#: 1e-6 (11-12 s each); runs at tol 1e-6 and path tol 1e-3 to 5e-3 agree within 4e-9
+SLACK_J2_RHO02_R1001 = 0.0118128786
+SLACK_J5_RHO005_R1001 = 0.0077249680
+
 
 @pytest.fixture(scope="module")
 def path_state():
@@ -73,3 +78,45 @@ def test_an_event_the_new_models_first_state_crossed_is_located_and_polished():
     kinds = [e.kind for e in res.events]
     assert kinds[-2:] == ["shank_contact", "local_failure"]
     assert res.events[-2].d_bar < res.stop.d_bar
+
+
+def test_a_polish_whose_root_lies_past_the_bracket_fails_instead_of_reporting_its_end():
+    """The path tolerance's root of g = 0.5 - x (seen as 0.2 at 0 and -0.01 at 0.4) is 0.39, but
+    at the reporting tolerance g is still 0.1 at the bracket's end: the secant, clamped to the
+    bracket, stood still at its end, which was taken for convergence and returned (J0 5,
+    rho 0.05, r0 1.001 at path tol 5e-3 reported its slack meridian 1e-5 early so)."""
+    from membrane_cli.core.bvp import SolveFailure
+    from membrane_cli.core.locate import _polish
+
+    with pytest.raises(SolveFailure, match="not bracketed"):
+        _polish(lambda x: 0.5 - x, 0.39, 0.0, 0.2, 0.4, -0.01, 1e-14, "slack_meridian", 1e-6)
+    # a root inside the bracket is polished as before
+    assert _polish(lambda x: 0.35 - x, 0.39, 0.0, 0.2, 0.4, -0.01, 1e-14, "slack_meridian",
+                   1e-6) == pytest.approx(0.35, abs=1e-12)
+
+
+def test_an_event_not_bracketed_at_the_reporting_tolerance_repeats_the_run_tighter(monkeypatch):
+    """J0 5, rho 0.05, r0 1.001 (volume) at path tol 5e-3 (the path tolerance cap lifted): the
+    slack meridian at tol 1e-6 lies past the step that crossed it at 5e-3, so its polish fails
+    and the run is repeated at path tol 5e-4, which finds it where a tol 1e-8 run does."""
+    from membrane_cli.core import continuation
+
+    monkeypatch.setattr(continuation, "PATH_TOL_PER_STRAIN", 10.0)
+    res = continuation.run_indentation(Varga(5.0), r0=1.001, rho=0.05, tol=1e-6, path_tol=5e-3,
+                                       dense=False)
+    assert res.stop.reason == "slack_meridian", res.stop.message
+    assert res.stop.d_bar == pytest.approx(SLACK_J5_RHO005_R1001, abs=1e-8)
+    assert res.params["path_tol"] == pytest.approx(5e-4)
+    assert "not bracketed at tol 1e-06" in res.warnings[0]
+
+
+def test_a_barely_inflated_sphere_caps_the_path_tolerance_at_its_strain():
+    """J0 2, rho 0.2, r0 1.001 at a failure map's path tol 1e-2 ended at a wrinkled_contact at
+    d/(2 r0) 0.00726 (the zone model's steps failed at that tolerance): the path tolerance is at
+    most r0 - 1 = 1e-3, and the run reaches the slack meridian of a tol 1e-8 run."""
+    from membrane_cli.core.continuation import run_indentation
+
+    res = run_indentation(Varga(2.0), r0=1.001, rho=0.2, tol=1e-6, path_tol=1e-2, dense=False)
+    assert res.params["path_tol"] == pytest.approx(1e-3)
+    assert res.stop.reason == "slack_meridian", res.stop.message
+    assert res.stop.d_bar == pytest.approx(SLACK_J2_RHO02_R1001, abs=1e-8)

@@ -41,6 +41,13 @@ __all__ = ["Continuation", "Locator", "Point", "blend", "full_params", "locate",
 #: repeats of a run that ended in a solver failure at a path tolerance looser than ``tol``, each
 #: at a tenth of the last path tolerance (not below ``tol``)
 FAILURE_RETRIES = 2
+#: the path tolerance is at most this times the inflation strain r0 - 1 (and never below
+#: ``tol``).  A barely inflated sphere's tensions are of the order of r0 - 1, and the
+#: collocation's residuals are absolute beside them: at r0 1.001 and path tol 1e-2, J0 2,
+#: rho 0.2 ended at a wrinkled_contact at d/(2 r0) 0.00726 and J0 5, rho 0.05 at a fold at
+#: 0.00479, where every path tol from 5e-3 to 1e-6 gives the slack meridian (0.0118129 and
+#: 0.0077250).  From r0 1.01 on, the failure map's path tol 1e-2 is below the cap.
+PATH_TOL_PER_STRAIN = 1.0
 
 
 def run_indentation(material: Material, *, r0: float, rho: float, pressure: str = "volume",
@@ -75,8 +82,10 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
         tolerance, and ``tol`` with it if looser (``Unresolved.tightened``); ``result.params``
         and a warning say so.
     path_tol : float, optional
-        Tolerance for the continuation steps between events (default ``tol``); with
-        ``dense=False`` only event rows are reported, so a loose path costs no accuracy.  A run
+        Tolerance for the continuation steps between events (default ``tol``), at most
+        ``PATH_TOL_PER_STRAIN * (r0 - 1)`` (and not below ``tol``; ``result.params`` has the
+        one used); with ``dense=False`` only event rows are reported, so a loose path costs
+        no accuracy.  A run
         that ends in a solver failure at a path tolerance looser than ``tol`` is repeated at a
         tenth of it (at most FAILURE_RETRIES times, not below ``tol``), said in a warning.
     on_state : callable, optional
@@ -96,6 +105,7 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
         ``slack_meridian``.
     """
     path_tol = tol if path_tol is None else path_tol
+    path_tol = min(path_tol, max(tol, PATH_TOL_PER_STRAIN * (r0 - 1.0)))
     said = []  # why the run was repeated at a tighter tolerance (Unresolved, a solver failure)
     retries = 0  # repeats after a solver failure at a path tolerance looser than tol
     while True:

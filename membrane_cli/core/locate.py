@@ -160,9 +160,17 @@ def _polish(f, sig, sa, ga, sb, gb, xtol, key, tol, slope=None) -> float:
     for _ in range(8):
         if converged or abs(g0 / slope) <= step_tol:
             break
-        x1 = min(max(x0 - g0 / slope, lo), hi)
+        free = x0 - g0 / slope
+        x1 = min(max(free, lo), hi)
+        if x1 == x0:
+            # the secant points out of the bracket from its end: at the reporting tolerance
+            # the event is not crossed inside it (J0 5, rho 0.05, r0 1.001 at path tol 5e-3: the
+            # root at tol 1e-6 lay 1e-5 past the step's end, and this end, where g = 9.4e-4, was
+            # once reported as the slack meridian); the bracketed search below says so
+            break
         g1 = f(x1)
-        converged = abs(g1) <= 1e-12 or abs(x1 - x0) <= xtol
+        # a step cut short by the bracket is no measure of convergence
+        converged = abs(g1) <= 1e-12 or (abs(x1 - x0) <= xtol and x1 == free)
         if g1 != g0:
             slope = (g1 - g0) / (x1 - x0)
         x0, g0 = x1, g1
