@@ -120,3 +120,17 @@ def test_a_barely_inflated_sphere_caps_the_path_tolerance_at_its_strain():
     assert res.params["path_tol"] == pytest.approx(1e-3)
     assert res.stop.reason == "slack_meridian", res.stop.message
     assert res.stop.d_bar == pytest.approx(SLACK_J2_RHO02_R1001, abs=1e-8)
+
+
+def test_the_tip_at_the_support_is_located_on_its_height_not_on_the_flat_gap_slack():
+    """Bottoming out by the indenter's tip: the event function min(h_d, min_gap + slack)/r0 is
+    flat at the slack (1e-5/r0) until the tip is that near the support, and the Illinois search
+    crept along it (J0 5, rho 1, r0 1.05 at path tol 1e-2: 37 solves in one polish, 107 in the
+    run).  The search uses the tip's height, of the same sign: the same root in a few solves."""
+    from membrane_cli.core.continuation import run_indentation
+
+    res = run_indentation(Varga(5.0), r0=1.05, rho=1.0, tol=1e-6, path_tol=1e-2, dense=False)
+    assert res.stop.reason == "bottomed_out"
+    assert res.stop.d_bar == pytest.approx(1.0, abs=1e-9)
+    assert abs(res.stop.row["h_d"]) <= 1e-9
+    assert res.timings["n_solves"] <= 80  # 66 now

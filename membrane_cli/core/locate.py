@@ -57,6 +57,18 @@ class Locator:
         # took five path solves to find it); checked at the landed state (:meth:`root`)
         self.pole_failure = (control == "lambda_0" and key == R.LOCAL_FAILURE
                              and a.row.get("phi_J_max_bar") == 0.0 and b.row.get("phi_J_max_bar") == 0.0)
+        # bottoming out by the indenter's tip at the support: its function min(h_d, gap + slack)
+        # is flat at the slack until the tip is within it of the support (one stop's polish
+        # took 37 Illinois solves creeping along it: J0 5, rho 1, r0 1.05); the tip's height
+        # has the same sign wherever the free membrane clears the bodies, and no flat part
+        self.tip = (key == R.BOTTOMED_OUT
+                    and b.row["h_d"] <= b.row["min_gap"] + ev.GAP_SLACK)
+
+    def g(self, row: dict) -> float:
+        """The event function the search uses: ``key``'s, or for the tip at the support h_d/r0
+        where that is positive (of the same sign, so the same root)."""
+        g = self.P.event_functions(row)[self.key]
+        return row["h_d"] / self.P.r0 if self.tip and g > 0.0 else g
 
     def solve_at(self, sig: float, at_tol: float) -> Point:
         P, a, b, sa, sb = self.P, self.a, self.b, self.sa, self.sb
@@ -84,20 +96,18 @@ class Locator:
     def nearest(self, start: Point) -> Point:
         """The converged trial state (or ``start``) whose event function is the smallest
         above zero: how near the search got where it could go no further."""
-        g = lambda pt: self.P.event_functions(pt.row)[self.key]  # noqa: E731
-        tried = [pt for cache in self.caches.values() for pt in cache.values() if g(pt) > 0.0]
-        return min(tried + [start], key=g)
+        tried = [pt for cache in self.caches.values() for pt in cache.values() if self.g(pt.row) > 0.0]
+        return min(tried + [start], key=lambda pt: self.g(pt.row))
 
     def f_at(self, at_tol: float):
-        return lambda sig: self.P.event_functions(self.solve_at(sig, at_tol).row)[self.key]
+        return lambda sig: self.g(self.solve_at(sig, at_tol).row)
 
     def root(self) -> float:
         """The control value of the root at the path tolerance."""
         if self.target is not None:
             return self.target
         P, key = self.P, self.key
-        ga = P.event_functions(self.a.row)[key]
-        gb = P.event_functions(self.b.row)[key]
+        ga, gb = self.g(self.a.row), self.g(self.b.row)
         if gb == 0.0:
             self.caches.setdefault(P.tol, {})[self.sb] = self.b
             return self.sb
@@ -124,8 +134,7 @@ class Locator:
         P, tol = self.P, self.tol
         if self.target is not None or P.tol == tol:
             return self.solve_at(sig, tol)
-        ga = P.event_functions(self.a.row)[self.key]
-        gb = P.event_functions(self.b.row)[self.key]
+        ga, gb = self.g(self.a.row), self.g(self.b.row)
         return self.solve_at(_polish(self.f_at(tol), sig, self.sa, ga, self.sb, gb, self.xtol,
                                      self.key, tol, self.local_slope(sig)), tol)
 
@@ -134,7 +143,7 @@ class Locator:
         there are not two apart): the root search ends with trials close around the root, whose
         secant is the slope there; the bracket's chord is a whole step long, and where g bends
         over the step (shank contact in the main case: 20% off) each polish step is 20% short."""
-        pts = sorted(((s, self.P.event_functions(p.row)[self.key])
+        pts = sorted(((s, self.g(p.row))
                       for s, p in self.caches.get(self.P.tol, {}).items()),
                      key=lambda t: abs(t[0] - sig))
         for (s1, g1), (s2, g2) in zip(pts, pts[1:]):
