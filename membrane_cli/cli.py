@@ -199,7 +199,7 @@ ITolOpt = Annotated[
 ]
 IPathTolOpt = Annotated[
     Optional[str], _opt("--path-tol", "Tolerance of the rows between events, in [tol, 0.1] "
-                        "[default: 1e-3, or tol if looser].", "TOL")
+                        "[default: 1e-3, or tol if looser]; at most r0 - 1 (not below tol).", "TOL")
 ]
 IMethodOpt = Annotated[
     Optional[str], _opt("--method", "Solver; shooting is the thesis's baseline [default: collocation].",
@@ -376,7 +376,8 @@ def failure_map(
     ] = None,
     tol: Annotated[Optional[str], _opt("--tol", "Tolerance of located events [default: 1e-6].", "TOL")] = None,
     path_tol: Annotated[
-        Optional[str], _opt("--path-tol", "Tolerance between events, in [tol, 0.1] [default: 1e-2].", "TOL")
+        Optional[str], _opt("--path-tol", "Tolerance between events, in [tol, 0.1] [default: 1e-2]; at most r0 - 1 "
+                             "for a barely inflated case (not below tol).", "TOL")
     ] = None,
     workers: Annotated[
         Optional[str], _opt("--workers", "Worker processes; 1 runs in this process [default: every core].", "N")
