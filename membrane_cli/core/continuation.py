@@ -85,9 +85,9 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
         Tolerance for the continuation steps between events (default ``tol``), at most
         ``PATH_TOL_PER_STRAIN * (r0 - 1)`` (and not below ``tol``; ``result.params`` has the
         one used); with ``dense=False`` only event rows are reported, so a loose path costs
-        no accuracy.  A run
-        that ends in a solver failure at a path tolerance looser than ``tol`` is repeated at a
-        tenth of it (at most FAILURE_RETRIES times, not below ``tol``), said in a warning.
+        no accuracy.  A run that ends in a solver failure at a path tolerance looser than
+        ``tol`` is repeated at a tenth of it (at most FAILURE_RETRIES times, not below
+        ``tol``), said in a warning.
     on_state : callable, optional
         Called with each row as it is computed (arrival order).
     stop_at_shank : bool
