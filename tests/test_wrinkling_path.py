@@ -145,3 +145,16 @@ def test_zone_reaching_the_contact_edge_is_a_named_stop():
     row = res.stop.row
     gap = (row["wrinkle_phi1_bar"] - row["phi_c1_bar"]) / (row["phi_c2_bar"] - row["phi_c1_bar"])
     assert abs(gap - 1e-5) < 1e-8
+
+
+def test_a_second_try_at_opening_the_zone_starts_from_the_taut_model():
+    """J0 8, rho 0.3, r0 1.1 (volume) at tol 1e-2 (a failure map's coarse check): the zone
+    model's first state, one offset past onset, lay below the onset in d, so the next offset was
+    tried; that try found the zone model's flags still set and solved the taut state with the
+    zone model (an IndexError, which ended the failure map's whole (J0, rho) group).  Each try
+    now starts from the taut model, and the run reaches the local failure of a tol 1e-6 run
+    (0.78326564) to the coarse tolerance's accuracy."""
+    res = run_indentation(Varga(8.0), r0=1.1, rho=0.3, tol=1e-2, path_tol=1e-2, dense=False)
+    assert res.stop.reason == R.LOCAL_FAILURE, res.stop.message
+    assert res.stop.d_bar == pytest.approx(0.78326564, abs=1e-4)
+    assert R.WRINKLING in [e.kind for e in res.events]

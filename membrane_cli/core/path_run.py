@@ -562,19 +562,25 @@ class PathRun:
         new = failure = None
         P, used = self.P, 1.0
         nearer = []  # the new model's states at the offsets passed over, nearest the switch first
+        # every try starts from the switch's own model: a try after one that converged (its
+        # state below the switch in d) found the new model's flags set, and solved the taut
+        # state with the zone model (J0 8, rho 0.3, r0 1.1 at tol 1e-2: an IndexError, which
+        # ended the failure map's whole (J0, rho) group)
+        before = kept = (P.shank, P.wrinkled, P.closing_watched)
         for offset in SWITCH_OFFSETS:
-            kept = (P.shank, P.wrinkled, P.closing_watched)
+            P.shank, P.wrinkled, P.closing_watched = before
             try:
                 cand = to(sw, control, sw.coordinate(control) + direction * offset * dsig)
             except SolveFailure as exc:
                 failure = failure or exc
-                if new is not None:  # a farther try failed: back to the model of the state kept
-                    P.shank, P.wrinkled, P.closing_watched = kept
+                P.shank, P.wrinkled, P.closing_watched = kept  # the model of the state kept
+                if new is not None:  # a farther try failed
                     break
                 continue
             if new is not None:
                 nearer.append(new)
             new, used = cand, offset
+            kept = (P.shank, P.wrinkled, P.closing_watched)
             if new.d_bar >= sw.d_bar - FOLD_NOISE * P.tol:
                 break
             # the new model's first state lies below the switch in d, where the two models
