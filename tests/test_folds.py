@@ -204,3 +204,19 @@ def test_a_solver_failure_at_a_loose_path_tolerance_repeats_the_run_tighter():
     assert res.stop.d_bar == pytest.approx(0.0395298511, abs=1e-8)
     assert res.params["path_tol"] == 1e-3
     assert "solver failure" in res.warnings[0] and "repeated at path tol 0.001" in res.warnings[0]
+
+
+def test_a_fall_of_d_with_no_maximum_at_the_reporting_tolerance_is_no_fold():
+    """The neo-Hookean membrane, rho 0.01, r0 1.1 (volume) at a failure map's path tol 1e-2:
+    the path stepped back in lam(0) just after first contact (its states' lam(0) that noisy),
+    so d fell, and tight solves confirmed the fall (d rises with lam(0)); the fold search then
+    walked outward to its step limit and reported its last state as a limit point at d/(2 r0)
+    0.00038.  A search that brackets no maximum now fails, and the run is repeated at path tol
+    1e-3, which reaches the stretch limit of a tol 1e-8 run (0.0811538967)."""
+    from membrane_cli.core.materials import NeoHookean
+
+    res = run_indentation(NeoHookean(), r0=1.1, rho=0.01, pressure="volume", tol=1e-6, path_tol=1e-2,
+                          dense=False)
+    assert res.stop.reason == "stretch_limit", res.stop.message
+    assert res.stop.d_bar == pytest.approx(0.0811538967, abs=1e-8)
+    assert "no fold found at tol 1e-06" in res.warnings[0]

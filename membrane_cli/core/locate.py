@@ -253,6 +253,14 @@ def _vertex(P: Continuation, pts: list[Point], tol: float) -> Point:
             break
         pts = sorted(pts + [trial], key=lambda p: p.l_bar)
         best = max(pts, key=lambda p: p.d_bar)
+    if best is pts[0] or best is pts[-1]:
+        # no state on one side lies below it: d still rises there, and this is no fold.  The
+        # neo-Hookean membrane, rho 0.01, r0 1.1 at path tol 1e-2 stepped back in lam(0) from
+        # first contact (its states' lam(0) that noisy), so d "fell"; the search walked outward
+        # FOLD_ITER steps and reported its last state as a limit point at d/(2 r0) 0.00038
+        # (the path at 1e-3 rises to its stretch limit at 0.0812)
+        raise SolveFailure(3, f"no fold found at tol {tol:g}: d/(2 r0) still rises beyond "
+                              f"{best.d_bar:.6g} (lam(0)/r0 = {best.l_bar:.9g})")
     return best
 
 
