@@ -187,7 +187,7 @@ def test_a_repeated_run_tightens_the_tolerance_whose_state_was_noise():
     from membrane_cli.core.path_run import Unresolved
 
     def at(tol):
-        return Unresolved(2e-4, -1e-5, 1e-12, tol, tol * 1e-2)
+        return Unresolved.overlap(2e-4, -1e-5, 1e-12, tol, tol * 1e-2)
 
     assert at(1e-3).tightened(1e-6, 1e-3) == pytest.approx((1e-6, 1e-4))
     assert at(1e-3).tightened(1e-3, 1e-3) == pytest.approx((1e-4, 1e-4))
@@ -220,3 +220,24 @@ def test_a_fall_of_d_with_no_maximum_at_the_reporting_tolerance_is_no_fold():
     assert res.stop.reason == "stretch_limit", res.stop.message
     assert res.stop.d_bar == pytest.approx(0.0811538967, abs=1e-8)
     assert "no fold found at tol 1e-06" in res.warnings[0]
+
+
+@pytest.mark.parametrize("J0, rho, r0, pressure, reason, d_bar", [
+    # the zone model's first states fell by 1.7e-5 within a step, and rise at tol 1e-5
+    (50.0, 0.01, 1.001, "constant", "slack_meridian", 0.00641415),
+    # a fall the tighter solves confirm, but d rises beyond it: no fold that tol 1e-3 resolves
+    (15.0, 0.2, 1.1, "volume", "limit_point", 0.6159354),
+])
+def test_a_fall_of_d_next_to_wrinkling_onset_that_tol_1e3_does_not_resolve_repeats_the_run(
+        J0, rho, r0, pressure, reason, d_bar):
+    """At tol 1e-3 (path tol the same) the wrinkled zone's first states fell back in d within a
+    step next to its onset, and the run stopped at a "limit point" there (0.00351, 0.43473) or
+    failed to locate one; tol 1e-6 runs reach a slack meridian at 0.00641415 and a fold at
+    0.6159354.  Such a fall is weighed by solving its states at a hundredth of the tolerance,
+    and where it is not resolved the run is repeated at tol 1e-4, which a warning says."""
+    res = run_indentation(Varga(J0), r0=r0, rho=rho, pressure=pressure, tol=1e-3, path_tol=1e-3,
+                          dense=True)
+    assert res.stop.reason == reason, res.stop.message
+    assert res.stop.d_bar == pytest.approx(d_bar, abs=1e-6)
+    assert res.params["tol"] == pytest.approx(1e-4) and res.params["path_tol"] == pytest.approx(1e-4)
+    assert any("the path fell back in d" in w and "repeated at tol 0.0001" in w for w in res.warnings)

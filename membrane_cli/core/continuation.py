@@ -78,9 +78,10 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
     tol : float
         Collocation tolerance of every reported state and of event location.  Where a
         tolerance does not resolve a bottoming out (a tighter solve of the same state clears
-        the body: next to a neutral sphere), the run is repeated at a tenth of the path
-        tolerance, and ``tol`` with it if looser (``Unresolved.tightened``); ``result.params``
-        and a warning say so.
+        the body: next to a neutral sphere) or a fall of d (at the reporting tolerance, the
+        same states rise when solved tighter: a wrinkled zone's first states), the run is
+        repeated at a tenth of the path tolerance, and ``tol`` with it if looser
+        (``Unresolved.tightened``); ``result.params`` and a warning say so.
     path_tol : float, optional
         Tolerance for the continuation steps between events (default ``tol``), at most
         ``PATH_TOL_PER_STRAIN * (r0 - 1)`` (and not below ``tol``; ``result.params`` has the
@@ -127,9 +128,8 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
             # again, tighter (the result holds the tight run's rows only; on_state has seen
             # the loose run's as they came)
             tol, path_tol = exc.tightened(tol, path_tol)
-            said.append(f"{exc}: that tolerance does not resolve these states (next to a nearly "
-                        f"neutral sphere its error is amplified), so the run was repeated at tol "
-                        f"{tol:g}, path tol {path_tol:g}")
+            said.append(f"{exc}: that tolerance does not resolve these states, so the run was "
+                        f"repeated at tol {tol:g}, path tol {path_tol:g}")
             continue
         if stop.reason == R.SOLVER_FAILURE and path_tol > tol and retries < FAILURE_RETRIES:
             # a loose path's states can be too far off for the next step's Newton (a failure

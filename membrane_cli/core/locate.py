@@ -194,6 +194,10 @@ def _polish(f, sig, sa, ga, sb, gb, xtol, key, tol, slope=None) -> float:
     return ev.illinois(f, sa, ga_t, sb, gb_t, xtol=xtol, ftol=1e-12)
 
 
+class NoFold(SolveFailure):
+    """A fold search whose largest d stays at an end of its states: d still rises there."""
+
+
 def locate_fold(P: Continuation, pts: Sequence[Point], tol: float) -> Point:
     """The state of largest d near the largest d of ``pts`` (states of one branch around the
     fold), at the reporting tolerance ``tol``.
@@ -259,8 +263,8 @@ def _vertex(P: Continuation, pts: list[Point], tol: float) -> Point:
         # first contact (its states' lam(0) that noisy), so d "fell"; the search walked outward
         # FOLD_ITER steps and reported its last state as a limit point at d/(2 r0) 0.00038
         # (the path at 1e-3 rises to its stretch limit at 0.0812)
-        raise SolveFailure(3, f"no fold found at tol {tol:g}: d/(2 r0) still rises beyond "
-                              f"{best.d_bar:.6g} (lam(0)/r0 = {best.l_bar:.9g})")
+        raise NoFold(3, f"no fold found at tol {tol:g}: d/(2 r0) still rises beyond "
+                        f"{best.d_bar:.6g} (lam(0)/r0 = {best.l_bar:.9g})")
     return best
 
 

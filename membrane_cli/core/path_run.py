@@ -25,7 +25,7 @@ from . import events as ev
 from . import results as R
 from .bvp import SolveFailure, pruned_mesh
 from .guesses import blend, full_params, predictor_error
-from .locate import Locator, locate_fold
+from .locate import Locator, NoFold, locate_fold
 from .measures import profile
 from .path_state import Continuation
 from .point import Point
@@ -123,15 +123,20 @@ class Switch:
 
 
 class Unresolved(Exception):
-    """A stop the tolerance does not resolve: a bottoming out that a tighter solve of the same
-    state (solved at ``tol``) does not confirm (see CONFIRM).  :func:`~.continuation.run_indentation`
+    """A stop the tolerance does not resolve: a bottoming out, or a fall of d at the reporting
+    tolerance, that a tighter solve of the same states (solved at ``tol``) does not confirm
+    (see CONFIRM).  :func:`~.continuation.run_indentation`
     repeats the run at the tolerances :meth:`tightened` gives."""
 
-    def __init__(self, d_bar: float, gap: float, tight_gap: float, tol: float, tight: float):
-        self.d_bar, self.gap, self.tight_gap, self.tol, self.tight = d_bar, gap, tight_gap, tol, tight
-        super().__init__(
-            f"at d/(2 r0) = {d_bar:.3g} the free membrane overlapped a rigid body by {-gap:.2g} at "
-            f"tol {tol:g}, while at tol {tight:g} the same state clears it ({tight_gap:.2g})")
+    def __init__(self, d_bar: float, tol: float, tight: float, what: str):
+        self.d_bar, self.tol, self.tight = d_bar, tol, tight
+        super().__init__(f"at d/(2 r0) = {d_bar:.3g} {what}")
+
+    @classmethod
+    def overlap(cls, d_bar: float, gap: float, tight_gap: float, tol: float, tight: float):
+        return cls(d_bar, tol, tight,
+                   f"the free membrane overlapped a rigid body by {-gap:.2g} at tol {tol:g}, while "
+                   f"at tol {tight:g} the same state clears it ({tight_gap:.2g})")
 
     def tightened(self, tol: float, path_tol: float) -> tuple[float, float]:
         """(tol, path_tol) of the repeated run: the path tolerance a decade tighter, and the
@@ -385,7 +390,7 @@ class PathRun:
         # located, the overlap is GAP_SLACK: a real one stays so at the tighter tolerance, a
         # crossing of noise falls to ~0
         if q.row["min_gap"] + CONFIRM_SHARE * ev.GAP_SLACK > 0.0:
-            raise Unresolved(pt.d_bar, row["min_gap"], q.row["min_gap"], tol, tight)
+            raise Unresolved.overlap(pt.d_bar, row["min_gap"], q.row["min_gap"], tol, tight)
 
     def jumped(self, guess, new: Point) -> bool:
         """Whether ``new`` lies more than JUMP step lengths off the predicted state, in the
@@ -486,16 +491,28 @@ class PathRun:
         new one are solved again at the reporting tolerance (two solves, only where d fell) and
         the fold is taken only if d still falls there.
         """
-        if self.tol >= self.P.tol:
-            return True  # the path's states are already at the reporting tolerance
         top = max((p for p, _ in self.recent), key=lambda p: p.d_bar)
+        # the path's states already at the reporting tolerance: the fall is weighed at CONFIRM
+        # times it, and one that is gone there is that tolerance's noise (Unresolved).  At tol
+        # 1e-3 the zone model's first states next to wrinkling onset fell by 6.4e-6 and 1.7e-5
+        # within a step (J0 15, rho 0.2, r0 1.1, volume; J0 50, rho 0.01, r0 1.001, constant),
+        # and a fold was taken there (0.43473, 0.00351), where tol 1e-6 reaches a fold at 0.61594
+        # and a slack meridian at 0.00641
+        tight = self.tol if self.tol < self.P.tol else self.P.tol * CONFIRM
+        if tight < CONFIRM_FLOOR:
+            return True
         try:
             a, b = (self.P.solve("lambda_0", p.l_bar, p.state.x[idx], p.state.y[:, idx], full_params(p),
-                                 tol=self.tol)
+                                 tol=tight)
                     for p, idx in ((q, pruned_mesh(q.state)) for q in (top, new)))
         except SolveFailure:
             return True  # no tight state to weigh it by: the fold as the path saw it
-        return a.d_bar - b.d_bar > FOLD_NOISE * self.tol
+        falls = a.d_bar - b.d_bar > FOLD_NOISE * tight
+        if not falls and self.tol >= self.P.tol:
+            raise Unresolved(new.d_bar, self.P.tol, tight,
+                             f"the path fell back in d by {top.d_bar - new.d_bar:.2g} within a step "
+                             f"at tol {self.P.tol:g}, and at tol {tight:g} the same states rise")
+        return falls
 
     def fold(self, new: Point, direction: float) -> Stop | None:
         """The path turned back in d: locate the fold (the maximum of d, :func:`locate_fold`,
@@ -512,6 +529,15 @@ class PathRun:
         bracket = seq[max(i - 1, 0):i + 2]
         try:
             f = locate_fold(P, bracket, self.tol)
+        except NoFold as exc:
+            if self.tol >= P.tol and P.tol * CONFIRM >= CONFIRM_FLOOR:
+                # at the reporting tolerance d fell, but rises beyond: no fold that tolerance
+                # resolves (J0 15, rho 0.2, r0 1.1 at tol 1e-3, the wrinkled zone's first
+                # states; at tol 1e-4 the path goes on to its fold at 0.6159354)
+                raise Unresolved(cur.d_bar, P.tol, P.tol * CONFIRM,
+                                 f"the path fell back in d, and {exc.message}") from None
+            return Stop(R.SOLVER_FAILURE, cur.d_bar, f"locating the limit point in d: "
+                                                     f"{exc.message}", dict(cur.row))
         except SolveFailure as exc:
             return Stop(R.SOLVER_FAILURE, cur.d_bar, f"locating the limit point in d: "
                                                      f"{exc.message}", dict(cur.row))
