@@ -492,12 +492,16 @@ class PathRun:
         the fold is taken only if d still falls there.
         """
         top = max((p for p, _ in self.recent), key=lambda p: p.d_bar)
-        # the path's states already at the reporting tolerance: the fall is weighed at CONFIRM
-        # times it, and one that is gone there is that tolerance's noise (Unresolved).  At tol
-        # 1e-3 the zone model's first states next to wrinkling onset fell by 6.4e-6 and 1.7e-5
-        # within a step (J0 15, rho 0.2, r0 1.1, volume; J0 50, rho 0.01, r0 1.001, constant),
-        # and a fold was taken there (0.43473, 0.00351), where tol 1e-6 reaches a fold at 0.61594
-        # and a slack meridian at 0.00641
+        # the path's states already at the reporting tolerance: a fall within the first steps
+        # of a model (fewer than RECENT states since the switch) is weighed at CONFIRM times it,
+        # and one that is gone there is that tolerance's noise (Unresolved).  At tol 1e-3 the
+        # zone model's first states next to wrinkling onset fell by 6.4e-6 and 1.7e-5 within a
+        # step (J0 15, rho 0.2, r0 1.1, volume; J0 50, rho 0.01, r0 1.001, constant), and a fold
+        # was taken there (0.43473, 0.00351), where tol 1e-6 reaches a fold at 0.61594 and a
+        # slack meridian at 0.00641.  Weighing every fall so doubled the tol 1e-3 stress cases'
+        # time (two solves at 1e-5 per fold, next to a neutral sphere 20 s and more)
+        if self.tol >= self.P.tol and len(self.recent) >= RECENT:
+            return True
         tight = self.tol if self.tol < self.P.tol else self.P.tol * CONFIRM
         if tight < CONFIRM_FLOOR:
             return True
