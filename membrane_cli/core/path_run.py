@@ -125,8 +125,8 @@ class Switch:
 class Unresolved(Exception):
     """A stop the tolerance does not resolve: a bottoming out, or a fall of d at the reporting
     tolerance, that a tighter solve of the same states (solved at ``tol``) does not confirm
-    (see CONFIRM).  :func:`~.continuation.run_indentation`
-    repeats the run at the tolerances :meth:`tightened` gives."""
+    (see CONFIRM).  :func:`~.continuation.run_indentation` repeats the run at the tolerances
+    :meth:`tightened` gives."""
 
     def __init__(self, d_bar: float, tol: float, tight: float, what: str):
         self.d_bar, self.tol, self.tight = d_bar, tol, tight
@@ -489,7 +489,9 @@ class PathRun:
         just after first contact, and stopped at a "limit point" there, while the path at 1e-3
         rises monotonically to local failure at 0.0762.  So the largest recent state and the
         new one are solved again at the reporting tolerance (two solves, only where d fell) and
-        the fold is taken only if d still falls there.
+        the fold is taken only if d still falls there.  Where the path already runs at the
+        reporting tolerance, a fall within a model's first steps is weighed at CONFIRM times
+        it, and :class:`Unresolved` is raised if d rises there.
         """
         top = max((p for p, _ in self.recent), key=lambda p: p.d_bar)
         # the path's states already at the reporting tolerance: a fall within the first steps
