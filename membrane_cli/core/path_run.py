@@ -128,13 +128,13 @@ class Unresolved(Exception):
     (see CONFIRM).  :func:`~.continuation.run_indentation` repeats the run at the tolerances
     :meth:`tightened` gives."""
 
-    def __init__(self, d_bar: float, tol: float, tight: float, what: str):
-        self.d_bar, self.tol, self.tight = d_bar, tol, tight
+    def __init__(self, d_bar: float, tol: float, what: str):
+        self.d_bar, self.tol = d_bar, tol  # tol: that of the states it does not resolve
         super().__init__(f"at d/(2 r0) = {d_bar:.3g} {what}")
 
     @classmethod
     def overlap(cls, d_bar: float, gap: float, tight_gap: float, tol: float, tight: float):
-        return cls(d_bar, tol, tight,
+        return cls(d_bar, tol,
                    f"the free membrane overlapped a rigid body by {-gap:.2g} at tol {tol:g}, while "
                    f"at tol {tight:g} the same state clears it ({tight_gap:.2g})")
 
@@ -515,7 +515,7 @@ class PathRun:
             return True  # no tight state to weigh it by: the fold as the path saw it
         falls = a.d_bar - b.d_bar > FOLD_NOISE * tight
         if not falls and self.tol >= self.P.tol:
-            raise Unresolved(new.d_bar, self.P.tol, tight,
+            raise Unresolved(new.d_bar, self.P.tol,
                              f"the path fell back in d by {top.d_bar - new.d_bar:.2g} within a step "
                              f"at tol {self.P.tol:g}, and at tol {tight:g} the same states rise")
         return falls
@@ -535,16 +535,13 @@ class PathRun:
         bracket = seq[max(i - 1, 0):i + 2]
         try:
             f = locate_fold(P, bracket, self.tol)
-        except NoFold as exc:
-            if self.tol >= P.tol and P.tol * CONFIRM >= CONFIRM_FLOOR:
+        except SolveFailure as exc:
+            if isinstance(exc, NoFold) and self.tol >= P.tol and P.tol * CONFIRM >= CONFIRM_FLOOR:
                 # at the reporting tolerance d fell, but rises beyond: no fold that tolerance
                 # resolves (J0 15, rho 0.2, r0 1.1 at tol 1e-3, the wrinkled zone's first
                 # states; at tol 1e-4 the path goes on to its fold at 0.6159354)
-                raise Unresolved(cur.d_bar, P.tol, P.tol * CONFIRM,
+                raise Unresolved(cur.d_bar, P.tol,
                                  f"the path fell back in d, and {exc.message}") from None
-            return Stop(R.SOLVER_FAILURE, cur.d_bar, f"locating the limit point in d: "
-                                                     f"{exc.message}", dict(cur.row))
-        except SolveFailure as exc:
             return Stop(R.SOLVER_FAILURE, cur.d_bar, f"locating the limit point in d: "
                                                      f"{exc.message}", dict(cur.row))
         sgn = 1.0 if new.l_bar > bracket[0].l_bar else -1.0  # lam(0)'s direction at the fold
