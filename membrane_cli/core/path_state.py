@@ -43,6 +43,13 @@ FIRST_CONTACT_NODES = 2000
 #: where the guess of first_contact_edges is best (J0 200, rho 0.01, r0 1.01: 1e-4 fails, 1e-5
 #: converges on 41 nodes), and the path steps up from there
 FIRST_CONTACT_FRACTIONS = (1.0, 0.1, 0.01)
+#: where no first contact converges at ``r0`` itself, it is reached from the spheres inflated
+#: to 1 + 2^k (r0 - 1), k = 1 .. INFLATED_DOUBLINGS, each at most INFLATED_MAX - 1 inflated
+#: (Continuation.from_inflated).  Barely inflated spheres under a small indenter fail the cold
+#: guess in bands of r0: J0 5, rho 0.01 at r0 - 1 = 1.6e-4-2.7e-4, rho 0.005 at 7e-5-2.7e-4, and
+#: the failure map's default grid reached them (J0 30, rho 0.005, r0 1.00035: solver_failure
+#: "first contact"), while from r0 - 1 = 1e-3 the first contact converges at every rho measured
+INFLATED_DOUBLINGS, INFLATED_MAX = 5, 1.01
 #: where the first state converges coarse but not at the path tolerance, it is approached
 #: from these multiples of its d (Continuation.from_above)
 FROM_ABOVE = (10.0, 100.0)
@@ -158,9 +165,10 @@ class Continuation:
         Solved coarse (tol 1e-3, at most FIRST_CONTACT_NODES nodes) and then refined to the
         path tolerance (:meth:`tightened`, else :meth:`from_above`); tried at ``d_bar`` and, if
         the coarse solve fails, nearer the point-contact limit (FIRST_CONTACT_FRACTIONS), where
-        the guess is better.
+        the guess is better; where none of those converges, from a more inflated sphere's first
+        state (:meth:`from_inflated`).
         """
-        failure = None
+        failure, coarse = None, False
         for frac in FIRST_CONTACT_FRACTIONS:
             d = d_bar * frac
             try:
@@ -168,6 +176,7 @@ class Continuation:
             except SolveFailure as exc:
                 failure = failure or exc
                 continue
+            coarse = True
             if self.tol >= COARSE_TOL:
                 return pt
             try:
@@ -180,7 +189,58 @@ class Continuation:
                     failure = failure or SolveFailure(exc.status, (
                         f"{exc.message}; the first state converges at tol {COARSE_TOL:g} but "
                         f"not at {self.tol:g} (the tolerance is unreachable here)"))
+        if not coarse:  # the cold guess failed at every d, not the tolerance
+            try:
+                pt = self.from_inflated(d_bar)
+                return pt if self.tol >= COARSE_TOL else self.tightened(pt, pt.d_bar)
+            except SolveFailure:
+                raise failure from None
         raise failure
+
+    def from_inflated(self, d_bar: float) -> Point:
+        """The coarse first state at ``self.r0`` reached from a more inflated sphere's: the first
+        contact at 1 + 2^k (r0 - 1) (the smallest k that converges, see INFLATED_DOUBLINGS),
+        each inflation halved back to r0 at the same d/(2 r0), every state the guess of the next.
+
+        Measured (J0 30, rho 0.005, r0 1.00035, where every cold first contact failed): from
+        r0 1.0007 at d/(2 r0) 1e-4 it converges on 84 nodes in 0.04 s.
+        """
+        found = None
+        for k in range(1, INFLATED_DOUBLINGS + 1):
+            r_k = 1.0 + (self.r0 - 1.0) * 2.0**k
+            if r_k > INFLATED_MAX:
+                break
+            helper = self.at_inflation(r_k)
+            for frac in FIRST_CONTACT_FRACTIONS:
+                try:
+                    found = helper.coarse_contact(d_bar * frac)
+                    break
+                except SolveFailure:
+                    continue
+                finally:
+                    self.n_solves += helper.n_solves
+                    self.solve_time += helper.solve_time
+                    helper.n_solves, helper.solve_time = 0, 0.0
+            if found is not None:
+                break
+        if found is None:
+            raise SolveFailure(3, f"no first contact from the spheres inflated up to r0 {INFLATED_MAX:g}")
+        pt, d = found, found.d_bar
+        for j in range(k - 1, -1, -1):
+            P = self if j == 0 else self.at_inflation(1.0 + (self.r0 - 1.0) * 2.0**j)
+            try:
+                pt = P.solve("d", d, pt.state.x, pt.state.y, full_params(pt),
+                             tol=max(self.tol, COARSE_TOL), cold=True, max_nodes=FIRST_CONTACT_NODES)
+            finally:
+                if P is not self:
+                    self.n_solves += P.n_solves
+                    self.solve_time += P.solve_time
+        return pt
+
+    def at_inflation(self, r0: float) -> "Continuation":
+        """A continuation of this case at another inflation (for :meth:`from_inflated`)."""
+        return Continuation(self.material, r0, self.rho, self.pressure, self.tol, self.max_nodes,
+                            wrinkling=self.wrinkling)
 
     def coarse_contact(self, d: float) -> Point:
         """The state at ``d`` from the cut sphere, at tol COARSE_TOL (or the path's, if looser)."""
