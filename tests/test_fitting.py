@@ -235,6 +235,9 @@ GOOD = dict(length_unit="um", force_unit="nN", indenter_radius=1.0, inflated_rad
     ([1, 2, 3], [1, 2, 3], {"inflated_radius": None}, r"'inflated_radius' is required"),
     ([1, 2, 3], [1, 2, 3], {"indenter_radius": -1}, r"'indenter_radius' must be a finite number > 0"),
     ([1, 2], [1, 2, 3], {}, r"same length: 2 != 3"),
+    # a curve ending at d/(2 A) 1.5e-8 (fit: undefined forces, an SVD that did not converge)
+    ([1e-7, 2e-7, 3e-7], [1e-9, 2e-9, 3e-9], {}, r"must reach at least 1e-05 x 2 x inflated_radius = "
+                                                  r"0.0002 um .*: its largest is 3e-07"),
 ])
 def test_bad_data_is_rejected_with_one_line(d, F, kw, match):
     """Each bad-data rule raises SpecError (exit code 2) with one line."""
@@ -263,6 +266,30 @@ def test_bad_fix_is_rejected(fix, match):
     """--fix names a parameter of the material and a value in its domain."""
     with pytest.raises(SpecError, match=match):
         fitting.check_fix(fix, "varga", 0.1)
+
+
+@pytest.mark.parametrize("fix, material, pressure, match", [
+    # a / A = 0.2 (the fuzzed cases: indenter 2, inflated radius 10)
+    ({"J0": 1.1}, "varga", "volume", r"'fix' J0 must be > 1 \+ indenter_radius / inflated_radius = 1.2"),
+    ({"J0": 1.2}, "varga", "volume", r"'fix' J0 must be > 1 \+ indenter_radius / inflated_radius = 1.2"),
+    ({"J0": 2.0, "r0": 1.5}, "varga", "volume", r"'fix' r0 must be < sqrt\(J0\) = 1.41421"),
+    ({"J0": 1.3, "r0": 1.6}, "varga", "volume", r"'fix' r0 must be < sqrt\(J0\)"),
+    ({"J0": 1.21, "r0": 1.08}, "varga", "volume", r"'fix' r0 must be <= \(J0 - 1\) x inflated_radius / "
+                                                   r"indenter_radius = 1.05 \(rho = a r0 / A <= J0 - 1\)"),
+    ({"J0": 10.0, "r0": 1.6}, "varga", "constant", r"'fix' r0 must be < the inflation-pressure maximum r0 = 1.5"),
+    ({"r0": 1.4}, "neo-hookean", "constant", r"inflation-pressure maximum r0 = 1.38309 of the neo-Hookean"),
+])
+def test_fixed_values_outside_the_model_domain_are_rejected(fix, material, pressure, match):
+    """Each of these passed and then failed inside the search (a math domain error, an SVD of a
+    degenerate fit); each is a case the model cannot solve, named before any work."""
+    with pytest.raises(SpecError, match=match):
+        fitting.check_fix(fix, material, 0.2, pressure)
+
+
+def test_fixed_values_inside_the_model_domain_pass():
+    assert fitting.check_fix({"J0": 1.3}, "varga", 0.2) == {"J0": 1.3}  # r0 up to 1.14 is left
+    assert fitting.check_fix({"J0": 10.0, "r0": 1.4}, "varga", 0.2, "constant") == {"J0": 10.0, "r0": 1.4}
+    assert fitting.check_fix({"r0": 1.3}, "neo-hookean", 0.2, "constant") == {"r0": 1.3}
 
 
 def test_neo_hookean_has_no_J0():

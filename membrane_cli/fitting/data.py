@@ -99,6 +99,10 @@ def prepare_data(d: Sequence[float], F: Sequence[float], *, length_unit: str | N
     if d.size and d[-1] >= 2.0 * A:
         raise SpecError(f"'{d_name}' (indentation) must be < 2 x inflated_radius = {_fmt(2 * A)} "
                         f"{lu}: {_fmt(d[-1])} in row {d.size}")
+    if d.size and d[-1] < D_BAR_MIN * 2.0 * A:
+        raise SpecError(f"'{d_name}' (indentation) must reach at least {D_BAR_MIN:g} x 2 x inflated_radius = "
+                        f"{_fmt(D_BAR_MIN * 2 * A)} {lu} (below, the model's forces are not resolved): "
+                        f"its largest is {_fmt(d[-1])}")
     pos = d > 0
     if (F[pos] <= 0).any():
         i = int(np.flatnonzero(pos & (F <= 0))[0])
@@ -173,8 +177,22 @@ def read_curve(path, d_column: str = "d", F_column: str = "F") -> CurveFile:
                      np.array(out["F_column"], dtype=float), tuple(header))
 
 
-def check_fix(fix: Mapping[str, float] | None, material: str, a_over_A: float) -> dict[str, float]:
-    """Validate the fixed parameters (names of :data:`PARAMETERS`, values in the domain)."""
+#: the smallest largest indentation d / (2 A) a fit takes: the model's paths start at d/(2 r0)
+#: 1e-4 and reach down to a hundredth of it; data ending at 1e-7 gave undefined forces at the
+#: optimum (an SVD that did not converge), at 1e-6 a fit
+D_BAR_MIN = 1e-5
+
+
+def check_fix(fix: Mapping[str, float] | None, material: str, a_over_A: float,
+              pressure: str = "volume") -> dict[str, float]:
+    """Validate the fixed parameters (names of :data:`PARAMETERS`, values in the domain).
+
+    With the data's ``a_over_A`` (indenter over inflated radius, > 0) the fixed values must also
+    leave a case the model can solve: rho = a r0 / A <= min(J0 - 1, 1) (2.232) for some r0 > 1,
+    r0^2 < J0 (else the inflated sphere has already failed), and under constant pressure r0
+    below the inflation-pressure maximum.  (Fixed outside it, the search's bounds were empty:
+    J0 = 1.1 ended in a math domain error, J0 2 with r0 1.5 in an SVD of a degenerate fit.)
+    """
     names = PARAMETERS[material]
     out: dict[str, float] = {}
     for k, v in dict(fix or {}).items():
@@ -196,7 +214,34 @@ def check_fix(fix: Mapping[str, float] | None, material: str, a_over_A: float) -
         out[k] = v
     if len(out) >= len(names):
         raise SpecError(f"'fix' must leave at least one parameter free: {', '.join(out)}")
+    if a_over_A > 0:
+        _check_fixed_case(out, material, a_over_A, pressure)
     return out
+
+
+def _check_fixed_case(fix: Mapping[str, float], material: str, a_over_A: float, pressure: str) -> None:
+    """The domain rules of :func:`check_fix` that combine fixed values with the data's a / A."""
+    J0, r0 = fix.get("J0"), fix.get("r0")
+    if J0 is not None:
+        if J0 - 1.0 <= a_over_A:
+            raise SpecError(f"'fix' J0 must be > 1 + indenter_radius / inflated_radius = {_fmt(1.0 + a_over_A)} "
+                            f"(rho = a r0 / A <= J0 - 1 for some r0 > 1): {_fmt(J0)}")
+        if r0 is not None and r0 * r0 >= J0:
+            raise SpecError(f"'fix' r0 must be < sqrt(J0) = {_fmt(math.sqrt(J0))} (at r0^2 = J0 the "
+                            f"inflated sphere has failed): {_fmt(r0)}")
+        if r0 is not None and a_over_A * r0 > J0 - 1.0:
+            raise SpecError(f"'fix' r0 must be <= (J0 - 1) x inflated_radius / indenter_radius = "
+                            f"{_fmt((J0 - 1.0) / a_over_A)} (rho = a r0 / A <= J0 - 1): {_fmt(r0)}")
+    if pressure == "constant" and r0 is not None and (J0 is not None or material != "varga"):
+        if material == "varga":
+            from membrane_cli.core.critical import pressure_maximum
+
+            top, what = float(pressure_maximum(J0)[0]), f"J0 = {_fmt(J0)}"
+        else:
+            top, what = 7.0 ** (1.0 / 6.0), "the neo-Hookean membrane"
+        if r0 >= top:
+            raise SpecError(f"'fix' r0 must be < the inflation-pressure maximum r0 = {_fmt(top)} of {what} "
+                            f"under constant pressure (beyond it the sphere inflates unstably): {_fmt(r0)}")
 
 
 def load_fit_data(spec) -> tuple[CurveFile, FitData]:

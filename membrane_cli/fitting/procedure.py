@@ -48,7 +48,7 @@ def fit(data: FitData, *, material: str = "varga", pressure: str = "volume",
     if pressure not in ("volume", "constant"):
         raise SpecError(f"'pressure' must be one of volume, constant: {pressure!r}")
     a_over_A = data.a / data.A
-    fixed = check_fix(fix, material, a_over_A)
+    fixed = check_fix(fix, material, a_over_A, pressure)
     free = [n for n in PARAMETERS[material] if n not in fixed]
     n_fit = int(data.fitted.sum())
     if n_fit < len(free):

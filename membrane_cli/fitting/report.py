@@ -128,6 +128,14 @@ def estimate(obj: Objective, z: np.ndarray, free: Sequence[str]) -> Estimate:
     values["G"] = G
     r = G * q - 1.0
     J = obj.full_jacobian(z, free)
+    if not np.all(np.isfinite(J)) or not np.all(np.isfinite(r)):
+        # the model's forces at the data's displacements are undefined (no path reaches them):
+        # no estimate can be reported, and an SVD of it would not converge
+        from membrane_cli.errors import SolverError
+
+        raise SolverError(f"the model's force at the data's indentations is undefined at the optimum "
+                          f"({', '.join(f'{k} = {v:.6g}' for k, v in values.items())}): "
+                          f"{cur.message or 'no path reached them'}")
     zfull = np.array([to_internal(n, values[n]) for n in free])
     n, p = r.size, len(free)
     dof = n - p

@@ -575,7 +575,7 @@ class FitSpec(RunSpec):
                 raise ValueError(f"'{name}' is required: one of {choices}")
         fitting.check_fix(self.fix, self.material, 0.0)  # names and values; r0's bound below
         _, data = fitting.load_fit_data(self)
-        fitting.check_fix(self.fix, self.material, data.a / data.A)
+        fitting.check_fix(self.fix, self.material, data.a / data.A, self.pressure)
         return self
 
     def case_id(self) -> str:
