@@ -46,6 +46,19 @@ BAD_FLAGS = [
     ("indent", ["--J0", "1.2", "--rho", "0.3"], "'rho' must be <= min(J0 - 1, 1) = 0.2 for J0 = 1.2: 0.3"),
     ("indent", ["--r0", "1"], "'r0' must be > 1 (an uninflated membrane is slack): 1"),
     ("indent", ["--r0", "0.99"], "'r0' must be > 1 (an uninflated membrane is slack): 0.99"),
+    # far beyond any membrane, and where the closed forms overflow (J0^2, lam^2 past 1.3e154:
+    # NaN energies with exit 0, an OverflowError)
+    ("indent", ["--J0", "1e300"], "'J0' must be <= 1e6 (a million-fold area: beyond any membrane): 1e+300"),
+    ("indent", ["--r0", "1e155"], "'r0' must be <= 1e3 (a thousand-fold radius: beyond any membrane): 1e+155"),
+    ("penetration-energy", ["--J0", "1e154"], "'J0' must be <= 1e6"),
+    ("critical-inflation", ["--pressure-J0", "1e300"], "'pressure_J0' must be <= 1e6"),
+    ("critical-inflation", ["--r0", "1e300"], "'r0' must be <= 1e3"),
+    ("failure-map", ["--J0", "1e200", "--rho", "0.5"], "'J0' must be <= 1e6"),
+    # two values the case ids write alike (12 digits): one table overwrote the other
+    ("indent", ["--r0", "1.5,1.5000000000001"],
+     "'r0' values must differ in their first 12 significant digits (the case ids write them alike): "
+     "1.5 and 1.5000000000001"),
+    ("indent", ["--rho", "0.5,0.5000000000001"], "'rho' values must differ in their first 12 significant digits"),
     ("indent", ["--J0", "nan"], "'J0' must be a finite number: 'nan'"),
     ("indent", ["--rho", "-inf"], "'rho' must be a finite number: '-inf'"),
     ("indent", ["--r0", "1.5x"], "'r0' must be a number: '1.5x'"),

@@ -174,6 +174,19 @@ def test_bad_input_names_parameter(J0, rho, formula, message):
         penetration_energy(J0, rho, formula)
 
 
+@pytest.mark.parametrize("J0, rho", [(1.0001, 0.0001), (1.001, 0.001), (1.2, 0.2), (1.9, 0.9), (2.0, 1.0)])
+def test_rho_on_the_documented_bound_is_admitted(J0, rho):
+    """rho = J0 - 1 as written passes although J0 - 1 rounds below it (1.0001 - 1 < 1e-4 by
+    1e-13 relative: a slack relative to J0 - 1 refused it), and nothing above the bound does."""
+    from membrane_cli.core.penetration import in_domain
+
+    assert in_domain(rho, J0)
+    assert np.isfinite(penetration_energy(J0, rho))
+    assert not in_domain(rho * (1 + 1e-9), J0)
+    with pytest.raises(ValueError, match="'rho' must be <= min"):
+        penetration_energy(J0, rho * (1 + 1e-9))
+
+
 def test_rho_max_rule():
     """rho_max = min(J0 - 1, 1) (2.232), vectorised, and J0 <= 1 is rejected."""
     assert rho_max(1.5) == 0.5 and rho_max(2.0) == 1.0 and rho_max(7.0) == 1.0

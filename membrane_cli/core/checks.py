@@ -8,9 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 
-#: rho above min(J0 - 1, 1) by at most this relative amount is admitted and taken as the bound:
-#: J0 - 1 rounds (1.9 - 1 < 0.9), so rho = 0.9 must pass for J0 = 1.9
+#: rho above min(J0 - 1, 1) by at most this times J0 (times 1 at the bound 1) is admitted and
+#: taken as the bound: J0 - 1 rounds by ~eps J0 (1.9 - 1 < 0.9; 1.0001 - 1 < 1e-4 by 1e-13
+#: relative), so rho = 0.9 must pass for J0 = 1.9, and rho = 1e-4 for J0 = 1.0001
 RHO_SLACK = 4.0 * np.finfo(float).eps
+#: largest J0 and r0/R admitted: far beyond any membrane (a million-fold area, a thousand-fold
+#: radius), and far below where the closed forms overflow (J0^2, lam^2 beyond 1.3e154)
+J0_MAX, R0_MAX = 1e6, 1e3
 
 
 def number_text(x) -> str:
@@ -41,7 +45,12 @@ def rho_max(J0):
     return float(top) if top.ndim == 0 else top
 
 
+def rho_admitted(J0):
+    """The largest rho admitted for ``J0``: min(J0 - 1, 1) with the rounding slack :data:`RHO_SLACK`."""
+    J0 = np.asarray(J0, dtype=float)
+    return np.minimum(J0 - 1.0 + RHO_SLACK * J0, 1.0 + RHO_SLACK)
+
+
 def in_domain(rho, J0) -> bool:
     """rho <= min(J0 - 1, 1) (2.232), with the rounding slack :data:`RHO_SLACK`."""
-    return bool(np.all(np.asarray(rho) <= np.minimum(np.asarray(J0, dtype=float) - 1.0, 1.0)
-                       * (1.0 + RHO_SLACK)))
+    return bool(np.all(np.asarray(rho) <= rho_admitted(J0)))

@@ -73,7 +73,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .checks import RHO_SLACK, checked_array, in_domain, number_text, rho_max
+from .checks import checked_array, in_domain, number_text, rho_admitted, rho_max
 
 __all__ = [
     "FORMULAS",
@@ -111,7 +111,7 @@ def _validated(J0, rho) -> tuple[np.ndarray, np.ndarray, bool]:
     if np.any(rho < 0.0):
         raise ValueError(f"'rho' must be >= 0: {number_text(rho[rho < 0.0].flat[0])}")
     top = np.minimum(J0 - 1.0, 1.0)
-    over = rho > top * (1.0 + RHO_SLACK)
+    over = rho > rho_admitted(J0)
     if np.any(over):
         i = np.flatnonzero(over.ravel())[0]
         raise ValueError(

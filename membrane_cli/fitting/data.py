@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from membrane_cli import units
+from membrane_cli.core.checks import J0_MAX
 from membrane_cli.errors import SpecError
 
 #: unknowns per material, in result order
@@ -208,6 +209,8 @@ def check_fix(fix: Mapping[str, float] | None, material: str, a_over_A: float,
             raise SpecError(f"'fix' G must be > 0 (N/m): {_fmt(v)}")
         if k in ("J0", "r0") and v <= 1:
             raise SpecError(f"'fix' {k} must be > 1: {_fmt(v)}")
+        if k == "J0" and v > J0_MAX:
+            raise SpecError(f"'fix' J0 must be <= {J0_MAX:g}: {_fmt(v)}")
         if k == "r0" and a_over_A * v > 1:
             raise SpecError(f"'fix' r0 must be <= inflated_radius / indenter_radius = "
                             f"{_fmt(1 / a_over_A)} (rho = a r0 / A <= 1): {_fmt(v)}")

@@ -24,6 +24,7 @@ from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, StrictBool, model_validator
 
+from membrane_cli.core.checks import J0_MAX, R0_MAX
 from membrane_cli.core.penetration import in_domain, rho_max
 from membrane_cli.errors import SpecError
 from membrane_cli.specs.values import (
@@ -105,6 +106,11 @@ def _check_style(style: str) -> None:
                          f"({', '.join(sorted(matplotlib.style.available)[:6])}, ...): {style!r}")
 
 
+#: the upper bounds of J0 and r0 as the messages state them (core.checks.J0_MAX, R0_MAX)
+_J0_RULE = f"<= {J0_MAX:.0e} (a million-fold area: beyond any membrane)".replace("e+0", "e")
+_R0_RULE = f"<= {R0_MAX:.0e} (a thousand-fold radius: beyond any membrane)".replace("e+0", "e")
+
+
 def _check_rho_in_domain(J0s, rhos) -> None:
     """Every (J0, rho) pair in the domain 2.232 (the indentation commands need E_p for each)."""
     for J0, rho in itertools.product(J0s, rhos):
@@ -182,8 +188,10 @@ class IndentSpec(RunSpec):
     @model_validator(mode="after")
     def _rules(self):
         check_each("J0", self.J0, lambda x: x > 1.0, "> 1")
+        check_each("J0", self.J0, lambda x: x <= J0_MAX, _J0_RULE)
         check_each("rho", self.rho, lambda x: x > 0.0, "> 0")
         check_each("r0", self.r0, lambda x: x > 1.0, "> 1 (an uninflated membrane is slack)")
+        check_each("r0", self.r0, lambda x: x <= R0_MAX, _R0_RULE)
         for name in ("J0", "rho", "r0"):
             no_repeats(name, getattr(self, name))
         if self.until is not None and not 0.0 < self.until < 1.0:
@@ -335,6 +343,7 @@ class PenetrationEnergySpec(_ClosedFormSpec):
     @model_validator(mode="after")
     def _rules(self):
         check_each("J0", self.J0, lambda x: x > 1.0, "> 1")
+        check_each("J0", self.J0, lambda x: x <= J0_MAX, _J0_RULE)
         check_each("rho", self.rho, lambda x: x >= 0.0, ">= 0 (0 is the limit rho -> 0)")
         no_repeats("J0", self.J0)
         no_repeats("rho", self.rho)
@@ -360,10 +369,13 @@ class CriticalInflationSpec(_ClosedFormSpec):
     @model_validator(mode="after")
     def _rules(self):
         check_each("J0", self.J0, lambda x: x > 1.0, "> 1")
+        check_each("J0", self.J0, lambda x: x <= J0_MAX, _J0_RULE)
         check_each("pressure_J0", self.pressure_J0, lambda x: x > 1.0, "> 1")
+        check_each("pressure_J0", self.pressure_J0, lambda x: x <= J0_MAX, _J0_RULE)
         check_each("rho", self.rho, lambda x: x >= 0.0, ">= 0 (0 is the limit rho -> 0)")
         if self.r0 is not None:
             check_each("r0", self.r0, lambda x: x >= 1.0, ">= 1")
+            check_each("r0", self.r0, lambda x: x <= R0_MAX, _R0_RULE)
         for name in ("J0", "rho", "pressure_J0"):
             no_repeats(name, getattr(self, name))
         self._check_rho_domain()
@@ -448,9 +460,11 @@ class FailureMapSpec(RunSpec):
     @model_validator(mode="after")
     def _rules(self):
         check_each("J0", self.J0, lambda x: x > 1.0, "> 1")
+        check_each("J0", self.J0, lambda x: x <= J0_MAX, _J0_RULE)
         check_each("rho", self.rho, lambda x: x > 0.0, "> 0")
         if self.r0 is not None:
             check_each("r0", self.r0, lambda x: x > 1.0, "> 1 (an uninflated membrane is slack)")
+        check_each("r0", self.r0, lambda x: x <= R0_MAX, _R0_RULE)
         for name in ("J0", "rho") + (("r0",) if self.r0 is not None else ()):
             no_repeats(name, getattr(self, name))
         _check_rho_in_domain(self.J0, self.rho)

@@ -209,12 +209,18 @@ def check_each(name: str, values, ok, rule: str) -> None:
 
 
 def no_repeats(name: str, values) -> None:
-    """Each value of a case list makes a case, so a repeated one is an error."""
-    seen = set()
+    """Each value of a case list makes a case, so a repeated one is an error; so are two values
+    that the case ids (:func:`g`, 12 significant digits) write alike, since their tables and
+    figures would share one file name (r0 1.5 and 1.5000000000001 wrote one table)."""
+    seen: dict[str, float] = {}
     for x in values:
-        if x in seen:
-            raise ValueError(f"'{name}' must not repeat a value (each is a case): {g(x)}")
-        seen.add(x)
+        key = g(x)
+        if key in seen:
+            if seen[key] == x:
+                raise ValueError(f"'{name}' must not repeat a value (each is a case): {key}")
+            raise ValueError(f"'{name}' values must differ in their first 12 significant digits (the "
+                             f"case ids write them alike): {seen[key]!r} and {x!r}")
+        seen[key] = x
 
 
 # --------------------------------------------------------------------------------------------
