@@ -68,6 +68,29 @@ def process_pool(n: int, preload: Iterable[str] = ()):
     return ProcessPoolExecutor(max_workers=n, mp_context=ctx)
 
 
+#: how long the up-front probe of a scheduler's address waits for its port to accept
+PROBE_TIMEOUT_S = 5.0
+
+
+def unreachable(address: str) -> str:
+    """Why nothing accepts connections at a tcp scheduler ``address`` ([tcp://]host:port), or ""
+    (also for other schemes, which only Dask can try).  Checked with the spec, so that a map
+    sent nowhere is bad input before its run folder exists (Dask's own connect waited 20 s
+    inside the run and left a FAILED folder)."""
+    import socket
+
+    scheme, _, rest = address.rpartition("://")
+    if scheme not in ("", "tcp"):
+        return ""
+    host, _, port = rest.rpartition(":")
+    host = host.strip("[]")
+    try:
+        with socket.create_connection((host, int(port)), timeout=PROBE_TIMEOUT_S):
+            return ""
+    except (OSError, ValueError) as exc:
+        return f"nothing accepts connections at {host}:{port} ({exc})"
+
+
 def _dask_executor(scheduler: str):
     """(client, executor) of the Dask scheduler at ``scheduler``; SpecError when it cannot be had."""
     try:
@@ -76,7 +99,7 @@ def _dask_executor(scheduler: str):
         raise SpecError("'scheduler' needs Dask distributed: pip install 'membrane[cluster]'") from None
     try:
         client = Client(scheduler, timeout="20s")
-    except (OSError, TimeoutError) as exc:
+    except (OSError, TimeoutError, ValueError) as exc:
         raise SpecError(f"'scheduler' must be a reachable Dask scheduler: {scheduler!r}: {exc}") from None
     return client, client.get_executor(pure=False)
 

@@ -75,6 +75,17 @@ BAD_FLAGS = [
     ("indent", ["--until", "0"], "'until' must be in (0, 1) (it is d/(2 r0)): 0"),
     ("indent", ["--until", "-0.2"], "'until' must be in (0, 1) (it is d/(2 r0)): -0.2"),
     ("indent", ["--until", "1"], "'until' must be in (0, 1) (it is d/(2 r0)): 1"),
+    # degenerate values inside the old ranges, which solved for 16 s and 40 s and then failed
+    ("indent", ["--until", "1e-12"], "'until' must be >= 1e-06 (the path's first state lies at d/(2 r0)"),
+    ("indent", ["--tol", "1e-300"], "'tol' must be >= 1e-10 (double precision"),
+    ("failure-map", ["--tol", "1e-11", "--rho", "0.5"], "'tol' must be >= 1e-10"),
+    # a scheduler address Dask cannot parse, and one where nothing listens (port 1): each left a
+    # FAILED run folder (an internal error, and exit 2 after 20 s)
+    ("failure-map", ["--rho", "0.5", "--scheduler", "foo"],
+     "'scheduler' must be an address [scheme://]host:port such as tcp://host:8786: 'foo'"),
+    ("failure-map", ["--rho", "0.5", "--scheduler", "tcp://h:99999"], "'scheduler' must be an address"),
+    ("failure-map", ["--rho", "0.5", "--scheduler", "tcp://127.0.0.1:1"],
+     "'scheduler' must be a reachable Dask scheduler: 'tcp://127.0.0.1:1': nothing accepts connections"),
     ("indent", ["--profiles-at", "0.2,1.5"], "'profiles_at' must be in (0, 1) (it is d/(2 r0)): 1.5"),
     ("indent", ["--profiles-at", "0"], "'profiles_at' must be in (0, 1) (it is d/(2 r0)): 0"),
     ("indent", ["--tol", "0"], "'tol' must be in (0, 0.1]: 0"),

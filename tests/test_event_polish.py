@@ -134,3 +134,26 @@ def test_the_tip_at_the_support_is_located_on_its_height_not_on_the_flat_gap_sla
     assert res.stop.d_bar == pytest.approx(1.0, abs=1e-9)
     assert abs(res.stop.row["h_d"]) <= 1e-9
     assert res.timings["n_solves"] <= 80  # 66 now
+
+
+def test_solver_failure_repeat_never_runs_at_the_same_path_tolerance_again(monkeypatch):
+    """r0 - 1 = 1e-5 caps the path tolerance at 1.0000000000065512e-05; its tenth rounds above
+    tol 1e-6, and a second repeat said it ran "at path tol 1e-06" after a run at 1e-06.  Every
+    repeat must be at a path tolerance below the one before, and none at tol twice."""
+    from membrane_cli.core import continuation as C
+    from membrane_cli.core import results as R
+    from membrane_cli.core.materials import Varga
+    from membrane_cli.core.results import Stop
+
+    seen = []
+
+    def failing(P, rec, **kw):
+        seen.append(P.tol)
+        return Stop(R.SOLVER_FAILURE, 0.0, "first contact: forced")
+
+    monkeypatch.setattr(C, "_follow", failing)
+    res = C.run_indentation(Varga(15.0), r0=1.00001, rho=0.5, tol=1e-6, path_tol=1e-3)
+    assert res.stop.reason == R.SOLVER_FAILURE
+    assert len(seen) == 2 and seen[0] == pytest.approx(1e-5) and seen[1] == 1e-6
+    repeats = [w for w in res.warnings if "so the run was repeated" in w]
+    assert len(repeats) == 1 and "repeated at path tol 1e-06" in repeats[0]

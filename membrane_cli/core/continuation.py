@@ -131,12 +131,14 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
             said.append(f"{exc}: that tolerance does not resolve these states, so the run was "
                         f"repeated at tol {tol:g}, path tol {path_tol:g}")
             continue
-        if stop.reason == R.SOLVER_FAILURE and path_tol > tol and retries < FAILURE_RETRIES:
+        # (path_tol a hair above tol is tol: r0 - 1 = 1e-5 rounds so, and a tenth of it gave a
+        # repeat "at path tol 1e-06" of a run at 1e-6)
+        if stop.reason == R.SOLVER_FAILURE and path_tol > tol * (1 + 1e-9) and retries < FAILURE_RETRIES:
             # a loose path's states can be too far off for the next step's Newton (a failure
             # map's path tol 1e-2: J0 15 and 200, rho 0.001, r0 1.01; J0 200, rho 0.5, r0 1.1),
             # where a tenth of it reaches the stop that tighter runs find
             retries += 1
-            loose, path_tol = path_tol, max(tol, path_tol / 10)
+            loose, path_tol = path_tol, path_tol / 10 if path_tol / 10 > tol * (1 + 1e-9) else tol
             said.append(f"the path at tol {loose:g} ended in a solver failure at d/(2 r0) = "
                         f"{stop.d_bar:.6g} ({stop.message}), so the run was repeated at path tol "
                         f"{path_tol:g}")

@@ -111,6 +111,19 @@ _J0_RULE = f"<= {J0_MAX:.0e} (a million-fold area: beyond any membrane)".replace
 _R0_RULE = f"<= {R0_MAX:.0e} (a thousand-fold radius: beyond any membrane)".replace("e+0", "e")
 
 
+#: the tightest collocation tolerance taken: solve_bvp's own floor is 100 eps (2.2e-14), and
+#: --tol 1e-300 spent 16 s refining to the node cap; the stress matrix's tightest is 1e-8
+TOL_MIN = 1e-10
+#: the smallest --until: --until 1e-12 asked for a first state there, which failed after 40 s
+UNTIL_MIN = 1e-6
+
+
+def _check_tol_floor(tol: float) -> None:
+    if tol < TOL_MIN:
+        raise ValueError(f"'tol' must be >= {TOL_MIN:g} (double precision resolves collocation "
+                         f"residuals to about 1e-14 of the states): {g(tol)}")
+
+
 def _check_rho_in_domain(J0s, rhos) -> None:
     """Every (J0, rho) pair in the domain 2.232 (the indentation commands need E_p for each)."""
     for J0, rho in itertools.product(J0s, rhos):
@@ -199,6 +212,10 @@ class IndentSpec(RunSpec):
         check_each("profiles_at", self.profiles_at, lambda x: 0.0 < x < 1.0, "in (0, 1) (it is d/(2 r0))")
         if not 0.0 < self.tol <= 0.1:
             raise ValueError(f"'tol' must be in (0, 0.1]: {g(self.tol)}")
+        _check_tol_floor(self.tol)
+        if self.until is not None and self.until < UNTIL_MIN:
+            raise ValueError(f"'until' must be >= {UNTIL_MIN:g} (the path's first state lies at d/(2 r0) "
+                             f"1e-4 or, where that fails, a hundredth of it): {g(self.until)}")
         if self.path_tol is not None and not self.tol <= self.path_tol <= 0.1:
             raise ValueError(f"'path_tol' must be in [tol, 0.1] = [{g(self.tol)}, 0.1]: {g(self.path_tol)}")
         if self.method == "shooting":
@@ -464,7 +481,7 @@ class FailureMapSpec(RunSpec):
         check_each("rho", self.rho, lambda x: x > 0.0, "> 0")
         if self.r0 is not None:
             check_each("r0", self.r0, lambda x: x > 1.0, "> 1 (an uninflated membrane is slack)")
-        check_each("r0", self.r0, lambda x: x <= R0_MAX, _R0_RULE)
+            check_each("r0", self.r0, lambda x: x <= R0_MAX, _R0_RULE)
         for name in ("J0", "rho") + (("r0",) if self.r0 is not None else ()):
             no_repeats(name, getattr(self, name))
         _check_rho_in_domain(self.J0, self.rho)
@@ -472,6 +489,7 @@ class FailureMapSpec(RunSpec):
             raise ValueError(f"'r0_step' must be in (0, 1]: {g(self.r0_step)}")
         if not 0.0 < self.tol <= 0.1:
             raise ValueError(f"'tol' must be in (0, 0.1]: {g(self.tol)}")
+        _check_tol_floor(self.tol)
         if not self.tol <= self.path_tol <= 0.1:
             raise ValueError(f"'path_tol' must be in [tol, 0.1] = [{g(self.tol)}, 0.1]: {g(self.path_tol)}")
         self._check_execution()
@@ -496,6 +514,11 @@ class FailureMapSpec(RunSpec):
             if importlib.util.find_spec("distributed") is None:
                 raise ValueError(f"'scheduler' needs Dask distributed (pip install 'membrane[cluster]'): "
                                  f"{self.scheduler!r}")
+            from membrane_cli.parallel import unreachable
+
+            why = unreachable(self.scheduler)
+            if why:
+                raise ValueError(f"'scheduler' must be a reachable Dask scheduler: {self.scheduler!r}: {why}")
 
     def notes(self) -> list[str]:
         out = []
@@ -584,6 +607,7 @@ class FitSpec(RunSpec):
 
         if not 0.0 < self.tol <= 1e-2:
             raise ValueError(f"'tol' must be in (0, 0.01]: {g(self.tol)}")
+        _check_tol_floor(self.tol)
         for name, choices in (("length_unit", "m, mm, um, nm"), ("force_unit", "N, mN, uN, nN, pN")):
             if getattr(self, name) is None:
                 raise ValueError(f"'{name}' is required: one of {choices}")

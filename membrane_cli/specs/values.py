@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any
@@ -178,22 +179,38 @@ def int_field(name: str):
     return Annotated[int | None, BeforeValidator(parse)]
 
 
-def _stripped_text_field(name: str, rule: str):
-    """A non-empty string, stripped, or None; otherwise ``'name' must be <rule>: <value>``."""
+def _stripped_text(name: str, v, rule: str) -> str:
+    """``v`` stripped if it is a non-empty string; otherwise ``'name' must be <rule>: <value>``."""
+    if not isinstance(v, str) or not v.strip():
+        raise ValueError(f"'{name}' must be {rule}: {v!r}")
+    return v.strip()
 
+
+def _stripped_text_field(name: str, rule: str):
+    """A non-empty string, stripped, or None (:func:`_stripped_text`)."""
+    return Annotated[str | None, BeforeValidator(lambda v: None if v is None else _stripped_text(name, v, rule))]
+
+
+#: a scheduler address: [scheme://]host:port (Dask's own parser raised "missing port number"
+#: only once the run had started)
+_ADDRESS = re.compile(r"^(?:[a-z][a-z0-9+.-]*://)?(?:\[[0-9a-fA-F:.]+\]|[^\s/:\[\]]+):([0-9]{1,5})$")
+
+
+def _address(name: str):
     def parse(v):
         if v is None:
             return None
-        if not isinstance(v, str) or not v.strip():
-            raise ValueError(f"'{name}' must be {rule}: {v!r}")
-        return v.strip()
-
-    return Annotated[str | None, BeforeValidator(parse)]
+        text = _stripped_text(name, v, "a non-empty address such as tcp://host:8786")
+        m = _ADDRESS.match(text)
+        if m is None or not 0 < int(m.group(1)) < 65536:
+            raise ValueError(f"'{name}' must be an address [scheme://]host:port such as tcp://host:8786: {text!r}")
+        return text
+    return parse
 
 
 def address_field(name: str):
-    """A non-empty network address such as ``tcp://host:8786``, or None."""
-    return _stripped_text_field(name, "a non-empty address such as tcp://host:8786")
+    """A network address ``[scheme://]host:port`` such as ``tcp://host:8786``, or None."""
+    return Annotated[str | None, BeforeValidator(_address(name))]
 
 
 def text_field(name: str):
