@@ -397,7 +397,7 @@ def failure_map(
     method: Annotated[
         Optional[str],
         _opt("--method", "curve: follow each failure event in r0 per (J0, rho), certified, the path method "
-             "where not (today slower than path); path: indent every case [default: path].", "curve|path"),
+             "where not (on the thesis grid about 0.7 of path's time); path: indent every case [default: path].", "curve|path"),
     ] = None,
     resume: Annotated[
         Optional[Path], _opt("--resume", "Finish the interrupted map of this run folder (its spec.json).", "RUN_DIR")
@@ -515,7 +515,7 @@ def run(
     command = "penetration-energy": J0, rho, formula
     command = "critical-inflation": J0, rho, formula, r0, pressure_J0
     command = "failure-map": J0, rho, r0, r0_step, energy_formula, tol,
-        path_tol, workers, scheduler, keep_tables, wrinkling
+        path_tol, workers, scheduler, keep_tables, wrinkling, method
     command = "fit": data, d_column, F_column, length_unit, force_unit,
         indenter_radius, inflated_radius, pressure, material, fix, tol
     every command: out, figures, format, figure_size, font_size, style

@@ -59,6 +59,7 @@ BAD_FLAGS = [
      "'r0' values must differ in their first 12 significant digits (the case ids write them alike): "
      "1.5 and 1.5000000000001"),
     ("indent", ["--rho", "0.5,0.5000000000001"], "'rho' values must differ in their first 12 significant digits"),
+    ("indent", ["--r0", "1_0"], "'r0' must be a number: '1_0'"),  # float() would read 10
     ("indent", ["--J0", "nan"], "'J0' must be a finite number: 'nan'"),
     ("indent", ["--rho", "-inf"], "'rho' must be a finite number: '-inf'"),
     ("indent", ["--r0", "1.5x"], "'r0' must be a number: '1.5x'"),

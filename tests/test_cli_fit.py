@@ -95,6 +95,8 @@ def _csv(tmp_path, text, name="data.csv"):
     ("d,F\n1,1\n2,2\n3,3\n", ["--fix", "E=3"], "'fix' names a parameter of the varga fit (G, J0, r0): 'E'"),
     ("d,F\n1,1\n2,2\n3,3\n", ["--fix", "J0"], "'fix' must be NAME=VALUE (e.g. J0=15): 'J0'"),
     ("d,F\n1,1\n2,2\n3,3\n", ["--tol", "0.5"], "'tol' must be in (0, 0.01]: 0.5"),
+    ("d,F,d\n1,1,1\n2,2,2\n3,3,3\n", [], "'d_column' names a column that data.csv has 2 times: 'd'"),
+    ("d,F\n1,1\n2,2\n3,3\n", ["--fix", "J0=1.1"], "'fix' J0 must be > 1 + indenter_radius / inflated_radius = 1.2"),
 ])
 def test_bad_data_exits_2_with_one_line_and_no_run_folder(invoke, tmp_path, text, extra, message):
     """Bad data, units or options: exit 2, one line on stderr naming the rule, nothing solved or written."""
@@ -155,6 +157,23 @@ def test_fit_from_a_spec_file(invoke, tmp_path):
     out = json.loads(r.stdout)
     assert out["parameters"]["G"]["value"] == pytest.approx(0.05, rel=0.02)
     assert not math.isnan(out["rms_relative_residual"])
+
+
+def test_a_relative_data_path_in_a_spec_file_is_found_next_to_it(invoke, tmp_path, monkeypatch):
+    """data = "curve.csv" in specs/fit.toml is specs/curve.csv, from whatever folder runs it."""
+    folder = tmp_path / "specs"
+    folder.mkdir()
+    (folder / "curve.csv").write_text(EXAMPLE.read_text())
+    spec = folder / "fit.toml"
+    spec.write_text('command = "fit"\ndata = "curve.csv"\nlength_unit = "um"\nforce_unit = "nN"\n'
+                    'indenter_radius = 2\ninflated_radius = 10\nfix = {J0 = 10, r0 = 1.25}\nfigures = false\n')
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    r = invoke("run", spec, "--out", tmp_path, "--json")
+    assert r.exit_code == 0, r.stderr
+    run_spec = json.loads((Path(json.loads(r.stdout)["run_dir"]) / "spec.json").read_text())
+    assert Path(run_spec["data"]) == (folder / "curve.csv").resolve()
 
 
 def test_api_fit_is_the_same_fit():

@@ -33,11 +33,14 @@ def test_reproduce_detects_a_changed_value(fresh_run, invoke):
     """A value changed beyond the implied tolerance is a MISMATCH naming table, column and row: exit 1."""
     path = fresh_run / "tables" / "J15_rho0.2_r1.5.csv"
     df = pd.read_csv(path, keep_default_na=False)
+    old = float(df.loc[3, "p_bar"])
     df.loc[3, "p_bar"] *= 1 + 1e-2
     df.to_csv(path, index=False)
     r = invoke("reproduce", fresh_run)
     assert r.exit_code == 1
     assert "MISMATCH" in r.stdout and "p_bar" in r.stdout and "row 3" in r.stdout
+    # the README's "old vs new" in plain numbers, not numpy reprs (np.float64(...))
+    assert "np.float64" not in r.stdout and f"{old * (1 + 1e-2)} vs " in r.stdout
 
 
 def test_reproduce_tolerates_noise_within_rtol_and_ignores_timings(fresh_run, invoke):
@@ -72,5 +75,8 @@ def test_reproduce_needs_a_run_folder(invoke, tmp_path):
 def test_rtol_follows_the_spec():
     """rtol = max(100 tol, 1e-9); closed-form commands (no tol) use 1e-9."""
     assert reproduce_rtol(IndentSpec(tol=1e-6)) == pytest.approx(1e-4)
-    assert reproduce_rtol(IndentSpec(tol=1e-12)) == 1e-9
+    assert reproduce_rtol(IndentSpec(tol=1e-10)) == pytest.approx(1e-8)  # the tightest tol taken
+    from types import SimpleNamespace
+
+    assert reproduce_rtol(SimpleNamespace(tol=1e-12)) == 1e-9  # the floor
     assert reproduce_rtol(PenetrationEnergySpec()) == 1e-9

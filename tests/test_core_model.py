@@ -289,6 +289,17 @@ def test_until_and_profiles_are_exact_states():
     assert any("0.9" in w for w in res.warnings)
 
 
+def test_a_profile_at_the_end_is_the_end_state():
+    """--profiles-at equal to --until: the profile is the end's state, with no warning that it
+    "lies beyond the end of the run" (it was lost to the stop, crossed in the same step)."""
+    res = run_indentation(MAT, r0=R0, rho=RHO, until=0.1, profiles_at=(0.1,), tol=1e-4)
+    assert res.stop.reason == "end_reached" and set(res.profiles) == {0.1}
+    assert not any("beyond the end" in w for w in res.warnings)
+    last = res.rows[-1]
+    p = res.profiles[0.1]
+    assert last["d_bar"] == 0.1 and p["phi"][0] == 0.0 and np.all(np.diff(p["phi"]) >= -1e-15)
+
+
 def test_until_lands_exactly_on_values_that_do_not_round_trip():
     """--until 0.1 ends the run at d/(2 r0) = 0.1 exactly (1 - h_d/(2 r0) would round it)."""
     res = run_indentation(MAT, r0=R0, rho=RHO, until=0.1, tol=1e-4)

@@ -129,6 +129,14 @@ def test_neo_hookean_needs_no_penetration_domain():
     assert spec.cases() == [(1.2, 0.9, 1.5)]
 
 
+def test_options_the_neo_hookean_material_does_not_use_are_noted():
+    """--stop-on-energy asks for an energy failure the neo-Hookean membrane has none of (no
+    E_p): a note says so, as for J0, and a Varga spec has no such note."""
+    notes = validate(IndentSpec, {"material": "neo-hookean", "stop_on_energy": True}).notes()
+    assert any(n.startswith("'stop_on_energy' is not used by the neo-hookean material") for n in notes)
+    assert not any("stop_on_energy" in n for n in validate(IndentSpec, {"stop_on_energy": True}).notes())
+
+
 def test_penetration_range_is_clipped_per_J0_but_not_beyond_every_domain():
     """rho values beyond one J0's domain are skipped (noted); beyond all J0's they are rejected."""
     spec = validate(PenetrationEnergySpec, {"J0": "1.5,15", "rho": "0:1:0.1"})
@@ -245,7 +253,7 @@ def indent_specs(draw):
     data = {
         "J0": [J0], "rho": [rho], "r0": draw(st.lists(st.floats(1.0001, 10, **finite), min_size=1, max_size=3,
                                                       unique=True)),
-        "tol": draw(st.floats(1e-12, 0.1, **finite)),
+        "tol": draw(st.floats(1e-10, 0.1, **finite)),
         "pressure": draw(st.sampled_from(["volume", "constant"])),
         "stop_on_energy": draw(st.booleans()),
     }
@@ -269,12 +277,13 @@ def test_valid_specs_round_trip_through_toml_and_json(data):
 @settings(max_examples=60, deadline=None)
 @given(st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=8)))
 def test_tol_is_valid_only_inside_its_interval(value):
-    """Any tol outside (0, 0.1] (or not a finite number) is a SpecError, never a crash."""
+    """Any tol outside [1e-10, 0.1] (or not a finite number; text with "_", which float() reads
+    as digits, is not one) is a SpecError, never a crash."""
     try:
-        x = float(value)
+        x = math.nan if isinstance(value, str) and "_" in value else float(value)
     except ValueError:
         x = math.nan
-    ok = math.isfinite(x) and 0 < x <= 0.1
+    ok = math.isfinite(x) and 1e-10 <= x <= 0.1
     if ok:
         assert validate(IndentSpec, {"tol": value}).tol == x
     else:

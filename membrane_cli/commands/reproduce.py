@@ -39,7 +39,15 @@ def _column_mismatch(name: str, col: str, x, y, rtol: float) -> str | None:
     if ok.all():
         return None
     i = int(np.flatnonzero(~ok)[0])
-    return f"{name}: column {col!r} row {i}: {x.iloc[i]!r} vs {y.iloc[i]!r} ({int((~ok).sum())} value(s) differ)"
+    return (f"{name}: column {col!r} row {i}: {_plain(x.iloc[i])} vs {_plain(y.iloc[i])} "
+            f"({int((~ok).sum())} value(s) differ)")
+
+
+def _plain(v) -> str:
+    """A table value as the CSV writes it: 0.9, 12, 'text' (not numpy's np.float64(0.9))."""
+    if hasattr(v, "item"):
+        v = v.item()
+    return repr(v) if isinstance(v, str) else str(v)
 
 
 def compare_tables(old_dir: Path, new_dir: Path, rtol: float) -> tuple[list[str], list[str]]:

@@ -860,6 +860,11 @@ class PathRun:
             return None
         if kind == R.END_REACHED:
             row["event"] = R.END_REACHED
+            for dp in self.P.profiles_at:
+                # a profile asked at the end itself: the end's state is it (its own event was
+                # crossed in the same step and lost to the stop, with a warning "beyond the end")
+                if dp not in rec.profiles and math.isclose(dp, pt.d_bar, rel_tol=1e-12):
+                    rec.profiles[dp] = profile(pt.state)
             self.emit(row, pt)
             return Stop(R.END_REACHED, pt.d_bar, ev.STOP_TEXT[R.END_REACHED], row)
         formula = sub or None

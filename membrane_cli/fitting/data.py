@@ -161,6 +161,8 @@ def read_curve(path, d_column: str = "d", F_column: str = "F") -> CurveFile:
         if name not in header:
             raise SpecError(f"'{opt}' must name a column of {p.name} (columns: "
                             f"{', '.join(header)}): {name!r}")
+        if header.count(name) > 1:  # which one is meant cannot be known (the first was taken)
+            raise SpecError(f"'{opt}' names a column that {p.name} has {header.count(name)} times: {name!r}")
         idx[opt] = header.index(name)
     out = {"d_column": [], "F_column": []}
     for i, row in enumerate(rows[1:], 1):

@@ -266,6 +266,9 @@ class IndentSpec(RunSpec):
                            + ", ".join(g(d) for d in late))
         if self.material != "varga" and self.J0 != (15.0,):
             out.append(f"'J0' is not used by the {self.material} material")
+        if self.material != "varga" and self.stop_on_energy:
+            out.append(f"'stop_on_energy' is not used by the {self.material} material (it has no "
+                       "penetration energy E_p, so no energy failure)")
         if self.material == "varga" and self.stretch_limit != type(self).model_fields["stretch_limit"].default:
             out.append("'stretch_limit' is not used by the varga material (it fails locally where "
                        "J reaches J0)")
@@ -661,6 +664,10 @@ def spec_from_file(path: str | Path, command: str | None = None, overrides: Mapp
         raise SpecError(f"{path}: 'command' is {file_command!r} but the file is used with {command!r}")
     if not isinstance(command, str) or command not in SPECS:  # a list or table is unhashable
         raise SpecError(f"{path}: 'command' must be one of {', '.join(SPECS)}: {command!r}")
+    if command == "fit" and isinstance(data.get("data"), str) and not Path(data["data"]).expanduser().is_absolute():
+        # the data file named in a spec file is found next to it, wherever the command runs
+        # (a --data flag, in the overrides, stays relative to the working directory)
+        data["data"] = str(Path(path).resolve().parent / Path(data["data"]).expanduser())
     data = {**data, **normalise_keys(dict(overrides)), "command": command}
     return validate(SPECS[command], data, source=str(path))
 

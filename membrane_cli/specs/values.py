@@ -84,6 +84,8 @@ def parse_number(value: Any, name: str) -> float:
     elif isinstance(value, str):
         text = value.strip()
         try:
+            if "_" in text:  # Python's float() reads "1_0" as 10: not a number a person writes
+                raise ValueError
             x = float(text)
         except ValueError:
             raise ValueError(f"'{name}' must be a number: {value!r}") from None
