@@ -1,4 +1,4 @@
-"""The faster helpers swapped into scipy's solve_bvp for the core's solves (core/bvp.py).
+"""The faster helpers swapped into scipy's solve_bvp for the core's solves (core/bvp_swaps.py).
 
 They must give the same matrix and products, be in place during the core's solves only, and
 leave the solve what it is: the same mesh and solution as scipy's own solve_bvp.
@@ -10,7 +10,7 @@ from scipy.integrate import _bvp as scipy_bvp
 from scipy.integrate import solve_bvp
 from scipy.sparse import coo_matrix, csc_matrix
 
-from membrane_cli.core import bvp
+from membrane_cli.core import bvp_swaps as bvp
 
 
 def _mathieu():
@@ -42,7 +42,7 @@ def test_structural_csc_is_the_same_matrix_without_its_stored_zeros():
     dup = coo_matrix((np.r_[full.data, 2.5], (np.r_[full.row, 3], np.r_[full.col, 4])))
     for m, want in ((full, dense), (dup, dense + np.where(np.indices((n, n))[0] == 3, 1, 0)
                                     * np.where(np.indices((n, n))[1] == 4, 2.5, 0))):
-        got = bvp._structural_csc(m)
+        got = bvp.structural_csc(m)
         assert got.shape == (n, n)
         assert got.format == "csc"
         np.testing.assert_array_equal(got.toarray(), want)
@@ -54,8 +54,12 @@ def test_stacked_matmul_swap_equals_scipys():
     rng = np.random.default_rng(2)
     a, b, c = rng.normal(size=(50, 20, 20)), rng.normal(size=(50, 20, 20)), rng.normal(size=(50, 20, 3))
     for u, v in ((a, b), (a, c)):
-        np.testing.assert_allclose(bvp._SWAPS["stacked_matmul"](u, v),
+        np.testing.assert_allclose(bvp.SWAPS["stacked_matmul"](u, v),
                                    scipy_bvp.stacked_matmul(u, v), rtol=0, atol=1e-12)
+
+
+def _helpers():
+    return {name: getattr(scipy_bvp, name) for name in bvp.SWAPS}
 
 
 def test_the_swaps_are_in_place_during_the_solve_only():
@@ -63,33 +67,149 @@ def test_the_swaps_are_in_place_during_the_solve_only():
     seen = []
 
     def watched(x, y, p):
-        seen.append(scipy_bvp.csc_matrix is bvp._structural_csc
-                    and scipy_bvp.stacked_matmul is np.matmul)
+        seen.append(all(getattr(scipy_bvp, name) is fast for name, fast in bvp.SWAPS.items()))
         return fun(x, y, p)
 
-    before = (scipy_bvp.csc_matrix, scipy_bvp.stacked_matmul)
-    res = bvp._solve_bvp_structural(watched, bc, x, y, p=p, tol=1e-6)
+    before = _helpers()
+    res = bvp.solve_bvp_swapped(watched, bc, x, y, p=p, tol=1e-6)
     assert res.status == 0
     assert seen and all(seen)
-    assert (scipy_bvp.csc_matrix, scipy_bvp.stacked_matmul) == before
+    assert _helpers() == before and all(f is not bvp.SWAPS[n] for n, f in before.items())
+    assert bvp._LAST.key is None  # no array of the solve is held after it
 
 
 def test_the_swaps_are_undone_when_the_solve_raises():
     fun, bc, x, y, p = _mathieu()
-    before = (scipy_bvp.csc_matrix, scipy_bvp.stacked_matmul)
+    before = _helpers()
 
     def broken(x, y, p):
         raise ValueError("model error")
 
     with pytest.raises(ValueError, match="model error"):
-        bvp._solve_bvp_structural(broken, bc, x, y, p=p)
-    assert (scipy_bvp.csc_matrix, scipy_bvp.stacked_matmul) == before
+        bvp.solve_bvp_swapped(broken, bc, x, y, p=p)
+    assert _helpers() == before
+
+
+@pytest.fixture(scope="module")
+def core_state():
+    """A converged state of the core's model (the main case past shank contact) and its problem."""
+    from membrane_cli.core.continuation import run_indentation
+    from membrane_cli.core.materials import Varga
+
+    res = run_indentation(Varga(15.0), r0=1.5, rho=0.5, path_tol=1e-3, keep_states=True)
+    states = [s for s in res.states if s is not None]
+    shank = [s for s in states if s.problem.shank]
+    assert shank, "the main case reaches the shank before it fails"
+    return shank[len(shank) // 2]
+
+
+def test_the_model_is_pointwise_so_one_call_on_both_point_sets_is_two(core_state):
+    """What the fused helpers rely on: each column of the right-hand side and of its Jacobian
+    depends on its own s and y only (exactly, not to rounding)."""
+    st = core_state
+    pr, x, y, p = st.problem, st.x, st.y, st.params
+    xm = x[:-1] + 0.5 * np.diff(x)
+    ym = st.sol(xm) * (1 + 1e-3)  # off the solution: any state, not just the converged one
+    both = pr.fun(np.r_[x, xm], np.c_[y, ym], p)
+    np.testing.assert_array_equal(both[:, :x.size], pr.fun(x, y, p))
+    np.testing.assert_array_equal(both[:, x.size:], pr.fun(xm, ym, p))
+    (J, P) = pr.jac(np.r_[x, xm], np.c_[y, ym], p)
+    for part, (Jr, Pr) in ((slice(0, x.size), pr.jac(x, y, p)), (slice(x.size, None), pr.jac(xm, ym, p))):
+        np.testing.assert_array_equal(J[:, :, part], Jr)
+        np.testing.assert_array_equal(P[:, :, part], Pr)
+
+
+def test_fused_prepare_sys_builds_scipys_matrix(core_state):
+    st = core_state
+    pr, x, y, p = st.problem, st.x, st.y, st.params
+    n, m, k = y.shape[0], x.size, p.size
+    h = np.diff(x)
+    args = (n, m, k, pr.fun, pr.bc, pr.jac, pr.bc_jac, x, h)
+    col_a, jac_a = scipy_bvp.prepare_sys(*args)
+    col_b, jac_b = bvp.fused_prepare_sys(*args)
+    col_res, y_mid, f, f_mid = col_a(y, p)
+    for got, want in zip(col_b(y, p), (col_res, y_mid, f, f_mid)):
+        np.testing.assert_array_equal(got, want)
+    bc0 = pr.bc(y[:, 0], y[:, -1], p)
+    A, B = jac_a(y, p, y_mid, f, f_mid, bc0), jac_b(y, p, y_mid, f, f_mid, bc0)
+    assert A.shape == B.shape
+    assert abs(A - B).max() == 0.0
+
+
+def test_fused_rms_residuals_equal_scipys(core_state):
+    st = core_state
+    pr, x, y, p = st.problem, st.x, st.y, st.params
+    h = np.diff(x)
+    col_res, y_mid, f, f_mid = scipy_bvp.collocation_fun(pr.fun, y, p, x, h)
+    sol = scipy_bvp.create_spline(y, f, x, h)
+    want = scipy_bvp.estimate_rms_residuals(pr.fun, sol, x, h, p, 1.5 * col_res / h, f_mid)
+    got = bvp.fused_rms_residuals(pr.fun, sol, x, h, p, 1.5 * col_res / h, f_mid)
+    np.testing.assert_allclose(got, want, rtol=1e-14, atol=0)
+    assert np.max(got) > 0
+
+
+def test_a_repeated_collocation_is_handed_back_once_and_only_for_the_same_arrays(core_state):
+    st = core_state
+    pr, x, y, p = st.problem, st.x, st.y, st.params
+    h = np.diff(x)
+    calls = []
+
+    def fun(s, yy, pp):
+        calls.append(s.size)
+        return pr.fun(s, yy, pp)
+
+    last = bvp._LastCollocation()
+    first = last(fun, y, p, x, h)
+    assert len(calls) == 2  # the nodes, then the midpoints
+    again = last(fun, y, p, x, h)
+    assert len(calls) == 2 and all(a is b for a, b in zip(first, again))
+    last(fun, y, p, x, h)  # handed back once: a third call evaluates again
+    assert len(calls) == 4
+    last(fun, y.copy(), p, x, h)  # equal arrays, other objects: evaluated
+    assert len(calls) == 6
+    for got, want in zip(first, scipy_bvp.collocation_fun(pr.fun, y, p, x, h)):
+        np.testing.assert_array_equal(got, want)
+
+
+def test_a_core_solve_is_scipys_own_solve(core_state):
+    """From a perturbed guess, the swapped solve and scipy's own: same mesh, same solution (to
+    rounding of another pivot order), with fewer right-hand side and Jacobian calls."""
+    st = core_state
+    pr = st.problem
+    y0 = st.y * (1 + 1e-4 * np.sin(np.arange(st.y.size)).reshape(st.y.shape))
+    counts = {}
+
+    def counted(name, f):
+        def g(*a):
+            counts[name] = counts.get(name, 0) + 1
+            return f(*a)
+        return g
+
+    kw = dict(p=st.params, tol=1e-6, max_nodes=5000)
+    counts.clear()
+    theirs = solve_bvp(counted("fun", pr.fun), pr.bc, st.x, y0, fun_jac=counted("jac", pr.jac),
+                       bc_jac=pr.bc_jac, **kw)
+    plain = dict(counts)
+    counts.clear()
+    ours = bvp.solve_bvp_swapped(counted("fun", pr.fun), pr.bc, st.x, y0, fun_jac=counted("jac", pr.jac),
+                                 bc_jac=pr.bc_jac, **kw)
+    assert ours.status == theirs.status == 0
+    np.testing.assert_array_equal(ours.x, theirs.x)
+    np.testing.assert_allclose(ours.y, theirs.y, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(ours.p, theirs.p, rtol=1e-10, atol=1e-12)
+    assert counts["jac"] * 2 == plain["jac"]
+    assert counts["fun"] < plain["fun"]
+
+
+def test_a_scipy_helper_with_another_signature_gets_plain_solve_bvp(monkeypatch):
+    monkeypatch.setitem(bvp._ORIGINAL, "prepare_sys", lambda n, m, k, fun, bc, fun_jac, bc_jac, x, h, extra: None)
+    assert not bvp._scipy_has_the_helpers()
 
 
 def test_the_solve_is_scipys_own():
     """Same mesh, same solution, same eigenvalue as plain solve_bvp (to rounding)."""
     fun, bc, x, y, p = _mathieu()
-    ours = bvp._solve_bvp_structural(fun, bc, x, y, p=p, tol=1e-7, max_nodes=50000)
+    ours = bvp.solve_bvp_swapped(fun, bc, x, y, p=p, tol=1e-7, max_nodes=50000)
     theirs = solve_bvp(fun, bc, x, y, p=p, tol=1e-7, max_nodes=50000)
     assert ours.status == theirs.status == 0
     np.testing.assert_array_equal(ours.x, theirs.x)
@@ -101,14 +221,14 @@ def test_the_solve_is_scipys_own():
 def test_a_scipy_without_the_helpers_gets_plain_solve_bvp(monkeypatch):
     """A helper scipy no longer has: nothing is swapped, the solve is scipy's as it is."""
     fun, bc, x, y, p = _mathieu()
-    monkeypatch.setitem(bvp._SWAPS, "a_helper_scipy_renamed", lambda *a: None)
+    monkeypatch.setitem(bvp.SWAPS, "a_helper_scipy_renamed", lambda *a: None)
     seen = []
 
     def watched(x, y, p):
         seen.append(scipy_bvp.csc_matrix is csc_matrix)
         return fun(x, y, p)
 
-    res = bvp._solve_bvp_structural(watched, bc, x, y, p=p, tol=1e-6)
+    res = bvp.solve_bvp_swapped(watched, bc, x, y, p=p, tol=1e-6)
     assert res.status == 0
     assert seen and all(seen)
     assert not hasattr(scipy_bvp, "a_helper_scipy_renamed")
@@ -120,18 +240,18 @@ def test_the_core_solves_with_the_structural_lu():
     from membrane_cli.core.materials import Varga
 
     sizes = []
-    real = bvp._structural_csc
+    real = bvp.structural_csc
 
     def counting(J):
         out = real(J)
         sizes.append((J.nnz, out.nnz))
         return out
 
-    bvp._SWAPS["csc_matrix"] = counting
+    bvp.SWAPS["csc_matrix"] = counting
     try:
         res = run_indentation(Varga(15.0), r0=1.5, rho=0.5, until=0.05, path_tol=1e-3)
     finally:
-        bvp._SWAPS["csc_matrix"] = real
+        bvp.SWAPS["csc_matrix"] = real
     assert res.stop.reason == "end_reached"
     assert sizes
     stored, kept = np.array(sizes).sum(axis=0)

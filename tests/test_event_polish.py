@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from membrane_cli.core import bvp
+from membrane_cli.core import bvp_swaps
 from membrane_cli.core.bvp import refined_mesh
 from membrane_cli.core.continuation import Continuation, full_params
 from membrane_cli.core.materials import Varga
@@ -29,13 +29,13 @@ def path_state():
 def _tight(P, pt, x, monkeypatch):
     """The state at pt's d at tol 1e-6 from pt interpolated onto mesh x; (point, solve_bvp calls)."""
     calls = []
-    real = bvp.solve_bvp
+    real = bvp_swaps.solve_bvp
 
     def counted(*args, **kw):
         calls.append(kw.get("max_nodes"))
         return real(*args, **kw)
 
-    monkeypatch.setattr(bvp, "solve_bvp", counted)
+    monkeypatch.setattr(bvp_swaps, "solve_bvp", counted)
     got = P.solve("d", pt.d_bar, x, pt.state.sol(x), full_params(pt), tol=1e-6)
     return got, len(calls)
 

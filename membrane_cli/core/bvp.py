@@ -1,6 +1,7 @@
 """Solving one equilibrium state.
 
-``solve_state`` wraps scipy's ``solve_bvp`` for one :class:`~membrane_cli.core.model.Problem`;
+``solve_state`` wraps scipy's ``solve_bvp`` (with the faster helpers of :mod:`.bvp_swaps`) for
+one :class:`~membrane_cli.core.model.Problem`;
 ``regions_at`` evaluates a converged solution region by region, in path order.  What a state
 measures (the thesis's outputs, the diagnostics, the profiles) is
 :mod:`~membrane_cli.core.measures`.
@@ -16,10 +17,8 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import _bvp as _scipy_bvp  # private: see _solve_bvp_structural
-from scipy.integrate import solve_bvp
-from scipy.sparse import coo_matrix, csc_matrix
 
+from .bvp_swaps import solve_bvp_swapped
 from .model import PI, Problem, free_map
 
 #: solve_bvp status codes, named (scipy's TERMINATION_MESSAGES, and what to change)
@@ -143,51 +142,7 @@ def _solve_bvp(problem: Problem, x, y, params, tol: float, bc_tol: float, kw: di
     """One solve_bvp result at ``tol`` from the guess: :func:`_newton_first` for a warm guess."""
     if stall is not None:
         return _newton_first(problem, x, y, params, tol, bc_tol, kw, stall)
-    return _solve_bvp_structural(problem.fun, problem.bc, x, y, p=params, tol=tol,
-                                 bc_tol=bc_tol, **kw)
-
-
-def _structural_csc(J):
-    """The collocation Jacobian as CSC without its stored zeros (see _solve_bvp_structural)."""
-    if isinstance(J, coo_matrix):
-        keep = J.data != 0.0
-        J = coo_matrix((J.data[keep], (J.row[keep], J.col[keep])), shape=J.shape)
-    return csc_matrix(J)
-
-
-def _solve_bvp_structural(*args, **kw):
-    """scipy's solve_bvp, with two of its helpers swapped for this call for faster equivalents.
-
-    - ``csc_matrix``, through which construct_global_jac builds the collocation Jacobian, by
-      :func:`_structural_csc`, which drops the stored zeros first.  solve_bvp stores every
-      n x n block whole, but the problem's regions are separate ODE systems on one mesh
-      (coupled only through the boundary conditions and the parameters), so most stored
-      entries are exact zeros, and SuperLU orders and factorises them all.  The matrix is the
-      same, so are Newton's steps up to the rounding of another pivot order.  Measured (J0 50,
-      rho 0.05, r0 1.001, constant pressure, a wrinkled state on 590 nodes, 11,786 unknowns):
-      554,000 stored entries, 108,000 nonzero; one LU 33 -> 7 ms.
-    - ``stacked_matmul`` (the n x n products at every node in the Jacobian) by ``np.matmul``:
-      scipy takes an einsum for n <= 50, 6.4 ms for 590 nodes of n = 20 against matmul's 0.8 ms
-      (equal to 4e-15).
-
-    Both are module globals of ``scipy.integrate._bvp``, looked up when the Jacobian is built;
-    they are put back when the call returns, so a solve_bvp the user calls is scipy's own.  A
-    scipy release without them gets the plain solve_bvp (tests/test_bvp_helpers.py says so).
-    """
-    saved = {name: getattr(_scipy_bvp, name) for name in _SWAPS if hasattr(_scipy_bvp, name)}
-    if len(saved) < len(_SWAPS):
-        return solve_bvp(*args, **kw)
-    for name, fast in _SWAPS.items():
-        setattr(_scipy_bvp, name, fast)
-    try:
-        return solve_bvp(*args, **kw)
-    finally:
-        for name, orig in saved.items():
-            setattr(_scipy_bvp, name, orig)
-
-
-#: scipy.integrate._bvp's helpers -> their faster equivalents (see _solve_bvp_structural)
-_SWAPS = {"csc_matrix": _structural_csc, "stacked_matmul": np.matmul}
+    return solve_bvp_swapped(problem.fun, problem.bc, x, y, p=params, tol=tol, bc_tol=bc_tol, **kw)
 
 
 def _newton_first(problem: Problem, x, y, params, tol: float, bc_tol: float, kw: dict,
@@ -209,8 +164,8 @@ def _newton_first(problem: Problem, x, y, params, tol: float, bc_tol: float, kw:
     m = np.size(x)
     last = None  # (largest residual, result) of the last call that gained NEWTON_GAIN-fold
     for _ in range(NEWTON_PASSES):
-        res = _solve_bvp_structural(problem.fun, problem.bc, x, y, p=params, tol=tol,
-                                    bc_tol=bc_tol, **dict(kw, max_nodes=m))
+        res = solve_bvp_swapped(problem.fun, problem.bc, x, y, p=params, tol=tol,
+                                bc_tol=bc_tol, **dict(kw, max_nodes=m))
         if res.status != 1:  # converged on this mesh, or failed otherwise
             return res
         r = float(np.max(res.rms_residuals))
@@ -229,8 +184,8 @@ def _newton_first(problem: Problem, x, y, params, tol: float, bc_tol: float, kw:
     # maximum, where the sphere is neutral, Newton drifts on the coarse mesh, and from the drifted
     # iterate first contact refined up to the node cap)
     x = _inserted(res.x, res.rms_residuals, tol)
-    return _solve_bvp_structural(problem.fun, problem.bc, x, res.sol(x), p=res.p, tol=tol,
-                                 bc_tol=bc_tol, **kw)
+    return solve_bvp_swapped(problem.fun, problem.bc, x, res.sol(x), p=res.p, tol=tol,
+                             bc_tol=bc_tol, **kw)
 
 
 def _inserted(x, rms, tol: float) -> np.ndarray:

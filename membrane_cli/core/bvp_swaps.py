@@ -1,0 +1,164 @@
+"""scipy's ``solve_bvp`` with some of its helpers swapped, for the core's solves, for faster
+equivalents: the same Newton steps and meshes, to rounding.
+
+The helpers are module globals of ``scipy.integrate._bvp``, looked up when solve_bvp calls them;
+:func:`solve_bvp_swapped` puts them in place for one call and back when it returns (or raises),
+so a solve_bvp the user calls is scipy's own.  A scipy release without one of them, or with
+another signature, gets the plain solve_bvp (``tests/test_bvp_helpers.py``).
+
+- ``csc_matrix`` (how construct_global_jac makes the collocation Jacobian CSC) by
+  :func:`structural_csc`, which drops its stored zeros first.  solve_bvp stores every n x n
+  block whole, but the problem's regions are separate ODE systems on one mesh (coupled only
+  through the boundary conditions and the parameters), so most stored entries are exact zeros,
+  and SuperLU orders and factorises them all.  The matrix is the same, so are Newton's steps up
+  to the rounding of another pivot order.  Measured (J0 50, rho 0.05, r0 1.001, constant
+  pressure, a wrinkled state on 590 nodes, 11,786 unknowns): 554,000 stored entries, 108,000
+  nonzero; one LU 33 -> 7 ms.
+- ``stacked_matmul`` (the n x n products at every node in the Jacobian) by ``np.matmul``: scipy
+  takes an einsum for n <= 50, 6.4 ms for 590 nodes of n = 20 against matmul's 0.8 ms (equal to
+  4e-15).
+- ``collocation_fun`` by :func:`remembered_collocation`: solve_bvp evaluates the collocation
+  residuals at Newton's last iterate again right after its Newton has done so (two right-hand
+  sides per solve_bvp round, the same arrays); the last evaluation is handed back instead.
+- ``prepare_sys`` by :func:`fused_prepare_sys`: the Jacobian of the right-hand side at the nodes
+  and at the interval midpoints in one call on both point sets, where scipy makes two calls.
+- ``estimate_rms_residuals`` by :func:`fused_rms_residuals`: the right-hand side at the two
+  Lobatto points of every interval in one call, where scipy makes two.
+
+The last three need a right-hand side and Jacobian evaluated point by point (a column of the
+result depends on its own s and y only), which :class:`~membrane_cli.core.model.Problem`'s are:
+each region's equations are pointwise in s (tests/test_bvp_helpers.py checks the fused calls
+column for column).  Per call the model costs mostly its fixed overhead (the main case's
+three-region state on 35 nodes: the right-hand side 138 us, on twice the points 145 us; the
+Jacobian 436 and 450 us), so one call on both point sets costs little more than one of them.
+"""
+
+from __future__ import annotations
+
+import inspect
+
+import numpy as np
+from scipy.integrate import _bvp as _scipy_bvp  # private: the helpers swapped are its globals
+from scipy.integrate import solve_bvp
+from scipy.sparse import coo_matrix, csc_matrix
+
+
+def structural_csc(J):
+    """The collocation Jacobian as CSC without its stored zeros."""
+    if isinstance(J, coo_matrix):
+        keep = J.data != 0.0
+        J = coo_matrix((J.data[keep], (J.row[keep], J.col[keep])), shape=J.shape)
+    return csc_matrix(J)
+
+
+class _LastCollocation:
+    """The last collocation evaluation, handed back once when asked again for the same arrays.
+
+    solve_newton's last trial evaluates ``collocation_fun(fun, y_new, p_new, x, h)`` and returns
+    those very ``y_new``, ``p_new`` objects; solve_bvp then evaluates them again.  The inputs
+    are held (so their ids cannot be reused) and compared by identity: the same objects, not
+    equal copies, and nothing writes into them between the two calls.
+    """
+
+    def __init__(self):
+        self.key = None
+        self.value = None
+
+    def __call__(self, fun, y, p, x, h):
+        key = self.key
+        if key is not None and key[0] is fun and key[1] is y and key[2] is p and key[3] is x \
+                and key[4] is h:
+            value, self.key, self.value = self.value, None, None
+            return value
+        value = _ORIGINAL["collocation_fun"](fun, y, p, x, h)
+        self.key, self.value = (fun, y, p, x, h), value
+        return value
+
+
+def remembered_collocation(fun, y, p, x, h):
+    """scipy's ``collocation_fun``, but an evaluation repeated at once is not redone."""
+    return _LAST(fun, y, p, x, h)
+
+
+def fused_prepare_sys(n, m, k, fun, bc, fun_jac, bc_jac, x, h):
+    """scipy's ``prepare_sys`` with the right-hand side's Jacobian at the nodes and at the
+    midpoints in one call (scipy's own where a Jacobian is estimated by differences)."""
+    if fun_jac is None or bc_jac is None:
+        return _ORIGINAL["prepare_sys"](n, m, k, fun, bc, fun_jac, bc_jac, x, h)
+    both = np.concatenate((x, x[:-1] + 0.5 * h))
+    i_jac, j_jac = _scipy_bvp.compute_jac_indices(n, m, k)
+
+    def col_fun(y, p):
+        return _scipy_bvp.collocation_fun(fun, y, p, x, h)
+
+    def sys_jac(y, p, y_middle, f, f_middle, bc0):
+        df_dy, df_dp = fun_jac(both, np.concatenate((y, y_middle), axis=1), p)
+        dp_nodes = dp_middle = None
+        if df_dp is not None:
+            dp_nodes, dp_middle = df_dp[:, :, :m], df_dp[:, :, m:]
+        dbc_dya, dbc_dyb, dbc_dp = bc_jac(y[:, 0], y[:, -1], p)
+        return _scipy_bvp.construct_global_jac(n, m, k, i_jac, j_jac, h, df_dy[:, :, :m],
+                                               df_dy[:, :, m:], dp_nodes, dp_middle, dbc_dya,
+                                               dbc_dyb, dbc_dp)
+
+    return col_fun, sys_jac
+
+
+def fused_rms_residuals(fun, sol, x, h, p, r_middle, f_middle):
+    """scipy's ``estimate_rms_residuals`` (5-point Lobatto quadrature of the squared relative
+    residuals), with the right-hand side at both inner Lobatto points in one call."""
+    x_middle = x[:-1] + 0.5 * h
+    s = 0.5 * h * (3 / 7) ** 0.5
+    m1 = x_middle.size
+    pts = np.concatenate((x_middle + s, x_middle - s))
+    y12, y12_prime = sol(pts), sol(pts, 1)
+    f12 = fun(pts, y12, p)
+    r12 = (y12_prime - f12) / (1 + np.abs(f12))
+    r_middle /= 1 + np.abs(f_middle)
+    r12 = np.sum(np.real(r12 * np.conj(r12)), axis=0)
+    r1, r2 = r12[:m1], r12[m1:]
+    r_middle = np.sum(np.real(r_middle * np.conj(r_middle)), axis=0)
+    return (0.5 * (32 / 45 * r_middle + 49 / 90 * (r1 + r2))) ** 0.5
+
+
+#: scipy.integrate._bvp's helpers -> their faster equivalents (module docstring)
+SWAPS = {"csc_matrix": structural_csc, "stacked_matmul": np.matmul,
+         "collocation_fun": remembered_collocation, "prepare_sys": fused_prepare_sys,
+         "estimate_rms_residuals": fused_rms_residuals}
+#: the parameters scipy's helpers must have for the swapped ones to stand in for them
+_SIGNATURES = {"collocation_fun": ["fun", "y", "p", "x", "h"],
+               "prepare_sys": ["n", "m", "k", "fun", "bc", "fun_jac", "bc_jac", "x", "h"],
+               "estimate_rms_residuals": ["fun", "sol", "x", "h", "p", "r_middle", "f_middle"]}
+_ORIGINAL = {name: getattr(_scipy_bvp, name, None) for name in SWAPS}
+_LAST = _LastCollocation()
+
+
+def _scipy_has_the_helpers() -> bool:
+    for name in SWAPS:
+        if _ORIGINAL[name] is None:
+            return False
+    for name, params in _SIGNATURES.items():
+        try:
+            if list(inspect.signature(_ORIGINAL[name]).parameters) != params:
+                return False
+        except (TypeError, ValueError):
+            return False
+    return hasattr(_scipy_bvp, "compute_jac_indices") and hasattr(_scipy_bvp, "construct_global_jac")
+
+
+_USABLE = _scipy_has_the_helpers()
+
+
+def solve_bvp_swapped(*args, **kw):
+    """scipy's solve_bvp with the helpers of :data:`SWAPS` swapped in for this call."""
+    if not _USABLE or any(not hasattr(_scipy_bvp, name) for name in SWAPS):
+        return solve_bvp(*args, **kw)
+    saved = {name: getattr(_scipy_bvp, name) for name in SWAPS}
+    for name, fast in SWAPS.items():
+        setattr(_scipy_bvp, name, fast)
+    try:
+        return solve_bvp(*args, **kw)
+    finally:
+        _LAST.key = _LAST.value = None  # hold no arrays of this solve
+        for name, orig in saved.items():
+            setattr(_scipy_bvp, name, orig)
