@@ -31,7 +31,8 @@ SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.function_scope
 
 
 def _values(strategy, max_size=3):
-    return st.lists(strategy, min_size=1, max_size=max_size, unique=True)
+    # distinct as the case ids write them (12 significant digits): closer values are bad input
+    return st.lists(strategy, min_size=1, max_size=max_size, unique_by=lambda x: f"{x:.12g}")
 
 
 @st.composite
@@ -63,7 +64,7 @@ def indent_specs(draw):
     data = {"command": "indent", "J0": [J0],
             "rho": draw(_values(st.floats(1e-6, 1.0, **finite).map(lambda u: u * min(J0 - 1, 1)))),
             "r0": draw(_values(st.floats(1.0001, 10, **finite))),
-            "tol": draw(st.floats(1e-12, 0.1, **finite)),
+            "tol": draw(st.floats(1e-10, 0.1, **finite)),  # specs.TOL_MIN
             "pressure": draw(st.sampled_from(["volume", "constant"])),
             "energy_formula": draw(st.sampled_from(["corrected", "thesis"])),
             "profiles_at": draw(st.lists(st.floats(1e-6, 0.999999, **finite), max_size=3, unique=True))}

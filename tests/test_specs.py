@@ -252,7 +252,7 @@ def indent_specs(draw):
     rho = draw(st.floats(1e-6, 1.0, **finite).filter(lambda r: r <= min(J0 - 1, 1)))
     data = {
         "J0": [J0], "rho": [rho], "r0": draw(st.lists(st.floats(1.0001, 10, **finite), min_size=1, max_size=3,
-                                                      unique=True)),
+                                                      unique_by=lambda x: f"{x:.12g}")),
         "tol": draw(st.floats(1e-10, 0.1, **finite)),
         "pressure": draw(st.sampled_from(["volume", "constant"])),
         "stop_on_energy": draw(st.booleans()),
