@@ -158,3 +158,55 @@ def test_a_second_try_at_opening_the_zone_starts_from_the_taut_model():
     assert res.stop.reason == R.LOCAL_FAILURE, res.stop.message
     assert res.stop.d_bar == pytest.approx(0.78326564, abs=1e-4)
     assert R.WRINKLING in [e.kind for e in res.events]
+
+
+def _stop_runs(monkeypatch, stops):
+    """run_indentation with its path replaced by ``stops``, one per run; returns (result, the
+    path tolerances the runs had)."""
+    from membrane_cli.core import continuation as C
+    from membrane_cli.core.materials import Varga
+
+    seen = []
+
+    def path(P, rec, **kw):
+        seen.append(P.tol)
+        rec.warnings.append(f"run {len(seen)}")
+        return stops[len(seen) - 1]
+
+    monkeypatch.setattr(C, "_follow", path)
+    return C.run_indentation(Varga(5.0), r0=1.1, rho=0.05, tol=1e-8), seen
+
+
+def test_a_zone_that_converges_no_closer_is_tried_at_a_looser_path_tolerance(monkeypatch):
+    """A wrinkled_contact where no step converged any more (PathRun.stuck) is run once more at
+    continuation.LOOSER_PATH_TOL; the run that gets farther is kept, and a warning says so."""
+    from membrane_cli.core import events as ev
+    from membrane_cli.core import results as R
+    from membrane_cli.core.results import Stop
+
+    stuck = Stop(R.WRINKLED_CONTACT, 0.4, "the wrinkled zone reached ..." + ev.NO_CLOSER)
+    farther = Stop(R.SLACK_MERIDIAN, 0.5, "slack")
+    res, seen = _stop_runs(monkeypatch, [stuck, farther])
+    assert seen == [1e-8, 1e-3]
+    assert res.stop is farther and "run 2" in res.warnings and "run 1" not in res.warnings
+    assert any("converged no farther than d/(2 r0) = 0.4" in w for w in res.warnings)
+    # the looser run gets less far: the first run stands, its rows and warnings
+    res, seen = _stop_runs(monkeypatch, [stuck, Stop(R.WRINKLED_CONTACT, 0.39, "x" + ev.NO_CLOSER)])
+    assert seen == [1e-8, 1e-3] and res.stop is stuck and "run 1" in res.warnings
+    # a located wrinkled_contact is a stop, not a solver limit: no second run
+    res, seen = _stop_runs(monkeypatch, [Stop(R.WRINKLED_CONTACT, 0.4, "located"), farther])
+    assert seen == [1e-8] and res.stop.d_bar == 0.4
+
+
+@pytest.mark.stress
+def test_a_zone_born_next_to_the_contact_reaches_its_slack_meridian_at_tol_1e_8():
+    """J0 5, rho 0.05, r0 1.001 (volume): the zone is 0.76 % of the free width from the
+    contact edge at onset and 0.37 % at the slack meridian.  At tol = path tol 1e-8 no step
+    converged past d/(2 r0) 0.0073911, which ended the run as a wrinkled_contact; every other
+    tolerance reaches the slack meridian (tol 1e-8 with path tol 1e-6: 0.0077249680)."""
+    from membrane_cli.core.continuation import run_indentation
+    from membrane_cli.core.materials import Varga
+
+    res = run_indentation(Varga(5.0), r0=1.001, rho=0.05, tol=1e-8)
+    assert res.stop.reason == "slack_meridian"
+    assert res.stop.d_bar == pytest.approx(0.0077249680, abs=1e-9)

@@ -48,6 +48,13 @@ FAILURE_RETRIES = 2
 #: 0.00479, where every path tol from 5e-3 to 1e-6 gives the slack meridian (0.0118129 and
 #: 0.0077250).  From r0 1.01 on, the failure map's path tol 1e-2 is below the cap.
 PATH_TOL_PER_STRAIN = 1.0
+#: a run that ends at a wrinkled_contact because no step converged any more (PathRun.stuck: the
+#: zone's edge within 1 % of a contact edge) is run once more at this path tolerance (if
+#: looser, within the cap above), and the run that gets farther is kept.  A zone born within
+#: that 1 % (J0 5, rho 0.05, r0 1.001, volume: 0.76 % at onset, 0.37 % at the slack meridian)
+#: ended at tol = path tol 1e-8 at d/(2 r0) 0.0073911, while path tol 1e-3 (events polished at
+#: 1e-8) reaches the slack meridian at 0.0077249680, as tol 1e-6 does
+LOOSER_PATH_TOL = 1e-3
 
 
 def run_indentation(material: Material, *, r0: float, rho: float, pressure: str = "volume",
@@ -109,6 +116,7 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
     path_tol = min(path_tol, max(tol, PATH_TOL_PER_STRAIN * (r0 - 1.0)))
     said = []  # why the run was repeated at a tighter tolerance (Unresolved, a solver failure)
     retries = 0  # repeats after a solver failure at a path tolerance looser than tol
+    stuck = None  # (stop, rec, P, params) of a run whose zone model converged no closer
     while True:
         P = Continuation(material, r0, rho, pressure, path_tol, max_nodes, until, profiles_at,
                          wrinkling=wrinkling)
@@ -143,6 +151,19 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
                         f"{stop.d_bar:.6g} ({stop.message}), so the run was repeated at path tol "
                         f"{path_tol:g}")
             continue
+        looser = min(LOOSER_PATH_TOL, max(tol, PATH_TOL_PER_STRAIN * (r0 - 1.0)))
+        if stuck is None and stop.reason == R.WRINKLED_CONTACT and stop.message.endswith(ev.NO_CLOSER) \
+                and looser > path_tol * (1 + 1e-9):
+            stuck, path_tol = (stop, rec, P, params), looser
+            continue
+        if stuck is not None:
+            if stop.d_bar > stuck[0].d_bar:
+                said.append(f"at path tol {stuck[3]['path_tol']:g} the wrinkled zone's model converged no "
+                            f"farther than d/(2 r0) = {stuck[0].d_bar:.6g} (its edge within 1 % of the free "
+                            f"width of a contact edge); at path tol {path_tol:g} (events at tol {tol:g}) the "
+                            f"path goes on, and this is that run")
+            else:
+                stop, rec, P, params = stuck
         break
     rec.warnings[:0] = said
     return rec.result(stop, params=params, E_p=P.E_p, E_p_thesis=P.E_p_thesis, p0=P.p0,

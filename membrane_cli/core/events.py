@@ -32,6 +32,9 @@ TERMINAL = (R.LOCAL_FAILURE, R.WRINKLING, R.SLACK_MERIDIAN, R.WRINKLED_CONTACT, 
 #: zone would have to enter the contact), so the event is located at this small gap instead of at
 #: 0; measured: states with gaps ~1e-7 still converge.
 WRINKLE_GAP = 1e-5
+#: the end of a wrinkled_contact stop's message where no step converged any more next to the
+#: contact (PathRun.stuck), rather than at a located event (run_indentation checks it)
+NO_CLOSER = " (the zone model converges no closer)"
 #: relative width at which a closing zone is handed back to the taut model, and the width a zone
 #: must have reached before (a zone is born ~1e-4 wide, and near zero width its edge slopes drown
 #: in the path tolerance's noise, so closing is watched only for zones that were wide)

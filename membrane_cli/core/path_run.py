@@ -324,7 +324,7 @@ class PathRun:
         return Stop(R.WRINKLED_CONTACT, pt.d_bar,
                     f"{ev.STOP_TEXT[R.WRINKLED_CONTACT]}: the zone's edge is {gap:.2g} of the free "
                     "width from the contact edge at this, the last converged state" + where
-                    + " (the zone model converges no closer)", row)
+                    + ev.NO_CLOSER, row)
 
     def closing_zone(self) -> tuple[Point, int] | None:
         """The recent state (and the row count after it) of a watched wrinkled zone already
