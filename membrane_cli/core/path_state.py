@@ -44,7 +44,7 @@ FIRST_CONTACT_NODES = 2000
 #: converges on 41 nodes), and the path steps up from there
 FIRST_CONTACT_FRACTIONS = (1.0, 0.1, 0.01)
 #: where no first contact converges at ``r0`` itself, it is reached from the spheres inflated
-#: to 1 + 2^k (r0 - 1), k = 1 .. INFLATED_DOUBLINGS, each at most INFLATED_MAX - 1 inflated
+#: to 1 + 2^k (r0 - 1), k = 1 .. INFLATED_DOUBLINGS, up to r0 = INFLATED_MAX
 #: (Continuation.from_inflated).  Barely inflated spheres under a small indenter fail the cold
 #: guess in bands of r0: J0 5, rho 0.01 at r0 - 1 = 1.6e-4-2.7e-4, rho 0.005 at 7e-5-2.7e-4, and
 #: the failure map's default grid reached them (J0 30, rho 0.005, r0 1.00035: solver_failure

@@ -180,7 +180,7 @@ def read_curve(path, d_column: str = "d", F_column: str = "F") -> CurveFile:
                      np.array(out["F_column"], dtype=float), tuple(header))
 
 
-#: the smallest largest indentation d / (2 A) a fit takes: the model's paths start at d/(2 r0)
+#: the least the data's largest indentation d / (2 A) may be: the model's paths start at d/(2 r0)
 #: 1e-4 and reach down to a hundredth of it; data ending at 1e-7 gave undefined forces at the
 #: optimum (an SVD that did not converge), at 1e-6 a fit
 D_BAR_MIN = 1e-5
