@@ -239,3 +239,15 @@ def test_path_flags_catch_a_path_that_goes_back():
     """The path rule is not vacuous: a row below 0 and a row back in d are flagged."""
     rows = [dict(d_bar=v) for v in (0.0, 0.1, 0.2, 0.2 - 1e-6, 0.15, 0.3, -0.01)]
     assert sm.path_flags(rows, 1e-3) == [[], [], [], [], ["backward"], [], ["negative_d", "backward"]]
+
+
+def test_a_row_is_checked_at_the_tolerance_it_was_solved_at():
+    """A run repeated at a looser path tolerance (continuation.LOOSER_PATH_TOL) has rows at that
+    one: their residuals are judged by it, not by the case's tighter tol (a row at path tol 1e-3
+    with a first-integral spread of 2.4e-5 was flagged in a tol 1e-6 case)."""
+    case = sm.Case(1.5, 0.5, 1.1, "1.1", "constant", 1e-6)
+    row = dict(continuation="d", bc_residual=0.0, volume_error=0.0, first_integral_spread=2.4e-5,
+               d_bar=0.9, F_bar=3.1, E_over_AG=0.05, V_over_V0=0.5, p=1.0, lambda_0_bar=1.01)
+    assert sm.row_flags(dict(row, tol=1e-3), case) == []
+    assert sm.row_flags(dict(row, tol=1e-6), case) == ["spread"]
+    assert sm.row_flags(row, case) == ["spread"]  # no tol column: the case's

@@ -190,9 +190,11 @@ def test_a_zone_that_converges_no_closer_is_tried_at_a_looser_path_tolerance(mon
     assert seen == [1e-8, 1e-3]
     assert res.stop is farther and "run 2" in res.warnings and "run 1" not in res.warnings
     assert any("converged no farther than d/(2 r0) = 0.4" in w for w in res.warnings)
-    # the looser run gets less far: the first run stands, its rows and warnings
-    res, seen = _stop_runs(monkeypatch, [stuck, Stop(R.WRINKLED_CONTACT, 0.39, "x" + ev.NO_CLOSER)])
-    assert seen == [1e-8, 1e-3] and res.stop is stuck and "run 1" in res.warnings
+    # the looser run gets less far, or as far but no closer either: the first run stands, its
+    # rows and warnings (J0 1.5, rho 0.5, r0 1.1, constant: 0.94621 tight, 0.94659 loose)
+    for other in (Stop(R.SLACK_MERIDIAN, 0.39, "slack"), Stop(R.WRINKLED_CONTACT, 0.41, "x" + ev.NO_CLOSER)):
+        res, seen = _stop_runs(monkeypatch, [stuck, other])
+        assert seen == [1e-8, 1e-3] and res.stop is stuck and "run 1" in res.warnings
     # a located wrinkled_contact is a stop, not a solver limit: no second run
     res, seen = _stop_runs(monkeypatch, [Stop(R.WRINKLED_CONTACT, 0.4, "located"), farther])
     assert seen == [1e-8] and res.stop.d_bar == 0.4

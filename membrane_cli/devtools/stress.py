@@ -157,7 +157,9 @@ def row_flags(row: dict, case: Case) -> list[str]:
     if row.get("continuation") == "exact":
         return []  # the inflated sphere is exact
     flags = []
-    tol = case.tol
+    # each row at the tolerance it was solved at (a run repeated at a looser path tolerance,
+    # continuation.LOOSER_PATH_TOL, has rows at that one)
+    tol = max(case.tol, row.get("tol") or case.tol)
     bc = row.get("bc_residual", math.nan)
     if not math.isfinite(bc) or bc > BC_SLACK * tol:
         flags.append("bc")
