@@ -184,7 +184,7 @@ def test_a_zone_that_converges_no_closer_is_tried_at_a_looser_path_tolerance(mon
     from membrane_cli.core import results as R
     from membrane_cli.core.results import Stop
 
-    stuck = Stop(R.WRINKLED_CONTACT, 0.4, "the wrinkled zone reached ..." + ev.NO_CLOSER)
+    stuck = Stop(R.WRINKLED_CONTACT, 0.4, "the wrinkled zone reached ..." + ev.NO_CLOSER_FROM_ONSET)
     farther = Stop(R.SLACK_MERIDIAN, 0.5, "slack")
     res, seen = _stop_runs(monkeypatch, [stuck, farther])
     assert seen == [1e-8, 1e-3]
@@ -195,9 +195,11 @@ def test_a_zone_that_converges_no_closer_is_tried_at_a_looser_path_tolerance(mon
     for other in (Stop(R.SLACK_MERIDIAN, 0.39, "slack"), Stop(R.WRINKLED_CONTACT, 0.41, "x" + ev.NO_CLOSER)):
         res, seen = _stop_runs(monkeypatch, [stuck, other])
         assert seen == [1e-8, 1e-3] and res.stop is stuck and "run 1" in res.warnings
-    # a located wrinkled_contact is a stop, not a solver limit: no second run
-    res, seen = _stop_runs(monkeypatch, [Stop(R.WRINKLED_CONTACT, 0.4, "located"), farther])
-    assert seen == [1e-8] and res.stop.d_bar == 0.4
+    # a located wrinkled_contact is a stop, not a solver limit, and a zone that came to the
+    # contact from afar is at it (J0 1.5-1000, rho 0.5, constant pressure): no second run
+    for first in (Stop(R.WRINKLED_CONTACT, 0.4, "located"), Stop(R.WRINKLED_CONTACT, 0.4, "x" + ev.NO_CLOSER)):
+        res, seen = _stop_runs(monkeypatch, [first, farther])
+        assert seen == [1e-8] and res.stop is first
 
 
 @pytest.mark.stress

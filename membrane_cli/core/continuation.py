@@ -49,8 +49,9 @@ FAILURE_RETRIES = 2
 #: 0.0077250).  From r0 1.01 on, the failure map's path tol 1e-2 is below the cap.
 PATH_TOL_PER_STRAIN = 1.0
 #: a run that ends at a wrinkled_contact because no step converged any more (PathRun.stuck: the
-#: zone's edge within 1 % of a contact edge) is run once more at this path tolerance (if
-#: looser, within the cap above), and kept if that run reaches a located stop beyond it.  A zone born within
+#: zone's edge within 1 % of a contact edge), where the zone has been that near the contact
+#: since it opened, is run once more at this path tolerance (if looser, within the cap above),
+#: and kept if that run reaches a located stop beyond it.  A zone born within
 #: that 1 % (J0 5, rho 0.05, r0 1.001, volume: 0.76 % at onset, 0.37 % at the slack meridian)
 #: ended at tol = path tol 1e-8 at d/(2 r0) 0.0073911, while path tol 1e-3 (events polished at
 #: 1e-8) reaches the slack meridian at 0.0077249680, as tol 1e-6 does
@@ -152,15 +153,17 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
                         f"{path_tol:g}")
             continue
         looser = min(LOOSER_PATH_TOL, max(tol, PATH_TOL_PER_STRAIN * (r0 - 1.0)))
-        if stuck is None and stop.reason == R.WRINKLED_CONTACT and stop.message.endswith(ev.NO_CLOSER) \
+        if stuck is None and stop.reason == R.WRINKLED_CONTACT and stop.message.endswith(ev.NO_CLOSER_FROM_ONSET) \
                 and looser > path_tol * (1 + 1e-9):
             stuck, path_tol = (stop, rec, P, params), looser
             continue
         if stuck is not None:
             # the looser run is kept only where it ends at a located stop past the tight run's
-            # end; where its zone model converges no closer either (J0 1.5-1000, rho 0.5,
-            # constant pressure: every tolerance ends so, a few 1e-4 apart) the tight run stands
-            if stop.d_bar > stuck[0].d_bar and not stop.message.endswith(ev.NO_CLOSER):
+            # end; where its zone model converges no closer either, the tight run stands.  (A
+            # zone that approached the contact from afar is not tried again: J0 1.5-1000,
+            # rho 0.5, constant pressure end so at every tolerance, a few 1e-4 apart, and the
+            # repeat took J0 5 at the pressure maximum past the stress matrix's 60 s)
+            if stop.d_bar > stuck[0].d_bar and not stop.message.endswith((ev.NO_CLOSER, ev.NO_CLOSER_FROM_ONSET)):
                 said.append(f"at path tol {stuck[3]['path_tol']:g} the wrinkled zone's model converged no "
                             f"farther than d/(2 r0) = {stuck[0].d_bar:.6g} (its edge within 1 % of the free "
                             f"width of a contact edge); at path tol {path_tol:g} (events at tol {tol:g}) the "

@@ -35,6 +35,10 @@ WRINKLE_GAP = 1e-5
 #: the end of a wrinkled_contact stop's message where no step converged any more next to the
 #: contact (PathRun.stuck), rather than at a located event (run_indentation checks it)
 NO_CLOSER = " (the zone model converges no closer)"
+#: the same where the zone's edge has been that near the contact since the zone opened (a zone
+#: born next to the contact): there a step that no longer converges need not be the contact,
+#: and run_indentation tries a looser path tolerance
+NO_CLOSER_FROM_ONSET = " (the zone model converges no closer; its edge has been that near the contact since the zone opened)"
 #: relative width at which a closing zone is handed back to the taut model, and the width a zone
 #: must have reached before (a zone is born ~1e-4 wide, and near zero width its edge slopes drown
 #: in the path tolerance's noise, so closing is watched only for zones that were wide)

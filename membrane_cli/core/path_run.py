@@ -172,6 +172,9 @@ class PathRun:
         # of their own: densify's rows depend on the rows around them, and a run past
         # wrinkling onset would then differ before it from a run that stops there.)
         self.mids: dict[tuple[int, int], tuple[str, Point]] = {}
+        # whether the wrinkled zone's edges have been farther than NEAR_CONTACT gaps from the
+        # contact edges at an accepted state since it opened (see stuck)
+        self.zone_clear = False
         self.cur: Point | None = None
         self.g_cur: dict = {}
         self.ds: float | None = None  # arclength of the last step in (d_bar, l_bar)
@@ -288,6 +291,7 @@ class PathRun:
             self.P.closing_watched = True
             g_new = self.P.event_functions(new.row)
         self.prev, self.cur, self.g_cur = cur, new, g_new
+        self.zone_clear = self.P.wrinkled and (self.zone_clear or g_new.get(R.WRINKLED_CONTACT, 0.0) > NEAR_CONTACT)
         self.recent = (self.recent + [(new, len(self.rec.rows))])[-RECENT:]
         self.ds = new_ds if new_ds > 0 else (self.ds or 1e-6)
         fac = 0.9 * math.sqrt(self.target_err / max(err, 1e-12))
@@ -324,7 +328,7 @@ class PathRun:
         return Stop(R.WRINKLED_CONTACT, pt.d_bar,
                     f"{ev.STOP_TEXT[R.WRINKLED_CONTACT]}: the zone's edge is {gap:.2g} of the free "
                     "width from the contact edge at this, the last converged state" + where
-                    + ev.NO_CLOSER, row)
+                    + (ev.NO_CLOSER if self.zone_clear else ev.NO_CLOSER_FROM_ONSET), row)
 
     def closing_zone(self) -> tuple[Point, int] | None:
         """The recent state (and the row count after it) of a watched wrinkled zone already
