@@ -60,21 +60,23 @@ class _SharedMathText:
     the text, dpi, font and hinting, which are its cache key, so a shared parser draws the
     same pixels (measured: 12 figures of the main case 2.35 -> 2.21 s of CPU, best of 6).
     Outside :func:`save` (a notebook's own figures) each renderer keeps its own parser.
+
+    The shared parser is the first renderer's own one, kept per output type: matplotlib 3.11's
+    Agg renderer parses to paths, 3.7-3.10's to raster images, and a parser of the other type
+    returns what the renderer cannot unpack (every figure failed under matplotlib 3.10).
     """
 
     active = False
-    parser = None
+    parsers: dict = {}  # output type -> the parser every renderer of that type shares
 
     def __get__(self, renderer, cls=None):
         if renderer is None:
             return self
-        if _SharedMathText.active:
-            if _SharedMathText.parser is None:
-                from matplotlib.mathtext import MathTextParser
-
-                _SharedMathText.parser = MathTextParser("path")
-            return _SharedMathText.parser
-        return renderer.__dict__["_own_mathtext_parser"]
+        own = renderer.__dict__["_own_mathtext_parser"]
+        kind = getattr(own, "_output_type", None)
+        if _SharedMathText.active and kind is not None:
+            return _SharedMathText.parsers.setdefault(kind, own)
+        return own
 
     def __set__(self, renderer, parser):
         renderer.__dict__["_own_mathtext_parser"] = parser
