@@ -668,6 +668,9 @@ def main() -> None:
     # time on the main case's --no-figures run; the failure map's parallelism is processes.
     if not any(os.environ.get(v) for v in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")):
         os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    from membrane_cli import scipy_docs
+
+    scipy_docs.install()  # scipy's import without its docstring notes, 0.09 s (see there)
     try:
         app()
     finally:

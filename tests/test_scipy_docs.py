@@ -1,0 +1,74 @@
+"""The command line's scipy import without its array-API docstring notes (membrane_cli/scipy_docs.py,
+issue 12): the notes are gone, nothing else is, and a scipy whose decorator was not read keeps them."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+#: run in a fresh interpreter: scipy is imported once per process
+PROBE = r"""
+import json, sys
+from membrane_cli import scipy_docs
+if sys.argv[1] != "plain":
+    if sys.argv[1] == "unverified":
+        scipy_docs.VERIFIED = set()
+    scipy_docs.install()
+import numpy as np
+from scipy.integrate import solve_bvp
+import scipy.special
+import scipy._lib._array_api as xp
+
+table = xp.xp_capabilities_table
+noted = [f for f in table if "Array API Standard Support" in (getattr(f, "__doc__", None) or "")]
+# y'' = -y on (0, pi/2), y(0) = 0, y(pi/2) = 1: y = sin x
+x = np.linspace(0.0, np.pi / 2, 11)
+res = solve_bvp(lambda x, y: np.vstack([y[1], -y[0]]), lambda a, b: np.array([a[0], b[0] - 1.0]),
+                x, np.zeros((2, x.size)), tol=1e-8)
+print(json.dumps({"version": __import__("scipy").__version__, "swapped": xp.FunctionDoc is scipy_docs._AsWritten,
+                  "table": len(table), "noted": len(noted), "y": res.sol(x)[0].tolist(),
+                  "doc_gamma": (scipy.special.gamma.__doc__ or "")[:300]}))
+"""
+
+
+def _probe(mode: str) -> dict:
+    out = subprocess.run([sys.executable, "-c", PROBE, mode], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout)
+
+
+@pytest.fixture(scope="module")
+def plain():
+    return _probe("plain")
+
+
+def test_the_notes_are_skipped_and_nothing_else_changes(plain):
+    from membrane_cli import scipy_docs
+
+    major, minor = (int(p) for p in plain["version"].split(".")[:2])
+    if (major, minor) not in scipy_docs.VERIFIED:
+        pytest.skip(f"scipy {plain['version']} is not one whose decorator was read")
+    hooked = _probe("hooked")
+    assert plain["noted"] > 100  # scipy writes its notes without the hook
+    assert hooked["swapped"] and hooked["noted"] == 0
+    assert hooked["table"] == plain["table"]  # the capabilities scipy's tests read are all there
+    assert hooked["y"] == plain["y"]  # the same solve, bit for bit
+    # a docstring is scipy's as written (the rewrite also respelled its signature line)
+    assert "The gamma function is defined as" in hooked["doc_gamma"]
+
+
+def test_an_unread_scipy_version_keeps_its_notes(plain):
+    unverified = _probe("unverified")
+    assert not unverified["swapped"]
+    assert unverified["noted"] == plain["noted"]
+
+
+def test_the_cli_installs_it_and_help_imports_no_scipy():
+    code = ("import sys; from membrane_cli import cli; sys.argv = ['membrane', '--help']\n"
+            "try:\n    cli.main()\nexcept SystemExit:\n    pass\n"
+            "from membrane_cli import scipy_docs\n"
+            "print(any(isinstance(f, scipy_docs._Hook) for f in sys.meta_path), 'scipy' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "True False"
