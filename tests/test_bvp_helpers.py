@@ -256,3 +256,39 @@ def test_the_core_solves_with_the_structural_lu():
     assert sizes
     stored, kept = np.array(sizes).sum(axis=0)
     assert kept < 0.5 * stored
+
+
+def test_the_cubic_pieces_are_scipys_spline_to_the_bit(core_state):
+    """create_spline's swap evaluates as scipy's PPoly, bit for bit: inside, at the nodes, beyond
+    the ends, scalar and array points, values and first derivatives; on random splines of
+    every scale and on a core state's (its nodes and right-hand side)."""
+    rng = np.random.default_rng(7)
+    st = core_state
+    f = st.problem.fun(st.x, st.y, st.params)
+    cases = [(st.y, f, st.x)]
+    for _ in range(100):
+        x = np.unique(rng.random(int(rng.integers(2, 60))) * rng.uniform(0.1, 5.0))
+        if x.size < 2:
+            continue
+        n = int(rng.integers(1, 20))
+        scale = 10.0 ** rng.uniform(-8, 3)
+        cases.append((rng.standard_normal((n, x.size)) * scale, rng.standard_normal((n, x.size)), x))
+    for y, yp, x in cases:
+        h = np.diff(x)
+        theirs, ours = scipy_bvp.create_spline(y, yp, x, h), bvp.cubic_spline(y, yp, x, h)
+        pts = np.concatenate([rng.uniform(x[0] - 0.1, x[-1] + 0.1, 40), x, [x[0] - 1.0, x[-1] + 1.0]])
+        for nu in (0, 1):
+            np.testing.assert_array_equal(ours(pts, nu), theirs(pts, nu))
+        for p in (float(pts[0]), float(x[-1])):
+            assert ours(p).shape == theirs(p).shape == (y.shape[0],)
+            np.testing.assert_array_equal(ours(p), theirs(p))
+        np.testing.assert_array_equal(ours.to_ppoly()(pts, 2), theirs(pts, 2))
+
+
+def test_a_swapped_solve_hands_back_the_cubic_pieces():
+    fun, bc, x, y, p = _mathieu()
+    ours = bvp.solve_bvp_swapped(fun, bc, x, y, p=p, tol=1e-7)
+    theirs = solve_bvp(fun, bc, x, y, p=p, tol=1e-7)
+    assert isinstance(ours.sol, bvp.CubicPieces)
+    pts = np.linspace(0.0, np.pi, 101)
+    np.testing.assert_allclose(ours.sol(pts), theirs.sol(pts), rtol=0, atol=1e-10)

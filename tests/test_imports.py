@@ -36,11 +36,13 @@ def _imported(args, tmp_path) -> list[str]:
 
 def test_indent_without_figures_imports_no_matplotlib_pandas_or_rich(tmp_path):
     """`indent --no-figures --json --quiet` solves (scipy) but never imports matplotlib, pandas
-    (tables are written with the csv module), rich (no progress bar or summary), the figure code
-    or multiprocessing (no figure workers)."""
+    (tables are written with the csv module), rich (no progress bar or summary), the figure code,
+    multiprocessing (no figure workers) or scipy.interpolate (the solution splines are
+    bvp_swaps.CubicPieces)."""
     mods = _imported(["indent", "--until", "0.01", "--no-figures", "--json", "--quiet", "--out", tmp_path], tmp_path)
     assert "scipy.integrate" in mods
-    assert not {"matplotlib", "pandas", "rich", "membrane_cli.figures", "multiprocessing"} & set(mods), mods
+    assert not {"matplotlib", "pandas", "rich", "membrane_cli.figures", "multiprocessing",
+                "scipy.interpolate"} & set(mods), mods
 
 
 def test_indent_summary_imports_no_rich(tmp_path):

@@ -40,7 +40,7 @@ class State:
     x: np.ndarray  # mesh in s, shape (m,)
     y: np.ndarray  # states, shape (N_STATES, m)
     params: np.ndarray
-    sol: object  # callable cubic interpolant s -> y
+    sol: object  # callable cubic interpolant s -> y (bvp_swaps.CubicPieces, or scipy's PPoly)
     rms_max: float
     solve_time: float
     rms: np.ndarray | None = None  # per-interval relative rms residuals

@@ -24,6 +24,11 @@ another signature, gets the plain solve_bvp (``tests/test_bvp_helpers.py``).
   and at the interval midpoints in one call on both point sets, where scipy makes two calls.
 - ``estimate_rms_residuals`` by :func:`fused_rms_residuals`: the right-hand side at the two
   Lobatto points of every interval in one call, where scipy makes two.
+- ``create_spline`` by :func:`cubic_spline`: the solution's piecewise cubic as
+  :class:`CubicPieces`, which evaluates ``sol(x)`` and ``sol(x, 1)`` as scipy's PPoly does, to
+  the bit, without importing ``scipy.interpolate`` (0.03 s of each command that solves) or
+  building and checking a PPoly at each of a solve's iterations.  ``State.sol`` is then a
+  CubicPieces; ``to_ppoly()`` gives scipy's object.
 
 The last three need a right-hand side and Jacobian evaluated point by point (a column of the
 result depends on its own s and y only), which :class:`~membrane_cli.core.model.Problem`'s are:
@@ -121,12 +126,66 @@ def fused_rms_residuals(fun, sol, x, h, p, r_middle, f_middle):
     return (0.5 * (32 / 45 * r_middle + 49 / 90 * (r1 + r2))) ** 0.5
 
 
+class CubicPieces:
+    """solve_bvp's solution spline, the piecewise cubic of ``create_spline``, evaluated as
+    scipy's ``PPoly(c, x, extrapolate=True, axis=1)`` evaluates it: ``sol(x)`` and
+    ``sol(x, 1)``, the only calls solve_bvp and the core make.
+
+    The same interval (``x[i] <= xp < x[i+1]``, the first and last intervals beyond the ends)
+    and the same sum in the same order (c3 + c2 s + c1 s^2 + c0 s^3, powers built by repeated
+    products, as scipy's ``evaluate_poly1``), so the values are PPoly's to the bit
+    (tests/test_bvp_helpers.py).  :meth:`to_ppoly` gives scipy's object for anything else.
+    """
+
+    __slots__ = ("c", "x")
+
+    def __init__(self, c, x):
+        self.c = c  # (4, n, m - 1): the cubic, quadratic, linear and constant coefficients
+        self.x = x  # the m nodes
+
+    def __call__(self, xp, nu: int = 0):
+        xp = np.asarray(xp, dtype=float)
+        i = np.searchsorted(self.x, xp, side="right") - 1
+        i = np.clip(i, 0, self.x.size - 2)
+        s = xp - self.x[i]
+        c0, c1, c2, c3 = (self.c[k][..., i] for k in range(4))
+        if nu == 0:
+            z2 = s * s
+            return c3 + c2 * s + c1 * z2 + c0 * (z2 * s)
+        if nu == 1:
+            return c2 + (c1 * s) * 2.0 + (c0 * (s * s)) * 3.0
+        return self.to_ppoly()(xp, nu)
+
+    def to_ppoly(self):
+        """scipy's PPoly of this spline."""
+        from scipy.interpolate import PPoly
+
+        return PPoly(np.moveaxis(self.c, 1, 0), self.x, extrapolate=True, axis=1)
+
+    def __repr__(self):
+        return f"CubicPieces({self.c.shape[1]} components on {self.x.size} nodes)"
+
+
+def cubic_spline(y, yp, x, h):
+    """scipy's ``create_spline`` (its coefficients, the same arithmetic) as :class:`CubicPieces`:
+    no ``scipy.interpolate`` to import (0.03 s of each command) and no PPoly to build and check
+    for each of a solve's few evaluations."""
+    c = np.empty((4,) + y.shape[:1] + (y.shape[1] - 1,), dtype=y.dtype)
+    slope = (y[:, 1:] - y[:, :-1]) / h
+    t = (yp[:, :-1] + yp[:, 1:] - 2 * slope) / h
+    c[0] = t / h
+    c[1] = (slope - yp[:, :-1]) / h - t
+    c[2] = yp[:, :-1]
+    c[3] = y[:, :-1]
+    return CubicPieces(c, x)
+
+
 #: scipy.integrate._bvp's helpers -> their faster equivalents (module docstring)
 SWAPS = {"csc_matrix": structural_csc, "stacked_matmul": np.matmul,
          "collocation_fun": remembered_collocation, "prepare_sys": fused_prepare_sys,
-         "estimate_rms_residuals": fused_rms_residuals}
+         "estimate_rms_residuals": fused_rms_residuals, "create_spline": cubic_spline}
 #: the parameters scipy's helpers must have for the swapped ones to stand in for them
-_SIGNATURES = {"collocation_fun": ["fun", "y", "p", "x", "h"],
+_SIGNATURES = {"collocation_fun": ["fun", "y", "p", "x", "h"], "create_spline": ["y", "yp", "x", "h"],
                "prepare_sys": ["n", "m", "k", "fun", "bc", "fun_jac", "bc_jac", "x", "h"],
                "estimate_rms_residuals": ["fun", "sol", "x", "h", "p", "r_middle", "f_middle"]}
 _ORIGINAL = {name: getattr(_scipy_bvp, name, None) for name in SWAPS}
