@@ -35,10 +35,17 @@ def penetration_figure(run_dir: Path, spec: PenetrationEnergySpec) -> Path:
     with context(**spec.figure_options()):
         plt = pyplot()
         fig, ax = plt.subplots()
-        for k, (J0, g) in enumerate(_groups(df, "J0")):
+        groups = list(_groups(df, "J0"))
+        for k, (J0, g) in enumerate(groups):
             color = f"C{k % 10}"
-            ax.plot(g["rho"], g["E_p_over_AG"], "-", color=color, label=rf"$J_0 = {J0:g}$")
-            ax.plot(g["rho"], g["E_p_thesis_over_AG"], "--", color=color)
+            # a marker per J0, staggered along the curves: the curves of J0 >= 5 lie within a
+            # line width of each other, and colour alone does not part them (nor in greyscale)
+            n = len(g["rho"])
+            step = max(1, n // 8)
+            mk = dict(marker=J0_MARKERS[k % len(J0_MARKERS)], ms=4.5, mec="0.15", mew=0.4,
+                      markevery=(min(n - 1, (k * step) // max(1, len(groups))), step))
+            ax.plot(g["rho"], g["E_p_over_AG"], "-", color=color, label=rf"$J_0 = {J0:g}$", **mk)
+            ax.plot(g["rho"], g["E_p_thesis_over_AG"], "--", color=color, **mk)
             if "E_p_quadrature_over_AG" in g:
                 step = max(1, len(g["rho"]) // 12)
                 ax.plot(g["rho"][::step], g["E_p_quadrature_over_AG"][::step], "o", mfc="none", color=color, ms=4)
@@ -54,6 +61,9 @@ def penetration_figure(run_dir: Path, spec: PenetrationEnergySpec) -> Path:
         legend(ax)
         return save(fig, run_dir / "figures" / f"fig2_08_penetration_energy.{spec.format}")
 
+
+#: the marker of each J0's curves in Fig. 2.8
+J0_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "h")
 
 #: the E_p formulas in a title
 FORMULA_TITLE = {"corrected": r"corrected $E_p$ (integral 2.212)", "thesis": r"printed $E_p$ (closed form 2.227)"}

@@ -20,16 +20,15 @@ import math
 from pathlib import Path
 
 from membrane_cli.commands.failure_cases import CHANGES_TABLE, TABLE, governing
-from membrane_cli.figures.style import context, footnote, legend, parameters, pyplot, save
+from membrane_cli.figures.style import MARKS, context, footnote, legend, parameters, pyplot, save
 from membrane_cli.specs import FailureMapSpec
 
 #: thesis figure number of each J0 of 4.18
 THESIS_FIGURES = {5.0: "4_17", 10.0: "4_18", 15.0: "4_19", 2.0: "4_20"}
 MODE_MARKERS = {"local": "X", "energy": "o"}
-STOP_MARKERS = {"bottomed_out": "D", "wrinkling": "s", "shank_contact": "^", "contact_loss": "v",
-                "solver_failure": "x", "end_reached": "|"}
-STOP_WORDS = {"bottomed_out": "indenter at the support", "wrinkling": "wrinkling", "shank_contact": "shank contact",
-              "contact_loss": "contact loss", "solver_failure": "solver failure", "end_reached": "end of the run"}
+#: a stop without failure: its marker and words are the path figures' (style.MARKS)
+STOP_MARKERS = {k: m for k, (m, _) in MARKS.items()}
+STOP_WORDS = {k: w for k, (_, w) in MARKS.items()}
 FORMULA_WORDS = {"corrected": r"corrected $E_p$ (integral 2.212)", "thesis": r"printed $E_p$ (2.227)"}
 ENERGY_COLUMN = {"corrected": "d_energy_bar", "thesis": "d_energy_thesis_bar"}
 

@@ -26,6 +26,9 @@ from pathlib import Path
 from typing import Any
 
 from membrane_cli.figures.style import (
+    HOLLOW,
+    LINE_STYLES,
+    MARKS,
     claim,
     footnote,
     legend,
@@ -55,10 +58,10 @@ ENERGY = "{energy}"  # placeholder column: E_over_Ep or E_over_Ep_thesis by the 
 QUANTITIES: tuple[Quantity, ...] = (
     Quantity("phi_c1_bar", "fig4_02_phi_c1", r"edge of the contact with the indenter $\phi_{c_1}/\pi$"),
     Quantity("area_c1_pct", "fig4_03_area_c1",
-             "membrane area on the indenter\n" r"$A_{c_1}/(4\pi R^2)$, % of the membrane"),
+             "reference area on the indenter\n" r"$100\,A_{c_1}/(4\pi R^2)$ (% of the undeformed membrane)"),
     Quantity("phi_c2_bar", "fig4_04_phi_c2", r"edge of the contact with the support $\phi_{c_2}/\pi$"),
     Quantity("area_c2_pct", "fig4_05_area_c2",
-             "membrane area on the support\n" r"$A_{c_2}/(4\pi R^2)$, % of the membrane"),
+             "reference area on the support\n" r"$100\,A_{c_2}/(4\pi R^2)$ (% of the undeformed membrane)"),
     Quantity("lambda_0_bar", "fig4_06_lambda_0", r"stretch at the indenter's pole $\lambda(0)/r_0$"),
     Quantity("lambda_pi_bar", "fig4_07_lambda_pi", r"stretch at the support's pole $\lambda(\pi)/r_0$"),
     # under constant pressure p/p0 = 1 throughout: the volume figure (4.13) says what changes
@@ -69,7 +72,7 @@ QUANTITIES: tuple[Quantity, ...] = (
              pressures=("constant",)),
     Quantity(ENERGY, "fig4_11_energy_ratio", r"stored energy $E/E_p$",
              threshold=(1.0, r"energy failure, $E = E_p$"), log_ok=True),
-    Quantity("J_max_over_J0", "fig4_12_dilation_ratio", r"largest areal dilation $\max J/J_0$",
+    Quantity("J_max_over_J0", "fig4_12_dilation_ratio", r"largest areal dilation $\max\,J/J_0$",
              threshold=(1.0, r"local failure, $J = J_0$")),
 )
 
@@ -80,16 +83,9 @@ CONSTANT_STEMS = {"fig4_11_energy_ratio": "fig4_14_energy_ratio",
 #: E_p formula in words, for the energy figure's label
 FORMULA_WORDS = {"corrected": r"(corrected $E_p$, integral 2.212)", "thesis": r"(printed $E_p$, 2.227)"}
 
-#: marker and name of each event kind, most important first (a merged marker shows the first)
-EVENTS: dict[str, tuple[str, str]] = {
-    "local_failure": ("X", "local failure"),
-    "energy_failure": ("o", "energy failure"),
-    "wrinkling": ("s", "wrinkling"),
-    "contact_loss": ("v", "contact loss"),
-    "bottomed_out": ("D", "indenter at the support"),
-    "shank_contact": ("^", "contact reaches the shank"),
-    "solver_failure": ("x", "solver failure (path ends)"),
-}
+#: marker and name of each event kind the path figures mark (style.MARKS; the requested end
+#: is not an event)
+EVENTS: dict[str, tuple[str, str]] = {k: v for k, v in MARKS.items() if k != "end_reached"}
 #: a log axis for a quantity whose largest value is this many times its smallest (E/E_p of
 #: several cases spans 7 to 216 and more; J/J0 is bounded by 1 and stays linear)
 LOG_SPAN = 20.0
@@ -204,10 +200,13 @@ def smooth(d, y, l=None, n: int = 400):
 # --- events --------------------------------------------------------------------------------------
 def _event_list(df, energy_formula: str) -> list[tuple[int, str]]:
     """(row index, kind) of the events of a case table to mark, in path order: energy failure
-    only under the chosen formula; profiles and the requested end are not events."""
+    only under the chosen formula; profiles and the requested end are not events.  A failure
+    at the inflated sphere (d = 0, its threshold exceeded before any indentation) is
+    ``*_at_inflation``, marked apart from a crossing."""
     out = []
     if "event" not in df:
         return out
+    d = values(df, "d_bar")
     for i, cell in enumerate(list(df["event"])):
         if not isinstance(cell, str) or not cell:
             continue
@@ -217,6 +216,8 @@ def _event_list(df, energy_formula: str) -> list[tuple[int, str]]:
                 continue
             if kind == "energy_failure" and formula and formula != energy_formula:
                 continue
+            if kind in ("local_failure", "energy_failure") and d[i] == 0.0:
+                kind = kind.replace("_failure", "_at_inflation")
             out.append((i, kind))
     return out
 
@@ -287,13 +288,19 @@ def draw_quantity(ax, curves: Sequence[CaseCurve], column: str, *, energy_formul
         d, y = values(df, "d_bar"), values(df, column)
         l = values(df, "lambda_0_bar") if "lambda_0_bar" in df else None
         xs, ys = smooth(d, y, l) if smooth_curves else (d, y)
-        ax.plot(xs, ys, "-", color=color, lw=1.6, label=c.label or None, **dict(line_kw or {}))
+        label = c.label or None
+        if label and d.size and float(np.nanmax(d)) == 0.0:
+            label += " (fails at inflation)"  # its one state is at d = 0: no line to see
+        ls = LINE_STYLES[k % len(LINE_STYLES)] if len(curves) > 1 else "-"
+        ax.plot(xs, ys, ls=ls, color=color, lw=1.6, label=label, **dict(line_kw or {}))
         if not events:
             continue
         pts = [(float(d[i]), float(y[i]), kind) for i, kind in _event_list(df, energy_formula)
                if np.isfinite(y[i])]
-        if c.stop_reason == "solver_failure" and len(d):
-            pts.append((float(d[-1]), float(y[-1]), "solver_failure"))
+        marked = {p[2].replace("_at_inflation", "_failure") for p in pts}
+        if c.stop_reason in EVENTS and c.stop_reason not in marked and len(d) and np.isfinite(y[-1]):
+            # a stop its table does not name as an event (a solver failure): marked at the end
+            pts.append((float(d[-1]), float(y[-1]), c.stop_reason))
         for group in _clusters(pts, xspan, yspan, ylog):
             kinds = tuple(sorted({p[2] for p in group}, key=list(EVENTS).index))
             x0, y0, _ = next(p for p in group if p[2] == kinds[0])
@@ -304,7 +311,7 @@ def draw_quantity(ax, curves: Sequence[CaseCurve], column: str, *, energy_formul
     if ylog:
         ax.set_yscale("log")
     for kinds in seen:
-        _marker(ax, None, None, kinds, "0.3", label=" + ".join(EVENTS[k][1] for k in kinds))
+        _marker(ax, None, None, kinds, "0.3", label=merged_words(kinds))
     label = q.label
     if column.startswith("E_over_Ep"):
         label += f"\n{FORMULA_WORDS[energy_formula]}"
@@ -314,17 +321,31 @@ def draw_quantity(ax, curves: Sequence[CaseCurve], column: str, *, energy_formul
     return True
 
 
+def merged_words(kinds: Sequence[str]) -> str:
+    """The legend words of a marker of several kinds: ``local failure + wrinkling``; failures
+    already at inflation said once (``local + energy failure already at inflation``)."""
+    at = [k for k in kinds if k.endswith("_at_inflation")]
+    words = [EVENTS[k][1] for k in kinds if k not in at]
+    if len(at) == 1:
+        words.insert(0, EVENTS[at[0]][1])
+    elif at:
+        words.insert(0, " + ".join(k.split("_")[0] for k in at) + " failure already at inflation")
+    return " + ".join(words)
+
+
 def _marker(ax, x, y, kinds: tuple[str, ...], color, label: str | None = None) -> None:
-    """An event marker (one kind), or one marker of several kinds: the first kind's marker in a
-    ring.  Drawn over the axes' frame (``clip_on=False``) so a marker at d = 0 is whole."""
+    """An event marker (one kind), or one marker of several kinds: the first kind's marker inside
+    the second kind's outline (local failure in a circle: with energy failure; in a triangle:
+    with shank contact).  Drawn over the axes' frame (``clip_on=False``) so a marker at d = 0 is
+    whole."""
     marker = EVENTS[kinds[0]][0]
-    hollow = kinds[0] in ("solver_failure",)
+    hollow = kinds[0] in HOLLOW
     xs, ys = ([] if x is None else [x]), ([] if y is None else [y])
     kw = dict(ls="none", clip_on=False, zorder=5)
     h = ax.plot(xs, ys, marker, ms=7, mfc="none" if hollow else color, mec="0.15" if not hollow else color,
                 mew=0.6 if not hollow else 1.4, color=color, **kw)[0]
     if len(kinds) > 1:
-        ring = ax.plot(xs, ys, "o", ms=13, mfc="none", mec=color, mew=1.0, **kw)[0]
+        ring = ax.plot(xs, ys, EVENTS[kinds[1]][0], ms=14, mfc="none", mec=color, mew=1.0, **kw)[0]
         if label is not None:
             h.set_label(None)
             ring.set_label(None)

@@ -25,12 +25,13 @@ SITE_TEXT = {"local_failure": r"local failure, $J = J_0$", "wrinkling": "wrinkli
 def site_of(stop_reason: str, prof: Mapping[str, Any], row: Mapping[str, Any] | None) -> tuple[float, str] | None:
     """Where the stop happens on the membrane: max J for local failure (the row's phi_J_max_bar),
     the least principal tension in the free membrane for wrinkling (the core's ``min_tension``);
-    None for other stops."""
+    None for other stops, and for a local failure at the inflated sphere (d = 0: J = (r0/R)^2
+    exceeds J0 all over, so no point is the site)."""
     import math
 
     import numpy as np
 
-    if stop_reason == "local_failure" and row is not None:
+    if stop_reason == "local_failure" and row is not None and row.get("d_bar") != 0.0:
         v = row.get("phi_J_max_bar")
         if v is not None and not (isinstance(v, float) and math.isnan(v)):
             return float(v), SITE_TEXT[stop_reason]
@@ -225,7 +226,17 @@ def shape_figure(path: Path, panels: Sequence[Panel], *, rho: float, r0: float, 
         ax.set_visible(False)
     label = COLOR_BY[color_by][0 if J0 else 1]
     fig.colorbar(lc, ax=axes.ravel().tolist(), label=label, shrink=0.85, pad=0.02, fraction=0.04)
-    fig.suptitle(parameters(J0=J0, rho=rho, r0=r0, pressure=pressure, material=material), fontsize="medium")
+    # just above the top row's panel titles (one or two lines of small type, 6 pt pad): at the
+    # default y = 0.98 it ran into a two-line title on a one-panel figure
+    lines = max(1 + bool(p.tag) for p in panels[:ncol])
+    small = plt.rcParams["font.size"] * 0.833
+    above = (lines * 1.05 * small + 9.0) / 72.0 / fig.get_figheight()
+    top = []
+    for ax in axes[0][:n]:
+        ax.apply_aspect()  # to scale: the box shrinks to the data's aspect, below subplotpars.top
+        top.append(ax.get_position().y1)
+    fig.suptitle(parameters(J0=J0, rho=rho, r0=r0, pressure=pressure, material=material), fontsize="medium",
+                 y=max(top) + above, va="bottom")
     note = "to scale; dotted: the inflated sphere; grey: indenter and support"
     if any(np.any(np.asarray(p.profile.get("region", ())) == 5) for p in panels):
         note += "; grey band: wrinkled (hoop tension 0)"

@@ -115,6 +115,36 @@ def panel_size(ncols: int, nrows: int = 1, aspect: float | None = None) -> tuple
     return (min(h * a, w) * ncols, h * nrows)
 
 
+#: marker and words of every event and stop kind a figure marks, most important first (a merged
+#: marker of several kinds shows the first in the second's outline).  One table for the path
+#: figures and the failure maps, so a stop reads and looks the same in both; the run's stops
+#: without failure (a fold, a slack meridian, a wrinkled zone at the contact) are marked too,
+#: where a curve that just ends looked like a failure.  ``*_at_inflation``: a failure already
+#: at the inflated sphere (d = 0), hollow, since it is not a crossing of its threshold.
+MARKS: dict[str, tuple[str, str]] = {
+    "local_failure": ("X", "local failure"),
+    "energy_failure": ("o", "energy failure"),
+    "local_at_inflation": ("X", "local failure: J > J₀ already at inflation"),
+    "energy_at_inflation": ("o", "energy failure: E > Eₚ already at inflation"),
+    "slack_meridian": ("P", "meridian goes slack"),
+    "limit_point": ("<", "path folds back (limit point)"),
+    "wrinkled_contact": ("h", "wrinkled zone meets the contact"),
+    "bottomed_out": ("D", "indenter at the support"),
+    "stretch_limit": ("*", "stretch limit reached"),
+    "unstable_sphere": ("p", "unstable sphere (past the pressure maximum)"),
+    "wrinkling": ("s", "wrinkling"),
+    "unwrinkling": (">", "wrinkled zone closes"),
+    "contact_loss": ("v", "contact loss"),
+    "shank_contact": ("^", "contact reaches the shank"),
+    "solver_failure": ("x", "solver failure (path ends)"),
+    "end_reached": ("|", "end of the run"),
+}
+#: the kinds drawn hollow: not a located crossing (a failure at inflation, a path that ends)
+HOLLOW = ("local_at_inflation", "energy_at_inflation", "solver_failure")
+#: line styles of overlaid cases, with their colours, so they part in greyscale too
+LINE_STYLES = ("-", "--", "-.", ":")
+
+
 #: a legend with more entries than this goes outside the Axes, to the right (it would hide curves)
 LEGEND_INSIDE_MAX = 5
 

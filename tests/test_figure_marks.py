@@ -1,0 +1,96 @@
+"""What the figures mark (figures/style.MARKS, paths, shapes, failure_map): every stop and event
+kind has a marker and words, the stops without failure are marked where a path ends, a failure
+already at inflation is told apart from a crossing, overlaid cases part by line style too."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from membrane_cli.core import results as R
+from membrane_cli.figures import failure_map, paths, shapes, style
+
+
+def test_every_stop_and_event_kind_has_a_marker_and_words():
+    kinds = set(R.STOP_REASONS) | {R.UNWRINKLING}
+    assert kinds <= set(style.MARKS), kinds - set(style.MARKS)
+    assert kinds <= set(failure_map.STOP_WORDS)  # no raw identifier in a failure map's legend
+    assert not any("_" in failure_map.STOP_WORDS[k] for k in kinds)
+    assert (set(kinds) - {R.END_REACHED}) <= set(paths.EVENTS)
+
+
+def _frame(d, events, **cols):
+    n = len(d)
+    out = {"d_bar": np.asarray(d, float), "event": np.asarray(events, dtype=object)}
+    for k, v in cols.items():
+        out[k] = np.asarray(v, float)
+    assert all(len(v) == n for v in out.values())
+    return out
+
+
+def test_a_failure_at_inflation_is_not_a_crossing():
+    df = _frame([0.0, 0.1, 0.2], ["energy_failure:corrected;local_failure", "", "limit_point"])
+    assert paths._event_list(df, "corrected") == [(0, "energy_at_inflation"), (0, "local_at_inflation"),
+                                                  (2, "limit_point")]
+    df = _frame([0.0, 0.1, 0.2], ["", "energy_failure:corrected", "local_failure"])
+    assert paths._event_list(df, "corrected") == [(1, "energy_failure"), (2, "local_failure")]
+    assert paths._event_list(df, "thesis") == [(2, "local_failure")]  # the other formula's crossing
+
+
+def test_merged_words():
+    assert paths.merged_words(("local_failure", "shank_contact")) == "local failure + contact reaches the shank"
+    assert paths.merged_words(("local_at_inflation", "energy_at_inflation")) == \
+        "local + energy failure already at inflation"
+
+
+@pytest.fixture
+def ax():
+    plt = style.pyplot()
+    fig, ax = plt.subplots()
+    yield ax
+    plt.close(fig)
+
+
+def _markers(ax):
+    return [(ln.get_marker(), tuple(ln.get_xdata()), ln.get_markerfacecolor()) for ln in ax.lines
+            if ln.get_linestyle() in ("None", "none", "") and len(ln.get_xdata())]
+
+
+def test_a_stop_without_failure_is_marked_where_the_path_ends(ax):
+    df = _frame([0.0, 0.1, 0.3], ["energy_failure:corrected", "wrinkling", "wrinkled_contact"],
+                F_bar=[0.0, 0.5, 1.0], lambda_0_bar=[1.0, 1.1, 1.3])
+    curve = paths.CaseCurve("", df, J0=15.0, rho=0.5, r0=1.5, stop_reason="wrinkled_contact")
+    assert paths.draw_quantity(ax, [curve], "F_bar", smooth_curves=False)
+    marks = _markers(ax)
+    assert (style.MARKS["wrinkled_contact"][0], (0.3,)) in [(m, x) for m, x, _ in marks]
+    at0 = [f for m, x, f in marks if x == (0.0,)]
+    assert at0 == ["none"]  # hollow: E > E_p before any indentation, not a crossing
+    labels = ax.get_legend_handles_labels()[1]
+    assert "wrinkled zone meets the contact" in labels
+    assert "energy failure: E > Eₚ already at inflation" in labels
+
+
+def test_a_stop_the_table_does_not_name_is_marked_at_the_last_row(ax):
+    df = _frame([0.0, 0.1, 0.2], ["", "", ""], F_bar=[0.0, 0.5, 0.7], lambda_0_bar=[1.0, 1.1, 1.2])
+    curve = paths.CaseCurve("", df, J0=15.0, rho=0.5, r0=1.5, stop_reason="solver_failure")
+    paths.draw_quantity(ax, [curve], "F_bar", smooth_curves=False)
+    assert (style.MARKS["solver_failure"][0], (0.2,)) in [(m, x) for m, x, _ in _markers(ax)]
+
+
+def test_overlaid_cases_part_by_line_style(ax):
+    curves = [paths.CaseCurve(f"J₀ = {J0}", _frame([0.0, 0.1, 0.2], ["", "", ""], F_bar=[0, 1, 2],
+                                                    lambda_0_bar=[1.0, 1.1, 1.2]), J0=J0, rho=0.5, r0=1.5)
+              for J0 in (2.0, 5.0, 15.0)]
+    curves[0].frame = _frame([0.0], ["local_failure"], F_bar=[0.0], lambda_0_bar=[1.0])
+    paths.draw_quantity(ax, curves, "F_bar", smooth_curves=False)
+    drawn = [ln for ln in ax.lines if ln.get_label() and not ln.get_label().startswith("_")
+             and ln.get_label().startswith("J₀")]
+    assert len({ln.get_linestyle() for ln in drawn}) == 3
+    assert drawn[0].get_label() == "J₀ = 2.0 (fails at inflation)"  # one state at d = 0: no line
+
+
+def test_no_failure_site_on_a_sphere_failed_at_inflation():
+    prof = {"phi": np.linspace(0, np.pi, 5)}
+    assert shapes.site_of("local_failure", prof, {"d_bar": 0.0, "phi_J_max_bar": 0.0}) is None
+    site = shapes.site_of("local_failure", prof, {"d_bar": 0.6, "phi_J_max_bar": 0.0})
+    assert site is not None and site[0] == 0.0
