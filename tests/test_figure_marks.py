@@ -94,3 +94,55 @@ def test_no_failure_site_on_a_sphere_failed_at_inflation():
     assert shapes.site_of("local_failure", prof, {"d_bar": 0.0, "phi_J_max_bar": 0.0}) is None
     site = shapes.site_of("local_failure", prof, {"d_bar": 0.6, "phi_J_max_bar": 0.0})
     assert site is not None and site[0] == 0.0
+
+
+def _png(fig):
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight")
+    buf.seek(0)
+    return np.asarray(Image.open(buf))
+
+
+@pytest.mark.parametrize("ys", [[0.0, 1.0, 0.5], [1e5, 1e5 + 1e-3, 1e5 + 2e-3]])
+def test_a_title_is_pinned_only_where_matplotlib_would_leave_it(ys):
+    """Pinned where nothing lies above the Axes, and then the same pixels as matplotlib's own
+    placement; left to matplotlib where a y offset text (1e5 + small values) sits under it."""
+    plt = style.pyplot()
+    text = "J₀ = 15, ρ/R = 0.5, r₀/R = 1.5, volume-controlled (V = V₀), a long title over the offset"
+    figs = []
+    for pin in (False, True):
+        fig, ax = plt.subplots()
+        ax.plot([0.0, 0.5, 1.0], ys)
+        if pin:
+            style.set_title(ax, text, fontsize="medium")
+        else:
+            ax.set_title(text, fontsize="medium")
+        figs.append(fig)
+    fig, ax = plt.subplots()
+    ax.plot([0.0, 0.5, 1.0], ys)
+    ax.set_title(text, fontsize="medium", y=1.0)  # pinned whatever lies under it
+    figs.append(fig)
+    offset = ys[0] > 1.0
+    assert figs[1].axes[0]._autotitlepos is offset  # pinned (False) unless an offset text is there
+    np.testing.assert_array_equal(_png(figs[0]), _png(figs[1]))
+    # and the guard matters: pinned over the offset text, the title would sit elsewhere
+    assert np.array_equal(_png(figs[0]), _png(figs[2])) is not offset
+    for f in figs:
+        plt.close(f)
+
+
+def test_a_twin_or_an_inset_leaves_the_title_to_matplotlib():
+    plt = style.pyplot()
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, 1])
+    ax.twinx()
+    assert not style._title_stays(ax)
+    fig2, ax2 = plt.subplots()
+    ax2.inset_axes([0.6, 0.6, 0.3, 0.3])
+    assert not style._title_stays(ax2)
+    plt.close(fig)
+    plt.close(fig2)

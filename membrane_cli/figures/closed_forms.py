@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from membrane_cli.figures.style import claim, context, legend, pyplot, save
+from membrane_cli.figures.style import claim, context, legend, pyplot, save, set_title
 from membrane_cli.specs import CriticalInflationSpec, PenetrationEnergySpec
 
 
@@ -149,7 +149,7 @@ def _critical_figure(run_dir: Path, formula: str, path: Path) -> Path:
         ax.plot([], [], "--", color="0.3", label="beyond the pressure maximum\n(volume control only)")
     ax.set_xlabel(r"Varga parameter $J_0$")
     ax.set_ylabel(r"critical inflation $r_0/R$")
-    ax.set_title(f"inflation of immediate failure, {FORMULA_TITLE[formula]}", fontsize="medium")
+    set_title(ax, f"inflation of immediate failure, {FORMULA_TITLE[formula]}", fontsize="medium")
     legend(ax, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return save(fig, path)
 
@@ -225,6 +225,6 @@ def _pressure_figure(run_dir: Path, path: Path) -> Path:
     ax.plot([], [], ":", color="0.3", label="beyond local failure")
     ax.set_xlabel(r"inflation $r_0/R$")
     ax.set_ylabel(r"inflation pressure $p R/G$ (3.12)")
-    ax.set_title("the inflated sphere", fontsize="medium")
+    set_title(ax, "the inflated sphere", fontsize="medium")
     legend(ax, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return save(fig, path)

@@ -35,6 +35,7 @@ from membrane_cli.figures.style import (
     parameters,
     pyplot,
     save,
+    set_title,
     threshold,
 )
 
@@ -399,7 +400,7 @@ def path_figures(curves: Sequence[CaseCurve], figures_dir: Path, *, pressure: st
             continue
         fig, ax = plt.subplots()
         draw_quantity(ax, curves, q.column, energy_formula=energy_formula, quantity=q)
-        ax.set_title(title(curves), fontsize="medium")
+        set_title(ax, title(curves), fontsize="medium")
         finish_legend(ax)
         footnote(ax, note)
         written.append(save(fig, path))

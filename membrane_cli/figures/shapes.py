@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from membrane_cli.figures.style import footnote, panel_size, parameters, pyplot, save
+from membrane_cli.figures.style import footnote, panel_size, parameters, pyplot, save, set_title
 
 #: the text at each kind of site
 SITE_TEXT = {"local_failure": r"local failure, $J = J_0$", "wrinkling": "wrinkling onset (a tension reaches 0)"}
@@ -138,7 +138,7 @@ def draw_shape(ax, prof: Mapping[str, Any], *, rho: float, r0: float, J0: float 
         ax.set_xlabel(r"radius $u/R$")
         ax.set_ylabel(r"height $h/R$")
     if d_bar is not None:
-        ax.set_title(rf"$d/(2r_0) = {d_bar:.6g}$" + (f"\n{tag}" if tag else ""), fontsize="small")
+        set_title(ax, rf"$d/(2r_0) = {d_bar:.6g}$" + (f"\n{tag}" if tag else ""), fontsize="small")
     ax.set_xlim(-width, width)
     if zoom is None:
         zoom = rho < 0.15 * r0
