@@ -201,7 +201,8 @@ def case_label(vary: Sequence[str], *, J0=None, rho=None, r0=None, material: str
 
 def set_title(ax, text: str, **kw):
     """``ax.set_title``, pinned at the top of the Axes where matplotlib would place it there
-    anyway, which saves its placement: about a tenth of a path figure's drawing (0.015-0.02 of 0.16 s).
+    anyway, which saves its placement: about a tenth of a path figure's drawing (0.015-0.02
+    of 0.16 s).
 
     matplotlib moves an automatically placed title up past what lies above the Axes: x tick
     labels or an x label on top, a y-axis offset text (``1e-5``) under the title, another
