@@ -147,7 +147,8 @@ def test_volume_quadrature_matches_disk_sum(path_state):
     h1 = h_d + RHO * (1 - np.cos(ys[TAU1]))
     u2 = ys[MU2] * np.sin(free_map(s, a, b)[0])
     h2 = ys[H2]
-    V = -np.trapezoid(np.pi * u1**2, h1) - np.trapezoid(np.pi * u2**2, h2)
+    trapezoid = getattr(np, "trapezoid", None) or np.trapz  # numpy < 2 has only trapz
+    V = -trapezoid(np.pi * u1**2, h1) - trapezoid(np.pi * u2**2, h2)
     V0 = 4 * np.pi * R0**3 / 3
     assert abs(V / V0 - 1.0) < 1e-7
 

@@ -41,6 +41,11 @@ def _probe(mode: str) -> dict:
 
 @pytest.fixture(scope="module")
 def plain():
+    # scipy before 1.14 has no array-API capabilities table (1.11: not the module either), and
+    # the hook then has nothing to skip
+    xp = pytest.importorskip("scipy._lib._array_api")
+    if not hasattr(xp, "xp_capabilities_table"):
+        pytest.skip("this scipy writes no array-API docstring notes")
     return _probe("plain")
 
 
