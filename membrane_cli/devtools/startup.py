@@ -112,9 +112,11 @@ def measure(trees: list[Path], runs: int, work: Path, log=print) -> list[dict]:
     return rows
 
 
-#: what the default run imports before it solves (its own modules pull in numpy and scipy)
-IMPORTS = ("import membrane_cli.cli, membrane_cli.runner, membrane_cli.commands.indent, "
-           "membrane_cli.core.continuation, scipy.interpolate")
+#: what the default run imports before it solves (its own modules pull in numpy and scipy),
+#: with scipy's docstring notes skipped as ``cli.main`` skips them (membrane_cli/scipy_docs.py)
+IMPORTS = ("from membrane_cli import scipy_docs; scipy_docs.install(); "
+           "import membrane_cli.cli, membrane_cli.runner, membrane_cli.commands.indent, "
+           "membrane_cli.core.continuation")
 
 
 def breakdown(tree: Path, work: Path, runs: int) -> list[tuple[str, float]]:
@@ -134,7 +136,7 @@ def breakdown(tree: Path, work: Path, runs: int) -> list[tuple[str, float]]:
     case = m["cases"][0]["timings"]
     job = m.get("timings") or {}
     parts = [("whole process (wall, this run)", whole),
-             (f"start-up and imports (python -c '{IMPORTS[7:]}', median)", imports)]
+             (f"start-up and imports (python -c '{IMPORTS.split('; ')[-1][7:]}', median)", imports)]
     solve, measure_s = case.get("solve_s"), case.get("measure_s")
     if solve is not None:
         parts.append((f"core: {case.get('n_solves')} solves (solve_bvp)", solve))
