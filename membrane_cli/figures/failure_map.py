@@ -217,10 +217,15 @@ def _map_figures(run_dir: Path, formula: str, fmt: str) -> list[Path]:
         return written
     w, h = plt.rcParams["figure.figsize"]
     fig, axes = plt.subplots(1, len(J0s), figsize=(0.8 * w * len(J0s) + 2.0, h), squeeze=False, sharey=True)
+    seen: set = set()
     for i, (ax, J0) in enumerate(zip(axes[0], J0s)):
         gJ = df[df["J0"] == J0]
-        map_axes(ax, gJ, "corrected", float(J0), markers=False, ls="-", label=i == 0)
-        map_axes(ax, gJ, "thesis", float(J0), markers=False, ls="--", label=False)
+        # the mode markers on both formulas' curves: a few cases per curve read as a continuous
+        # line without them, and a case without failure under one formula is its stop marker
+        seen |= map_axes(ax, gJ, "corrected", float(J0), ls="-", label=i == 0,
+                         changes=_located_changes(run_dir / "tables" / CHANGES_TABLE, "corrected"))
+        seen |= map_axes(ax, gJ, "thesis", float(J0), ls="--", label=False,
+                         changes=_located_changes(run_dir / "tables" / CHANGES_TABLE, "thesis"))
         ax.set_title(rf"$J_0 = {J0:g}$", fontsize="medium")
         ax.set_xlabel(r"inflation $r_0/R$")
         ax.set_ylim(0.0, 1.0)
@@ -229,6 +234,11 @@ def _map_figures(run_dir: Path, formula: str, fmt: str) -> list[Path]:
     h_, l_ = axes[0][0].get_legend_handles_labels()
     h_ += [Line2D([], [], color="0.3", ls="-"), Line2D([], [], color="0.3", ls="--")]
     l_ += [FORMULA_WORDS["corrected"], FORMULA_WORDS["thesis"]]
+    proxies = fig.add_axes((0, 0, 0, 0))  # the markers' legend entries, drawn nowhere
+    proxies.set_visible(False)
+    legend_entries(proxies, seen)
+    more = proxies.get_legend_handles_labels()
+    h_, l_ = h_ + more[0], l_ + more[1]
     legend(last, h_, l_, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.suptitle("governing failure under each penetration energy, volume-controlled", fontsize="medium")
     written.append(save(fig, run_dir / "figures" / f"failure_map_formulas.{fmt}"))
