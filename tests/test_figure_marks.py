@@ -146,3 +146,27 @@ def test_a_twin_or_an_inset_leaves_the_title_to_matplotlib():
     assert not style._title_stays(ax2)
     plt.close(fig)
     plt.close(fig2)
+
+
+def test_the_shape_figures_of_a_run_share_one_colour_scale(fake_core, invoke, tmp_path, monkeypatch):
+    """A colour is one J/J0 in every shape figure of a run: the range over all its cases."""
+    import json
+
+    from conftest import run_folders
+    from membrane_cli.figures import indent as indent_figs
+    from membrane_cli.specs import IndentSpec
+
+    r = invoke("indent", "--J0", "5,15", "--profiles-at", "0.1", "--no-figures", "--out", tmp_path / "runs")
+    assert r.exit_code == 0, r.stderr
+    (run,) = run_folders(tmp_path / "runs")
+    spec = IndentSpec.model_validate(json.loads((run / "spec.json").read_text()))
+    ids = [c["id"] for c in json.loads((run / "manifest.json").read_text())["cases"]]
+    seen = []
+    monkeypatch.setattr(shapes, "shape_figure", lambda path, panels, **kw: seen.append((panels, kw)) or path)
+    records = indent_figs._manifest_cases(run)
+    indent_figs._shape_figures(run, spec, indent_figs._curves(run, spec, ids, records), records)
+    assert len(seen) == 2
+    own = [shapes.color_range(panels, kw["J0"]) for panels, kw in seen]
+    assert own[0] != own[1]  # J/J0 of the two cases differ
+    shared = (min(o[0] for o in own), max(o[1] for o in own))
+    assert all(kw["vrange"] == shared for _, kw in seen)

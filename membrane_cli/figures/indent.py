@@ -78,20 +78,26 @@ def _curves(run_dir: Path, spec: IndentSpec, case_ids: list[str], records: dict)
 
 def _shape_figures(run_dir: Path, spec: IndentSpec, curves: list, records: dict) -> list[Path]:
     """``shapes_<case>`` of every case with profile tables (another process's share not built)."""
-    written = []
+    from membrane_cli.figures.shapes import color_range, shape_figure
+
+    cases = []
     for c in curves:
         cid = case_name(c.J0, c.rho, c.r0, spec.material)
         panels = _panels(run_dir, cid, records.get(cid) or {}, c)
-        if not panels:
-            continue
+        if panels:
+            cases.append((c, cid, panels))
+    # one colour scale for every case of the run (the profile tables are read by every process,
+    # which costs little beside a figure, so that each draws its share on the same scale)
+    ranges = [color_range(panels, c.J0) for c, _, panels in cases]
+    vrange = (min(r[0] for r in ranges), max(r[1] for r in ranges)) if ranges else None
+    written = []
+    for c, cid, panels in cases:
         path = run_dir / "figures" / f"shapes_{cid}.{spec.format}"
         if not claim(SHAPE_WEIGHT):
             written.append(path)
             continue
-        from membrane_cli.figures.shapes import shape_figure
-
         written.append(shape_figure(path, panels, rho=c.rho, r0=c.r0, J0=c.J0, pressure=spec.pressure,
-                                    material=spec.material))
+                                    material=spec.material, vrange=vrange))
     return written
 
 

@@ -196,9 +196,20 @@ def _zoom(ax, prof, *, rho, r0, J0, color_by, site, norm, cmap, h_d) -> None:
     ax.indicate_inset_zoom(inset, edgecolor="0.4")
 
 
+def color_range(panels: Sequence[Panel], J0: float | None, color_by: str = "J") -> tuple[float, float]:
+    """(least, largest) of the colour quantity over the panels."""
+    import numpy as np
+
+    values = np.concatenate([color_values(_arrays(p.profile), color_by, J0) for p in panels])
+    return float(np.nanmin(values)), float(np.nanmax(values))
+
+
 def shape_figure(path: Path, panels: Sequence[Panel], *, rho: float, r0: float, J0: float | None,
-                 pressure: str = "volume", material: str = "varga", color_by: str = "J") -> Path:
-    """The panels of one case side by side (up to 4 a row), one axis scale, one colour bar."""
+                 pressure: str = "volume", material: str = "varga", color_by: str = "J",
+                 vrange: tuple[float, float] | None = None) -> Path:
+    """The panels of one case side by side (up to 4 a row), one axis scale, one colour bar
+    over ``vrange`` (default: the panels' own range; a run of several cases passes the range
+    over all of them, so that a colour is one J/J0 in every figure of the run)."""
     import numpy as np
     from matplotlib.colors import Normalize
 
@@ -212,8 +223,7 @@ def shape_figure(path: Path, panels: Sequence[Panel], *, rho: float, r0: float, 
     fig, axes = plt.subplots(nrow, ncol, figsize=(w + 0.9, h * 1.05), squeeze=False, sharex=True, sharey=True,
                              gridspec_kw=dict(wspace=0.08, hspace=0.25))
     lims = limits(panels, rho, r0)
-    values = np.concatenate([color_values(_arrays(p.profile), color_by, J0) for p in panels])
-    norm = Normalize(float(np.nanmin(values)), float(np.nanmax(values)))
+    norm = Normalize(*(vrange or color_range(panels, J0, color_by)))
     lc = None
     for i, (ax, p) in enumerate(zip(axes.flat, panels)):
         lc = draw_shape(ax, p.profile, rho=rho, r0=r0, J0=J0, color_by=color_by, d_bar=p.d_bar,
