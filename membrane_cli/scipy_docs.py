@@ -13,9 +13,8 @@ keeps its notes) puts an import hook in front of ``sys.meta_path`` that does not
 the hook swaps the module's ``FunctionDoc`` for :class:`_AsWritten`, which hands the
 decorator each docstring as written (scipy's rewrite adds the note and respells a ufunc's
 signature line).  Nothing else changes: the functions, and the capabilities table scipy's own
-tests read, are scipy's.  A
-command that never imports scipy (``--help``, ``penetration-energy``) pays nothing for the
-hook, since it imports nothing itself.
+tests read, are scipy's.  A command that never imports scipy (``--help``,
+``penetration-energy``) pays nothing for the hook, since it imports nothing itself.
 
 Only for the scipy versions whose decorator was read (``VERIFIED``, where it calls
 ``FunctionDoc(f)``, appends to ``doc['Notes']`` and splits ``str(doc)`` after its first
