@@ -328,8 +328,12 @@ def critical_inflation(spec: CriticalInflationSpec | Mapping[str, Any] | None = 
     formula         the E_p formula
     crossover_J0    ``{rho: J0 or None}``, where the governing mode changes for J0 in (1, 1000]
                     (None: one mode governs throughout)
-    pressure_table  a DataFrame (:data:`PRESSURE_COLUMNS`): the inflated sphere (p R/G of 3.12,
-                    J/J0, E/(A G)) over the ``r0`` grid (default 1:3:0.01) for each ``pressure_J0``
+    pressure_table  the inflated sphere (p R/G of 3.12, J/J0, E/(A G)) over the ``r0`` grid
+                    (default 1:3:0.01) for each ``pressure_J0``, as columns
+                    (:data:`PRESSURE_COLUMNS` -> lists): ``pd.DataFrame(df.attrs["pressure_table"])``.
+                    Plain lists, not a DataFrame: pandas compares and deep-copies ``attrs`` in
+                    ``concat``, ``merge`` and most operations, and a DataFrame there made
+                    ``pd.concat`` of two results fail (truth value of a DataFrame is ambiguous)
     warnings        requested r0 beyond the pressure maximum (unstable under pressure control)
     """
     import pandas as pd
@@ -337,7 +341,7 @@ def critical_inflation(spec: CriticalInflationSpec | Mapping[str, Any] | None = 
     res = critical_inflation_data(spec)
     df = pd.DataFrame(res["table"], columns=list(CRITICAL_COLUMNS))
     df.attrs.update(formula=res["formula"], crossover_J0=res["crossover_J0"], warnings=res["warnings"],
-                    pressure_table=pd.DataFrame(res["pressure_table"], columns=list(PRESSURE_COLUMNS)))
+                    pressure_table=_columns(res["pressure_table"], PRESSURE_COLUMNS))
     return df
 
 
@@ -457,11 +461,29 @@ def failure_map(spec: FailureMapSpec | Mapping[str, Any] | None = None, /, *,
             else:
                 rows.append(result["row"])
     df = pd.DataFrame(fc.sort_rows(rows), columns=list(fc.COLUMNS))
+    # a column without a value anywhere (None) is a float column of NaN, as read from the CSV
+    df = df.astype({c: float for c in df.columns if df[c].dtype == object and df[c].map(_is_number).all()})
     df.attrs["energy_formula"] = spec.energy_formula
     df.attrs["method"] = spec.method
-    df.attrs["changes"] = pd.DataFrame(changes, columns=list(fc.CHANGE_COLUMNS))
+    # plain lists, not a DataFrame (see critical_inflation): pd.DataFrame(df.attrs["changes"])
+    df.attrs["changes"] = _columns({c: [ch.get(c) for ch in changes] for c in fc.CHANGE_COLUMNS},
+                                   fc.CHANGE_COLUMNS)
     df.attrs["curves"] = stats
     return df
+
+
+def _is_number(v) -> bool:
+    return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
+
+
+def _columns(table: dict, columns) -> dict[str, list]:
+    """A side table for ``df.attrs``: its columns as lists of Python values (numpy values and
+    arrays in ``attrs`` would be compared elementwise by pandas)."""
+    out = {}
+    for c in columns:
+        v = table.get(c, [])
+        out[c] = [x.item() if hasattr(x, "item") else x for x in (v.tolist() if hasattr(v, "tolist") else v)]
+    return out
 
 
 def resume(run_dir: str | Path, *, workers: int | str | None = None, scheduler: str | None = None,

@@ -284,12 +284,15 @@ class IndentResult(CoreIndentResult):
 
         ``y``: a column of :meth:`to_frame`, or ``"E_over_Ep"`` for the chosen formula's ratio.
         """
-        from membrane_cli.figures.paths import CaseCurve, draw_quantity, finish_legend, pyplot, title as params
+        from membrane_cli.figures.paths import CaseCurve, draw_quantity, finish_legend, title as params
+        from membrane_cli.figures.style import user_pyplot
 
+        frame = self.to_frame()
+        _check_plot_args(y, ax, [c for c in frame.columns if c not in ("event", "continuation")] + ["E_over_Ep"])
         if ax is None:
-            _, ax = pyplot().subplots()
+            _, ax = user_pyplot().subplots()
         p = self.params
-        curve = CaseCurve(label=label or "", frame=self.to_frame(), pressure=p.get("pressure", "volume"),
+        curve = CaseCurve(label=label or "", frame=frame, pressure=p.get("pressure", "volume"),
                           material=self.material_name, J0=p.get("J0"), rho=p["rho"], r0=p["r0"],
                           stop_reason=self.stop.reason)
         draw_quantity(ax, [curve], y, energy_formula=self.energy_formula, events=events, line_kw=line_kw)
@@ -303,11 +306,18 @@ class IndentResult(CoreIndentResult):
         """Draw the deformed meridian at ``d_bar`` (default: the stop) into ``ax`` with the
         indenter and the support to scale, coloured by J/J0 (``color_by="J"``) or the meridional
         tension (``"T1"``), with its colour bar; returns the Axes."""
-        from membrane_cli.figures.paths import pyplot
         from membrane_cli.figures.shapes import COLOR_BY, draw_shape, site_of
+        from membrane_cli.figures.style import user_pyplot
 
+        import numbers
+
+        if d_bar is not None and (isinstance(d_bar, bool) or not isinstance(d_bar, numbers.Real)):
+            raise TypeError(f"plot_shape(d_bar=...) takes a displacement d/(2 r0), not {type(d_bar).__name__}"
+                            " (the Axes goes as ax=...)")
+        if color_by not in COLOR_BY:
+            raise ValueError(f"color_by must be one of {', '.join(map(repr, COLOR_BY))}: {color_by!r}")
         if ax is None:
-            _, ax = pyplot().subplots()
+            _, ax = user_pyplot().subplots()
         at_stop = d_bar is None
         prof = self.stop_profile_arrays() if at_stop else self.profile_arrays(d_bar)
         p = self.params
@@ -318,6 +328,16 @@ class IndentResult(CoreIndentResult):
         if colorbar:
             ax.figure.colorbar(lc, ax=ax, label=COLOR_BY[color_by][0 if p.get("J0") else 1], shrink=0.85)
         return ax
+
+
+def _check_plot_args(y, ax, columns) -> None:
+    """``plot(y, ax)``: an Axes given as ``y`` (``res.plot(ax)``) or a column the table does
+    not have drew an empty figure without a word."""
+    if not isinstance(y, str):
+        raise TypeError(f"plot(y=...) takes a column name, not {type(y).__name__}"
+                        + (" (the Axes goes as ax=...: res.plot('F_bar', ax=ax))" if hasattr(y, "plot") else ""))
+    if y not in columns:
+        raise ValueError(f"plot: no column {y!r}; one of {', '.join(columns)}")
 
 
 def sphere_profile(material, r0: float, n: int = 200) -> dict[str, Any]:

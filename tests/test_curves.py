@@ -8,6 +8,7 @@ import json
 import math
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from membrane_cli import api
@@ -59,7 +60,7 @@ def test_located_mode_change_separates_the_modes(subset_maps):
     """Where the governing failure changes, the path method just below and just above the located r0 gives
     the two modes, and the two failures meet there."""
     curve, _ = subset_maps
-    ch = curve.attrs["changes"]
+    ch = pd.DataFrame(curve.attrs["changes"])
     located = ch[(ch["status"] == "located") & ~ch["change"].str.startswith("critical")]
     row = located[(located["rho"] == 0.5) & (located["change"] == "local->energy")].iloc[0]
     r_star = float(row["r0"])
@@ -80,7 +81,7 @@ def test_bottoming_out_to_local_failure_change_separates_the_modes(subset_maps):
     (bottoming out, d/(2 r0) = 1), the path method just below and just above the located r0 gives
     modes none and local."""
     curve, _ = subset_maps
-    ch = curve.attrs["changes"]
+    ch = pd.DataFrame(curve.attrs["changes"])
     row = ch[(ch["rho"] == 0.5) & (ch["change"] == "none->local")].iloc[0]
     assert row["status"] == "located", row["message"]
     r_star = float(row["r0"])
@@ -97,7 +98,7 @@ def test_bottoming_out_to_local_failure_change_separates_the_modes(subset_maps):
 def test_curve_end_at_d_zero_agrees_with_critical_inflation(subset_maps, invoke, tmp_path):
     """Where the energy-failure curve reaches d = 0 equals `membrane critical-inflation`'s r0_energy (1e-9)."""
     curve, _ = subset_maps
-    ch = curve.attrs["changes"]
+    ch = pd.DataFrame(curve.attrs["changes"])
     for formula in ("thesis", "corrected"):
         r = invoke("critical-inflation", "--J0", "5", "--rho", "0.5", "--formula", formula, "--json",
                    "--no-figures", "--out", tmp_path)

@@ -120,3 +120,42 @@ def test_default_shape_figure(invoke, tmp_path):
     assert 0.02 < shapes[0]["d_bar"] < 0.06 and 0.06 < shapes[1]["d_bar"] < 0.1
     assert all((run / s["table"]).is_file() for s in shapes)
     assert not (run / "figures" / "fig4_13_volume_ratio.png").exists()  # volume-controlled: 4.11, 4.12 only
+
+
+def test_api_frames_concatenate_and_keep_float_columns():
+    """Two results of a command concatenate (pandas compares their attrs: a DataFrame there
+    raised 'truth value ... ambiguous'), and a column without values is float NaN, not object."""
+    import pandas as pd
+
+    from membrane_cli import api
+
+    a, b = api.critical_inflation(J0=[2, 3]), api.critical_inflation(J0=[4, 5])
+    both = pd.concat([a, b])
+    assert len(both) == 4 and both.attrs["formula"] == "corrected"
+    assert pd.DataFrame(a.attrs["pressure_table"]).shape[0] > 0
+    m1 = api.failure_map(J0=5, rho=0.5, r0=[2.5], workers=1)  # r0 > sqrt(J0): fails at inflation, no solve
+    m2 = api.failure_map(J0=5, rho=0.1, r0=[2.5], workers=1)
+    assert len(pd.concat([m1, m2])) == 2
+    assert m1["d_wrinkle_bar"].dtype == float and m1["d_energy_thesis_bar"].dtype == float
+
+
+def test_plot_rejects_an_axes_or_a_column_it_does_not_have(fake_core):
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    from membrane_cli import api
+
+    (res,) = api.indent(J0=15, rho=0.5)
+    fig, ax = plt.subplots()
+    with pytest.raises(TypeError, match="ax=ax"):
+        res.plot(ax)
+    with pytest.raises(ValueError, match="no column 'nonsense'"):
+        res.plot("nonsense")
+    with pytest.raises(TypeError, match="ax="):
+        res.plot_shape(ax)
+    with pytest.raises(ValueError, match="color_by"):
+        res.plot_shape(color_by="xx")
+    backend = matplotlib.get_backend()
+    res.plot("F_bar", ax=ax)
+    assert matplotlib.get_backend() == backend  # the session's backend stays
+    plt.close(fig)

@@ -262,9 +262,9 @@ def draw_quantity(ax, curves: Sequence[CaseCurve], column: str, *, energy_formul
     Returns False (and draws nothing) when no case has a value of it (E/E_p of the neo-Hookean
     material).
     """
+    import matplotlib
     import numpy as np
 
-    plt = pyplot()
     if column in (ENERGY, "E_over_Ep", "E_over_Ep_thesis"):
         q = next(q for q in QUANTITIES if q.column == ENERGY)
         column = energy_column(energy_formula)
@@ -273,7 +273,7 @@ def draw_quantity(ax, curves: Sequence[CaseCurve], column: str, *, energy_formul
     have = [c for c in curves if has_values(c, column)]
     if not have:
         return False
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]  # no pyplot: a notebook's backend stays
     all_y = np.concatenate([values(c.frame, column) for c in have])
     all_d = np.concatenate([values(c.frame, "d_bar") for c in have])
     pos = all_y[np.isfinite(all_y)]

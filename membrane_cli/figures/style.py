@@ -40,13 +40,22 @@ _claimed: bool | None = None  # a claim made before the figure was built, for it
 
 
 def pyplot():
-    """``matplotlib.pyplot`` on the Agg backend (no display needed)."""
+    """``matplotlib.pyplot`` on the Agg backend (no display needed): the run's figure files."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     _share_mathtext()
+    return plt
+
+
+def user_pyplot():
+    """``matplotlib.pyplot`` on whatever backend the user's session has (a notebook's inline
+    one, a script's window): the Python API's plots into a new figure.  ``pyplot()`` would
+    switch a notebook to Agg, after which its figures no longer show."""
+    import matplotlib.pyplot as plt
+
     return plt
 
 
