@@ -223,7 +223,7 @@ def indent(spec: IndentSpec | Mapping[str, Any] | None = None, /, *,
     ----------
     spec : IndentSpec or dict, optional
         A spec to start from; the keyword options given override its fields.
-    J0, rho, r0 : number, list or text (``"0.1,0.2"``, ``"1.1:1.5:0.1"``)
+    J0, rho, r0 : number, list, numpy array or pandas Series, or text (``"0.1,0.2"``, ``"1.1:1.5:0.1"``)
         Varga parameter J0 > 1 (J0 = max areal dilation J at local failure), indenter radius
         rho/R in (0, min(J0 - 1, 1)], inflation r0/R > 1.  Every combination is a case, J0 slowest.
     pressure : {"volume", "constant"}

@@ -296,3 +296,31 @@ def test_domain_boundary_survives_rounding_of_J0_minus_1():
     assert validate(IndentSpec, {"J0": 1.9, "rho": 0.9}).rho == (0.9,)
     with pytest.raises(SpecError):
         validate(IndentSpec, {"J0": 1.9, "rho": 0.9000001})
+
+
+def test_numpy_and_pandas_values_are_numbers_and_lists():
+    """A notebook's values: numpy arrays and scalars, pandas Series; np.bool_ and a 2-D array
+    are not numbers (rejected naming the option)."""
+    import numpy as np
+    import pandas as pd
+
+    from membrane_cli.specs import IndentSpec, PenetrationEnergySpec
+
+    assert IndentSpec(J0=np.linspace(10, 15, 2)).J0 == (10.0, 15.0)
+    assert IndentSpec(J0=5, rho=np.int64(1), r0=np.float32(1.5)).r0 == (1.5,)
+    assert PenetrationEnergySpec(J0=pd.Series([2.0, 5.0])).J0 == (2.0, 5.0)
+    assert IndentSpec(J0=range(10, 12)).J0 == (10.0, 11.0)
+    for bad in (np.True_, np.array([[10.0, 15.0], [2.0, 3.0]]), np.array([np.nan])):
+        with pytest.raises(ValueError, match="J0"):
+            IndentSpec(J0=bad)
+
+
+def test_fit_data_may_be_a_path(tmp_path):
+    from pathlib import Path
+
+    from membrane_cli.specs import FitSpec
+
+    data = Path(__file__).resolve().parents[1] / "examples" / "indentation_curve.csv"
+    a = FitSpec(data=data, length_unit="um", force_unit="nN", indenter_radius=2, inflated_radius=10)
+    b = FitSpec(data=str(data), length_unit="um", force_unit="nN", indenter_radius=2, inflated_radius=10)
+    assert a.data == b.data == str(data)

@@ -19,6 +19,7 @@ import itertools
 import json
 import math
 from collections.abc import Mapping
+import os
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal
 
@@ -576,7 +577,10 @@ def _parse_fix(value: Any) -> dict[str, float]:
 
 
 def _absolute_path(value: Any) -> Any:
-    """A data file's path made absolute, so ``membrane reproduce`` finds it from anywhere."""
+    """A data file's path (text or a ``pathlib.Path``) made absolute, so ``membrane reproduce``
+    finds it from anywhere."""
+    if isinstance(value, os.PathLike):
+        value = os.fspath(value)
     if isinstance(value, str) and value.strip():
         return str(Path(value).expanduser().resolve())
     return value

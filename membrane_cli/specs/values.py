@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 import re
 from collections.abc import Mapping
 from pathlib import Path
@@ -76,10 +77,11 @@ def fmt(x: Any, spec: str = f".{DIGITS}g") -> str:
 
 
 def parse_number(value: Any, name: str) -> float:
-    """A finite float from a number or numeric text; anything else is rejected naming ``name``."""
-    if isinstance(value, bool):  # bool is an int subclass: True must not pass as 1.0
+    """A finite float from a number (Python's, numpy's: any ``numbers.Real``) or numeric text;
+    anything else is rejected naming ``name``."""
+    if isinstance(value, bool) or type(value).__name__ == "bool_":  # True must not pass as 1.0
         raise ValueError(f"'{name}' must be a number: {value!r}")
-    if isinstance(value, (int, float)):
+    if isinstance(value, numbers.Real):
         x = float(value)
     elif isinstance(value, str):
         text = value.strip()
@@ -129,8 +131,13 @@ def parse_values(value: Any, name: str, *, allow_empty: bool = False) -> tuple[f
         items: list[Any] = [s.strip() for s in value.split(",")]
         if value.strip() == "":
             items = []
-    elif isinstance(value, (list, tuple)):
+    elif isinstance(value, (list, tuple, range)):
         items = list(value)
+    elif hasattr(value, "tolist") and not isinstance(value, numbers.Real):
+        # a numpy array or a pandas Series/Index (np.linspace(10, 15, 6), df["J0"]): its values;
+        # a 2-D array's rows are rejected as items that are not numbers
+        listed = value.tolist()
+        items = listed if isinstance(listed, list) else [listed]
     else:
         items = [value]
     out: list[float] = []
