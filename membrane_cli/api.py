@@ -436,7 +436,7 @@ def failure_map(spec: FailureMapSpec | Mapping[str, Any] | None = None, /, *,
     import pandas as pd
 
     from membrane_cli.commands import failure_cases as fc
-    from membrane_cli.parallel import WorkerLost, default_workers, execute
+    from membrane_cli.parallel import WorkerLost, default_workers, execute, lost_hint
 
     kw = dict(tol=spec.tol, path_tol=spec.path_tol, energy_formula=spec.energy_formula, keep_rows=False,
               wrinkling=spec.wrinkling)
@@ -452,7 +452,7 @@ def failure_map(spec: FailureMapSpec | Mapping[str, Any] | None = None, /, *,
         for args, result in results:
             if isinstance(result, BaseException):
                 name = case_name(*args) if not isinstance(args[2], tuple) else f"J{args[0]:g}_rho{args[1]:g}"
-                raise WorkerLost(f"{name} lost with its worker: {result}") from result
+                raise WorkerLost(f"{name} lost with its worker: {str(result).rstrip('.')}{lost_hint(result)}") from result
             if "group_rows" in result:
                 rows += result["group_rows"]
                 changes += result["changes"]

@@ -25,6 +25,18 @@ from membrane_cli.errors import MembraneError, SpecError
 BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
+def lost_hint(exc: BaseException) -> str:
+    """What to say about a pool whose workers died at once (BrokenProcessPool): from a script
+    without the ``if __name__ == "__main__":`` guard, every worker imports the script again as
+    it starts and calls the map once more, which multiprocessing refuses in a starting process,
+    and the pool breaks before any case has run."""
+    if type(exc).__name__ != "BrokenProcessPool":
+        return ""
+    return ("; the worker processes ended abruptly: called from a script, put the call under "
+            "'if __name__ == \"__main__\":' (each worker imports the script as it starts), or "
+            "pass workers=1")
+
+
 class WorkerLost(MembraneError, RuntimeError):
     """A worker process died (or a Dask worker was lost); the finished cases are kept."""
 

@@ -52,3 +52,18 @@ def test_critical_inflation_crossover_by_rho():
     assert list(df.columns) == list(api.CRITICAL_COLUMNS) and len(df) == 3
     assert df.attrs["crossover_J0"][0.0] == pytest.approx(2.1462, abs=1e-4)
     assert api.critical_inflation(J0="2:3:0.5").attrs["crossover_J0"] == {0.0: None}
+
+
+def test_a_parallel_map_from_a_script_without_the_main_guard_says_so(tmp_path):
+    """Each worker imports the script as it starts and calls the map again, which breaks the
+    pool: the error names the missing guard, not a lost case alone."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "script.py"
+    script.write_text("from membrane_cli import api\n"
+                      "api.failure_map(J0=5, rho=[0.1, 0.5], r0=[2.5], workers=2)\n")
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, cwd=tmp_path,
+                         timeout=300)
+    assert out.returncode != 0
+    assert "WorkerLost" in out.stderr and "if __name__ == \"__main__\":" in out.stderr
