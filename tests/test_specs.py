@@ -324,3 +324,14 @@ def test_fit_data_may_be_a_path(tmp_path):
     a = FitSpec(data=data, length_unit="um", force_unit="nN", indenter_radius=2, inflated_radius=10)
     b = FitSpec(data=str(data), length_unit="um", force_unit="nN", indenter_radius=2, inflated_radius=10)
     assert a.data == b.data == str(data)
+
+
+def test_the_default_rho_grid_is_cut_to_the_domain_a_given_rho_is_checked():
+    """penetration-energy --J0 1.5: the default grid 0:1:0.01 keeps rho <= 0.5 (it failed on
+    0.51, a value nobody typed); a rho given outside every J0's domain is still bad input."""
+    from membrane_cli.specs import PenetrationEnergySpec
+
+    spec = PenetrationEnergySpec(J0=1.5)
+    assert any("skipped" in n for n in spec.notes())
+    with pytest.raises(ValueError, match="'rho' must be <="):
+        PenetrationEnergySpec(J0=1.5, rho=[0.3, 0.7])

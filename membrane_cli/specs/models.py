@@ -331,6 +331,8 @@ class _ClosedFormSpec(RunSpec):
         return [(J0, rho) for J0, rho in itertools.product(self.J0, self.rho) if in_domain(rho, J0)]
 
     def _check_rho_domain(self) -> None:
+        if "rho" not in self.model_fields_set:
+            return  # the default grid: each J0 keeps its part of it (notes), whatever the J0
         widest = max(self.J0)
         for rho in self.rho:
             if not in_domain(rho, widest):
