@@ -318,3 +318,23 @@ def test_scalings_are_the_units_module():
     sc = units.Scales.from_inflated_radius(A_SI, 1.5, G=0.05)
     assert sc.F_from_bar(1.0) == pytest.approx(0.05 * A_SI)
     assert sc.d_bar(2 * A_SI * 0.3) == pytest.approx(0.3)
+
+
+def test_fit_result_repr_is_one_readable_line():
+    import numpy as np
+
+    from membrane_cli.fitting.report import FitResult
+
+    d = np.linspace(0.0, 10.0, 500)
+    r = FitResult(material="varga", pressure="volume", length_unit="um", force_unit="nN",
+                  parameters={"G": {"value": 0.0484, "ci95": [0.0466, 0.0502], "unit": "N/m", "fixed": False},
+                              "J0": {"value": 10.0, "ci95": [10.0, 10.0], "unit": "", "fixed": True},
+                              "r0": {"value": 1.27, "ci95": [1.25, 1.30], "unit": "", "fixed": False}},
+                  correlation={}, rms_relative_residual=0.0099,
+                  predicted_failure={"corrected": {"mode": "energy", "d": 0.0, "before_indentation": True},
+                                     "thesis": {"mode": "local", "d": 10.8, "before_indentation": False}},
+                  warnings=["w"], points={"d": d, "F": d}, curve={"d": d, "F": d}, stop={})
+    text = repr(r)
+    assert len(text) < 300 and "\n" not in text
+    assert "G = 0.0484 N/m [0.0466, 0.0502]" in text and "J0 = 10 (fixed)" in text
+    assert "500 points" in text and "energy already at inflation" in text and "local at d = 10.8 um" in text

@@ -59,6 +59,36 @@ class FitResult:
     #: path): ``{"reason", "d", "message"}``; empty without a prediction
     prediction_stop: dict[str, Any] = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        """One line a notebook can read: each fitted parameter with its 95 % interval (fixed
+        ones marked), the residual, the points, the predicted failure per E_p formula (the
+        dataclass's own repr printed every point and curve array: 6,000 characters)."""
+        parts = []
+        for name in ("G", "J0", "r0"):
+            p = self.parameters.get(name)
+            if not p:
+                continue
+            unit = f" {p['unit']}" if p.get("unit") else ""
+            if p.get("fixed"):
+                parts.append(f"{name} = {p['value']:.6g}{unit} (fixed)")
+            else:
+                lo, hi = p["ci95"]
+                parts.append(f"{name} = {p['value']:.6g}{unit} [{lo:.4g}, {hi:.4g}]")
+        fails = []
+        for formula, f in (self.predicted_failure or {}).items():
+            if f and f.get("mode") and f.get("before_indentation"):
+                fails.append(f"{formula}: {f['mode']} already at inflation")
+            elif f and f.get("mode"):
+                fails.append(f"{formula}: {f['mode']} at d = {f.get('d', float('nan')):.4g} {self.length_unit}")
+        n = int(np.asarray(self.points.get("d", ())).size)
+        out = (f"FitResult({self.material}, {self.pressure}; " + ", ".join(parts)
+               + f"; rms {self.rms_relative_residual:.3g} over {n} points")
+        if fails:
+            out += "; failure " + ", ".join(fails)
+        if self.warnings:
+            out += f"; {len(self.warnings)} warning(s)"
+        return out + ")"
+
     def value(self, name: str) -> float:
         return float(self.parameters[name]["value"])
 
