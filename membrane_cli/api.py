@@ -13,7 +13,8 @@ function                    returns                                     CLI
 ==========================  ==========================================  =================================
 
 Each takes named keyword options (``help(api.indent)`` lists them with their defaults) and/or a
-spec (a model from :mod:`membrane_cli.specs`, or a dict of its fields) that the options given
+spec (a model from :mod:`membrane_cli.specs`, or a dict of its fields, such as a run folder's
+``spec.json`` loaded: its output fields are accepted and unused) that the options given
 override, validated by the same rules as the CLI flags; a key that is not an option is rejected
 with the function's own keys::
 
@@ -95,7 +96,9 @@ def _keywords(model: type[RunSpec]):
         def wrapper(spec: RunSpec | Mapping[str, Any] | None = None, /, **options):
             check(options)
             if isinstance(spec, Mapping):
-                check([k for k in spec if k != "command"], " in the spec")
+                # a run folder's spec.json as it is: its output fields (out, figures,
+                # figure_size, ...) are the model's and accepted, and the API writes no folder
+                check([k for k in spec if k != "command" and k not in model.model_fields], " in the spec")
             hooks = {k: options.pop(k) for k in _HOOKS if k in options}
             return fn(_as_spec(model, spec, options), **hooks)
 

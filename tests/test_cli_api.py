@@ -67,3 +67,22 @@ def test_a_parallel_map_from_a_script_without_the_main_guard_says_so(tmp_path):
                          timeout=300)
     assert out.returncode != 0
     assert "WorkerLost" in out.stderr and "if __name__ == \"__main__\":" in out.stderr
+
+
+def test_a_run_folders_spec_json_is_a_spec_for_the_api(fake_core, invoke, tmp_path):
+    """api.indent(json.load(spec.json)): its output fields (out, figures, figure_size, ...) are
+    the spec model's and accepted; a key that is no field is still rejected."""
+    import json
+
+    from conftest import run_folders
+    from membrane_cli.errors import SpecError
+
+    r = invoke("indent", "--J0", "12", "--no-figures", "--figure-size", "5,4", "--out", tmp_path / "runs")
+    assert r.exit_code == 0, r.stderr
+    (run,) = run_folders(tmp_path / "runs")
+    spec = json.loads((run / "spec.json").read_text())
+    assert "figure_size" in spec and "figures" in spec
+    (res,) = api.indent(spec)
+    assert res.params["J0"] == 12.0
+    with pytest.raises(SpecError, match="unknown key 'bogus' in the spec"):
+        api.indent({**spec, "bogus": 1})
