@@ -14,7 +14,8 @@ function                    returns                                     CLI
 
 Each takes named keyword options (``help(api.indent)`` lists them with their defaults) and/or a
 spec (a model from :mod:`membrane_cli.specs`, or a dict of its fields, such as a run folder's
-``spec.json`` loaded: its output fields are accepted and unused) that the options given
+``spec.json`` loaded: a dict that names its ``command`` may hold the output fields too, which
+are unused) that the options given
 override, validated by the same rules as the CLI flags; a key that is not an option is rejected
 with the function's own keys::
 
@@ -96,9 +97,12 @@ def _keywords(model: type[RunSpec]):
         def wrapper(spec: RunSpec | Mapping[str, Any] | None = None, /, **options):
             check(options)
             if isinstance(spec, Mapping):
-                # a run folder's spec.json as it is: its output fields (out, figures,
-                # figure_size, ...) are the model's and accepted, and the API writes no folder
-                check([k for k in spec if k != "command" and k not in model.model_fields], " in the spec")
+                # a run folder's spec.json as it is (it names its command): its output fields
+                # (out, figures, figure_size, ...) are accepted and unused, the API writes no
+                # folder; in a dict written by hand they are rejected like a typo
+                saved = spec.get("command") == model.model_fields["command"].default
+                check([k for k in spec if k != "command" and not (saved and k in model.model_fields)],
+                      " in the spec")
             hooks = {k: options.pop(k) for k in _HOOKS if k in options}
             return fn(_as_spec(model, spec, options), **hooks)
 
