@@ -80,3 +80,13 @@ def test_rtol_follows_the_spec():
 
     assert reproduce_rtol(SimpleNamespace(tol=1e-12)) == 1e-9  # the floor
     assert reproduce_rtol(PenetrationEnergySpec()) == 1e-9
+
+
+def test_reproduce_reports_an_unreadable_original_table(fresh_run, invoke):
+    """An original table emptied (0 bytes) is a mismatch named so, not a pandas traceback."""
+    table = next(p for p in (fresh_run / "tables").glob("J*.csv"))
+    table.write_text("")
+    r = invoke("reproduce", fresh_run)
+    assert r.exit_code == 1, r.stderr
+    assert f"{table.name}: unreadable in the original" in r.stdout + r.stderr
+    assert "Traceback" not in r.stdout + r.stderr

@@ -68,7 +68,15 @@ def compare_tables(old_dir: Path, new_dir: Path, rtol: float) -> tuple[list[str]
         if name not in new_files:
             continue
         compared.append(name)
-        a, b = read_table(old_dir / "tables" / name), read_table(new_dir / "tables" / name)
+        tables = []
+        for which, folder in (("the original", old_dir), ("the new run", new_dir)):
+            try:
+                tables.append(read_table(folder / "tables" / name))
+            except (ValueError, OSError) as exc:  # pandas' EmptyDataError, ParserError: ValueErrors
+                mismatches.append(f"{name}: unreadable in {which} ({type(exc).__name__}: {exc})")
+        if len(tables) < 2:
+            continue
+        a, b = tables
         if list(a.columns) != list(b.columns):
             mismatches.append(f"{name}: columns differ")
             continue
