@@ -335,3 +335,40 @@ def test_the_default_rho_grid_is_cut_to_the_domain_a_given_rho_is_checked():
     assert any("skipped" in n for n in spec.notes())
     with pytest.raises(ValueError, match="'rho' must be <="):
         PenetrationEnergySpec(J0=1.5, rho=[0.3, 0.7])
+
+
+@pytest.mark.parametrize("suffix, text", [(".toml", 'command = "indent"\nJ0 = 12\n'),
+                                          (".json", '{"command": "indent", "J0": 12}'),
+                                          (".yaml", "command: indent\nJ0: 12\n")])
+def test_a_spec_file_with_a_byte_order_mark_reads_as_without(tmp_path, suffix, text):
+    from membrane_cli.specs.values import read_spec_file
+
+    path = tmp_path / f"spec{suffix}"
+    path.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    assert read_spec_file(path) == {"command": "indent", "J0": 12}
+
+
+def test_unit_scales_are_bounded_so_the_scaled_columns_stay_finite():
+    from membrane_cli.specs import IndentSpec
+
+    ok = IndentSpec(radius=1e30, length_unit="nm", modulus=1e30, force_unit="pN")
+    assert ok.modulus == 1e30
+    for kw in (dict(modulus=1e308), dict(modulus=1e-31), dict(radius=1e31, modulus=None)):
+        args = dict(radius=1.0, length_unit="m", modulus=1.0, force_unit="pN")
+        args.update(kw)
+        args = {k: v for k, v in args.items() if v is not None}
+        if "modulus" not in args:
+            args.pop("force_unit")
+        with pytest.raises(ValueError, match=r"must be in \[1e-30, 1e\+30\]"):
+            IndentSpec(**args)
+
+
+def test_fit_needs_two_columns():
+    from pathlib import Path
+
+    from membrane_cli.specs import FitSpec
+
+    data = Path(__file__).resolve().parents[1] / "examples" / "indentation_curve.csv"
+    with pytest.raises(ValueError, match="must be two columns"):
+        FitSpec(data=data, length_unit="um", force_unit="nN", indenter_radius=2, inflated_radius=10,
+                d_column="d", F_column="d")

@@ -109,6 +109,9 @@ def _check_style(style: str) -> None:
 
 #: the upper bounds of J0 and r0 as the messages state them (core.checks.J0_MAX, R0_MAX)
 _J0_RULE = f"<= {J0_MAX:.0e} (a million-fold area: beyond any membrane)".replace("e+0", "e")
+#: bounds of radius, inflated_radius and modulus (each in its unit): every scaled column
+#: (F = G r0 R F_bar in pN, p = G/R p_bar, energies G R^2) stays finite within them
+UNIT_SCALE_MIN, UNIT_SCALE_MAX = 1e-30, 1e30
 _R0_RULE = f"<= {R0_MAX:.0e} (a thousand-fold radius: beyond any membrane)".replace("e+0", "e")
 
 
@@ -244,6 +247,11 @@ class IndentSpec(RunSpec):
             v = getattr(self, name)
             if v is not None and v <= 0.0:
                 raise ValueError(f"'{name}' must be > 0: {g(v)}")
+            if v is not None and not UNIT_SCALE_MIN <= v <= UNIT_SCALE_MAX:
+                # beyond any membrane, and the scaled columns overflowed: --modulus 1e308 wrote
+                # F = inf with exit 0
+                raise ValueError(f"'{name}' must be in [{UNIT_SCALE_MIN:g}, {UNIT_SCALE_MAX:g}] "
+                                 f"(in its unit): {g(v)}")
         scaled = self.radius is not None or self.inflated_radius is not None
         if scaled and self.length_unit is None:
             name = "radius" if self.radius is not None else "inflated_radius"
@@ -620,6 +628,9 @@ class FitSpec(RunSpec):
         for name, choices in (("length_unit", "m, mm, um, nm"), ("force_unit", "N, mN, uN, nN, pN")):
             if getattr(self, name) is None:
                 raise ValueError(f"'{name}' is required: one of {choices}")
+        if self.d_column == self.F_column:
+            # one column as both: the fit ran 49 s and ended in a solver failure
+            raise ValueError(f"'d_column' and 'F_column' must be two columns: both {self.d_column!r}")
         fitting.check_fix(self.fix, self.material, 0.0)  # names and values; r0's bound below
         _, data = fitting.load_fit_data(self)
         fitting.check_fix(self.fix, self.material, data.a / data.A, self.pressure)

@@ -366,7 +366,7 @@ def read_spec_file(path: str | Path) -> dict[str, Any]:
     if suffix not in (".toml", ".json", ".yaml", ".yml"):
         raise SpecError(f"spec file must end in .toml, .json, .yaml or .yml: {str(path)!r}")
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark (editors on Windows) is no key
     except FileNotFoundError:
         raise SpecError(f"spec file not found: {str(path)!r}") from None
     except (OSError, UnicodeDecodeError) as exc:
