@@ -330,3 +330,43 @@ def test_resume_rejects_what_it_cannot_resume(invoke, tmp_path):
     assert r.exit_code == 2 and "'resume' must be a failure-map run folder" in r.stderr
     r = invoke("failure-map", "--resume", tmp_path, "--J0", "10")
     assert r.exit_code == 2 and "--J0" in r.stderr
+
+
+def _edited_map(invoke, tmp_path):
+    """A finished map of cases the inflated sphere decides (r0^2 >= J0: no solve), its table."""
+    r = invoke("failure-map", "--J0", "2", "--rho", "0.5", "--r0", "1.5,1.6,1.7", "--workers", "1",
+               "--no-figures", "--out", tmp_path / "runs")
+    assert r.exit_code == 0, r.stderr
+    (run,) = run_folders(tmp_path / "runs")
+    return run, run / "tables" / "failure_map.csv"
+
+
+def test_resume_solves_again_rows_edited_to_values_the_table_never_holds(invoke, tmp_path):
+    """A d of -5, a typed 'nan' (read as 'no failure'), a case twice with two answers: each is
+    solved again, not kept (a fuzz round found -5 kept with exit 0)."""
+    run, table = _edited_map(invoke, tmp_path)
+    original = table.read_text()
+    lines = original.splitlines()
+    header = lines[0].split(",")
+    i_local = header.index("d_local_bar")
+    bad = [l.split(",") for l in lines[1:]]
+    bad[0][i_local] = "-5.0"
+    bad[1][i_local] = "nan"
+    twin = list(bad[2])
+    twin[i_local] = "0.5"
+    table.write_text("\n".join([lines[0]] + [",".join(r) for r in bad + [twin]]) + "\n")
+    r = invoke("failure-map", "--resume", run, "--workers", "1")
+    assert r.exit_code == 0, r.stderr
+    got = [l.split(",") for l in table.read_text().splitlines()]
+    want = [l.split(",") for l in original.splitlines()]
+    i_time = header.index("time_s")  # the cases solved again took their own time
+    assert [r[:i_time] + r[i_time + 1:] for r in got] == [r[:i_time] + r[i_time + 1:] for r in want]
+
+
+def test_a_rejected_resume_leaves_the_run_folder_as_it_was(invoke, tmp_path):
+    run, table = _edited_map(invoke, tmp_path)
+    table.write_text(table.read_text().replace("d_local_bar", "d_locl_bar", 1))
+    manifest = (run / "manifest.json").read_text()
+    r = invoke("failure-map", "--resume", run, "--workers", "1")
+    assert r.exit_code == 2 and "must have the columns" in r.stderr
+    assert (run / "manifest.json").read_text() == manifest  # not marked FAILED, no 'resumed' entry

@@ -29,6 +29,7 @@ the CLI, the runner or plotting.
 from __future__ import annotations
 
 import csv
+import math
 import time
 import warnings
 from collections.abc import Iterable, Mapping
@@ -52,6 +53,9 @@ COLUMNS: tuple[str, ...] = (
     "time_s",  # wall time of the case in its worker
     "stop_message",  # what the core said about the stop (solver failures: what went wrong)
 )
+#: the displacement columns, d/(2 r0) in [0, 1] (to rounding, D_SLACK) where they have a value
+D_SLACK = 1e-9
+D_COLUMNS = ("d_local_bar", "d_energy_bar", "d_energy_thesis_bar", "d_wrinkle_bar", "d_fail_bar", "stop_d_bar")
 NUMERIC = ("J0", "rho", "r0", "d_local_bar", "d_energy_bar", "d_energy_thesis_bar", "d_wrinkle_bar", "d_fail_bar",
            "stop_d_bar", "time_s")
 TABLE = "failure_map.csv"
@@ -236,6 +240,13 @@ def _parse_row(raw: Mapping[str, str]) -> dict[str, Any] | None:
         return None
     if row["stop_d_bar"] is None or row["time_s"] is None:
         return None
+    # values this table never holds (an edit, a garbled cell): the case is solved again rather
+    # than a d of -5 or a typed "nan" (read as "no failure") kept
+    if any(v is not None and not math.isfinite(v) for v in (row[c] for c in NUMERIC)):
+        return None
+    if any(row[c] is not None and not -D_SLACK <= row[c] <= 1.0 + D_SLACK for c in D_COLUMNS) or row["time_s"] < 0 \
+            or row["n_solves"] < 0:
+        return None
     return row
 
 
@@ -262,7 +273,17 @@ def read_rows(path: Path) -> tuple[list[dict[str, Any]], int]:
             dropped += 1
         else:
             rows.append(row)
-    return rows, dropped
+    # a case twice: kept once if the rows agree; if they differ neither is trusted (solved again)
+    by_key: dict[tuple, list[dict]] = {}
+    for row in rows:
+        by_key.setdefault(row_key(row), []).append(row)
+    kept = []
+    for group in by_key.values():
+        if all(r == group[0] for r in group[1:]):
+            kept.append(group[0])
+        else:
+            dropped += len(group)
+    return kept, dropped
 
 
 def row_key(row: Mapping[str, Any]) -> tuple[float, float, float]:

@@ -310,6 +310,9 @@ def _check_resumable(path: Path) -> None:
         raise SpecError(f"'resume' run folder has an unreadable manifest.json: {str(path)!r}: {exc}") from None
     if manifest.get("command") != "failure-map":
         raise SpecError(f"'resume' must be a failure-map run folder, not {manifest.get('command')!r}: {str(path)!r}")
+    # the table's header before anything is written: a rejected resume left a COMPLETED run
+    # marked FAILED (SpecError), with a 'resumed' entry
+    read_rows(path / "tables" / TABLE)
     pid = manifest.get("pid")
     if (manifest.get("status") == "RUNNING" and manifest.get("host") == platform.node() and isinstance(pid, int)
             and pid != os.getpid() and _pid_alive(pid)):
