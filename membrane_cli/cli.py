@@ -600,7 +600,7 @@ def collect(
         if out is None:
             sys.stdout.write(text)
         else:
-            write(text, out)
+            write(text, out, run_dirs)
             note(f"{text.count(chr(10)) - 1} case(s) written to {out}")
     except MembraneError as exc:
         _fail(str(exc), exc.exit_code)

@@ -73,3 +73,17 @@ def test_other_commands_are_left_out_and_non_folders_rejected(tmp_path):
     assert len(collect([a, pe], note=notes.append)) == 1 and "has no cases" in notes[0]
     with pytest.raises(SpecError, match="'RUN_DIR' must be a run folder"):
         collect([a, tmp_path / "nothing"])
+
+
+def test_collect_says_when_a_finished_runs_table_is_short_and_never_writes_over_it(fake_core, invoke, tmp_path):
+    from conftest import run_folders
+
+    r = invoke("indent", "--rho", "0.1,0.2", "--no-figures", "--out", tmp_path / "runs")
+    assert r.exit_code == 0, r.stderr
+    (run,) = run_folders(tmp_path / "runs")
+    summary = run / "tables" / "summary.csv"
+    summary.write_text(summary.read_text().splitlines()[0] + "\n")  # the header alone
+    r = invoke("collect", run)
+    assert r.exit_code == 0 and "has 0 of the run's 2 cases" in r.stderr
+    r = invoke("collect", run, "--out", summary)
+    assert r.exit_code == 2 and "must not be in a collected run's tables folder" in r.stderr

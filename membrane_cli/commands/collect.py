@@ -126,6 +126,14 @@ def collect(run_dirs: Sequence[str | Path], *, note: Callable[[str], None] | Non
             note(f"{run_dir}: a {command} run has no cases; left out")
             continue
         rows = _indent_rows(run_dir, manifest, note) if command == "indent" else _map_rows(run_dir)
+        # a finished run whose table has fewer cases than its manifest: a table cut short or
+        # edited, which gave a header alone (or fewer rows) without a word
+        expected = (len([c for c in manifest.get("cases") or [] if not c.get("partial")]) if command == "indent"
+                    else (manifest.get("failure_map") or {}).get("n_done"))
+        if manifest.get("status") == "COMPLETED" and isinstance(expected, int) and len(rows) < expected:
+            table = SUMMARY_TABLE if command == "indent" else MAP_TABLE
+            note(f"{run_dir}: tables/{table} has {len(rows)} of the run's {expected} cases "
+                 "(cut short or edited?); only those are collected")
         lead = {"run_dir": str(run_dir), "command": command, "status": manifest.get("status")}
         out.extend({**lead, **r} for r in rows)
     return out
@@ -149,9 +157,14 @@ def to_csv(rows: Iterable[dict[str, Any]]) -> str:
     return buf.getvalue()
 
 
-def write(text: str, out: str | Path) -> Path:
-    """Write ``text`` to ``out`` through a temporary file and an atomic rename."""
+def write(text: str, out: str | Path, run_dirs: Sequence[str | Path] = ()) -> Path:
+    """Write ``text`` to ``out`` through a temporary file and an atomic rename; never over a
+    table of one of the ``run_dirs`` it was collected from."""
     out = Path(out)
+    for d in run_dirs:
+        tables = (Path(d) / "tables").resolve()
+        if out.resolve().parent == tables:
+            raise SpecError(f"'--out' must not be in a collected run's tables folder: {str(out)!r}")
     if out.is_dir():
         raise SpecError(f"'--out' must be a file, not a folder: {str(out)!r}")
     if not out.parent.is_dir():
