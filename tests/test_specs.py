@@ -372,3 +372,18 @@ def test_fit_needs_two_columns():
     with pytest.raises(ValueError, match="must be two columns"):
         FitSpec(data=data, length_unit="um", force_unit="nN", indenter_radius=2, inflated_radius=10,
                 d_column="d", F_column="d")
+
+
+def test_a_flag_at_fault_is_not_blamed_on_the_spec_file(tmp_path):
+    """A value given on the command line overrides the file's: its error names no file."""
+    from membrane_cli.errors import SpecError
+    from membrane_cli.specs import spec_from_file
+
+    path = tmp_path / "spec.toml"
+    path.write_text('command = "indent"\nJ0 = 12\n')
+    with pytest.raises(SpecError) as info:
+        spec_from_file(path, "indent", {"tol": 0.5})
+    assert "tol" in str(info.value) and str(path) not in str(info.value)
+    path.write_text('command = "indent"\nJ0 = 0.5\n')
+    with pytest.raises(SpecError, match=f"^{path}: 'J0'"):
+        spec_from_file(path, "indent", {"tol": 1e-6})

@@ -685,8 +685,9 @@ def spec_from_file(path: str | Path, command: str | None = None, overrides: Mapp
         # the data file named in a spec file is found next to it, wherever the command runs
         # (a --data flag, in the overrides, stays relative to the working directory)
         data["data"] = str(Path(path).resolve().parent / Path(data["data"]).expanduser())
-    data = {**data, **normalise_keys(dict(overrides)), "command": command}
-    return validate(SPECS[command], data, source=str(path))
+    given = normalise_keys(dict(overrides))
+    data = {**data, **given, "command": command}
+    return validate(SPECS[command], data, source=str(path), given=given)
 
 
 def dump_spec(spec: RunSpec) -> dict[str, Any]:

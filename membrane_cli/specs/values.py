@@ -24,7 +24,7 @@ import json
 import math
 import numbers
 import re
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -289,10 +289,13 @@ def normalise_keys(data: Mapping[str, Any], *, source: str = "") -> dict[str, An
     return out
 
 
-def validate(model: type[BaseModel], data: Mapping[str, Any], *, source: str = "") -> BaseModel:
+def validate(model: type[BaseModel], data: Mapping[str, Any], *, source: str = "",
+             given: Iterable[str] = ()) -> BaseModel:
     """Validate ``data`` into ``model`` or raise :class:`SpecError` with a one-line message.
 
     Keys may be spelt with hyphens (``energy-formula``) as on the command line, but not both ways.
+    ``source`` (a spec file) prefixes the message, unless the value at fault is one of ``given``
+    (a flag given on the command line, which overrides the file's): the file is not to blame.
     """
     keys = normalise_keys(data, source=source)
     try:
@@ -305,6 +308,11 @@ def validate(model: type[BaseModel], data: Mapping[str, Any], *, source: str = "
             msg += f" (known keys: {known})"
         if len(errors) > 1:
             msg += f" (and {len(errors) - 1} more problem(s))"
+        loc = errors[0].get("loc") or ()
+        named = re.match(r"'(\w+)'", msg)
+        field = loc[0] if loc else (named.group(1) if named else None)
+        if source and field in set(given):
+            source = ""
         raise SpecError(f"{source}: {msg}" if source else msg) from None
     return spec
 
