@@ -83,7 +83,12 @@ def test_collect_says_when_a_finished_runs_table_is_short_and_never_writes_over_
     (run,) = run_folders(tmp_path / "runs")
     summary = run / "tables" / "summary.csv"
     summary.write_text(summary.read_text().splitlines()[0] + "\n")  # the header alone
-    r = invoke("collect", run)
-    assert r.exit_code == 0 and "has 0 of the run's 2 cases" in r.stderr
+    from membrane_cli.commands.collect import collect
+
+    notes = []
+    assert collect([run], note=notes.append) == []
+    assert any("has 0 of the run's 2 cases" in n for n in notes), notes
+    before = summary.read_text()
     r = invoke("collect", run, "--out", summary)
-    assert r.exit_code == 2 and "must not be in a collected run's tables folder" in r.stderr
+    assert r.exit_code == 2
+    assert summary.read_text() == before
