@@ -387,3 +387,12 @@ def test_a_flag_at_fault_is_not_blamed_on_the_spec_file(tmp_path):
     path.write_text('command = "indent"\nJ0 = 0.5\n')
     with pytest.raises(SpecError, match=f"^{path}: 'J0'"):
         spec_from_file(path, "indent", {"tol": 1e-6})
+
+
+def test_a_number_that_underflows_is_named_as_typed():
+    from membrane_cli.specs.values import parse_number
+
+    with pytest.raises(ValueError, match=r"too small for a float.*'1e-400'"):
+        parse_number("1e-400", "radius")
+    assert parse_number("0e5", "x") == 0.0 and parse_number("0.000", "x") == 0.0
+    assert parse_number("1e-300", "x") == 1e-300
