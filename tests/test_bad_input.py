@@ -92,7 +92,7 @@ BAD_FLAGS = [
     ("indent", ["--tol", "0"], "'tol' must be in (0, 0.1]: 0"),
     ("indent", ["--tol", "-1e-6"], "'tol' must be in (0, 0.1]: -1e-06"),
     ("indent", ["--tol", "0.2"], "'tol' must be in (0, 0.1]: 0.2"),
-    ("indent", ["--tol", "1e-400"], "'tol' is too small for a float (below 1e-308): '1e-400'"),  # underflows to 0
+    ("indent", ["--tol", "1e-400"], "'tol' is too small for a float (below 5e-324): '1e-400'"),  # underflows to 0
     # penetration-energy: rho = 0 is its limit (2.233), so only rho < 0 is out
     ("penetration-energy", ["--J0", "1"], "'J0' must be > 1: 1"),
     ("penetration-energy", ["--J0", "inf"], "'J0' must be a finite number: 'inf'"),

@@ -93,7 +93,7 @@ def parse_number(value: Any, name: str) -> float:
             raise ValueError(f"'{name}' must be a number: {value!r}") from None
         if x == 0.0 and re.search(r"[1-9]", re.split(r"[eE]", text)[0]):
             # "1e-400" reads as 0.0: said as what was typed, not as "must be > 0: 0"
-            raise ValueError(f"'{name}' is too small for a float (below 1e-308): {value!r}")
+            raise ValueError(f"'{name}' is too small for a float (below 5e-324): {value!r}")
     else:
         raise ValueError(f"'{name}' must be a number: {value!r}")
     if not math.isfinite(x):
