@@ -155,7 +155,14 @@ def test_plot_rejects_an_axes_or_a_column_it_does_not_have(fake_core):
         res.plot_shape(ax)
     with pytest.raises(ValueError, match="color_by"):
         res.plot_shape(color_by="xx")
-    backend = matplotlib.get_backend()
-    res.plot("F_bar", ax=ax)
-    assert matplotlib.get_backend() == backend  # the session's backend stays
     plt.close(fig)
+    backend = matplotlib.get_backend()
+    plt.switch_backend("svg")  # a session on another backend than the run's figures' Agg
+    try:
+        fig, ax = plt.subplots()
+        res.plot("F_bar", ax=ax)
+        res.plot_shape(ax=ax)
+        assert matplotlib.get_backend() == "svg"  # the session's backend stays
+        plt.close(fig)
+    finally:
+        plt.switch_backend(backend)
