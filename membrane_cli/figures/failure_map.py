@@ -218,14 +218,13 @@ def _map_figures(run_dir: Path, formula: str, fmt: str) -> list[Path]:
     w, h = plt.rcParams["figure.figsize"]
     fig, axes = plt.subplots(1, len(J0s), figsize=(0.8 * w * len(J0s) + 2.0, h), squeeze=False, sharey=True)
     seen: set = set()
+    located = {f: _located_changes(run_dir / "tables" / CHANGES_TABLE, f) for f in ("corrected", "thesis")}
     for i, (ax, J0) in enumerate(zip(axes[0], J0s)):
         gJ = df[df["J0"] == J0]
         # the mode markers on both formulas' curves: a few cases per curve read as a continuous
         # line without them, and a case without failure under one formula is its stop marker
-        seen |= map_axes(ax, gJ, "corrected", float(J0), ls="-", label=i == 0,
-                         changes=_located_changes(run_dir / "tables" / CHANGES_TABLE, "corrected"))
-        seen |= map_axes(ax, gJ, "thesis", float(J0), ls="--", label=False,
-                         changes=_located_changes(run_dir / "tables" / CHANGES_TABLE, "thesis"))
+        seen |= map_axes(ax, gJ, "corrected", float(J0), ls="-", label=i == 0, changes=located["corrected"])
+        seen |= map_axes(ax, gJ, "thesis", float(J0), ls="--", label=False, changes=located["thesis"])
         ax.set_title(rf"$J_0 = {J0:g}$", fontsize="medium")
         ax.set_xlabel(r"inflation $r_0/R$")
         ax.set_ylim(0.0, 1.0)
