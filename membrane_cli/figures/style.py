@@ -274,22 +274,89 @@ def claim(weight: float = 1.0) -> bool:
 
 
 def save(fig, path: Path, dpi: int = 150) -> Path:
-    """Write ``fig`` (tight bounding box), close it, return the path.
+    """Write ``fig`` cropped to what it draws (a tight bounding box), close it, return the path.
 
     PNG is written at zlib level 1: the same pixels as the default level 6, 13 % larger files,
-    a tenth of the drawing time saved.  Under :func:`share` a figure that is another process's
-    is closed unsaved; a figure whose :func:`claim` was made before it was built keeps that
-    answer, any other claims its share here (weight 1).
+    a tenth of the drawing time saved; and in one draw (:func:`_save_png_cropped`).  Under
+    :func:`share` a figure that is another process's is closed unsaved; a figure whose
+    :func:`claim` was made before it was built keeps that answer, any other claims its share
+    here (weight 1).
     """
     global _claimed
     mine = claim() if _claimed is None else _claimed
     _claimed = None
     if mine:
-        kw = {"pil_kwargs": {"compress_level": 1}} if Path(path).suffix.lower() == ".png" else {}
+        png = Path(path).suffix.lower() == ".png"
         _SharedMathText.active = True
         try:
-            fig.savefig(path, dpi=dpi, bbox_inches="tight", **kw)
+            if not (png and _save_png_cropped(fig, path, dpi)):
+                kw = {"pil_kwargs": {"compress_level": 1}} if png else {}
+                fig.savefig(path, dpi=dpi, bbox_inches="tight", **kw)
         finally:
             _SharedMathText.active = False
     pyplot().close(fig)
     return Path(path)
+
+
+#: how far (inches) beyond the figure's edges the one draw of :func:`_save_png_cropped`
+#: reaches: a path figure's y label and footnote lie 0.1-0.2 in outside its 6 x 4.2 in, the
+#: legend right of Fig. 2.8 1.5 in
+REACH = 3.0
+
+
+class _Discard:
+    """A file that keeps nothing: savefig's raw image is read from the canvas instead (a copy of
+    16 MB for a shape figure's canvas saved)."""
+
+    def write(self, data) -> int:
+        return len(data)
+
+    def seek(self, *args) -> int:  # matplotlib takes an object with seek() for a file
+        return 0
+
+
+def _save_png_cropped(fig, path: Path, dpi: int) -> bool:
+    """Write ``fig`` as a PNG cropped to its ink plus ``savefig.pad_inches``, in one draw;
+    False (nothing written) where that cannot be told from the drawing.
+
+    ``bbox_inches="tight"`` draws a figure twice: once to measure every artist, once more onto
+    a canvas of the measured size, with a new renderer that lays out every text again.  Here
+    the figure is drawn once onto a canvas :data:`REACH` larger on every side, and the PNG is
+    that image cut to the pixels that differ from the background, plus the pad (0.28 -> 0.18 s
+    of CPU for a path figure).  The margins are then the pad exactly, where the tight box also
+    counts invisible extents (a path figure's legend proxies set its left edge 0.1 in
+    further out); the drawing is the same but for sub-pixel placement.  Ink that reaches the
+    canvas's edge may go on beyond it, and an image of one colour has no ink: both are left to
+    ``savefig``'s tight box (False).
+    """
+    import matplotlib
+    import numpy as np
+    from matplotlib.transforms import Bbox
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    if not isinstance(fig.canvas, FigureCanvasAgg):
+        return False  # savefig would draw it on another canvas than the one read below
+    w, h = fig.get_size_inches()
+    box = Bbox.from_extents(-REACH, -REACH, w + REACH, h + REACH)
+    fig.savefig(_Discard(), format="rgba", dpi=dpi, bbox_inches=box)
+    try:  # the canvas keeps the renderer savefig drew with
+        image = np.asarray(fig.canvas.renderer.buffer_rgba())
+    except AttributeError:
+        return False
+    if image.ndim != 3 or image.shape[2] != 4 or image.dtype != np.uint8 \
+            or abs(image.shape[0] - box.height * dpi) > 1 or abs(image.shape[1] - box.width * dpi) > 1:
+        return False
+    pixels = np.ascontiguousarray(image).view(np.uint32)[..., 0]  # one number per RGBA pixel
+    ink = pixels != pixels[0, 0]
+    rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+    if not rows.size or rows[0] == 0 or cols[0] == 0 or rows[-1] == ink.shape[0] - 1 \
+            or cols[-1] == ink.shape[1] - 1:
+        return False
+    pad = matplotlib.rcParams["savefig.pad_inches"]
+    pad = round((pad if isinstance(pad, (int, float)) else 0.1) * dpi)
+    y0, y1 = max(rows[0] - pad, 0), min(rows[-1] + 1 + pad, ink.shape[0])
+    x0, x1 = max(cols[0] - pad, 0), min(cols[-1] + 1 + pad, ink.shape[1])
+    matplotlib.image.imsave(path, image[y0:y1, x0:x1], format="png", origin="upper", dpi=dpi,
+                            pil_kwargs={"compress_level": 1})
+    return True
