@@ -1,5 +1,5 @@
-"""``style.save`` writes a PNG in one draw, cropped to its ink plus the pad
-(``style._save_png_cropped``), and leaves to savefig's tight box what it cannot crop."""
+"""``style.save`` writes the PNG that ``bbox_inches="tight"`` writes, in one draw where the tight
+box fits the enlarged canvas (``style._save_png``), and in savefig's way where it does not."""
 
 from __future__ import annotations
 
@@ -9,88 +9,77 @@ import pytest
 from membrane_cli.figures import style
 
 DPI = 100
+W, H = 4.0, 3.0  # inches
 
 
 def _image(path):
     from PIL import Image
 
     with Image.open(path) as im:
-        return np.asarray(im.convert("RGBA"))
+        return np.asarray(im.convert("RGBA")).astype(float)
 
 
-def _ink_box(image):
-    """(top, bottom, left, right) margins in pixels between the image's edge and its ink."""
-    px = image.view(np.uint32)[..., 0]
-    ink = px != px[0, 0]
-    rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
-    return rows[0], ink.shape[0] - 1 - rows[-1], cols[0], ink.shape[1] - 1 - cols[-1]
-
-
-def _figure(text_x=0.5, text_y=0.5):
+def _figure(*texts):
+    """A plot with labels, and ``(x, text)`` pairs written at x inches from the figure's left."""
     plt = style.pyplot()
-    fig, ax = plt.subplots(figsize=(4.0, 3.0))
+    fig, ax = plt.subplots(figsize=(W, H))
     ax.plot([0, 1], [0, 2], lw=2)
     ax.set_xlabel("x label")
     ax.set_ylabel("y label")
-    fig.text(text_x, text_y, "far text", transform=fig.transFigure)
+    ax.legend(["a line"], loc="upper left", bbox_to_anchor=(1.02, 1.0))  # outside, on the right
+    for x, text in texts:
+        fig.text(x / W, 0.5, text)
     return fig
 
 
-def _tight(fig, path):
-    fig.savefig(path, dpi=DPI, bbox_inches="tight")
-
-
-def test_the_crop_is_the_ink_plus_the_pad_on_every_side(tmp_path):
-    """Ink 0.3 in left of the figure's edge (inside REACH) is kept, and every margin is the pad."""
-    import matplotlib
-
-    fig = _figure(text_x=-0.3 / 4.0)  # 0.3 in outside the 4 in figure
-    assert style._save_png_cropped(fig, tmp_path / "a.png", DPI)
-    image = _image(tmp_path / "a.png")
-    pad = round(matplotlib.rcParams["savefig.pad_inches"] * DPI)
-    assert _ink_box(image) == (pad, pad, pad, pad)
-    assert image.shape[1] > 4.0 * DPI  # wider than the figure: the text outside it was drawn
+def _both(tmp_path, *texts):
+    """(one draw or not, this PNG, savefig's tight PNG) of the same figure."""
+    fig = _figure(*texts)
+    one = style._save_png(fig, tmp_path / "one.png", DPI)
     style.pyplot().close(fig)
+    fig = _figure(*texts)
+    fig.savefig(tmp_path / "tight.png", dpi=DPI, bbox_inches="tight")
+    style.pyplot().close(fig)
+    return one, _image(tmp_path / "one.png"), _image(tmp_path / "tight.png")
 
 
-def test_the_crop_draws_what_the_tight_box_draws(tmp_path):
-    """The same ink as savefig's two draws, up to sub-pixel placement: the ink's size agrees
-    within a pixel, and so does every pixel's mean over the ink (the same marks at the same
-    places)."""
-    fig = _figure()
-    assert style._save_png_cropped(fig, tmp_path / "one.png", DPI)
-    fig2 = _figure()
-    _tight(fig2, tmp_path / "two.png")
-    one, two = _image(tmp_path / "one.png"), _image(tmp_path / "two.png")
+def test_one_draw_writes_the_tight_box(tmp_path):
+    """Ink outside the figure (a text 0.3 in left of it, the legend right of it): drawn once, the
+    same size as savefig's tight PNG, and the same drawing but for sub-pixel placement."""
+    one, a, b = _both(tmp_path, (-0.3, "left text"))
+    assert one
+    assert a.shape == b.shape
+    assert a.shape[1] > W * DPI  # wider than the figure: what lies outside it was kept
+    assert np.abs(a - b).mean() < 3.0  # of 255: anti-aliased edges half a pixel apart
+    # every column and row with ink in one has ink in the other within a pixel
+    for axis in (0, 1):
+        ink_a = (a[..., :3] < 250).any(axis=2).any(axis=axis)
+        ink_b = (b[..., :3] < 250).any(axis=2).any(axis=axis)
+        near_b = ink_b | np.roll(ink_b, 1) | np.roll(ink_b, -1)
+        assert not (ink_a & ~near_b).any()
 
-    def ink(image):
-        t, b, left, r = _ink_box(image)
-        return image[t:image.shape[0] - b, left:image.shape[1] - r, :3].astype(float)
 
-    a, b = ink(one), ink(two)
-    assert abs(a.shape[0] - b.shape[0]) <= 1 and abs(a.shape[1] - b.shape[1]) <= 1
-    h, w = min(a.shape[0], b.shape[0]), min(a.shape[1], b.shape[1])
-    assert abs(a[:h, :w].mean() - b[:h, :w].mean()) < 1.0  # of 255
+@pytest.mark.parametrize("texts", [
+    [(-(style.REACH[0] + 2.0), "far text")],  # wholly beyond the canvas
+    # across the canvas's left edge with a gap of blank columns at the edge itself: no ink on the
+    # edge column, yet the words on the left of it lie outside (a crop of the pixels missed them)
+    [(-(style.REACH[0] + 0.6), "words" + " " * 12 + "more words")],
+])
+def test_a_box_beyond_the_canvas_is_drawn_at_its_size(tmp_path, texts):
+    one, a, b = _both(tmp_path, *texts)
+    assert not one
+    assert a.shape == b.shape and np.array_equal(a, b)  # savefig's own second draw
+    assert a.shape[1] >= (style.REACH[0] + 0.6 + W * 0.9) * DPI
+
+
+def test_a_blank_figure(tmp_path):
+    fig = style.pyplot().figure(figsize=(W, H))
+    assert style._save_png(fig, tmp_path / "one.png", DPI)
+    fig2 = style.pyplot().figure(figsize=(W, H))
+    fig2.savefig(tmp_path / "tight.png", dpi=DPI, bbox_inches="tight")
+    assert _image(tmp_path / "one.png").shape == _image(tmp_path / "tight.png").shape
     for f in (fig, fig2):
         style.pyplot().close(f)
-
-
-@pytest.mark.parametrize("case", ["beyond_reach", "blank"])
-def test_what_cannot_be_cropped_is_left_to_the_tight_box(tmp_path, case):
-    """Ink at the canvas's edge (it may go on beyond it) or no ink at all: nothing written, and
-    ``save`` then writes savefig's tight box, which still holds the far text."""
-    plt = style.pyplot()
-    if case == "blank":
-        fig = plt.figure(figsize=(4.0, 3.0))
-    else:
-        fig = _figure(text_x=-(style.REACH + 0.5) / 4.0)
-    assert not style._save_png_cropped(fig, tmp_path / "a.png", DPI)
-    assert not (tmp_path / "a.png").exists()
-    out = style.save(fig, tmp_path / "b.png", dpi=DPI)
-    assert out.is_file()
-    if case == "beyond_reach":
-        # from the far text, REACH + 0.5 in left of the figure, to the Axes' right edge at 3.6 in
-        assert _image(out).shape[1] >= (style.REACH + 0.5 + 3.6) * DPI
 
 
 def test_other_formats_keep_savefig(tmp_path):

@@ -274,34 +274,36 @@ def claim(weight: float = 1.0) -> bool:
 
 
 def save(fig, path: Path, dpi: int = 150) -> Path:
-    """Write ``fig`` cropped to what it draws (a tight bounding box), close it, return the path.
+    """Write ``fig`` (tight bounding box), close it, return the path.
 
-    PNG is written at zlib level 1: the same pixels as the default level 6, 13 % larger files,
-    a tenth of the drawing time saved; and in one draw (:func:`_save_png_cropped`).  Under
-    :func:`share` a figure that is another process's is closed unsaved; a figure whose
-    :func:`claim` was made before it was built keeps that answer, any other claims its share
-    here (weight 1).
+    A PNG is drawn once (:func:`_save_png`) and written at zlib level 1: the same pixels as the
+    default level 6, 13 % larger files, a tenth of the drawing time saved.  Under :func:`share`
+    a figure that is another process's is closed unsaved; a figure whose :func:`claim` was made
+    before it was built keeps that answer, any other claims its share here (weight 1).
     """
     global _claimed
     mine = claim() if _claimed is None else _claimed
     _claimed = None
     if mine:
-        png = Path(path).suffix.lower() == ".png"
         _SharedMathText.active = True
         try:
-            if not (png and _save_png_cropped(fig, path, dpi)):
-                kw = {"pil_kwargs": {"compress_level": 1}} if png else {}
-                fig.savefig(path, dpi=dpi, bbox_inches="tight", **kw)
+            if Path(path).suffix.lower() == ".png":
+                _save_png(fig, path, dpi)
+            else:
+                fig.savefig(path, dpi=dpi, bbox_inches="tight")
         finally:
             _SharedMathText.active = False
     pyplot().close(fig)
     return Path(path)
 
 
-#: how far (inches) beyond the figure's edges the one draw of :func:`_save_png_cropped`
-#: reaches: a path figure's y label and footnote lie 0.1-0.2 in outside its 6 x 4.2 in, the
-#: legend right of Fig. 2.8 1.5 in
-REACH = 3.0
+#: how far (inches) beyond the figure's left, bottom, right and top edges the one draw of
+#: :func:`_save_png` reaches: a path figure's y label and footnote lie 0.1-0.2 in outside its
+#: 6 x 4.2 in, the legends placed right of the Axes 1.5 in (Fig. 2.8) to 3.2 in (four cases'
+#: path figures at font size 13)
+REACH = (1.5, 1.5, 5.0, 1.5)
+
+_PNG = {"pil_kwargs": {"compress_level": 1}}
 
 
 class _Discard:
@@ -315,48 +317,52 @@ class _Discard:
         return 0
 
 
-def _save_png_cropped(fig, path: Path, dpi: int) -> bool:
-    """Write ``fig`` as a PNG cropped to its ink plus ``savefig.pad_inches``, in one draw;
-    False (nothing written) where that cannot be told from the drawing.
+def _save_png(fig, path: Path, dpi: int) -> bool:
+    """Write ``fig`` as the PNG ``bbox_inches="tight"`` writes, in one draw where it can; True
+    if it could.
 
-    ``bbox_inches="tight"`` draws a figure twice: once to measure every artist, once more onto
-    a canvas of the measured size, with a new renderer that lays out every text again.  Here
-    the figure is drawn once onto a canvas :data:`REACH` larger on every side, and the PNG is
-    that image cut to the pixels that differ from the background, plus the pad (0.28 -> 0.18 s
-    of CPU for a path figure).  The margins are then the pad exactly, where the tight box also
-    counts invisible extents (a path figure's legend proxies set its left edge 0.1 in
-    further out); the drawing is the same but for sub-pixel placement.  Ink that reaches the
-    canvas's edge may go on beyond it, and an image of one colour has no ink: both are left to
-    ``savefig``'s tight box (False).
+    savefig's tight box draws a figure twice: once to measure every artist, once more onto a
+    canvas of the measured size, with a new renderer that lays out every text again.  Here the
+    figure is drawn once onto a canvas :data:`REACH` larger than the figure on each side, the
+    tight box (padded by ``savefig.pad_inches``) is measured on that draw's renderer, whose text
+    layouts are cached, and the PNG is the canvas cut to the box: the same size and drawing as
+    savefig's but for sub-pixel placement (a path figure 0.28 -> 0.18 s of CPU).  A box that
+    does not fit in the canvas (a legend more than REACH beyond the figure) is drawn once more,
+    at its size, as savefig would (two draws, as before); another canvas than Agg's, or a pad
+    given as ``"layout"``, is left to savefig whole.
     """
     import matplotlib
     import numpy as np
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.transforms import Bbox
 
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    if not isinstance(fig.canvas, FigureCanvasAgg):
-        return False  # savefig would draw it on another canvas than the one read below
-    w, h = fig.get_size_inches()
-    box = Bbox.from_extents(-REACH, -REACH, w + REACH, h + REACH)
-    fig.savefig(_Discard(), format="rgba", dpi=dpi, bbox_inches=box)
-    try:  # the canvas keeps the renderer savefig drew with
-        image = np.asarray(fig.canvas.renderer.buffer_rgba())
-    except AttributeError:
-        return False
-    if image.ndim != 3 or image.shape[2] != 4 or image.dtype != np.uint8 \
-            or abs(image.shape[0] - box.height * dpi) > 1 or abs(image.shape[1] - box.width * dpi) > 1:
-        return False
-    pixels = np.ascontiguousarray(image).view(np.uint32)[..., 0]  # one number per RGBA pixel
-    ink = pixels != pixels[0, 0]
-    rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
-    if not rows.size or rows[0] == 0 or cols[0] == 0 or rows[-1] == ink.shape[0] - 1 \
-            or cols[-1] == ink.shape[1] - 1:
-        return False
     pad = matplotlib.rcParams["savefig.pad_inches"]
-    pad = round((pad if isinstance(pad, (int, float)) else 0.1) * dpi)
-    y0, y1 = max(rows[0] - pad, 0), min(rows[-1] + 1 + pad, ink.shape[0])
-    x0, x1 = max(cols[0] - pad, 0), min(cols[-1] + 1 + pad, ink.shape[1])
-    matplotlib.image.imsave(path, image[y0:y1, x0:x1], format="png", origin="upper", dpi=dpi,
-                            pil_kwargs={"compress_level": 1})
+    if not isinstance(fig.canvas, FigureCanvasAgg) or not isinstance(pad, (int, float)):
+        fig.savefig(path, dpi=dpi, bbox_inches="tight", **_PNG)
+        return False
+    fig.set_dpi(dpi)  # the tight box is measured at the dpi it is drawn at, as savefig does
+    w, h = fig.get_size_inches()
+    left, bottom, right, top = REACH
+    canvas = Bbox.from_extents(-left, -bottom, w + right, h + top)
+    fig.savefig(_Discard(), format="rgba", dpi=dpi, bbox_inches=canvas)
+    renderer = fig.canvas.renderer  # the canvas keeps the renderer savefig drew with
+    image = np.asarray(renderer.buffer_rgba())
+    tight = fig.get_tightbbox(renderer).padded(pad)  # inches, what bbox_inches="tight" takes
+    # the box in the canvas's pixels, as large as savefig makes it, rows from the top; Agg
+    # places y from the image's bottom edge
+    width, height = _whole_pixels(tight.width * dpi), _whole_pixels(tight.height * dpi)
+    x0 = round((tight.x0 + left) * dpi)
+    y0 = round(image.shape[0] - (tight.y0 + bottom) * dpi) - height
+    x1, y1 = x0 + width, y0 + height
+    if abs(image.shape[0] - canvas.height * dpi) > 1 or abs(image.shape[1] - canvas.width * dpi) > 1 \
+            or min(x0, y0) < 2 or x1 > image.shape[1] - 2 or y1 > image.shape[0] - 2 or x1 <= x0 or y1 <= y0:
+        fig.savefig(path, dpi=dpi, bbox_inches=tight, **_PNG)  # one draw more, at the box's size
+        return False
+    matplotlib.image.imsave(path, image[y0:y1, x0:x1], format="png", origin="upper", dpi=dpi, **_PNG)
     return True
+
+
+def _whole_pixels(size: float) -> int:
+    """A canvas's size in pixels as matplotlib makes it: rounded down, but up from within 1e-8
+    of the next whole pixel (4.2 in at 100 dpi is 419.99999999999994 px: 420)."""
+    return round(size) if abs(size - round(size)) < 1e-8 else int(size)
