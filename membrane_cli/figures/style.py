@@ -350,7 +350,7 @@ def _save_png(fig, path: Path, dpi: int) -> bool:
     tight = fig.get_tightbbox(renderer).padded(pad)  # inches, what bbox_inches="tight" takes
     # the box in the canvas's pixels, as large as savefig makes it, rows from the top; Agg
     # places y from the image's bottom edge
-    width, height = _whole_pixels(tight.width * dpi), _whole_pixels(tight.height * dpi)
+    width, height = _canvas_pixels(tight.size, dpi)
     x0 = round((tight.x0 + left) * dpi)
     y0 = round(image.shape[0] - (tight.y0 + bottom) * dpi) - height
     x1, y1 = x0 + width, y0 + height
@@ -358,11 +358,17 @@ def _save_png(fig, path: Path, dpi: int) -> bool:
             or min(x0, y0) < 2 or x1 > image.shape[1] - 2 or y1 > image.shape[0] - 2 or x1 <= x0 or y1 <= y0:
         fig.savefig(path, dpi=dpi, bbox_inches=tight, **_PNG)  # one draw more, at the box's size
         return False
-    matplotlib.image.imsave(path, image[y0:y1, x0:x1], format="png", origin="upper", dpi=dpi, **_PNG)
+    # contiguous: the Pillow of matplotlib 3.7's day maps a strided array's buffer and refuses it
+    matplotlib.image.imsave(path, np.ascontiguousarray(image[y0:y1, x0:x1]), format="png", origin="upper",
+                            dpi=dpi, **_PNG)
     return True
 
 
-def _whole_pixels(size: float) -> int:
-    """A canvas's size in pixels as matplotlib makes it: rounded down, but up from within 1e-8
-    of the next whole pixel (4.2 in at 100 dpi is 419.99999999999994 px: 420)."""
-    return round(size) if abs(size - round(size)) < 1e-8 else int(size)
+def _canvas_pixels(size, dpi: int) -> tuple[int, int]:
+    """(width, height) in pixels of a canvas of ``size`` inches, as this matplotlib rounds them:
+    down (3.7), or up from within 1e-8 of the next whole pixel (3.11: 4.2 in at 100 dpi is
+    419.99999999999994 px, made 420); asked of an empty figure of that size (a millisecond)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    return FigureCanvasAgg(Figure(figsize=tuple(size), dpi=dpi)).get_width_height(physical=True)
