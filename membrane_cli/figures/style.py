@@ -303,7 +303,11 @@ def save(fig, path: Path, dpi: int = 150) -> Path:
 #: path figures at font size 13)
 REACH = (1.5, 1.5, 5.0, 1.5)
 
-_PNG = {"pil_kwargs": {"compress_level": 1}}
+
+def _png() -> dict:
+    """savefig's and imsave's options for a PNG (a new dict each time: Pillow's options are
+    the caller's)."""
+    return {"pil_kwargs": {"compress_level": 1}}
 
 
 class _Discard:
@@ -326,7 +330,8 @@ def _save_png(fig, path: Path, dpi: int) -> bool:
     figure is drawn once onto a canvas :data:`REACH` larger than the figure on each side, the
     tight box (padded by ``savefig.pad_inches``) is measured on that draw's renderer, whose text
     layouts are cached, and the PNG is the canvas cut to the box: the same size and drawing as
-    savefig's but for sub-pixel placement (a path figure 0.28 -> 0.18 s of CPU).  A box that
+    savefig's but for sub-pixel placement (the main case's 12 figures: 2.77 -> 2.34 s of CPU in
+    one process).  A box that
     does not fit in the canvas (a legend more than REACH beyond the figure) is drawn once more,
     at its size, as savefig would (two draws, as before); another canvas than Agg's, or a pad
     given as ``"layout"``, is left to savefig whole.
@@ -338,7 +343,7 @@ def _save_png(fig, path: Path, dpi: int) -> bool:
 
     pad = matplotlib.rcParams["savefig.pad_inches"]
     if not isinstance(fig.canvas, FigureCanvasAgg) or not isinstance(pad, (int, float)):
-        fig.savefig(path, dpi=dpi, bbox_inches="tight", **_PNG)
+        fig.savefig(path, dpi=dpi, bbox_inches="tight", **_png())
         return False
     fig.set_dpi(dpi)  # the tight box is measured at the dpi it is drawn at, as savefig does
     w, h = fig.get_size_inches()
@@ -356,11 +361,11 @@ def _save_png(fig, path: Path, dpi: int) -> bool:
     x1, y1 = x0 + width, y0 + height
     if abs(image.shape[0] - canvas.height * dpi) > 1 or abs(image.shape[1] - canvas.width * dpi) > 1 \
             or min(x0, y0) < 2 or x1 > image.shape[1] - 2 or y1 > image.shape[0] - 2 or x1 <= x0 or y1 <= y0:
-        fig.savefig(path, dpi=dpi, bbox_inches=tight, **_PNG)  # one draw more, at the box's size
+        fig.savefig(path, dpi=dpi, bbox_inches=tight, **_png())  # one draw more, at the box's size
         return False
     # contiguous: the Pillow of matplotlib 3.7's day maps a strided array's buffer and refuses it
     matplotlib.image.imsave(path, np.ascontiguousarray(image[y0:y1, x0:x1]), format="png", origin="upper",
-                            dpi=dpi, **_PNG)
+                            dpi=dpi, **_png())
     return True
 
 
