@@ -331,10 +331,9 @@ def _save_png(fig, path: Path, dpi: int) -> bool:
     tight box (padded by ``savefig.pad_inches``) is measured on that draw's renderer, whose text
     layouts are cached, and the PNG is the canvas cut to the box: the same size and drawing as
     savefig's but for sub-pixel placement (the main case's 12 figures: 2.77 -> 2.34 s of CPU in
-    one process).  A box that
-    does not fit in the canvas (a legend more than REACH beyond the figure) is drawn once more,
-    at its size, as savefig would (two draws, as before); another canvas than Agg's, or a pad
-    given as ``"layout"``, is left to savefig whole.
+    one process).  A box that does not fit in the canvas (what lies more than REACH beyond the
+    figure) is drawn once more, at its size, as savefig would (two draws, as before); another
+    canvas than Agg's, or a pad given as ``"layout"``, is left to savefig whole.
     """
     import matplotlib
     import numpy as np
