@@ -10,6 +10,7 @@ materials     strain energies w(lam, mu) and their derivatives: Varga (2.117), n
 model         the boundary-value problem in solve_bvp's form: regions stacked on s in [0, 1]
 bvp           one solve (``solve_state``) and a solution region by region (``regions_at``)
 bvp_swaps     scipy's solve_bvp with faster equivalents of some of its helpers (same steps)
+cubic         piecewise cubics as scipy's PPoly evaluates them; PCHIP (numpy only)
 measures      what a state measures: the scaled outputs and diagnostics (``measure``), profiles
 sphere        the inflated sphere (d = 0): exact row, events it meets, first-contact guess
 events        event functions, which events end a run, the Illinois root finder

@@ -25,8 +25,8 @@ another signature, gets the plain solve_bvp (``tests/test_bvp_helpers.py``).
 - ``estimate_rms_residuals`` by :func:`fused_rms_residuals`: the right-hand side at the two
   Lobatto points of every interval in one call, where scipy makes two.
 - ``create_spline`` by :func:`cubic_spline`: the solution's piecewise cubic as
-  :class:`CubicPieces`, which evaluates ``sol(x)`` and ``sol(x, 1)`` as scipy's PPoly does, to
-  the bit, without importing ``scipy.interpolate`` (0.03 s of each command that solves) or
+  :class:`~.cubic.CubicPieces`, which evaluates ``sol(x)`` and ``sol(x, 1)`` as scipy's PPoly
+  does, to the bit, without importing ``scipy.interpolate`` (0.03 s of each command that solves) or
   building and checking a PPoly at each of a solve's iterations.  ``State.sol`` is then a
   CubicPieces; ``to_ppoly()`` gives scipy's object.
 
@@ -46,6 +46,8 @@ import numpy as np
 from scipy.integrate import _bvp as _scipy_bvp  # private: the helpers swapped are its globals
 from scipy.integrate import solve_bvp
 from scipy.sparse import coo_matrix, csc_matrix
+
+from .cubic import CubicPieces, hermite  # noqa: F401 - CubicPieces: what State.sol is
 
 
 def structural_csc(J):
@@ -126,58 +128,11 @@ def fused_rms_residuals(fun, sol, x, h, p, r_middle, f_middle):
     return (0.5 * (32 / 45 * r_middle + 49 / 90 * (r1 + r2))) ** 0.5
 
 
-class CubicPieces:
-    """solve_bvp's solution spline, the piecewise cubic of ``create_spline``, evaluated as
-    scipy's ``PPoly(c, x, extrapolate=True, axis=1)`` evaluates it: ``sol(x)`` and
-    ``sol(x, 1)``, the only calls solve_bvp and the core make.
-
-    The same interval (``x[i] <= xp < x[i+1]``, the first and last intervals beyond the ends)
-    and the same sum in the same order (c3 + c2 s + c1 s^2 + c0 s^3, powers built by repeated
-    products, as scipy's ``evaluate_poly1``), so the values are PPoly's to the bit
-    (tests/test_bvp_helpers.py).  :meth:`to_ppoly` gives scipy's object for anything else.
-    """
-
-    __slots__ = ("c", "x")
-
-    def __init__(self, c, x):
-        self.c = c  # (4, n, m - 1): the cubic, quadratic, linear and constant coefficients
-        self.x = x  # the m nodes
-
-    def __call__(self, xp, nu: int = 0):
-        xp = np.asarray(xp, dtype=float)
-        i = np.searchsorted(self.x, xp, side="right") - 1
-        i = np.clip(i, 0, self.x.size - 2)
-        s = xp - self.x[i]
-        c0, c1, c2, c3 = (self.c[k][..., i] for k in range(4))
-        if nu == 0:
-            z2 = s * s
-            return c3 + c2 * s + c1 * z2 + c0 * (z2 * s)
-        if nu == 1:
-            return c2 + (c1 * s) * 2.0 + (c0 * (s * s)) * 3.0
-        return self.to_ppoly()(xp, nu)
-
-    def to_ppoly(self):
-        """scipy's PPoly of this spline."""
-        from scipy.interpolate import PPoly
-
-        return PPoly(np.moveaxis(self.c, 1, 0), self.x, extrapolate=True, axis=1)
-
-    def __repr__(self):
-        return f"CubicPieces({self.c.shape[1]} components on {self.x.size} nodes)"
-
-
 def cubic_spline(y, yp, x, h):
     """scipy's ``create_spline`` (its coefficients, the same arithmetic) as :class:`CubicPieces`:
     no ``scipy.interpolate`` to import (0.03 s of each command) and no PPoly to build and check
     for each of a solve's few evaluations."""
-    c = np.empty((4,) + y.shape[:1] + (y.shape[1] - 1,), dtype=y.dtype)
-    slope = (y[:, 1:] - y[:, :-1]) / h
-    t = (yp[:, :-1] + yp[:, 1:] - 2 * slope) / h
-    c[0] = t / h
-    c[1] = (slope - yp[:, :-1]) / h - t
-    c[2] = yp[:, :-1]
-    c[3] = y[:, :-1]
-    return CubicPieces(c, x)
+    return hermite(x, y, yp, h)
 
 
 #: scipy.integrate._bvp's helpers -> their faster equivalents (module docstring)

@@ -177,9 +177,11 @@ def _arclength(d, l):
 def smooth(d, y, l=None, n: int = 400):
     """(d, y) densely along the path by PCHIP through the computed states, parametrised by
     arclength in (d, ``l``) (``l``: lam(0)/r0; None: d alone).  States closer than 1e-12 in
-    arclength are merged (an event and the state just past it)."""
+    arclength are merged (an event and the state just past it).  scipy's PchipInterpolator's
+    values, without importing scipy into a figure worker (:mod:`membrane_cli.core.cubic`)."""
     import numpy as np
-    from scipy.interpolate import PchipInterpolator
+
+    from membrane_cli.core.cubic import pchip
 
     d, y = np.asarray(d, float), np.asarray(y, float)
     ok = np.isfinite(d) & np.isfinite(y)
@@ -195,7 +197,7 @@ def smooth(d, y, l=None, n: int = 400):
     if s.size < 3:
         return d, y
     t = np.union1d(np.linspace(s[0], s[-1], n), s)
-    return PchipInterpolator(s, d)(t), PchipInterpolator(s, y)(t)
+    return pchip(s, d)(t), pchip(s, y)(t)
 
 
 # --- events --------------------------------------------------------------------------------------

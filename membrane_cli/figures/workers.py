@@ -3,13 +3,14 @@
 matplotlib takes half a second to import and each figure a tenth of a second or more to draw,
 while the solve uses one of the machine's cores.  ``membrane indent`` starts :class:`Painters`
 before it solves: a worker is forked from the run (so numpy, pydantic and the specs come with
-it) and, overlapping the solve, imports what drawing needs (matplotlib, the figure modules,
-scipy's PCHIP; the tables are read into numpy columns, no pandas) and builds matplotlib's
-mathtext grammar once (a tenth of a second the first label would pay), then waits.  When the
-tables are written, :meth:`Painters.draw` sends it the job; it forks itself for the other share
-(the fork has matplotlib already) and each runs the figure code and builds, draws and saves only
-its share of the figures (:func:`membrane_cli.figures.style.claim`), so the figure code and the
-files are those of one process, on both cores.
+it) and, overlapping the solve, imports what drawing needs (matplotlib and the figure modules;
+no scipy, whose PCHIP is :mod:`membrane_cli.core.cubic`'s; no pandas, the tables are read
+into numpy columns) and builds matplotlib's mathtext grammar once (a tenth of a second the
+first label would pay), then waits.  When the tables are written, :meth:`Painters.draw` sends
+it the job; it forks itself for the other share (the fork has matplotlib already) and each
+runs the figure code and builds, draws and saves only the figures it takes
+(:func:`membrane_cli.figures.style.claim`: each figure goes to whichever process reaches it
+first), so the figure code and the files are those of one process, on both cores.
 
 If a worker cannot be started, dies or reports an error, the figures are drawn in this process
 as they were without workers, so a failing figure fails the run as it always did.  Where fork
@@ -39,7 +40,7 @@ DRAW = {
 }
 #: what the figures of a kind import when they draw, imported by a worker while the run solves
 PRELOAD = {
-    "indent": ("membrane_cli.figures.paths", "membrane_cli.figures.shapes", "scipy.interpolate",
+    "indent": ("membrane_cli.figures.paths", "membrane_cli.figures.shapes", "membrane_cli.core.cubic",
                "matplotlib.legend_handler", "matplotlib.colors"),
     "critical": ("matplotlib.legend_handler",),
 }
