@@ -77,3 +77,69 @@ def test_a_forked_share_that_fails_leaves_the_figures_to_this_process(fake_core,
     (run,) = run_folders(tmp_path)
     assert len(list((run / "figures").glob("*.png"))) == 11
     assert "forked figure processes failed" in (run / "run.log").read_text()
+
+
+def _take_all(n_figures: int, share, costs) -> list[int]:
+    """The figures this process takes of a sequence of n (as the figure code claims them),
+    each taking ``costs[i]`` seconds to "draw"."""
+    import time
+
+    from membrane_cli.figures import style
+
+    style.share(*share)
+    mine = []
+    try:
+        for i in range(n_figures):
+            if style.claim():
+                mine.append(i)
+                time.sleep(costs[i])
+    finally:
+        style.share(0, 1)
+    return mine
+
+
+def test_with_a_ticket_every_figure_is_drawn_once_by_whoever_is_free():
+    """Processes sharing a Ticket take each figure exactly once, and one that drew a dear figure
+    leaves the cheap ones after it to the other (static shares would split them by count)."""
+    import json
+    import os
+
+    from membrane_cli.figures import style
+
+    if not hasattr(os, "fork"):
+        pytest.skip("no fork here: spawned workers use the static shares")
+    costs = [0.3] + [0.01] * 19  # the first figure (a shape figure) costs as much as the rest
+    ticket = style.Ticket()
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        try:
+            os.write(w, json.dumps(_take_all(len(costs), (1, 2, ticket), costs)).encode())
+        finally:
+            os._exit(0)
+    os.close(w)
+    here = _take_all(len(costs), (0, 2, ticket), costs)
+    os.waitpid(pid, 0)
+    with os.fdopen(r) as f:
+        there = json.loads(f.read())
+    assert sorted(here + there) == list(range(len(costs)))  # each figure once
+    dear = 0 if 0 in here else 1
+    took = [here, there]
+    assert len(took[dear]) <= 3 and len(took[1 - dear]) >= 17, took  # the other drew the rest
+
+
+def test_without_a_ticket_the_shares_are_by_weight():
+    """Spawned workers (no shared memory) each know their share from the weights alone: the
+    two shares are disjoint, cover every figure and balance the weights."""
+    from membrane_cli.figures import style
+
+    def shares(k):
+        style.share(k, 2)
+        try:
+            return [i for i, w in enumerate([2.5, 1, 1, 1, 1, 1]) if style.claim(w)]
+        finally:
+            style.share(0, 1)
+
+    a, b = shares(0), shares(1)
+    assert sorted(a + b) == list(range(6)) and not set(a) & set(b)
+    assert a == [0, 4] and b == [1, 2, 3, 5]  # each figure to the lighter share: 3.5 against 4

@@ -31,11 +31,16 @@ PRESSURE_WORDS = {"volume": "volume-controlled (V = V₀)", "constant": "constan
 
 #: (k, n): this process draws and saves its share, the k-th of n, of a job's figures
 #: (:mod:`membrane_cli.figures.workers` splits them between processes this way); (0, 1): every
-#: figure.  Each figure in turn goes to the process with the least drawing so far (figures
-#: weighted by their cost, ties to the lowest k): every process sees the same sequence, so each
-#: knows, without a word to the others, which figures are its own.
+#: figure.  Every process sees the same sequence of figures.  With a :class:`Ticket` shared by
+#: the processes (forked from one another), each figure is taken by the first process to reach
+#: it, so a process that drew cheap figures goes on to the next while the other still draws;
+#: without one (spawned workers), each figure in turn goes to the process with the least
+#: drawing so far (figures weighted by their cost, ties to the lowest k), which each process
+#: knows without a word to the others.
 _share = (0, 1)
 _loads: list[float] = [0.0]
+_ticket = None  # the shared Ticket of share(), or None
+_seen = 0  # figures of the sequence this process has reached
 _claimed: bool | None = None  # a claim made before the figure was built, for its save()
 
 
@@ -256,17 +261,44 @@ def footnote(ax, text: str) -> None:
                 textcoords="offset points", ha="right", va="top", fontsize="xx-small", color="0.45")
 
 
-def share(k: int, n: int) -> None:
-    """Draw and save only the k-th of n shares of the figures from now on (see :data:`_share`)."""
-    global _share, _loads, _claimed
-    _share, _loads, _claimed = (k, n), [0.0] * n, None
+class Ticket:
+    """The number of the next figure nobody has taken, in memory shared with forked processes.
+
+    A process reaching figure i takes it if the number is i (and moves it on to i + 1); if it
+    is past i, another process took figure i.  It cannot be below i: a process reaches figure
+    i only after each figure before it was taken, by itself or another.  So every figure is
+    drawn by exactly one process, whichever gets there first.
+    """
+
+    def __init__(self):
+        import multiprocessing as mp
+
+        self._next = mp.get_context("fork").Value("q", 0)  # with a lock, inherited by forks
+
+    def take(self, i: int) -> bool:
+        with self._next.get_lock():
+            if self._next.value != i:
+                return False
+            self._next.value = i + 1
+            return True
+
+
+def share(k: int, n: int, ticket: Ticket | None = None) -> None:
+    """Draw and save only the k-th of n shares of the figures from now on (see :data:`_share`);
+    ``ticket``: the figures go to whichever process reaches them first."""
+    global _share, _loads, _claimed, _ticket, _seen
+    _share, _loads, _claimed, _ticket, _seen = (k, n), [0.0] * n, None, ticket, 0
 
 
 def claim(weight: float = 1.0) -> bool:
     """Whether the next figure is this process's to draw; called before building a figure, so
     the others' figures are not built at all, and its :func:`save` keeps this answer.
-    ``weight``: its drawing cost in path figures (a shape figure of three panels is about 2.5)."""
-    global _claimed
+    ``weight``: its drawing cost in path figures (a shape figure of three panels is about 2.5),
+    for shares without a ticket."""
+    global _claimed, _seen
+    if _ticket is not None:
+        _claimed, _seen = _ticket.take(_seen), _seen + 1
+        return _claimed
     k = min(range(len(_loads)), key=lambda i: (_loads[i], i))
     _loads[k] += weight
     _claimed = k == _share[0]

@@ -73,10 +73,11 @@ def _serve(conn, kind: str) -> None:
         except EOFError:
             return  # the run ended without figures (an error, an interrupt)
         run_dir, spec, args, (k, n), helpers = request
-        pids = [_fork_share(kind, run_dir, spec, args, (h, n)) for h in helpers]
+        ticket = style.Ticket() if helpers else None  # the forks and this worker take turns
+        pids = [_fork_share(kind, run_dir, spec, args, (h, n, ticket)) for h in helpers]
         conn.send(("helpers", pids))  # the run ends them if it is interrupted before the reply
         try:
-            style.share(k, n)
+            style.share(k, n, ticket)
             result = draw_here(kind, run_dir, spec, *args)
         finally:
             # every fork has ended before any reply: a run that redraws the figures itself
@@ -94,7 +95,7 @@ def _serve(conn, kind: str) -> None:
         conn.close()
 
 
-def _fork_share(kind: str, run_dir: Path, spec, args, share: tuple[int, int]) -> int:
+def _fork_share(kind: str, run_dir: Path, spec, args, share: tuple) -> int:
     """Fork this worker, matplotlib and all, to draw another share of the figures; the pid.
     The child reports by its exit status alone (0: its files are written) and never returns."""
     pid = os.fork()
