@@ -668,9 +668,10 @@ def main() -> None:
     # time on the main case's --no-figures run; the failure map's parallelism is processes.
     if not any(os.environ.get(v) for v in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")):
         os.environ["OPENBLAS_NUM_THREADS"] = "1"
-    from membrane_cli import scipy_docs
+    from membrane_cli import skipped_docs
 
-    scipy_docs.install()  # scipy's import without its docstring notes, 0.09 s (see there)
+    # scipy's and matplotlib's imports without the docstrings they write (0.09 s and 0.13 s)
+    skipped_docs.install()
     try:
         app()
     finally:

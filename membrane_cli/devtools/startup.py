@@ -113,8 +113,8 @@ def measure(trees: list[Path], runs: int, work: Path, log=print) -> list[dict]:
 
 
 #: what the default run imports before it solves (its own modules pull in numpy and scipy),
-#: with scipy's docstring notes skipped as ``cli.main`` skips them (membrane_cli/scipy_docs.py)
-IMPORTS = ("from membrane_cli import scipy_docs; scipy_docs.install(); "
+#: with scipy's docstring notes skipped as ``cli.main`` skips them (membrane_cli/skipped_docs.py)
+IMPORTS = ("from membrane_cli import skipped_docs; skipped_docs.install(); "
            "import membrane_cli.cli, membrane_cli.runner, membrane_cli.commands.indent, "
            "membrane_cli.core.continuation")
 
