@@ -143,3 +143,25 @@ def test_without_a_ticket_the_shares_are_by_weight():
     a, b = shares(0), shares(1)
     assert sorted(a + b) == list(range(6)) and not set(a) & set(b)
     assert a == [0, 4] and b == [1, 2, 3, 5]  # each figure to the lighter share: 3.5 against 4
+
+
+def test_without_shared_memory_the_workers_share_by_weight(fake_core, invoke, tmp_path, monkeypatch):
+    """Where no ticket can be shared (no POSIX semaphores, as in some containers) the worker and
+    its fork split the figures by weight: every figure drawn once, none redrawn here."""
+    import os
+
+    from membrane_cli.figures import style
+
+    if not hasattr(os, "fork"):
+        pytest.skip("no fork here: spawned workers use the static shares anyway")
+
+    def no_semaphores(self):
+        raise OSError(38, "Function not implemented")
+
+    monkeypatch.setattr(style.Ticket, "__init__", no_semaphores)
+    assert style.Ticket.shared() is None
+    r = invoke("indent", "--out", tmp_path)
+    assert r.exit_code == 0, r.stderr
+    (run,) = run_folders(tmp_path)
+    assert len(list((run / "figures").glob("*.png"))) == 11
+    assert "drawing the figures here" not in (run / "run.log").read_text()

@@ -275,6 +275,15 @@ class Ticket:
 
         self._next = mp.get_context("fork").Value("q", 0)  # with a lock, inherited by forks
 
+    @classmethod
+    def shared(cls) -> "Ticket | None":
+        """A new ticket, or None where this system cannot share one (no POSIX semaphores or
+        shared memory, as in some containers): then the shares are the static ones."""
+        try:
+            return cls()
+        except (OSError, ImportError):
+            return None
+
     def take(self, i: int) -> bool:
         with self._next.get_lock():
             if self._next.value != i:

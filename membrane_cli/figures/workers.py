@@ -73,7 +73,7 @@ def _serve(conn, kind: str) -> None:
         except EOFError:
             return  # the run ended without figures (an error, an interrupt)
         run_dir, spec, args, (k, n), helpers = request
-        ticket = style.Ticket() if helpers else None  # the forks and this worker take turns
+        ticket = style.Ticket.shared() if helpers else None  # the forks and this worker take turns
         pids = [_fork_share(kind, run_dir, spec, args, (h, n, ticket)) for h in helpers]
         conn.send(("helpers", pids))  # the run ends them if it is interrupted before the reply
         try:
