@@ -165,3 +165,32 @@ def test_without_shared_memory_the_workers_share_by_weight(fake_core, invoke, tm
     (run,) = run_folders(tmp_path)
     assert len(list((run / "figures").glob("*.png"))) == 11
     assert "drawing the figures here" not in (run / "run.log").read_text()
+
+
+def test_a_fork_parses_its_own_labels(tmp_path):
+    """A fork starts with no shared mathtext parser: a parse holds FreeType faces whose open
+    font files a fork shares with its parent, and two processes reading one file at once got
+    each other's glyphs (FT_Load_Glyph errors, once a wrong letter)."""
+    import os
+
+    from membrane_cli.figures import style
+
+    if not hasattr(os, "fork"):
+        pytest.skip("no fork here")
+    plt = style.pyplot()
+    fig, ax = plt.subplots()
+    ax.set_xlabel(r"$d/(2r_0)$")
+    style.save(fig, tmp_path / "label.png")  # draws with the shared parser, which keeps it
+    assert style._SharedMathText.parsers
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        try:
+            os.write(w, str(len(style._SharedMathText.parsers)).encode())
+        finally:
+            os._exit(0)
+    os.close(w)
+    os.waitpid(pid, 0)
+    with os.fdopen(r) as f:
+        assert f.read() == "0"
+    assert style._SharedMathText.parsers  # the parent keeps its own

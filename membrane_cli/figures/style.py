@@ -18,6 +18,7 @@ matplotlib is imported by the functions, never with this module.
 from __future__ import annotations
 
 import contextlib
+import os
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
@@ -94,6 +95,16 @@ class _SharedMathText:
 
     def __set__(self, renderer, parser):
         renderer.__dict__["_own_mathtext_parser"] = parser
+
+
+# A forked process must parse its own labels: a parse holds the FreeType faces it laid out
+# with, and a fork shares their open font files (one file position for both processes), so
+# two processes drawing at once read each other's glyphs: FT_Load_Glyph errors ("too many
+# hints") that sent the figures back to the run's process, and once a wrong letter in a
+# legend (review of 9b77ef1, a process that had drawn figures before it started the workers).
+# matplotlib clears its own font cache in a fork the same way.
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_SharedMathText.parsers.clear)
 
 
 def _share_mathtext() -> None:
