@@ -8,7 +8,7 @@ Two users need scipy's arithmetic without ``scipy.interpolate``:
 - the figure workers (:func:`membrane_cli.figures.paths.smooth`): the monotone cubic (PCHIP)
   through a table's rows.  A worker forked before the run imports scipy would import
   ``scipy.interpolate`` for it, and with it ``scipy.special``, ``scipy.linalg`` and
-  ``scipy.sparse``: 0.42-0.68 s measured, on the critical path of a run whose solve ends
+  ``scipy.sparse``: 0.42-0.77 s measured, on the critical path of a run whose solve ends
   before the worker's imports do.
 
 Both give scipy's values to the bit: the same coefficients from the same operations
@@ -23,8 +23,8 @@ import numpy as np
 
 class CubicPieces:
     """A piecewise cubic with ``c`` of shape (4, n, m - 1) on the ``m`` increasing nodes ``x``
-    (n components; (4, m - 1) for one, whose values have the shape of the points), evaluated as scipy's ``PPoly(c, x, extrapolate=True, axis=1)`` evaluates
-    it: ``f(x)`` and ``f(x, 1)``.
+    (n components; (4, m - 1) for one, whose values have the shape of the points), evaluated
+    as scipy's ``PPoly(c, x, extrapolate=True, axis=1)`` evaluates it: ``f(x)`` and ``f(x, 1)``.
 
     The same interval (``x[i] <= xp < x[i+1]``, the first and last intervals beyond the ends)
     and the same sum in the same order (c3 + c2 s + c1 s^2 + c0 s^3, powers built by repeated

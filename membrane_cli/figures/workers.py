@@ -96,8 +96,9 @@ def _serve(conn, kind: str) -> None:
 
 
 def _fork_share(kind: str, run_dir: Path, spec, args, share: tuple) -> int:
-    """Fork this worker, matplotlib and all, to draw another share of the figures; the pid.
-    The child reports by its exit status alone (0: its files are written) and never returns."""
+    """Fork this worker, matplotlib and all, to draw another share of the figures (``share``:
+    the arguments of :func:`membrane_cli.figures.style.share`); the pid.  The child reports by
+    its exit status alone (0: its files are written) and never returns."""
     pid = os.fork()
     if pid:
         return pid
