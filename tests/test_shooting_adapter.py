@@ -147,3 +147,22 @@ def test_cli_indent_method_shooting(tmp_path):
     case = json.loads(r.stdout)["cases"][0]
     assert case["stop"]["reason"] == "end_reached" and case["stop"]["d_bar"] == 0.004
     assert case["stop"]["continuation"] == "shooting"
+
+
+@pytest.mark.parametrize("r0, stop", [(2.0, "unstable_sphere"), (1.3, None)])
+def test_a_constant_pressure_sphere_past_the_maximum_is_unstable_in_both_methods(r0, stop):
+    """The physics at d = 0 is the method's no more than the sphere is: past the inflation-pressure
+    maximum (J0 12: r0 = 1.530) a sphere held at constant pressure cannot be indented, and the
+    shooting baseline stops there as the core does (it went on along the unstable branch to a
+    "local failure" at d/(2 r0) 0.3726 for r0 2).  Below the maximum neither stops at d = 0."""
+    m = Varga(12.0)
+    kw = dict(r0=r0, rho=0.6, pressure="constant", until=1e-3)
+    core = run_indentation(m, **kw)
+    base = run_indentation_shooting(m, n_div=N_DIV, **kw)
+    if stop is None:
+        assert core.stop.reason == base.stop.reason == "end_reached"
+        return
+    assert core.stop.reason == base.stop.reason == stop
+    assert core.stop.d_bar == base.stop.d_bar == 0.0
+    assert base.stop.message == core.stop.message  # names r0 and the maximum
+    assert any("unstable" in w for w in base.warnings) and base.warnings == core.warnings

@@ -59,9 +59,10 @@ import numpy as np
 
 from membrane_cli.core import events as ev
 from membrane_cli.core import results as R
+from membrane_cli.core.continuation import at_sphere
 from membrane_cli.core.materials import Material
 from membrane_cli.core.results import ALL_COLUMNS, Event, IndentResult, PathRecord, Stop
-from membrane_cli.core.sphere import penetration_energies, sphere_events, sphere_row
+from membrane_cli.core.sphere import penetration_energies, sphere_row
 from membrane_cli.errors import SolverError
 
 from .shooting import (
@@ -158,13 +159,12 @@ class _Baseline:
         return sphere_row(self.material, self.r0, self.E_p, self.E_p_thesis, with_profile=False)
 
     def sphere_start(self, rec: PathRecord, stop_on_energy: bool | str) -> Stop | None:
-        """d = 0: emit the inflated sphere's row and record the events it already meets;
-        the stop there, if one of them is terminal."""
-        row0 = self.sphere_row()
-        stop = sphere_events(row0, self.event_functions(row0), stop_on_energy, rec.events,
-                             rec.recorded_energy)
-        rec.emit(row0)
-        return stop
+        """d = 0: the inflated sphere's row, its events and its stop, as the collocation path
+        has them (:func:`~membrane_cli.core.continuation.at_sphere`): a constant-pressure
+        sphere past the inflation-pressure maximum is ``unstable_sphere`` here too, where the
+        shooting path went on along the unstable branch (J0 12, rho 0.6, r0 2: a local failure
+        at d/(2 r0) 0.3726)."""
+        return at_sphere(self, rec, stop_on_energy)
 
     def result(self, rec: PathRecord, stop: Stop, params: dict) -> IndentResult:
         """The run's :class:`IndentResult`, with this case's E_p, p0 and solve counts."""

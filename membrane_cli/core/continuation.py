@@ -126,7 +126,7 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
                       tol=tol, path_tol=path_tol, wrinkling=wrinkling)
         if material.stretch_limit is not None:
             params["stretch_limit"] = material.stretch_limit
-        stop = _at_sphere(P, rec, stop_on_energy)
+        stop = at_sphere(P, rec, stop_on_energy)
         try:
             if stop is None:
                 stop = _follow(P, rec, first_d_bar=min(first_d_bar, until) if until else first_d_bar,
@@ -177,10 +177,14 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
                                    n_solves=P.n_solves))
 
 
-def _at_sphere(P: Continuation, rec: PathRecord, stop_on_energy: bool | str) -> Stop | None:
+def at_sphere(P, rec: PathRecord, stop_on_energy: bool | str) -> Stop | None:
     """d = 0: emit the inflated sphere's row and stop if it already meets a terminal event
     (local failure r0^2 >= J0, an energy failure asked to end the run) or, under constant
-    pressure past the inflation-pressure maximum, is unstable (``unstable_sphere``)."""
+    pressure past the inflation-pressure maximum, is unstable (``unstable_sphere``).
+
+    ``P``: what solves the case, a :class:`Continuation` or the shooting baseline's (its
+    ``material``, ``r0``, ``pressure``, ``sphere_row()`` and ``event_functions(row)``): the
+    physics at the sphere is the same whichever method indents it."""
     row0 = P.sphere_row()
     stop = sphere_events(row0, P.event_functions(row0), stop_on_energy, rec.events,
                          rec.recorded_energy)
