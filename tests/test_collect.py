@@ -92,3 +92,42 @@ def test_collect_says_when_a_finished_runs_table_is_short_and_never_writes_over_
     r = invoke("collect", run, "--out", summary)
     assert r.exit_code == 2
     assert summary.read_text() == before
+
+
+@pytest.mark.parametrize("what, match", [
+    ("binary map table", "unreadable tables/failure_map.csv"),
+    ("map cell not a number", "cell that is not a number"),
+    ("binary summary table", "unreadable tables/summary.csv"),
+    ("cases not a list", "'cases' is not a list of objects"),
+])
+def test_a_corrupt_run_folder_is_bad_input_naming_it(tmp_path, what, match, invoke):
+    """Tables and manifests that are not what the project writes (a fuzzing session's cases, each
+    a traceback and exit 1 before): bad input, exit 2, one line naming the folder."""
+    if what.startswith("map"):
+        run = _folder(tmp_path, "map", "failure-map")
+        (run / "tables" / "failure_map.csv").write_text("J0,rho,r0\nx,y,z\n")
+    elif what == "binary map table":
+        run = _folder(tmp_path, "map", "failure-map")
+        (run / "tables" / "failure_map.csv").write_bytes(b"garbage\n\x00\xff")
+    elif what == "binary summary table":
+        run = _indent_run(tmp_path)
+        (run / "tables" / "summary.csv").write_bytes(b"\xff\xfe\x00")
+    else:
+        run = _indent_run(tmp_path)
+        (run / "manifest.json").write_text(json.dumps({"command": "indent", "status": "COMPLETED",
+                                                       "cases": "notalist"}))
+    with pytest.raises(SpecError, match=match):
+        collect([run])
+    r = invoke("collect", run, "--out", tmp_path / "all.csv")
+    assert r.exit_code == 2 and match in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert str(run) in r.stderr and not (tmp_path / "all.csv").exists()
+
+
+def test_a_summary_table_of_other_columns_is_said_not_collected_as_empty_rows(tmp_path):
+    """A summary.csv with none of the summary columns gave an empty row and no word: now its rows
+    are not cases, and the note says the table has 0 of the run's cases."""
+    run = _folder(tmp_path, "indent-x", "indent", cases=[{"id": "J15_rho0.5_r1.5"}])
+    (run / "tables" / "summary.csv").write_text("x,y\n1,2\n")
+    notes = []
+    assert collect([run], note=notes.append) == []
+    assert any("has 0 of the run's 1 cases" in n for n in notes), notes

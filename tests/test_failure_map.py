@@ -330,6 +330,12 @@ def test_resume_rejects_what_it_cannot_resume(invoke, tmp_path):
     assert r.exit_code == 2 and "'resume' must be a failure-map run folder" in r.stderr
     r = invoke("failure-map", "--resume", tmp_path, "--J0", "10")
     assert r.exit_code == 2 and "--J0" in r.stderr
+    odd = tmp_path / "odd"  # a manifest of valid JSON that is not an object: a traceback before
+    odd.mkdir()
+    (odd / "spec.json").write_text("{}")
+    (odd / "manifest.json").write_text("[1, 2]")
+    r = invoke("failure-map", "--resume", odd)
+    assert r.exit_code == 2 and "not a JSON object" in r.stderr and "Traceback" not in r.stderr, r.stderr
 
 
 def _edited_map(invoke, tmp_path):

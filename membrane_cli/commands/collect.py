@@ -54,8 +54,13 @@ def _manifest(run_dir: Path) -> dict[str, Any]:
 
 
 def _read_csv(path: Path) -> list[dict[str, str]]:
-    """Rows of a CSV written by the project; a last line cut short by a crash is dropped."""
-    text = path.read_text(encoding="utf-8")
+    """Rows of a CSV written by the project; a last line cut short by a crash is dropped.  A
+    table that is not text (a binary file, another encoding) is bad input."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(f"'RUN_DIR' has an unreadable {path.parent.name}/{path.name}: "
+                        f"{str(path.parents[1])!r}: {exc}") from None
     if text and not text.endswith("\n"):
         text = text[: text.rfind("\n") + 1]
     reader = csv.DictReader(io.StringIO(text))
@@ -73,22 +78,33 @@ def _number(text: Any) -> Any:
     return v if math.isfinite(v) else None
 
 
+def _cases(run_dir: Path, manifest: dict) -> list[dict]:
+    """The manifest's ``cases``: a list of objects, or bad input naming the folder."""
+    cases = manifest.get("cases") or []
+    if not isinstance(cases, list) or not all(isinstance(c, dict) for c in cases):
+        raise SpecError(f"'RUN_DIR' has a manifest.json whose 'cases' is not a list of objects: "
+                        f"{str(run_dir)!r}")
+    return cases
+
+
 def _indent_rows(run_dir: Path, manifest: dict, note: Callable[[str], None]) -> list[dict[str, Any]]:
     table = run_dir / "tables" / SUMMARY_TABLE
     if table.is_file():
         rows = []
         for raw in _read_csv(table):
+            if not raw.get("case"):
+                continue  # not a summary row (a table of other columns): counted as missing below
             row = {c: raw.get(c) for c in SUMMARY_COLUMNS}
             for c in SUMMARY_COLUMNS:
                 if c not in ("case", "pressure", "material", "stop_reason", "mode_corrected", "mode_thesis"):
                     row[c] = _number(row[c])
             rows.append(row)
-        partial = sum(1 for c in manifest.get("cases") or [] if c.get("partial"))
+        partial = sum(1 for c in _cases(run_dir, manifest) if c.get("partial"))
     else:  # a run folder from before tables/summary.csv: its manifest has the stops and events
         from membrane_cli.core.results import Event, Stop, governing_failure
 
         rows, partial = [], 0
-        for c in manifest.get("cases") or []:
+        for c in _cases(run_dir, manifest):
             if c.get("partial") or not c.get("stop"):
                 partial += 1
                 continue
@@ -106,7 +122,11 @@ def _map_rows(run_dir: Path) -> list[dict[str, Any]]:
     if not table.is_file():
         return []
     rows = [r for r in _read_csv(table) if r.get("J0") and r.get("rho") and r.get("r0")]
-    return map_summary_rows(rows)
+    try:
+        return map_summary_rows(rows)
+    except ValueError as exc:  # a cell that is no number where the map writes one
+        raise SpecError(f"'RUN_DIR' has a tables/{MAP_TABLE} with a cell that is not a number: "
+                        f"{str(run_dir)!r}: {exc}") from None
 
 
 def collect(run_dirs: Sequence[str | Path], *, note: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
@@ -128,7 +148,7 @@ def collect(run_dirs: Sequence[str | Path], *, note: Callable[[str], None] | Non
         rows = _indent_rows(run_dir, manifest, note) if command == "indent" else _map_rows(run_dir)
         # a finished run whose table has fewer cases than its manifest: a table cut short or
         # edited, which gave a header alone (or fewer rows) without a word
-        expected = (len([c for c in manifest.get("cases") or [] if not c.get("partial")]) if command == "indent"
+        expected = (len([c for c in _cases(run_dir, manifest) if not c.get("partial")]) if command == "indent"
                     else (manifest.get("failure_map") or {}).get("n_done"))
         if manifest.get("status") == "COMPLETED" and isinstance(expected, int) and len(rows) < expected:
             table = SUMMARY_TABLE if command == "indent" else MAP_TABLE

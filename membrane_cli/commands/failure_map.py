@@ -308,6 +308,8 @@ def _check_resumable(path: Path) -> None:
         manifest = json.loads((path / "manifest.json").read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise SpecError(f"'resume' run folder has an unreadable manifest.json: {str(path)!r}: {exc}") from None
+    if not isinstance(manifest, dict):
+        raise SpecError(f"'resume' run folder has a manifest.json that is not a JSON object: {str(path)!r}")
     if manifest.get("command") != "failure-map":
         raise SpecError(f"'resume' must be a failure-map run folder, not {manifest.get('command')!r}: {str(path)!r}")
     # the table's header before anything is written: a rejected resume left a COMPLETED run
