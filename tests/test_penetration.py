@@ -96,6 +96,21 @@ def test_small_rho_leading_term():
         assert penetration_energy(J0, rho) / rho**2 == pytest.approx(0.5 - J0 * P2 / 2, rel=1e-8)
 
 
+@pytest.mark.parametrize("rho", [1e-100, 1e-160, 1e-161, 1e-200, 1e-308, 1e-310, 5e-324])
+def test_quadrature_of_a_vanishing_indenter_is_the_closed_forms(rho):
+    """Down to the smallest subnormal rho the quadrature is finite, silent and the corrected
+    closed form's value (E_p ~ rho^2 / 4 underflows to 0 below rho ~ 2e-162); at 1e-310 it was
+    NaN, a null in the JSON, with only scipy's IntegrationWarning to say so."""
+    for J0 in (1.5, 15.0, 1e6):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            q = penetration_energy(J0, rho, "quadrature")
+        c = penetration_energy(J0, rho)
+        assert np.isfinite(q) and q >= 0.0
+        # (below the smallest normal number both carry a few bits only: 2.5e-321 against 5e-321)
+        assert q == pytest.approx(c, rel=1e-6, abs=np.finfo(float).tiny)
+
+
 @pytest.mark.parametrize("J0", [1.01, 1.5, 1.999, 2.0, 2.001, 3.0, 1000.0])
 @pytest.mark.parametrize("formula", ["corrected", "thesis", "quadrature"])
 def test_value_at_rho_max_finite_and_continuous(J0, formula):

@@ -333,7 +333,9 @@ def penetration_energy_quadrature(J0, rho, *, epsrel: float = 1e-13):
     out = np.zeros_like(rho)
     for idx in np.ndindex(rho.shape):
         r = float(rho[idx])
-        if r == 0.0:
+        if r * r == 0.0:
+            # E_p / (A G) < 0.32 rho^2 (its small-indenter limit), which underflows to 0 where
+            # rho^2 does (rho < 2.2e-162); quad's subnormal limits gave NaN at rho 1e-310
             continue
         J = float(J0[idx])
         b = J - 1.0
