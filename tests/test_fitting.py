@@ -258,6 +258,8 @@ def test_fewer_points_than_unknowns_depends_on_fix():
     ({"E": 1.0}, r"'fix' names a parameter of the varga fit \(G, J0, r0\): 'E'"),
     ({"J0": 1.0}, r"'fix' J0 must be > 1: 1"),
     ({"G": -1.0}, r"'fix' G must be > 0"),
+    ({"G": 1e40}, r"'fix' G must be in \[1e-30, 1e\+30\] \(N/m\): 1e\+40"),
+    ({"G": 1e-31}, r"'fix' G must be in \[1e-30, 1e\+30\]"),
     ({"r0": 20.0}, r"'fix' r0 must be <= inflated_radius / indenter_radius = 10"),
     ({"G": 1.0, "J0": 5.0, "r0": 1.2}, r"at least one parameter free"),
     ({"J0": "x"}, r"'fix' J0 must be a number"),

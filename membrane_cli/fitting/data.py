@@ -186,6 +186,10 @@ def read_curve(path, d_column: str = "d", F_column: str = "F") -> CurveFile:
 D_BAR_MIN = 1e-5
 
 
+#: the fixed modulus's bounds, N/m: those of `membrane indent --modulus` (specs.UNIT_SCALE_MIN/MAX)
+G_MIN, G_MAX = 1e-30, 1e30
+
+
 def check_fix(fix: Mapping[str, float] | None, material: str, a_over_A: float,
               pressure: str = "volume") -> dict[str, float]:
     """Validate the fixed parameters (names of :data:`PARAMETERS`, values in the domain).
@@ -209,6 +213,9 @@ def check_fix(fix: Mapping[str, float] | None, material: str, a_over_A: float,
             raise SpecError(f"'fix' {k} must be a finite number: {v!r}")
         if k == "G" and v <= 0:
             raise SpecError(f"'fix' G must be > 0 (N/m): {_fmt(v)}")
+        if k == "G" and not G_MIN <= v <= G_MAX:
+            # beyond any membrane: G 1e40 searched past a minute for forces it cannot meet
+            raise SpecError(f"'fix' G must be in [{G_MIN:g}, {G_MAX:g}] (N/m): {_fmt(v)}")
         if k in ("J0", "r0") and v <= 1:
             raise SpecError(f"'fix' {k} must be > 1: {_fmt(v)}")
         if k == "J0" and v > J0_MAX:
