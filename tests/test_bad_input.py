@@ -135,6 +135,16 @@ def test_out_that_cannot_be_written(tripwire, invoke, tmp_path, command):
     assert blocker.read_text() == "x" and tripwire == []
 
 
+@pytest.mark.parametrize("command", ["indent", "penetration-energy", "critical-inflation"])
+def test_an_empty_out_is_bad_input(tripwire, invoke, tmp_path, monkeypatch, command):
+    """--out '' named no directory, and the run folder landed in the working directory."""
+    monkeypatch.chdir(tmp_path)
+    for out in ("", "  "):
+        r = invoke(command, "--out", out, "--no-figures", "--J0", "15")
+        assert r.exit_code == 2 and "'out' must name a directory (default: runs)" in r.stderr, r.stderr
+    assert list(tmp_path.iterdir()) == [] and tripwire == []
+
+
 # -- spec files (membrane run SPEC, and --spec) --------------------------------------------------
 
 BAD_FILES = [

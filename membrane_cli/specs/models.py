@@ -69,7 +69,9 @@ class RunSpec(BaseModel):
     OUTPUT: ClassVar[frozenset] = frozenset({"out", "figures", "format", "figure_size", "font_size", "style"})
 
     @model_validator(mode="after")
-    def _figure_rules(self):
+    def _output_rules(self):
+        if not self.out.strip():  # Path("") is ".": the run folder landed in the working directory
+            raise ValueError(f"'out' must name a directory (default: runs): {self.out!r}")
         if self.figure_size is not None:
             if len(self.figure_size) != 2:
                 raise ValueError(f"'figure_size' must be two numbers, width,height in inches: "
