@@ -63,13 +63,15 @@ def test_lists_ranges_and_numbers_mix():
     assert parse_values("0.01, 0.1:0.3:0.1", "rho") == (0.01, 0.1, 0.2, 0.3)
     assert parse_values([0.1, "0.2"], "rho") == (0.1, 0.2)
     assert parse_values(2, "J0") == (2.0,)
+    assert str(parse_values("-0", "rho")[0]) == "0.0"  # not "-0.0" in a table
 
 
 @pytest.mark.parametrize(
     "text, fragment",
     [("0:1:0", "step must be > 0"), ("0:1:-0.1", "step must be > 0"), ("1:0:0.1", "stop >= start"),
      ("0:1", "start:stop:step"), ("", "must not be empty"), ("0.1,,0.2", "empty item"),
-     ("nan", "finite"), ("inf", "finite"), ("0.1,abc", "must be a number"), ("0:1e9:1e-9", "at most")],
+     ("nan", "finite"), ("inf", "finite"), ("0.1,abc", "must be a number"), ("0:1e9:1e-9", "at most"),
+     ("١٥", "must be a number"), ("１５", "must be a number"), ("1_0", "must be a number")],
 )
 def test_bad_lists_are_rejected_naming_the_parameter(text, fragment):
     """Zero, negative and wrong-direction steps, empties, NaN, inf and text name 'rho'."""

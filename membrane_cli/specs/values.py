@@ -86,7 +86,9 @@ def parse_number(value: Any, name: str) -> float:
     elif isinstance(value, str):
         text = value.strip()
         try:
-            if "_" in text:  # Python's float() reads "1_0" as 10: not a number a person writes
+            if "_" in text or not text.isascii():
+                # Python's float() reads "1_0" as 10, and Arabic-Indic or fullwidth digits
+                # ("١٥", "１５") as 15: not numbers as the options and files are written
                 raise ValueError
             x = float(text)
         except ValueError:
@@ -98,7 +100,7 @@ def parse_number(value: Any, name: str) -> float:
         raise ValueError(f"'{name}' must be a number: {value!r}")
     if not math.isfinite(x):
         raise ValueError(f"'{name}' must be a finite number: {value!r}")
-    return x
+    return x + 0.0  # -0 is 0: a table's rho column wrote "-0.0"
 
 
 def parse_range(text: str, name: str) -> list[float]:
