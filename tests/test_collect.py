@@ -123,6 +123,16 @@ def test_a_corrupt_run_folder_is_bad_input_naming_it(tmp_path, what, match, invo
     assert str(run) in r.stderr and not (tmp_path / "all.csv").exists()
 
 
+def test_a_map_manifest_whose_record_is_not_an_object_still_collects(tmp_path):
+    """The manifest's failure_map record only says how many cases to expect; one that is not an
+    object (an edited manifest) leaves the count out, not the table."""
+    run = _folder(tmp_path, "map", "failure-map")
+    manifest = json.loads((run / "manifest.json").read_text())
+    (run / "manifest.json").write_text(json.dumps({**manifest, "failure_map": [1, 2]}))
+    (run / "tables" / "failure_map.csv").write_text(MAP_HEADER + "5,0.5,1.1,0.97,0.3,,0.3,energy,local_failure,0.97,12,1.5,\n")
+    assert [r["case"] for r in collect([run])] == ["J5_rho0.5_r1.1"]
+
+
 def test_a_summary_table_of_other_columns_is_said_not_collected_as_empty_rows(tmp_path):
     """A summary.csv with none of the summary columns gave an empty row and no word: now its rows
     are not cases, and the note says the table has 0 of the run's cases."""

@@ -148,8 +148,9 @@ def collect(run_dirs: Sequence[str | Path], *, note: Callable[[str], None] | Non
         rows = _indent_rows(run_dir, manifest, note) if command == "indent" else _map_rows(run_dir)
         # a finished run whose table has fewer cases than its manifest: a table cut short or
         # edited, which gave a header alone (or fewer rows) without a word
+        record = manifest.get("failure_map")
         expected = (len([c for c in _cases(run_dir, manifest) if not c.get("partial")]) if command == "indent"
-                    else (manifest.get("failure_map") or {}).get("n_done"))
+                    else record.get("n_done") if isinstance(record, dict) else None)
         if manifest.get("status") == "COMPLETED" and isinstance(expected, int) and len(rows) < expected:
             table = SUMMARY_TABLE if command == "indent" else MAP_TABLE
             note(f"{run_dir}: tables/{table} has {len(rows)} of the run's {expected} cases "
