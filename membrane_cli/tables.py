@@ -98,6 +98,22 @@ class AppendTable:
             self.error = OutputError(f"cannot write {str(self.path)!r}: {exc}")
             raise self.error from exc
 
+    def rows_in_file(self) -> int:
+        """The data rows the file holds now, counted in the file (after :meth:`close`).
+
+        :attr:`n_rows` counts the appends that returned; an interrupt (Ctrl-C, SIGTERM raised as
+        KeyboardInterrupt) can land after a row is written and before it is counted, and
+        :meth:`close` then flushes that row too.  What a manifest says of a partial table must be
+        what the table holds, so it is counted here.  The csv module writes each row in one call,
+        so the file holds whole rows.
+        """
+        try:
+            with open(self.path, newline="", encoding="utf-8") as fh:
+                records = csv.reader(line for line in fh if not line.startswith("#"))
+                return max(sum(1 for _ in records) - 1, 0)  # less the header
+        except (OSError, UnicodeDecodeError, csv.Error):
+            return self.n_rows
+
     def check(self) -> None:
         """Raise the write error met while appending, if any."""
         if self.error is not None:

@@ -86,6 +86,28 @@ def test_interrupted_run_keeps_a_valid_partial_table(fake_core, invoke, tmp_path
     assert "Traceback" not in r.stderr and "interrupted" in r.stderr
 
 
+def test_interrupt_between_a_rows_write_and_its_count(fake_core, invoke, tmp_path, monkeypatch):
+    """An interrupt can land after the csv module has written a row and before the stream counts
+    it (CI met it once with a real SIGINT); closing the table flushes that row, so the manifest's
+    n_rows must count the file, not the appends that returned."""
+    from membrane_cli import tables
+
+    real_append = tables.AppendTable.append
+
+    def append(self, row):
+        if self.path.name.startswith("J") and self.n_rows == 2:
+            self._writer.writerow({k: tables.cell(row.get(k)) for k in self.columns})
+            raise KeyboardInterrupt  # written into the buffer, neither flushed nor counted
+        real_append(self, row)
+
+    monkeypatch.setattr(tables.AppendTable, "append", append)
+    r = invoke("indent", "--out", tmp_path, "--no-figures")
+    assert r.exit_code == 130
+    (run,) = run_folders(tmp_path)
+    df = pd.read_csv(run / "tables" / "J15_rho0.5_r1.5.csv")
+    assert len(df) == 3 and _manifest(run)["cases"][0]["n_rows"] == 3
+
+
 def test_interrupt_in_second_case_keeps_the_first(fake_core, invoke, tmp_path):
     """Cases finished before an interrupt stay complete in the manifest and on disk."""
     calls = []

@@ -115,7 +115,7 @@ def _solve(spec: IndentSpec, case, run: RunFolder, ui: UI, payload: dict, label:
         result = api.indent_case(spec, case, on_state=on_state)
     except KeyboardInterrupt:
         stream.close()
-        partial = {**base, "stop": None, "partial": True, "n_rows": stream.n_rows}
+        partial = {**base, "stop": None, "partial": True, "n_rows": stream.rows_in_file()}
         payload["cases"].append(partial)
         run.add_case({**partial, "table": run.relative(table_path)})
         raise
