@@ -111,13 +111,18 @@ def test_with_a_ticket_every_figure_is_drawn_once_by_whoever_is_free():
     costs = [0.3] + [0.01] * 19  # the first figure (a shape figure) costs as much as the rest
     ticket = style.Ticket()
     r, w = os.pipe()
+    ready_r, ready_w = os.pipe()
     pid = os.fork()
     if pid == 0:
         try:
+            os.write(ready_w, b"1")
             os.write(w, json.dumps(_take_all(len(costs), (1, 2, ticket), costs)).encode())
         finally:
             os._exit(0)
     os.close(w)
+    # both start together: a fork that started late on a loaded machine would find every figure
+    # taken, which says nothing about the sharing
+    assert os.read(ready_r, 1) == b"1"
     here = _take_all(len(costs), (0, 2, ticket), costs)
     os.waitpid(pid, 0)
     with os.fdopen(r) as f:
