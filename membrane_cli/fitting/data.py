@@ -16,6 +16,7 @@ import numpy as np
 from membrane_cli import units
 from membrane_cli.core.checks import J0_MAX
 from membrane_cli.errors import SpecError
+from membrane_cli.specs.values import parse_number
 
 #: unknowns per material, in result order
 PARAMETERS: dict[str, tuple[str, ...]] = {"varga": ("G", "J0", "r0"), "neo-hookean": ("G", "r0")}
@@ -133,8 +134,10 @@ def read_curve(path, d_column: str = "d", F_column: str = "F") -> CurveFile:
     comments; other columns are ignored).
 
     Raises :class:`SpecError` with one line for a missing or unreadable file, a missing column
-    (naming the columns there are), and a cell that is not a number (its data row, from 1).
-    Empty cells are read as NaN and rejected by :func:`prepare_data`.
+    (naming the columns there are), a row with more cells than the header (decimal commas,
+    ``0,5`` for 0.5, split a number so: read as two, it would be the wrong one), an empty or
+    NaN cell, and a cell that is not a number as the options' numbers are written (its data
+    row, from 1; ``1_0`` and digits other than ASCII's are not: :func:`parse_number`).
     """
     import csv
     from pathlib import Path
@@ -166,16 +169,18 @@ def read_curve(path, d_column: str = "d", F_column: str = "F") -> CurveFile:
         idx[opt] = header.index(name)
     out = {"d_column": [], "F_column": []}
     for i, row in enumerate(rows[1:], 1):
+        if len(row) > len(header):
+            raise SpecError(f"row {i} of {p.name} has {len(row)} cells, its header {len(header)} "
+                            f"(a decimal comma? write 0.5, not 0,5): {','.join(row)!r}")
         for opt, name in (("d_column", d_column), ("F_column", F_column)):
             j = idx[opt]
             cell = row[j].strip() if j < len(row) else ""
             if cell == "" or cell.lower() in ("nan", "na", "null"):
-                out[opt].append(math.nan)
-                continue
+                raise SpecError(f"'{name}' has no value in row {i} of {p.name}: {cell!r}")
             try:
-                out[opt].append(float(cell))
+                out[opt].append(parse_number(cell, name))
             except ValueError:
-                raise SpecError(f"'{name}' must be a number: {cell!r} in row {i} of {p.name}") from None
+                raise SpecError(f"'{name}' must be a finite number: {cell!r} in row {i} of {p.name}") from None
     return CurveFile(str(p), np.array(out["d_column"], dtype=float),
                      np.array(out["F_column"], dtype=float), tuple(header))
 
