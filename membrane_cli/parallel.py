@@ -139,7 +139,9 @@ def execute(tasks: list[tuple[tuple, dict]], fn: Callable[..., Any], *, workers:
     if scheduler is not None:
         client, executor = _dask_executor(scheduler)
     else:
-        executor = process_pool(min(workers, len(tasks)), preload)
+        # no more processes than cores: the cases are CPU-bound, and each process holds ~100 MB
+        # (--workers 100000 on a 2,650-case grid would have started 2,650 of them)
+        executor = process_pool(min(workers, len(tasks), default_workers()), preload)
     futures = {}
     complete = False
     try:

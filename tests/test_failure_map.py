@@ -207,6 +207,27 @@ def test_rows_do_not_depend_on_workers_or_completion_order(monkeypatch, invoke, 
     assert _same(_table(run_folders(tmp_path / "a")[0]), rows)
 
 
+def test_more_workers_than_cores_is_a_pool_of_one_per_core(monkeypatch, invoke, tmp_path):
+    """--workers beyond the cores this process may use: a note says so, and the pool has one
+    process per core (--workers 100000 on a fine grid had started a process per case)."""
+    from membrane_cli import parallel
+
+    sizes = []
+    real_pool = parallel.process_pool
+
+    def pool(n, preload=()):
+        sizes.append(n)
+        return real_pool(n, preload)
+
+    monkeypatch.setattr(parallel, "process_pool", pool)
+    monkeypatch.setattr(parallel, "default_workers", lambda: 2)
+    monkeypatch.setattr(fm, "CASE_FUNCTION", fake_case)
+    r = invoke("failure-map", *FAKE, "--workers", "100000", "--json", "--out", tmp_path)
+    assert r.exit_code == 0, r.stderr
+    assert sizes == [2] and len(json.loads(r.stdout)["rows"]) == 12
+    assert "'workers' = 100000 is more than the 2 cores this process may run on" in r.stderr
+
+
 def test_resume_after_an_interrupted_map(monkeypatch, invoke, tmp_path):
     """An interrupted map keeps its finished cases; --resume solves only the others, in the same folder."""
     monkeypatch.setattr(fm, "CASE_FUNCTION", Counting(interrupt_at=5))

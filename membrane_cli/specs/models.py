@@ -540,6 +540,12 @@ class FailureMapSpec(RunSpec):
         out = []
         if self.scheduler is not None and self.workers is not None:
             out.append(f"'workers' = {self.workers} is not used: the cases go to the scheduler {self.scheduler}")
+        elif self.workers is not None:
+            from membrane_cli.parallel import default_workers
+
+            if self.workers > default_workers():
+                out.append(f"'workers' = {self.workers} is more than the {default_workers()} cores this "
+                           f"process may run on: the pool has {default_workers()} processes")
         if self.r0 is not None and self.r0_step != 0.05:
             out.append("'r0_step' is not used: 'r0' is given")
         return out
