@@ -61,6 +61,13 @@ JUMP, JUMP_MIN_STEP = 1.0, 1e-3
 #: a long step whose middle state lies off the chord by more than its end's prediction error,
 #: and more than this fraction of the step, passed a fold onto another branch (PathRun.overshot)
 OVERSHOOT_FLOOR = 0.05
+#: a step is *long* (PathRun.overshot solves its middle) when it converged more than this times
+#: the cap MAX_STEP x max(1, lam(0)/r0).  A step the control sized at the cap lands up to its
+#: prediction's miss beyond it (measured on 7 map cases: up to 1.20 x the cap, misses of 0.09-0.26
+#: of the cap), and every such step had its middle solved: 43 of those cases' 394 solves, none of
+#: which found anything.  The steps the check exists for are far longer: the fold passed at J0 50,
+#: rho 0.9, r0 2 in a step of 4 x today's cap, the fold of J0 15, rho 0.2, r0 1.3 in one of ~4.
+LONG_STEP = 1.25
 #: a step whose d/(2 r0) falls below this fraction of the recent largest is cut, not taken for a
 #: fold.  Under constant pressure next to the neutral sphere (the inflation-pressure maximum)
 #: the path leaves first contact with lam(0) - r0 ~ d^2, and at the same lam(0) lies the mirror
@@ -433,7 +440,7 @@ class PathRun:
         """
         cur, prev = self.cur, self.prev
         h = math.hypot(new.d_bar - cur.d_bar, new.l_bar - cur.l_bar)
-        if h <= MAX_STEP * max(1.0, REL_STEP * cur.l_bar):
+        if h <= LONG_STEP * MAX_STEP * max(1.0, REL_STEP * cur.l_bar):
             return False
         s_cur, s_new = cur.coordinate(control), new.coordinate(control)
         mid_s = 0.5 * (s_cur + s_new)
