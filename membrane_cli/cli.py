@@ -668,10 +668,12 @@ def main() -> None:
     # time on the main case's --no-figures run; the failure map's parallelism is processes.
     if not any(os.environ.get(v) for v in ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")):
         os.environ["OPENBLAS_NUM_THREADS"] = "1"
-    from membrane_cli import skipped_docs
+    from membrane_cli import lazy_submodules, skipped_docs
 
-    # scipy's and matplotlib's imports without the docstrings they write (0.09 s and 0.13 s)
+    # scipy's and matplotlib's imports without the docstrings they write (0.09 s and 0.13 s),
+    # and without the numpy submodules scipy's array-API layer executes and no run uses (0.1 s)
     skipped_docs.install()
+    lazy_submodules.install()
     try:
         app()
     finally:

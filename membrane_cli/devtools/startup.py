@@ -113,8 +113,9 @@ def measure(trees: list[Path], runs: int, work: Path, log=print) -> list[dict]:
 
 
 #: what the default run imports before it solves (its own modules pull in numpy and scipy),
-#: with scipy's docstring notes skipped as ``cli.main`` skips them (membrane_cli/skipped_docs.py)
-IMPORTS = ("from membrane_cli import skipped_docs; skipped_docs.install(); "
+#: with the import hooks ``cli.main`` installs (membrane_cli/skipped_docs.py, lazy_submodules.py)
+IMPORTS = ("from membrane_cli import lazy_submodules, skipped_docs; skipped_docs.install(); "
+           "lazy_submodules.install(); "
            "import membrane_cli.cli, membrane_cli.runner, membrane_cli.commands.indent, "
            "membrane_cli.core.continuation")
 
