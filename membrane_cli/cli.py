@@ -671,7 +671,7 @@ def main() -> None:
     from membrane_cli import lazy_submodules, skipped_docs
 
     # scipy's and matplotlib's imports without the docstrings they write (0.09 s and 0.13 s),
-    # and without the numpy submodules scipy's array-API layer executes and no run uses (0.1 s)
+    # and without the numpy submodules scipy's array-API layer executes and no run uses (0.03-0.06 s)
     skipped_docs.install()
     lazy_submodules.install()
     try:

@@ -10,11 +10,12 @@ executes every one of them, among them three that no run of ``membrane`` uses:
 - ``numpy.testing``, with ``unittest``;
 - ``numpy.ma``, masked arrays.
 
-Measured on this machine, importing what ``membrane indent`` imports before it solves: a median
-0.79 -> 0.66 s of 9 runs each, in turns (the scipy floor itself, ``from scipy.integrate import
-solve_bvp``, 0.52-0.69 -> 0.44-0.47 s in a probe).  ``numpy.random`` and ``numpy.polynomial``
-were tried too and are executed anyway (scipy uses them as it is imported), so they are not
-listed.
+Measured on this machine in a ``membrane indent --no-figures`` process (``-X importtime``):
+the three took 55 ms, now 0.3 ms; in 12 whole-process pairs against the code before, that run's
+wall time 0.978 of it (1.16 s against 1.19 s) and its memory 97.4 -> 93.7 MiB.  (A probe of
+``from scipy.integrate import solve_bvp`` alone, cold: 0.52-0.69 -> 0.44-0.47 s.)
+``numpy.random`` and ``numpy.polynomial`` were tried too and are executed anyway (scipy uses
+them as it is imported), so they are not listed.
 
 :func:`install` (called by ``membrane_cli.cli.main``, never by the library: a notebook's numpy
 is the user's) puts an import hook in front of ``sys.meta_path`` that gives those modules
