@@ -133,7 +133,50 @@ def test_the_tip_at_the_support_is_located_on_its_height_not_on_the_flat_gap_sla
     assert res.stop.reason == "bottomed_out"
     assert res.stop.d_bar == pytest.approx(1.0, abs=1e-9)
     assert abs(res.stop.row["h_d"]) <= 1e-9
-    assert res.timings["n_solves"] <= 80  # 66 now
+    assert res.timings["n_solves"] <= 80  # 46 now
+
+
+def _tip_case(**kw):
+    from membrane_cli.core.continuation import run_indentation
+
+    return run_indentation(Varga(15.0), r0=1.2, rho=1.0, tol=1e-6, path_tol=1e-2, dense=False, **kw)
+
+
+def test_the_tip_at_the_support_is_landed_on_in_d_at_exactly_one():
+    """The tip's height is linear in d, h_d = 2 r0 (1 - d/(2 r0)), so its root is d/(2 r0) = 1
+    exactly: one solve at the reporting tolerance under d control.  The path reaches the
+    support under lam(0) control (J0 15, rho 1, r0 1.2), where the search took four
+    path-tolerance solves and the polish three, and stopped at 1 + 2.4e-15."""
+    res = _tip_case()
+    assert res.stop.reason == "bottomed_out"
+    assert res.stop.d_bar == 1.0
+    assert res.stop.row["h_d"] == 0.0
+    assert res.events[0].kind == "energy_failure"
+    assert res.events[0].d_bar == pytest.approx(0.76878057, abs=1e-7)
+    assert res.timings["n_solves"] <= 51  # 49 now, 55 in lam(0)
+
+
+def test_the_tip_is_searched_in_the_steps_control_where_its_solve_at_one_fails(monkeypatch):
+    """If the state at d/(2 r0) = 1 does not converge, the root of the tip's height is searched
+    in lam(0) as before: the same stop within the search's tolerance."""
+    from membrane_cli.core import path_state
+    from membrane_cli.core.bvp import SolveFailure
+
+    real = path_state.Continuation.solve
+    refused = []
+
+    def no_state_at_one(self, control, value, *args, **kw):
+        if control == "d" and value == 1.0:
+            refused.append(value)
+            raise SolveFailure(3, "refused by the test")
+        return real(self, control, value, *args, **kw)
+
+    monkeypatch.setattr(path_state.Continuation, "solve", no_state_at_one)
+    res = _tip_case()
+    assert refused
+    assert res.stop.reason == "bottomed_out"
+    assert res.stop.d_bar != 1.0 and res.stop.d_bar == pytest.approx(1.0, abs=1e-9)
+    assert abs(res.stop.row["h_d"]) <= 1e-9
 
 
 def test_solver_failure_repeat_never_runs_at_the_same_path_tolerance_again(monkeypatch):

@@ -63,6 +63,15 @@ class Locator:
         # has the same sign wherever the free membrane clears the bodies, and no flat part
         self.tip = (key == R.BOTTOMED_OUT
                     and b.row["h_d"] <= b.row["min_gap"] + ev.GAP_SLACK)
+        if self.tip:
+            # and linear in d, h_d = 2 r0 (1 - d/(2 r0)): its root is d/(2 r0) = 1 exactly, landed
+            # on in d with one solve at the reporting tolerance, as a requested displacement is.
+            # In the step's lam(0) the search took four path-tolerance solves and the polish
+            # three (J0 15, rho 1, r0 1.2: 55 -> 50 solves).  Where that solve fails, the search
+            # in the step's own control decides (:meth:`root`)
+            self.control, self.target = "d", 1.0
+            self.sa, self.sb = a.coordinate("d"), b.coordinate("d")
+        self.step_control = control
 
     def g(self, row: dict) -> float:
         """The event function the search uses: ``key``'s, or for the tip at the support h_d/r0
@@ -104,6 +113,12 @@ class Locator:
 
     def root(self) -> float:
         """The control value of the root at the path tolerance."""
+        if self.tip and self.target is not None:
+            try:
+                self.solve_at(self.target, self.tol)
+            except (SolveFailure, ValueError, ZeroDivisionError):
+                self.control, self.target = self.step_control, None
+                self.sa, self.sb = self.a.coordinate(self.control), self.b.coordinate(self.control)
         if self.target is not None:
             return self.target
         P, key = self.P, self.key
