@@ -247,3 +247,48 @@ def test_a_fallback_row_counts_the_curve_attempt_that_did_not_decide_it():
     alone = fc.solve_case(5.0, 0.5, 1.3, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
     assert out["group_rows"][1]["n_solves"] > alone["n_solves"]
     assert out["group_rows"][1]["stop_d_bar"] == pytest.approx(alone["stop_d_bar"], abs=1e-12)
+
+
+def test_a_tip_at_the_support_is_a_curve_case_reached_by_a_tail_path():
+    """J0 10, rho 1, r0 1.1-1.2: each case bottoms out with the tip at the support after energy
+    failure.  The cases after the first are curve cases: energy failure by its curve, then the
+    path from that state to the support (a tail: no sign at the tip's state shows an overlap on
+    the way); the rows are the path method's, the tip exactly at d/(2 r0) = 1, and the middle
+    case (no coarse check) takes a fraction of a path's solves."""
+    r0s = (1.1, 1.15, 1.2)
+    out = fc.solve_group_unit(10.0, 1.0, r0s, tol=1e-6, path_tol=1e-2, energy_formula="corrected")
+    assert out["methods"] == ["path", "curve", "curve"], out["why"]
+    for r0, row in zip(r0s, out["group_rows"]):
+        path = fc.solve_case(10.0, 1.0, r0, tol=1e-6, path_tol=1e-2, energy_formula="corrected")["row"]
+        assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("bottomed_out", "energy")
+        assert row["stop_d_bar"] == path["stop_d_bar"] == 1.0
+        for col in ("d_energy_bar", "d_energy_thesis_bar"):
+            if path[col] is None or (isinstance(path[col], float) and math.isnan(path[col])):
+                assert row[col] is None or math.isnan(row[col]), (r0, col)
+            else:
+                assert row[col] == pytest.approx(path[col], abs=1e-8), (r0, col)
+        if r0 == 1.15:
+            assert row["n_solves"] < path["n_solves"] / 2, (row["n_solves"], path["n_solves"])
+
+
+def test_a_tail_path_that_meets_another_event_leaves_the_case_to_the_path(monkeypatch):
+    """Where the path from the last located event to the support meets anything before the tip
+    (here a contact loss put at d/(2 r0) = 0.97 for r0 > 1.12 only, so the first case's path does
+    not see it), the curves do not decide the case: the path method does, and says why."""
+    from membrane_cli.core import path_state
+    from membrane_cli.core import results as R
+
+    real = path_state.Continuation.event_functions
+
+    def with_a_contact_loss(self, row):
+        g = real(self, row)
+        if self.r0 > 1.12 and R.CONTACT_LOSS in g:
+            g[R.CONTACT_LOSS] = min(g[R.CONTACT_LOSS], 0.97 - row["d_bar"])
+        return g
+
+    monkeypatch.setattr(path_state.Continuation, "event_functions", with_a_contact_loss)
+    out = fc.solve_group_unit(10.0, 1.0, (1.1, 1.15), tol=1e-6, path_tol=1e-2, energy_formula="corrected")
+    assert out["methods"] == ["path", "path"]
+    assert "met contact_loss" in out["why"][1], out["why"]
+    assert out["group_rows"][1]["stop_reason"] == "contact_loss"
+    assert out["group_rows"][1]["stop_d_bar"] == pytest.approx(0.97, abs=1e-6)

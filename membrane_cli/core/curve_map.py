@@ -31,8 +31,8 @@ from scipy.optimize import brentq
 
 from . import events as ev
 from . import results as R
-from .curves import (NO_EVENT_FUNCTION, PASSIVE, Case, Group, Mark, NotCertified, case_result, curve_case,
-                     locate_mark, path_case)
+from .curves import (NO_EVENT_FUNCTION, PASSIVE, Case, Group, Mark, NotCertified, at_tip, case_result,
+                     curve_case, locate_mark, path_case)
 from .materials import Material
 from .results import governing_failure
 
@@ -71,7 +71,7 @@ def _coarse_agrees(G: Group, case: Case, path_tol: float) -> tuple[bool, int, st
 def solve_group(material: Material, rho: float, r0s, *, tol: float, path_tol: float,
                 wrinkling: str = "relax", energy_formula: str = "corrected") -> GroupResult:
     """Every case of ``r0s`` (increasing, each r0^2 < J0) for one (J0, rho) by event curves."""
-    G = Group(material, rho, tol, wrinkling)
+    G = Group(material, rho, tol, wrinkling, path_tol=path_tol)
     out = GroupResult()
     cases: list[Case] = []
     times: list[float] = []
@@ -80,13 +80,7 @@ def solve_group(material: Material, rho: float, r0s, *, tol: float, path_tol: fl
     for r0 in sorted(r0s):
         t0, n0, why = time.perf_counter(), G.n_solves, ""
         case = None
-        if history and history[-1].curvable and _ends_at_tip(history[-1]):
-            # the curves' answer would end at the tip too, which certify() never accepts: on
-            # the thesis grid each such attempt (29 cases, rho 1) was a wasted ~0.3-0.7 s of
-            # flat-function bracketing before the path decided the case anyway
-            why = ("the previous case bottomed out with the tip at the support, which the curves "
-                   "do not certify")
-        elif history and history[-1].curvable:
+        if history and history[-1].curvable:
             try:
                 case = curve_case(G, r0, history)
                 case.n_solves = G.n_solves - n0
@@ -179,7 +173,7 @@ class _Curve:
         #: curve is that line, not a state to solve (the pinched states next to it are where
         #: tight solves exceed their nodes: J0 10, rho 0.5, r0 1.05-1.1 spent 15 s failing)
         self.fixed = None
-        if key == R.BOTTOMED_OUT and self.samples and all(_at_tip(m) for _, m in self.samples):
+        if key == R.BOTTOMED_OUT and self.samples and all(at_tip(m) for _, m in self.samples):
             self.fixed = 1.0
 
     def has(self, r0: float) -> bool:
@@ -191,8 +185,8 @@ class _Curve:
         (d/(2 r0) 0.99456) is the tip's at 1.05625; past that the curve is the line d = 1 too."""
         if self.key != R.BOTTOMED_OUT:
             return False
-        tips = [r for r, m in self.samples if _at_tip(m)]
-        pinched = [r for r, m in self.samples if not _at_tip(m)]
+        tips = [r for r, m in self.samples if at_tip(m)]
+        pinched = [r for r, m in self.samples if not at_tip(m)]
         if not tips or not pinched:
             return bool(tips)
         rp = min(pinched, key=lambda r: abs(r - r0))
@@ -216,16 +210,6 @@ class _Curve:
         mark = locate_mark(G, P, prev[-1], prev, [r for r, _ in near])
         self.samples.append((r0, mark))
         return mark.d_bar
-
-
-def _at_tip(m: Mark) -> bool:
-    """Bottoming out with the tip at the support (not the membrane pinched elsewhere)."""
-    return m.point.row["h_d"] <= m.point.row["min_gap"] + ev.GAP_SLACK
-
-
-def _ends_at_tip(case: Case) -> bool:
-    last = case.marks[-1] if case.marks else None
-    return last is not None and last.key == R.BOTTOMED_OUT and last.point is not None and _at_tip(last)
 
 
 def _seeds(cases: list[Case], key: str) -> list[tuple[float, Mark]]:

@@ -34,6 +34,11 @@ contact displacement (the path records such an event at its first state, not at 
 A case that fails any of these is solved by the path method (a *fallback*) and becomes the
 anchor of the following cases.  :mod:`membrane_cli.core.curve_map` adds the coarse paths that
 check the ends of each stretch of certified cases.
+
+Bottoming out with the indenter's tip at the support is the line d/(2 r0) = 1, but no sign at
+the tip's state shows an overlap of the free membrane on the way there, so the stretch of path
+from the last located event to the support is walked (:func:`tail_to_tip`), and must meet the
+tip and nothing else.
 """
 
 from __future__ import annotations
@@ -44,12 +49,13 @@ from dataclasses import dataclass
 from . import events as ev
 from . import results as R
 from .bvp import SolveFailure
-from .continuation import run_indentation
+from .continuation import PATH_TOL_PER_STRAIN, run_indentation
 from .guesses import blend, full_params
+from .path_run import MAX_STEP, PathRun, Unresolved
 from .path_state import Continuation
 from .point import Point
 from .materials import Material
-from .results import Event, IndentResult, Stop
+from .results import Event, IndentResult, PathRecord, Stop
 
 #: least gap in d/(2 r0) between two consecutive events of a certified case: closer than this
 #: the path's order of the two (and a tie between local and energy failure) is not decided by
@@ -177,6 +183,8 @@ class Group:
     tol: float
     wrinkling: str
     n_solves: int = 0
+    #: the tolerance of a tail path's steps (:func:`tail_to_tip`; the map's ``path_tol``)
+    path_tol: float = 1e-2
     #: a curve's state is a warm start from its neighbour's: one that does not converge on
     #: 1000 nodes (states at tol 1e-6 take 130-300) is given up quickly and the path decides
     max_nodes: int = 1000
@@ -404,6 +412,80 @@ def _past_the_kink(f, a: tuple[float, float], b: tuple[float, float], scale: flo
     return ev.illinois(f, lo, g_lo, hi, g_hi, xtol=ROOT_STEP * scale, ftol=1e-12)
 
 
+def at_tip(m: Mark) -> bool:
+    """Bottoming out with the tip at the support (not the membrane pinched elsewhere)."""
+    return (m.key == R.BOTTOMED_OUT and m.point is not None
+            and m.point.row["h_d"] <= m.point.row["min_gap"] + ev.GAP_SLACK)
+
+
+#: steps of a tail path at most (a whole path takes 40-90)
+TAIL_STEPS = 400
+#: a tail path's first step, in d/(2 r0), from the event it starts at (zero order: the event's
+#: own state is the guess; the path's steps there are about MAX_STEP long)
+TAIL_FIRST_STEP = 0.4 * MAX_STEP
+
+
+def tail_to_tip(G: Group, r0: float, marks: list[Mark]) -> Mark:
+    """Bottoming out with the tip at the support at ``r0``, reached by the path method from the
+    last event the curves located (``marks``) on to the path's end.
+
+    The tip's curve is the line d/(2 r0) = 1, but no sign at the tip's state shows an overlap
+    of the free membrane on the way there (see :func:`certify`), so that stretch of the path
+    is walked: from the event's state at the map's path tolerance, watching every event
+    function as the path does, with the tip landed on at the reporting tolerance.  A tail that
+    meets anything before the tip raises :class:`NotCertified`, and the path method decides
+    the case from first contact.  Measured on the thesis grid (J0 15, rho 1, r0 1.2): the tail
+    from energy failure at 0.769 takes 7 solves where the whole path takes 49.  A tip with no
+    event located before it on the path (energy failure already at the sphere) has no stretch
+    the curves saved: raises too.
+    """
+    on_path = [m for m in marks if m.point is not None]
+    if not on_path:
+        raise NotCertified("bottoming out with the tip at the support and no event before it on the "
+                           "path: the path from first contact decides it")
+    start = on_path[-1]
+    if start.kind != R.ENERGY_FAILURE:
+        # a tail from a switch of model (the shank, a wrinkled zone) would have to enter the
+        # new model first, as the path does (PathRun.enter); not done here
+        raise NotCertified(f"bottoming out with the tip at the support after {start.key}: the "
+                           "path from first contact decides it")
+    # the path method's own path tolerance (run_indentation: at most PATH_TOL_PER_STRAIN x the
+    # strain r0 - 1) and node cap
+    path_tol = min(G.path_tol, max(G.tol, PATH_TOL_PER_STRAIN * (r0 - 1.0)))
+    P = Continuation(G.material, r0, G.rho, "volume", path_tol, 20000, wrinkling=G.wrinkling)
+    P.shank, P.wrinkled = start.model
+    P.closing_watched = start.model[1]
+    rec = PathRecord(keep_states=True)
+    rec.recorded_energy.update(m.key for m in marks if m.kind == R.ENERGY_FAILURE)
+    run = PathRun(P, rec, tol=G.tol, dense=False, stop_on_energy=False, stop_at_shank=False,
+                  max_steps=TAIL_STEPS)
+    run.cur, run.g_cur = start.point, P.event_functions(start.point.row)
+    run.recent = [(start.point, 0)]
+    run.restart = ("d", 1.0, TAIL_FIRST_STEP)
+    stop = None
+    try:
+        for _ in range(TAIL_STEPS):
+            stop = run.step()
+            if stop is not None:
+                break
+    except Unresolved as exc:
+        raise NotCertified(f"the path from {start.key} to the support: {exc}") from None
+    finally:
+        G.n_solves += P.n_solves
+    kinds = [e.kind for e in rec.events]
+    if stop is None or kinds != [R.BOTTOMED_OUT] or stop.reason != R.BOTTOMED_OUT:
+        met = ", ".join(kinds) or "nothing"
+        raise NotCertified(f"the path from {start.key} at d/(2 r0) = {start.d_bar:.9g} met {met} "
+                           f"and stopped {stop.reason if stop else 'nowhere'}, not only at the tip")
+    row, st = rec.rows[-1], rec.states[-1]
+    mark = Mark(R.BOTTOMED_OUT, R.BOTTOMED_OUT, None, (P.shank, P.wrinkled), "d",
+                Point(st, row, float(stop.d_bar), st.lam0 / r0))
+    if not at_tip(mark):
+        raise NotCertified(f"the path from {start.key} bottomed out at d/(2 r0) = {stop.d_bar:.9g} "
+                           "with the membrane pinched, not the tip at the support")
+    return mark
+
+
 def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e-4) -> Case:
     """The case at ``r0`` from the curves of the anchor's events, certified; raises
     :class:`NotCertified` with the reason when the path method must decide it."""
@@ -418,14 +500,19 @@ def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e
             kind, _, formula = key.partition(":")
             marks.append(Mark(key, kind, formula or None))
     met = {m.key for m in marks}
+    tail = False
     for m in last.marks:
         if m.key in met:
             continue
         if m.point is None:
             raise NotCertified(f"{m.key} is no longer met by the inflated sphere")
+        if m is last.marks[-1] and at_tip(m):
+            marks.append(tail_to_tip(G, r0, marks))
+            tail = True
+            continue
         prev = _history(history, m.key, m.model)
         marks.append(locate_mark(G, P, m, prev, [c.r0 for c in history[-len(prev):]]))
-    certify(G, P, marks, first_d_bar)
+    certify(G, P, marks, first_d_bar, tail=tail)
     stop_mark = marks[-1]
     row = dict(stop_mark.point.row, event=stop_mark.kind)
     text = ev.STOP_TEXT.get(stop_mark.kind, stop_mark.kind)
@@ -436,8 +523,9 @@ def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e
     return Case(r0, marks, stop, "curve", 0)
 
 
-def certify(G: Group, P: Continuation, marks: list[Mark], first_d_bar: float) -> None:
-    """Raise :class:`NotCertified` unless the located events are the path's (module docstring)."""
+def certify(G: Group, P: Continuation, marks: list[Mark], first_d_bar: float, tail: bool = False) -> None:
+    """Raise :class:`NotCertified` unless the located events are the path's (module docstring);
+    ``tail``: the last mark, the tip at the support, was reached by :func:`tail_to_tip`."""
     on_path = [m for m in marks if m.point is not None]
     for a, b in zip(on_path, on_path[1:]):
         if b.d_bar - a.d_bar <= ORDER_MARGIN:
@@ -447,11 +535,11 @@ def certify(G: Group, P: Continuation, marks: list[Mark], first_d_bar: float) ->
         raise NotCertified(f"{on_path[0].key} at d/(2 r0) = {on_path[0].d_bar:.3g}, before the "
                            "path's first contact state")
     last = on_path[-1] if on_path else None
-    if last is not None and last.key == R.BOTTOMED_OUT \
-            and last.point.row["h_d"] <= last.point.row["min_gap"] + ev.GAP_SLACK:
+    if last is not None and not tail and at_tip(last):
         # the tip at the support (not the membrane pinched): measured on a fine r0 grid (J0 5,
         # rho 1, r0 1.05), the path met a transient overlap of the free membrane (d/(2 r0) =
-        # 0.9855) that is gone again at the tip's root, so no sign at this state shows it
+        # 0.9855) that is gone again at the tip's root, so no sign at this state shows it; only
+        # a path there does (tail_to_tip)
         raise NotCertified("bottoming out with the tip at the support: an overlap of the membrane "
                            "on the way there would not show at this state")
     met = {m.key for m in marks if m.point is None}
