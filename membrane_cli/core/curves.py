@@ -435,7 +435,8 @@ def tail_to_tip(G: Group, r0: float, marks: list[Mark]) -> Mark:
     function as the path does, with the tip landed on at the reporting tolerance.  A tail that
     meets anything before the tip raises :class:`NotCertified`, and the path method decides
     the case from first contact.  Measured on the thesis grid (J0 15, rho 1, r0 1.2): the tail
-    from energy failure at 0.769 takes 7 solves where the whole path takes 49.  A tip with no
+    from energy failure at 0.769 takes 9 solves, the case 15-17 with the energy failure's curve,
+    where the whole path takes 49.  A tip with no
     event located before it on the path (energy failure already at the sphere) has no stretch
     the curves saved: raises too.
     """
