@@ -67,7 +67,7 @@ class Locator:
             # and linear in d, h_d = 2 r0 (1 - d/(2 r0)): its root is d/(2 r0) = 1 exactly, landed
             # on in d with one solve at the reporting tolerance, as a requested displacement is.
             # In the step's lam(0) the search took four path-tolerance solves and the polish
-            # three (J0 15, rho 1, r0 1.2: 55 -> 50 solves).  Where that solve fails, the search
+            # three (J0 15, rho 1, r0 1.2: 55 -> 49 solves).  Where that solve fails, the search
             # in the step's own control decides (:meth:`root`)
             self.control, self.target = "d", 1.0
             self.sa, self.sb = a.coordinate("d"), b.coordinate("d")
