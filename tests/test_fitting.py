@@ -238,6 +238,12 @@ GOOD = dict(length_unit="um", force_unit="nN", indenter_radius=1.0, inflated_rad
     # a curve ending at d/(2 A) 1.5e-8 (fit: undefined forces, an SVD that did not converge)
     ([1e-7, 2e-7, 3e-7], [1e-9, 2e-9, 3e-9], {}, r"must reach at least 1e-05 x 2 x inflated_radius = "
                                                   r"0.0002 um .*: its largest is 3e-07"),
+    # forces no modulus in [1e-30, 1e30] N/m gives (a curve scaled by 1e300 went to the search and
+    # ended as "no start point", exit 3): F / (r0 R) is G F_bar
+    ([1, 2, 3], [1e300, 2e300, 3e300], {}, r"'F' \(force\) over the inflated radius is 3e\+296 N/m, which "
+                                           r"no modulus G in \[1e-30, 1e\+30\] N/m gives .*check the force "
+                                           r"unit \(nN\)"),
+    ([1, 2, 3], [1e-300, 2e-300, 3e-300], {}, r"over the inflated radius is 1e-304 N/m, which no modulus"),
 ])
 def test_bad_data_is_rejected_with_one_line(d, F, kw, match):
     """Each bad-data rule raises SpecError (exit code 2) with one line."""
@@ -245,6 +251,15 @@ def test_bad_data_is_rejected_with_one_line(d, F, kw, match):
         fitting.prepare_data(d, F, **{**GOOD, **kw})
     assert "\n" not in str(exc.value)
     assert exc.value.exit_code == 2
+
+
+def test_forces_of_any_real_membrane_pass_the_scale_check():
+    """The scale check rejects only what no modulus gives: a soft vesicle (pN on 10 um, 1e-7 N/m)
+    and a stiff capsule (mN on 1 mm, 1 N/m) pass."""
+    for F, unit, A, lu in (([1, 2, 3], "pN", 10.0, "um"), ([1, 2, 3], "mN", 1.0, "mm")):
+        data = fitting.prepare_data([1e-3 * A, 2e-3 * A, 3e-3 * A], F, length_unit=lu, force_unit=unit,
+                                    indenter_radius=0.1 * A, inflated_radius=A)
+        assert data.F.size == 3
 
 
 def test_fewer_points_than_unknowns_depends_on_fix():

@@ -110,6 +110,7 @@ def prepare_data(d: Sequence[float], F: Sequence[float], *, length_unit: str | N
         i = int(np.flatnonzero(pos & (F <= 0))[0])
         raise SpecError(f"'{F_name}' (force) must be > 0 where the indentation is > 0 (the fit "
                         f"divides by it): {_fmt(F[i])} in row {i + 1}")
+    _check_force_scale(units.force_to_si(F[pos], fu), units.length_to_si(A, lu), F_name, fu)
     n = int(pos.sum())
     if n < n_unknowns:
         raise SpecError(f"the data must have at least as many points with {d_name} > 0 as "
@@ -117,6 +118,26 @@ def prepare_data(d: Sequence[float], F: Sequence[float], *, length_unit: str | N
     return FitData(d=units.length_to_si(d, lu), F=units.force_to_si(F, fu),
                    a=units.length_to_si(a, lu), A=units.length_to_si(A, lu),
                    length_unit=lu, force_unit=fu)
+
+
+#: the range of the model's force F/(G r0 R) over the data's reach, generously: 1e-15 next to
+#: first contact on a barely inflated sphere (tension ~ G (r0 - 1)), 1e6 beyond any state's
+F_BAR_RANGE = (1e-15, 1e6)
+
+
+def _check_force_scale(F_si: np.ndarray, A_si: float, F_name: str, fu: str) -> None:
+    """Forces no modulus in [G_MIN, G_MAX] could produce: F = G r0 R F_bar with r0 R the
+    inflated radius, so F / (r0 R) is G F_bar.  Data scaled by 1e300 (a unit off by far more
+    than any unit) went to the search and ended as "no start point", exit 3."""
+    if not F_si.size:
+        return
+    lo, hi = float(np.min(F_si)) / A_si, float(np.max(F_si)) / A_si
+    if hi > G_MAX * F_BAR_RANGE[1] or lo < G_MIN * F_BAR_RANGE[0]:
+        value = hi if hi > G_MAX * F_BAR_RANGE[1] else lo
+        raise SpecError(f"'{F_name}' (force) over the inflated radius is {value:.3g} N/m, which no "
+                        f"modulus G in [{G_MIN:g}, {G_MAX:g}] N/m gives (F = G r0 R F_bar, F_bar in "
+                        f"[{F_BAR_RANGE[0]:g}, {F_BAR_RANGE[1]:g}]): check the force unit ({fu}) "
+                        "and the length unit")
 
 
 @dataclass(frozen=True)
