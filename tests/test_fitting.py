@@ -254,8 +254,8 @@ def test_bad_data_is_rejected_with_one_line(d, F, kw, match):
 
 
 def test_forces_of_any_real_membrane_pass_the_scale_check():
-    """The scale check rejects only what no modulus gives: a soft vesicle (pN on 10 um, 1e-7 N/m)
-    and a stiff capsule (mN on 1 mm, 1 N/m) pass."""
+    """The scale check rejects only what no modulus gives: a soft vesicle (pN on 10 um, F over
+    the inflated radius 3e-7 N/m) and a stiff capsule (mN on 1 mm, 3 N/m) pass."""
     for F, unit, A, lu in (([1, 2, 3], "pN", 10.0, "um"), ([1, 2, 3], "mN", 1.0, "mm")):
         data = fitting.prepare_data([1e-3 * A, 2e-3 * A, 3e-3 * A], F, length_unit=lu, force_unit=unit,
                                     indenter_radius=0.1 * A, inflated_radius=A)

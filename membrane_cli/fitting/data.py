@@ -63,7 +63,8 @@ def prepare_data(d: Sequence[float], F: Sequence[float], *, length_unit: str | N
     counted from 1 as in the data file after its header) for: units missing or unknown, a
     missing, non-positive or non-finite radius, an indenter not smaller than the membrane,
     NaN or inf anywhere, negative or non-increasing indentation, an indentation of the whole
-    diameter, a non-positive force where d > 0, and fewer points (with d > 0) than unknowns.
+    diameter, a non-positive force where d > 0, forces no modulus in [G_MIN, G_MAX] gives, and
+    fewer points (with d > 0) than unknowns.
     """
     lu = units.length_unit(length_unit, "length_unit")
     fu = units.force_unit(force_unit, "force_unit")
@@ -120,8 +121,9 @@ def prepare_data(d: Sequence[float], F: Sequence[float], *, length_unit: str | N
                    length_unit=lu, force_unit=fu)
 
 
-#: the range of the model's force F/(G r0 R) over the data's reach, generously: 1e-15 next to
-#: first contact on a barely inflated sphere (tension ~ G (r0 - 1)), 1e6 beyond any state's
+#: the range of the model's force F_bar = F/(G r0 R) over the data's reach, generously: 1e-15
+#: is below the force next to first contact on a barely inflated sphere (tension ~ G (r0 - 1)),
+#: 1e6 above any state's
 F_BAR_RANGE = (1e-15, 1e6)
 
 
