@@ -241,3 +241,19 @@ def test_a_fall_of_d_next_to_wrinkling_onset_that_tol_1e3_does_not_resolve_repea
     assert res.stop.d_bar == pytest.approx(d_bar, abs=1e-6)
     assert res.params["tol"] == pytest.approx(1e-4) and res.params["path_tol"] == pytest.approx(1e-4)
     assert any("the path fell back in d" in w and "repeated at tol 0.0001" in w for w in res.warnings)
+
+
+@pytest.mark.parametrize("r0, d_max", [(1.315, 0.0390073472), (1.32, 0.0386462683)])
+def test_a_fold_whose_fall_of_d_is_within_the_path_tolerances_noise_is_the_stop(r0, d_max):
+    """J0 15, rho 0.01 at a failure map's path tol 1e-2: the loose states' d fell by 7.4e-6 over
+    the step that crossed local failure (FOLD_NOISE x 1e-2 = 1e-5 is taken as noise), and local
+    failure was reported at 0.0389967, past the fold (lam(0)/r0 2.945 against 2.858).  The fall
+    is weighed at the reporting tolerance (PathRun.turned_unseen) and the fold is the stop.
+    d_max: the curve method's fold on the step-0.005 grid; the path at path tol 1e-3 and 1e-4
+    gives the same to 1e-9."""
+    res = run_indentation(Varga(15.0), r0=r0, rho=0.01, tol=1e-6, path_tol=1e-2, dense=False)
+    assert res.stop.reason == "limit_point", res.stop.message
+    assert res.stop.d_bar == pytest.approx(d_max, abs=1e-8)
+    tighter = run_indentation(Varga(15.0), r0=r0, rho=0.01, tol=1e-6, path_tol=1e-4, dense=False)
+    assert tighter.stop.reason == "limit_point"
+    assert res.stop.d_bar == pytest.approx(tighter.stop.d_bar, abs=1e-8)

@@ -283,6 +283,11 @@ class PathRun:
             self.h *= 0.3  # an event crossed and crossed back within the step: a shorter one sees it
             return None
         crossed = self.new_crossings(self.g_cur, g_new)
+        if crossed and control == "lambda_0" and self.turned_unseen(new, crossed):
+            stop = self.fold(new, direction)
+            if stop is None or stop.reason != R.SOLVER_FAILURE:
+                return stop
+            # the fold could not be located: the crossing is taken as the path saw it
         if crossed:
             stop = self.record(cur, new, crossed, self.g_cur, control)
             if isinstance(stop, Switch):
@@ -491,6 +496,32 @@ class PathRun:
             return False
         d_v = d0 + (s_v - s0) * (c1 + c2 * (s_v - s1))
         return d_v - max(self.cur.d_bar, new.d_bar) > FOLD_NOISE * self.P.tol
+
+    def turned_unseen(self, new: Point, crossed) -> bool:
+        """Whether a step that crossed a terminal event passed a fold whose fall of d lies within
+        the path tolerance's noise (below FOLD_NOISE x it, so :meth:`falls_back` never saw it).
+
+        J0 15, rho 0.01, r0 1.315 at a failure map's path tol 1e-2: the loose states' d fell by
+        7.4e-6 over the step that crossed local failure, and local failure was reported at
+        0.0389967, on the far side of the fold at d_max/(2 r0) 0.0390073 (lam(0)/r0 2.858
+        against 2.945), which the path at 1e-3 and the curves stop at.  Where the path runs
+        looser than the reporting tolerance and its d fell at all in such a step, the recent
+        largest state and the new one are solved again at the reporting tolerance (two solves,
+        only there) and the fold is taken if d falls by more than that tolerance's noise.
+        """
+        if self.tol >= self.P.tol or not self.recent or not any(
+                ev.is_terminal(k, self.stop_on_energy, self.stop_at_shank) for k in crossed):
+            return False
+        top = max((p for p, _ in self.recent), key=lambda p: p.d_bar)
+        if not new.d_bar < top.d_bar:
+            return False
+        try:
+            a, b = (self.P.solve("lambda_0", p.l_bar, p.state.x[idx], p.state.y[:, idx], full_params(p),
+                                 tol=self.tol)
+                    for p, idx in ((q, pruned_mesh(q.state)) for q in (top, new)))
+        except SolveFailure:
+            return False  # no tight states to weigh it by: the crossing as the path saw it
+        return a.d_bar - b.d_bar > FOLD_NOISE * self.tol
 
     def falls_back(self, new: Point) -> bool:
         """Whether a fall of d seen at the path tolerance holds at the reporting tolerance.
