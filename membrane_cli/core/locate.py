@@ -232,7 +232,7 @@ def locate_fold(P: Continuation, pts: Sequence[Point], tol: float) -> Point:
     best = _vertex(P, pts, P.tol)
     if tol == P.tol and best.state.tol == tol:
         return best
-    tight = [_tight(P, best, tol)]
+    tight = [solved_again(P, best, tol)]
     for lv in (best.l_bar - h, best.l_bar + h):
         trial = _fold_trial(P, tight[0], None, lv, tol)
         if trial is not None:
@@ -240,8 +240,8 @@ def locate_fold(P: Continuation, pts: Sequence[Point], tol: float) -> Point:
     return _vertex(P, sorted(tight, key=lambda p: p.l_bar), tol)
 
 
-def _tight(P: Continuation, p: Point, tol: float) -> Point:
-    """``p`` solved again at ``tol`` from its own (pruned) mesh."""
+def solved_again(P: Continuation, p: Point, tol: float) -> Point:
+    """``p`` solved again at ``tol`` at its lam(0), from its own (pruned) mesh."""
     idx = pruned_mesh(p.state)
     return P.solve("lambda_0", p.l_bar, p.state.x[idx], p.state.y[:, idx], full_params(p), tol=tol)
 

@@ -25,7 +25,7 @@ from . import events as ev
 from . import results as R
 from .bvp import SolveFailure, pruned_mesh
 from .guesses import blend, full_params, predictor_error
-from .locate import Locator, NoFold, locate_fold
+from .locate import Locator, NoFold, locate_fold, solved_again
 from .measures import profile
 from .path_state import Continuation
 from .point import Point
@@ -516,9 +516,7 @@ class PathRun:
         if not new.d_bar < top.d_bar:
             return False
         try:
-            a, b = (self.P.solve("lambda_0", p.l_bar, p.state.x[idx], p.state.y[:, idx], full_params(p),
-                                 tol=self.tol)
-                    for p, idx in ((q, pruned_mesh(q.state)) for q in (top, new)))
+            a, b = (solved_again(self.P, p, self.tol) for p in (top, new))
         except SolveFailure:
             return False  # no tight states to weigh it by: the crossing as the path saw it
         return a.d_bar - b.d_bar > FOLD_NOISE * self.tol
@@ -550,9 +548,7 @@ class PathRun:
         if tight < CONFIRM_FLOOR:
             return True
         try:
-            a, b = (self.P.solve("lambda_0", p.l_bar, p.state.x[idx], p.state.y[:, idx], full_params(p),
-                                 tol=tight)
-                    for p, idx in ((q, pruned_mesh(q.state)) for q in (top, new)))
+            a, b = (solved_again(self.P, p, tight) for p in (top, new))
         except SolveFailure:
             return True  # no tight state to weigh it by: the fold as the path saw it
         falls = a.d_bar - b.d_bar > FOLD_NOISE * tight
