@@ -216,6 +216,7 @@ class IndentResult(CoreIndentResult):
         from membrane_cli.core.bvp import SolveFailure
         from membrane_cli.core.measures import profile
         from membrane_cli.core.guesses import blend
+        from membrane_cli.core.continuation import MAX_NODES
         from membrane_cli.core.path_state import Continuation
         from membrane_cli.core.point import Point
 
@@ -229,7 +230,7 @@ class IndentResult(CoreIndentResult):
                 continue
             p = self.params
             P = Continuation(self._material(), p["r0"], p["rho"], p.get("pressure", "volume"),
-                             p.get("tol", 1e-6), 20000)
+                             p.get("tol", 1e-6), MAX_NODES)
             a = Point(sa, ra, ra["d_bar"], ra["lambda_0_bar"])
             b = Point(sb, rb, rb["d_bar"], rb["lambda_0_bar"])
             if (sa.problem.shank, sa.problem.wrinkled) != (sb.problem.shank, sb.problem.wrinkled):

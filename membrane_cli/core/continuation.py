@@ -48,6 +48,8 @@ FAILURE_RETRIES = 2
 #: 0.00479, where every path tol from 5e-3 to 1e-6 gives the slack meridian (0.0118129 and
 #: 0.0077250).  From r0 1.01 on, the failure map's path tol 1e-2 is below the cap.
 PATH_TOL_PER_STRAIN = 1.0
+#: the node cap of a path's solves (``run_indentation``'s ``max_nodes``)
+MAX_NODES = 20000
 #: a run that ends at a wrinkled_contact because no step converged any more (PathRun.stuck: the
 #: zone's edge within 1 % of a contact edge), where the zone has been that near the contact
 #: since it opened, is run once more at this path tolerance (if looser, within the cap above),
@@ -58,11 +60,17 @@ PATH_TOL_PER_STRAIN = 1.0
 LOOSER_PATH_TOL = 1e-3
 
 
+def path_tol_cap(tol: float, r0: float) -> float:
+    """The loosest path tolerance of a run at r0: PATH_TOL_PER_STRAIN x the strain r0 - 1, not
+    below ``tol``."""
+    return max(tol, PATH_TOL_PER_STRAIN * (r0 - 1.0))
+
+
 def run_indentation(material: Material, *, r0: float, rho: float, pressure: str = "volume",
                     until: float | None = None, stop_on_energy: bool | str = False,
                     profiles_at: Sequence[float] = (), tol: float = 1e-6,
                     on_state: Callable[[dict], None] | None = None,
-                    path_tol: float | None = None, dense: bool = True, max_nodes: int = 20000,
+                    path_tol: float | None = None, dense: bool = True, max_nodes: int = MAX_NODES,
                     first_d_bar: float = 1e-4, max_steps: int = 2000,
                     stop_at_shank: bool = False, keep_states: bool = False,
                     wrinkling: str = "relax") -> IndentResult:
@@ -114,7 +122,7 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
         ``slack_meridian``.
     """
     path_tol = tol if path_tol is None else path_tol
-    path_tol = min(path_tol, max(tol, PATH_TOL_PER_STRAIN * (r0 - 1.0)))
+    path_tol = min(path_tol, path_tol_cap(tol, r0))
     said = []  # why the run was repeated at a tighter tolerance (Unresolved, a solver failure)
     retries = 0  # repeats after a solver failure at a path tolerance looser than tol
     stuck = None  # (stop, rec, P, params) of a run whose zone model converged no closer
@@ -152,7 +160,7 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
                         f"{stop.d_bar:.6g} ({stop.message}), so the run was repeated at path tol "
                         f"{path_tol:g}")
             continue
-        looser = min(LOOSER_PATH_TOL, max(tol, PATH_TOL_PER_STRAIN * (r0 - 1.0)))
+        looser = min(LOOSER_PATH_TOL, path_tol_cap(tol, r0))
         if stuck is None and stop.reason == R.WRINKLED_CONTACT and stop.message.endswith(ev.NO_CLOSER_FROM_ONSET) \
                 and looser > path_tol * (1 + 1e-9):
             stuck, path_tol = (stop, rec, P, params), looser

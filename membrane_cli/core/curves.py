@@ -49,7 +49,7 @@ from dataclasses import dataclass
 from . import events as ev
 from . import results as R
 from .bvp import SolveFailure
-from .continuation import PATH_TOL_PER_STRAIN, run_indentation
+from .continuation import MAX_NODES, path_tol_cap, run_indentation
 from .guesses import blend, full_params
 from .path_run import MAX_STEP, PathRun, Unresolved
 from .path_state import Continuation
@@ -450,10 +450,9 @@ def tail_to_tip(G: Group, r0: float, marks: list[Mark]) -> Mark:
         # new model first, as the path does (PathRun.enter); not done here
         raise NotCertified(f"bottoming out with the tip at the support after {start.key}: the "
                            "path from first contact decides it")
-    # the path method's own path tolerance (run_indentation: at most PATH_TOL_PER_STRAIN x the
-    # strain r0 - 1) and node cap
-    path_tol = min(G.path_tol, max(G.tol, PATH_TOL_PER_STRAIN * (r0 - 1.0)))
-    P = Continuation(G.material, r0, G.rho, "volume", path_tol, 20000, wrinkling=G.wrinkling)
+    # the path method's own path tolerance and node cap
+    P = Continuation(G.material, r0, G.rho, "volume", min(G.path_tol, path_tol_cap(G.tol, r0)), MAX_NODES,
+                     wrinkling=G.wrinkling)
     P.shank, P.wrinkled = start.model
     P.closing_watched = start.model[1]
     rec = PathRecord(keep_states=True)

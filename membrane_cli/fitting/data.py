@@ -111,13 +111,13 @@ def prepare_data(d: Sequence[float], F: Sequence[float], *, length_unit: str | N
         i = int(np.flatnonzero(pos & (F <= 0))[0])
         raise SpecError(f"'{F_name}' (force) must be > 0 where the indentation is > 0 (the fit "
                         f"divides by it): {_fmt(F[i])} in row {i + 1}")
-    _check_force_scale(units.force_to_si(F[pos], fu), units.length_to_si(A, lu), F_name, fu)
+    F_si, A_si = units.force_to_si(F, fu), units.length_to_si(A, lu)
+    _check_force_scale(F_si[pos], A_si, F_name, fu)
     n = int(pos.sum())
     if n < n_unknowns:
         raise SpecError(f"the data must have at least as many points with {d_name} > 0 as "
                         f"unknowns ({n_unknowns}): {n}")
-    return FitData(d=units.length_to_si(d, lu), F=units.force_to_si(F, fu),
-                   a=units.length_to_si(a, lu), A=units.length_to_si(A, lu),
+    return FitData(d=units.length_to_si(d, lu), F=F_si, a=units.length_to_si(a, lu), A=A_si,
                    length_unit=lu, force_unit=fu)
 
 
