@@ -271,6 +271,26 @@ def test_a_tip_at_the_support_is_a_curve_case_reached_by_a_tail_path():
             assert row["n_solves"] < path["n_solves"] / 2, (row["n_solves"], path["n_solves"])
 
 
+def test_a_tip_after_shank_contact_is_reached_by_a_tail_through_the_shank_model():
+    """J0 10, rho 0.5, r0 1.045-1.055 (wrinkling relaxed): wrinkling, energy failure (corrected
+    E_p), shank contact, then the tip at the support.  From the first case's events the others are
+    curve cases: the three events by their curves, then a tail that enters the four-region model
+    at the contact's state (as the path does) and walks to the support.  The rows are the path
+    method's, and the middle case (no coarse check) takes under half a path's solves (the path from
+    first contact walks the wrinkled zone: ~100 solves)."""
+    r0s = (1.045, 1.05, 1.055)
+    out = fc.solve_group_unit(10.0, 0.5, r0s, tol=1e-6, path_tol=1e-2, energy_formula="corrected")
+    assert out["methods"] == ["path", "curve", "curve"], out["why"]
+    for r0, row in zip(r0s, out["group_rows"]):
+        path = fc.solve_case(10.0, 0.5, r0, tol=1e-6, path_tol=1e-2, energy_formula="corrected")["row"]
+        assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("bottomed_out", "energy")
+        assert row["stop_d_bar"] == path["stop_d_bar"] == 1.0
+        for col in ("d_energy_bar", "d_wrinkle_bar"):
+            assert row[col] == pytest.approx(path[col], abs=1e-8), (r0, col)
+        if r0 == 1.05:
+            assert row["n_solves"] < path["n_solves"] / 2, (row["n_solves"], path["n_solves"])
+
+
 def test_a_tail_path_that_meets_another_event_leaves_the_case_to_the_path(monkeypatch):
     """Where the path from the last located event to the support meets anything before the tip
     (here a contact loss put at d/(2 r0) = 0.97 for r0 > 1.12 only, so the first case's path does

@@ -51,7 +51,7 @@ from . import results as R
 from .bvp import SolveFailure
 from .continuation import MAX_NODES, path_tol_cap, run_indentation
 from .guesses import blend, full_params
-from .path_run import MAX_STEP, PathRun, Unresolved
+from .path_run import MAX_STEP, PathRun, Switch, Unresolved
 from .path_state import Continuation
 from .point import Point
 from .materials import Material
@@ -445,9 +445,9 @@ def tail_to_tip(G: Group, r0: float, marks: list[Mark]) -> Mark:
         raise NotCertified("bottoming out with the tip at the support and no event before it on the "
                            "path: the path from first contact decides it")
     start = on_path[-1]
-    if start.kind != R.ENERGY_FAILURE:
-        # a tail from a switch of model (the shank, a wrinkled zone) would have to enter the
-        # new model first, as the path does (PathRun.enter); not done here
+    if start.kind not in (R.ENERGY_FAILURE, R.SHANK_CONTACT):
+        # a tail from the opening or closing of a wrinkled zone would enter the zone model
+        # first; not done here (no case of the thesis's grid or its step-0.005 refinement needs it)
         raise NotCertified(f"bottoming out with the tip at the support after {start.key}: the "
                            "path from first contact decides it")
     # the path method's own path tolerance and node cap
@@ -464,7 +464,12 @@ def tail_to_tip(G: Group, r0: float, marks: list[Mark]) -> Mark:
     run.restart = ("d", 1.0, TAIL_FIRST_STEP)
     stop = None
     try:
-        for _ in range(TAIL_STEPS):
+        if start.kind == R.SHANK_CONTACT:
+            # on with the four-region model, as the path goes on (PathRun.enter: its first state
+            # just past the contact, events crossed in between recorded), from the contact's own
+            # state and a step of the tail's first length
+            stop = run.enter(Switch(start.point), start.point, start.control, 1.0, step=TAIL_FIRST_STEP)
+        for _ in range(TAIL_STEPS if stop is None else 0):
             stop = run.step()
             if stop is not None:
                 break
