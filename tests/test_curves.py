@@ -271,24 +271,34 @@ def test_a_tip_at_the_support_is_a_curve_case_reached_by_a_tail_path():
             assert row["n_solves"] < path["n_solves"] / 2, (row["n_solves"], path["n_solves"])
 
 
-def test_a_tip_after_shank_contact_is_reached_by_a_tail_through_the_shank_model():
-    """J0 10, rho 0.5, r0 1.045-1.055 (wrinkling relaxed): wrinkling, energy failure (corrected
-    E_p), shank contact, then the tip at the support.  From the first case's events the others are
-    curve cases: the three events by their curves, then a tail that enters the four-region model
-    at the contact's state (as the path does) and walks to the support.  The rows are the path
-    method's, and the middle case (no coarse check) takes under half a path's solves (the path from
-    first contact walks the wrinkled zone: ~100 solves)."""
-    r0s = (1.045, 1.05, 1.055)
-    out = fc.solve_group_unit(10.0, 0.5, r0s, tol=1e-6, path_tol=1e-2, energy_formula="corrected")
-    assert out["methods"] == ["path", "curve", "curve"], out["why"]
-    for r0, row in zip(r0s, out["group_rows"]):
-        path = fc.solve_case(10.0, 0.5, r0, tol=1e-6, path_tol=1e-2, energy_formula="corrected")["row"]
+@pytest.mark.parametrize("J0, r0s, switch", [
+    (10.0, (1.045, 1.05, 1.055), "shank_contact"),  # the contact in the wrinkled model, then the shank
+    (5.0, (1.065, 1.07), "wrinkling"),  # on the shank, then a zone opens
+])
+def test_a_tip_after_a_switch_of_model_is_reached_by_a_tail_through_the_next_model(J0, r0s, switch):
+    """rho 0.5 at low inflation (wrinkling relaxed): energy failure (corrected E_p), then a switch of
+    model (shank contact; wrinkling onset), then the tip at the support.  From the first case's
+    events the others are curve cases: the events by their curves, then a tail that enters the
+    next model at the switch's state (as the path does, PathRun.enter) and walks to the support.
+    The rows are the path method's; a middle case (no coarse check) takes under half a path's
+    solves (the path from first contact walks the wrinkled zone: ~100 solves)."""
+    out = fc.solve_group_unit(J0, 0.5, r0s, tol=1e-6, path_tol=1e-2, energy_formula="corrected")
+    assert out["methods"] == ["path"] + ["curve"] * (len(r0s) - 1), out["why"]
+    for k, (r0, row) in enumerate(zip(r0s, out["group_rows"])):
+        path = fc.solve_case(J0, 0.5, r0, tol=1e-6, path_tol=1e-2, energy_formula="corrected")["row"]
         assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("bottomed_out", "energy")
         assert row["stop_d_bar"] == path["stop_d_bar"] == 1.0
         for col in ("d_energy_bar", "d_wrinkle_bar"):
             assert row[col] == pytest.approx(path[col], abs=1e-8), (r0, col)
-        if r0 == 1.05:
+        if 0 < k < len(r0s) - 1:
             assert row["n_solves"] < path["n_solves"] / 2, (row["n_solves"], path["n_solves"])
+    # the scenario itself: the path's last two events are the switch and the tip
+    from membrane_cli.core.curves import path_case
+    from membrane_cli.core.materials import make_material
+
+    keys = [m.key for m in path_case(make_material("varga", J0), r0s[-1], 0.5, tol=1e-6, path_tol=1e-2,
+                                     wrinkling="relax").marks]
+    assert keys[-2:] == [switch, "bottomed_out"], keys
 
 
 def test_a_tail_path_that_meets_another_event_leaves_the_case_to_the_path(monkeypatch):

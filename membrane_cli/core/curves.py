@@ -37,8 +37,8 @@ check the ends of each stretch of certified cases.
 
 Bottoming out with the indenter's tip at the support is the line d/(2 r0) = 1, but no sign at
 the tip's state shows an overlap of the free membrane on the way there, so the stretch of path
-from the last located event to the support is walked (:func:`tail_to_tip`), and must meet the
-tip and nothing else.
+from the last located event to the support is walked (:func:`tail_to_tip`; from a switch of
+model, in the next model), and must meet the tip and nothing else.
 """
 
 from __future__ import annotations
@@ -418,6 +418,8 @@ def at_tip(m: Mark) -> bool:
             and m.point.row["h_d"] <= m.point.row["min_gap"] + ev.GAP_SLACK)
 
 
+#: events after which the path goes on in another model (PathRun.enter)
+SWITCHES = (R.SHANK_CONTACT, R.WRINKLING, R.UNWRINKLING)
 #: steps of a tail path at most (a whole path takes 40-90)
 TAIL_STEPS = 400
 #: a tail path's first step, in d/(2 r0), from the event it starts at (zero order: the event's
@@ -436,7 +438,10 @@ def tail_to_tip(G: Group, r0: float, marks: list[Mark]) -> Mark:
     meets anything before the tip raises :class:`NotCertified`, and the path method decides
     the case from first contact.  Measured on the thesis grid (J0 15, rho 1, r0 1.2): the tail
     from energy failure at 0.769 takes 9 solves, the case 15-17 with the energy failure's curve,
-    where the whole path takes 49.  A tip with no
+    where the whole path takes 49.  A tail from a switch of model (shank contact, a wrinkled
+    zone opening or closing) enters the next model first, as the path does: at low inflation
+    (J0 10, rho 0.5, r0 1.045-1.085) the cases then take 23-33 solves, where the path from first
+    contact, through the wrinkled zone, takes ~105.  A tip with no
     event located before it on the path (energy failure already at the sphere) has no stretch
     the curves saved: raises too.
     """
@@ -445,9 +450,7 @@ def tail_to_tip(G: Group, r0: float, marks: list[Mark]) -> Mark:
         raise NotCertified("bottoming out with the tip at the support and no event before it on the "
                            "path: the path from first contact decides it")
     start = on_path[-1]
-    if start.kind not in (R.ENERGY_FAILURE, R.SHANK_CONTACT):
-        # a tail from the opening or closing of a wrinkled zone would enter the zone model
-        # first; not done here (no case of the thesis's grid or its step-0.005 refinement needs it)
+    if start.kind not in (R.ENERGY_FAILURE,) + SWITCHES:
         raise NotCertified(f"bottoming out with the tip at the support after {start.key}: the "
                            "path from first contact decides it")
     # the path method's own path tolerance and node cap
@@ -464,11 +467,12 @@ def tail_to_tip(G: Group, r0: float, marks: list[Mark]) -> Mark:
     run.restart = ("d", 1.0, TAIL_FIRST_STEP)
     stop = None
     try:
-        if start.kind == R.SHANK_CONTACT:
-            # on with the four-region model, as the path goes on (PathRun.enter: its first state
-            # just past the contact, events crossed in between recorded), from the contact's own
-            # state and a step of the tail's first length
-            stop = run.enter(Switch(start.point), start.point, start.control, 1.0, step=TAIL_FIRST_STEP)
+        if start.kind in SWITCHES:
+            # on with the next model (the shank, a wrinkled zone opened or closed) as the path
+            # goes on (PathRun.enter: its first state just past the event, events crossed in
+            # between recorded), from the event's own state and a step of the tail's first length
+            stop = run.enter(Switch(start.point, start.kind), start.point, start.control, 1.0,
+                             step=TAIL_FIRST_STEP)
         for _ in range(TAIL_STEPS if stop is None else 0):
             stop = run.step()
             if stop is not None:
