@@ -220,6 +220,38 @@ def test_a_fold_is_followed_as_a_curve_and_agrees_with_the_path():
         assert row["stop_d_bar"] == pytest.approx(path["stop_d_bar"], abs=1e-6), r0
 
 
+def test_a_fold_after_a_switch_of_model_is_a_curve_case():
+    """J0 15, rho 0.2, r0 1.07-1.08: wrinkling, shank contact in the zone model, then a fold of the
+    path in d in the four-region wrinkled model (limit_point).  Such cases were paths, each ~90
+    solves; now the fold is followed as a curve in its model, after a check that the path still
+    rises in d at the switch (curves.rises), and the rows are the path method's within 1e-6."""
+    r0s = (1.07, 1.075, 1.08)
+    out = fc.solve_group_unit(15.0, 0.2, r0s, tol=1e-6, path_tol=1e-2, energy_formula="thesis")
+    assert out["methods"] == ["path", "curve", "curve"], out["why"]
+    for r0, row in zip(r0s, out["group_rows"]):
+        path = fc.solve_case(15.0, 0.2, r0, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
+        assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("limit_point", "none")
+        assert row["stop_d_bar"] == pytest.approx(path["stop_d_bar"], abs=1e-6), r0
+        if r0 == 1.075:
+            assert row["n_solves"] < path["n_solves"] / 2, (row["n_solves"], path["n_solves"])
+
+
+def test_a_fold_before_the_switch_leaves_the_case_to_the_path():
+    """J0 15, rho 0.2, r0 1.16-1.17: at 1.16 the path folds just after shank contact (four-region
+    model); by 1.165 the three-region model folds before the contact, and the contact the curves
+    locate lies past that fold, where d falls as lam(0) rises.  curves.rises sees it (one state
+    above and one below the contact in lam(0)), so the path method decides 1.165 and anchors 1.17;
+    every row is the path method's."""
+    r0s = (1.16, 1.165, 1.17)
+    out = fc.solve_group_unit(15.0, 0.2, r0s, tol=1e-6, path_tol=1e-2, energy_formula="thesis")
+    assert out["methods"] == ["path", "path", "curve"], out["why"]
+    assert "folded in d before shank_contact" in out["why"][1]
+    for r0, row in zip(r0s, out["group_rows"]):
+        path = fc.solve_case(15.0, 0.2, r0, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
+        assert row["stop_reason"] == path["stop_reason"] == "limit_point"
+        assert row["stop_d_bar"] == pytest.approx(path["stop_d_bar"], abs=1e-6), r0
+
+
 def test_a_located_change_from_a_case_without_failure_starts_the_branch():
     """Figure: a none->local change the curves located (bottoming out, then local failure where its
     curve reaches d/(2 r0) = 1) starts the local branch at the located point, drawn as a located

@@ -51,7 +51,7 @@ from . import results as R
 from .bvp import SolveFailure
 from .continuation import MAX_NODES, path_tol_cap, run_indentation
 from .guesses import blend, full_params
-from .path_run import MAX_STEP, PathRun, Switch, Unresolved
+from .path_run import FOLD_NOISE, MAX_STEP, PathRun, Switch, Unresolved
 from .path_state import Continuation
 from .point import Point
 from .materials import Material
@@ -165,12 +165,6 @@ def path_case(material: Material, r0: float, rho: float, *, tol: float, path_tol
         curvable = False  # a stop that is not a located event (step limit, ...)
     if res.stop.reason == R.UNSTABLE_SPHERE:
         curvable = False  # an unstable sphere: no state for a curve to follow
-    if res.stop.reason == R.LIMIT_POINT and marks and marks[-1].model != (False, False):
-        # a fold after a switch of model (onto the shank, a wrinkled zone): measured at J0 15,
-        # rho 0.2, r0 1.2-1.25, the path folds in the three-region model before shank contact
-        # while the fold's curve went on in the four-region one; no sign at its states shows
-        # that, only the coarse paths did (two fallbacks, each a coarse path and a path more)
-        curvable = False
     return Case(r0, marks, res.stop, "path", n, res, curvable)
 
 
@@ -551,6 +545,11 @@ def certify(G: Group, P: Continuation, marks: list[Mark], first_d_bar: float, ta
         # a path there does (tail_to_tip)
         raise NotCertified("bottoming out with the tip at the support: an overlap of the membrane "
                            "on the way there would not show at this state")
+    if last is not None and last.key == R.LIMIT_POINT:
+        switch = next((m for m in reversed(on_path) if m.model != last.model), None)
+        if switch is not None and not rises(G, P, switch):
+            raise NotCertified(f"the path has folded in d before {switch.key} at d/(2 r0) = "
+                               f"{switch.d_bar:.9g}: the fold after it is not the path's")
     met = {m.key for m in marks if m.point is None}
     for m in on_path:
         met.add(m.key)
@@ -559,6 +558,36 @@ def certify(G: Group, P: Continuation, marks: list[Mark], first_d_bar: float, ta
                 continue
             if g <= 0.0:
                 raise NotCertified(f"{key} is met before {m.key} at d/(2 r0) = {m.d_bar:.9g}")
+
+
+#: half the spread in lam(0)/r0 (relative) of the two states of :func:`rises`: over ~1e-2
+#: around a fold its d is quadratic in lam(0) (FOLD_SPREAD), and the central difference of a
+#: parabola is its slope at the centre exactly, however near the fold the centre lies
+RISE_STEP = 1e-3
+
+
+def rises(G: Group, P: Continuation, m: Mark) -> bool:
+    """Does d still rise with lam(0) at ``m``'s state in ``m``'s model (the path has not folded
+    there before it)?  Two solves, at lam(0)/r0 RISE_STEP above and below: the difference of
+    their d must exceed the path's fold noise (PathRun: FOLD_NOISE x tol).
+
+    A fold after a switch of model is located in the new model, and no sign at the switch's
+    state shows whether the old model's path folded before reaching it: measured at J0 15,
+    rho 0.2, r0 1.2-1.25, the path folds in the three-region model before shank contact while
+    the fold's curve went on in the four-region one (the shank contact located past the
+    three-region fold, where d falls as lam(0) rises).
+    """
+    P.shank, P.wrinkled = m.model
+    pt = m.point
+    try:
+        lo, hi = (P.solve("lambda_0", pt.l_bar * (1.0 + k * RISE_STEP), pt.state.x, pt.state.y,
+                          full_params(pt)) for k in (-1.0, 1.0))
+    except SolveFailure:
+        return False
+    finally:
+        G.n_solves += P.n_solves
+        P.n_solves = 0
+    return hi.d_bar - lo.d_bar > FOLD_NOISE * P.tol
 
 
 def case_result(G: Group, case: Case) -> IndentResult:
