@@ -270,6 +270,31 @@ def test_a_located_change_from_a_case_without_failure_starts_the_branch():
     assert pieces[0][0][0] == 1.1 and not [p for p in located if p[2] == "curve"]
 
 
+def test_extrapolate_follows_a_parabola_and_keeps_the_line_at_a_steep_end():
+    """A curve's next control value: exact on a parabola in r0 (where the line misses by its
+    curvature), and the line where the parabola's correction exceeds the line's own move."""
+    from membrane_cli.core.curves import extrapolate
+
+    q = lambda r: 2.0 + 0.5 * (r - 1.1) - 3.0 * (r - 1.1) ** 2  # noqa: E731
+    r0s = [1.10, 1.12, 1.13]
+    assert extrapolate([q(r) for r in r0s], r0s, 1.14) == pytest.approx(q(1.14), abs=1e-13)
+    assert abs(extrapolate([q(r) for r in r0s[1:]], r0s[1:], 1.14) - q(1.14)) > 1e-4
+    assert extrapolate([0.0, 1.0, 1.0], [1.0, 2.0, 3.0], 4.0) == 1.0  # the parabola would say 0
+
+
+def test_secant_returns_the_slope_of_a_wide_chord_not_of_its_noisy_last_step():
+    """The slope the secant hands to the next r0's first step: from the root to an iterate at
+    least SLOPE_SPAN away, so the event function's noise (~1e-11 at tol 1e-6) does not tilt it
+    (the last two iterates lie ~1e-9 apart, where that noise is a percent of the rise)."""
+    from membrane_cli.core.curves import _secant
+
+    f = lambda x: 0.25 * (x - 1.7) + 3e-11 * math.sin(3e9 * x)  # noqa: E731
+    x0 = 1.7 + 2e-5
+    root, slope = _secant(f, x0, f(x0), 0.26, 1e-9)
+    assert root == pytest.approx(1.7, abs=1e-9)
+    assert slope == pytest.approx(0.25, rel=3e-5)  # the last step's slope: 1.8e-4 off
+
+
 def test_a_fallback_row_counts_the_curve_attempt_that_did_not_decide_it():
     """J0 5, rho 0.5, r0 1.3 after 1.25: the curves cross there (local failure no longer after shank
     contact), the path decides the case, and its row's n_solves is the path's plus the failed

@@ -61,12 +61,25 @@ from .results import Event, IndentResult, PathRecord, Stop
 #: the path's order of the two (and a tie between local and energy failure) is not decided by
 #: the curves' state alone; 1e-6 is the agreement the map promises
 ORDER_MARGIN = 1e-6
+#: marks of a curve its next root is predicted from (:func:`_predict`: a parabola in r0 through
+#: three, a line through two)
+PREDICT_MARKS = 3
 #: secant steps of one event root (a predicted root from the neighbouring r0 is ~1e-5 off and
 #: the steps converge superlinearly: two or three solves)
 MAX_SECANT = 12
-#: relative secant step below which a root is taken as converged (the path's own polish
-#: stops at 1e-11: the state's scatter at tol 1e-6 is ~1e-9 in d)
+#: relative step below which a bracketed root is taken as converged (:func:`_past_the_kink`; the
+#: path's own polish stops at 1e-11)
 ROOT_STEP = 1e-11
+#: relative secant step below which a root is taken as converged, in units of the reporting
+#: tolerance (:func:`_secant`): a state at tol scatters by ~1e-3 tol in d (PathRun's FOLD_NOISE),
+#: and a smaller step chases that noise.  Measured at tol 1e-6 (J0 15, rho 0.5; J0 5, rho 1;
+#: J0 10, rho 0.2 at r0 step 0.01): with 1e-11 the secant iterated until a step fell below it
+#: by chance (energy failure's function scatters by ~1e-9); with 1e-3 tol, 4 % fewer solves,
+#: every event within 8e-9 of before
+SECANT_STEP = 1e-3
+#: least distance (relative to the control) of the iterate whose chord to the root is the slope
+#: :func:`_secant` returns
+SLOPE_SPAN = 1e-6
 #: events whose crossing does not change the path (energy failure is not terminal on a map)
 PASSIVE = ("energy_failure:corrected", "energy_failure:thesis")
 #: event functions that stay flat up to their root (bottoming out: the clearance of the
@@ -199,28 +212,57 @@ class Group:
 
 
 def _history(history: list[Case], key: str, model) -> list[Mark]:
-    """The marks of ``key`` in ``model`` at the last two r0 that have it (oldest first)."""
+    """The marks of ``key`` in ``model`` at the last PREDICT_MARKS r0 that have it, one after the
+    other (oldest first)."""
     out = []
     for c in reversed(history):
         m = c.mark(key)
         if m is None or m.point is None or m.model != model:
             break
         out.insert(0, m)
-        if len(out) == 2:
+        if len(out) == PREDICT_MARKS:
             break
     return out
 
 
 def _predict(prev: list[Mark], r0s: list[float], r0: float, fixed: float | None):
-    """Guess (x, y, params) and control value at ``r0`` from the curve's last one or two marks."""
+    """Guess (x, y, params), control value and event-function slope at ``r0`` from the curve's
+    last marks ``prev`` at ``r0s``: the state extrapolated linearly from the last two (on the newer
+    mesh), the control value through the last three (a parabola in r0) and the slope linearly.
+
+    The parabola is kept where its correction of the line is less than the line's own move from
+    the last root (near a curve's steep end a parabola can overshoot more than the line).
+    Measured at J0 15, rho 0.5, r0 step 0.01: the line misses shank contact's lam(0)/r0 by ~6e-4,
+    the parabola by ~6e-6, and its secant then takes 3-4 solves instead of 5.
+    """
     b = prev[-1]
     if len(prev) == 1:
         st = b.point.state
-        return (st.x, st.y, full_params(b.point)), (b.sig if fixed is None else fixed)
-    a = prev[0]
-    t = (r0 - r0s[-1]) / (r0s[-1] - r0s[0])
-    sig = b.sig + t * (b.sig - a.sig) if fixed is None else fixed
-    return blend(a.point, b.point, t), sig
+        return (st.x, st.y, full_params(b.point)), (b.sig if fixed is None else fixed), b.slope
+    a = prev[-2]
+    t = (r0 - r0s[-1]) / (r0s[-1] - r0s[-2])
+    slope = b.slope
+    if a.slope is not None and b.slope is not None and math.isfinite(a.slope * b.slope) \
+            and a.slope * b.slope > 0.0:
+        slope = b.slope + t * (b.slope - a.slope)
+        slope = slope if slope * b.slope > 0.0 else b.slope
+    sig = fixed if fixed is not None else extrapolate([m.sig for m in prev], r0s, r0)
+    return blend(a.point, b.point, t), sig, slope
+
+
+def extrapolate(sigs: list[float], r0s: list[float], r0: float) -> float:
+    """A curve's control value at ``r0`` from its values ``sigs`` at ``r0s`` (two or more): the
+    parabola through the last three, or the line through the last two where the parabola's
+    correction of the line exceeds the line's own move from the last value (:func:`_predict`)."""
+    (r2, r3), (s2, s3) = r0s[-2:], sigs[-2:]
+    line = s3 + (r0 - r3) * (s3 - s2) / (r3 - r2)
+    if len(sigs) < 3:
+        return line
+    r1, s1 = r0s[-3], sigs[-3]
+    quad = (s1 * (r0 - r2) * (r0 - r3) / ((r1 - r2) * (r1 - r3))
+            + s2 * (r0 - r1) * (r0 - r3) / ((r2 - r1) * (r2 - r3))
+            + s3 * (r0 - r1) * (r0 - r2) / ((r3 - r1) * (r3 - r2)))
+    return quad if abs(quad - line) <= abs(line - s3) else line
 
 
 def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[float]) -> Mark:
@@ -240,7 +282,7 @@ def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[
     pole = m.key == R.LOCAL_FAILURE and m.control == "lambda_0" \
         and prev[-1].point.row.get("phi_J_max_bar", 1.0) == 0.0
     fixed = math.sqrt(G.J0) / r0 if pole else None
-    guess, sig0 = _predict(prev, r0s, r0, fixed)
+    guess, sig0, slope0 = _predict(prev, r0s, r0, fixed)
     solved: dict[float, Point] = {}
 
     def f(sig: float) -> float:
@@ -259,10 +301,10 @@ def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[
     try:
         g0 = f(sig0)
         if pole and abs(g0) <= 1e-12:
-            sig, slope = sig0, prev[-1].slope
+            sig, slope = sig0, slope0
         else:
             try:
-                sig, slope = _secant(f, sig0, g0, prev[-1].slope)
+                sig, slope = _secant(f, sig0, g0, slope0, SECANT_STEP * G.tol)
             except NotCertified:
                 if m.key not in FLAT:
                     raise
@@ -304,7 +346,7 @@ def locate_fold_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: 
 
     r0 = P.r0
     P.shank, P.wrinkled = m.model
-    guess, l_mid = _predict(prev, r0s, r0, None)
+    guess, l_mid, _ = _predict(prev, r0s, r0, None)
     moved = abs(l_mid - prev[-1].point.l_bar) if len(prev) > 1 else 0.0
     h = max(FOLD_SPREAD * l_mid, 0.5 * moved)
     pts: dict[float, Point] = {}
@@ -349,24 +391,39 @@ def locate_fold_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: 
     return Mark(m.key, m.kind, m.formula, m.model, "lambda_0", f, None)
 
 
-def _secant(f, x0: float, g0: float, slope: float | None) -> tuple[float, float]:
-    """Root of f from x0 (f(x0) = g0): secant steps, the first with ``slope`` if known."""
+def _secant(f, x0: float, g0: float, slope: float | None, xtol: float) -> tuple[float, float]:
+    """Root of f from x0 (f(x0) = g0): secant steps, the first with ``slope`` if known, until a
+    step is below ``xtol`` relative to x0.
+
+    Returns the root and the slope of f there, for the next r0's first step: the chord from the
+    root to the nearest iterate at least SLOPE_SPAN away (relative), not the last secant's: the
+    last two iterates lie ~1e-8 apart, where the function's noise at tol 1e-6 (~1e-11) makes
+    their slope ~0.5 % off (J0 15, rho 0.5, shank contact), and the next first step misses by as
+    much.
+    """
     scale = max(abs(x0), 1e-3)
+    seen = [(x0, g0)]
     if slope is None or not math.isfinite(slope) or slope == 0.0:
         x1 = x0 + 1e-6 * scale
         g1 = f(x1)
         if g1 == g0:
             raise NotCertified("the event function does not change with the control")
         slope, x0, g0 = (g1 - g0) / (x1 - x0), x1, g1
+        seen.append((x0, g0))
     for _ in range(MAX_SECANT):
         step = -g0 / slope
-        if abs(g0) <= 1e-13 or abs(step) <= ROOT_STEP * scale:
+        if abs(g0) <= 1e-13 or abs(step) <= xtol * scale:
+            far = [(x, g) for x, g in seen if abs(x - x0) >= SLOPE_SPAN * scale]
+            if far:
+                x, g = min(far, key=lambda t: abs(t[0] - x0))
+                slope = (g - g0) / (x - x0)
             return x0, slope
         x1 = x0 + step
         g1 = f(x1)
         if g1 != g0:
             slope = (g1 - g0) / (x1 - x0)
         x0, g0 = x1, g1
+        seen.append((x0, g0))
     raise NotCertified(f"no converged root after {MAX_SECANT} secant steps")
 
 
