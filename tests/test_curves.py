@@ -358,6 +358,22 @@ def test_a_tip_after_a_switch_of_model_is_reached_by_a_tail_through_the_next_mod
     assert keys[-2:] == [switch, "bottomed_out"], keys
 
 
+def test_a_fallback_with_the_same_events_keeps_the_curves_history():
+    """J0 10, rho 0.5, r0 1.005-1.015: wrinkling, then a slack meridian, whose d nearly doubles per
+    step of 0.005.  From the first case's mark alone the slack meridian's first state at 1.01 lies
+    before the wrinkling onset, and the path decides it; its events are the first case's, so both
+    stay in the history and 1.015 is predicted from two marks: a curve case, equal to the path's."""
+    r0s = (1.005, 1.01, 1.015)
+    out = fc.solve_group_unit(10.0, 0.5, r0s, tol=1e-6, path_tol=1e-2, energy_formula="thesis")
+    assert out["methods"] == ["path", "path", "curve"], out["why"]
+    assert "slack_meridian" in out["why"][1]
+    for r0, row in zip(r0s, out["group_rows"]):
+        path = fc.solve_case(10.0, 0.5, r0, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
+        assert row["stop_reason"] == path["stop_reason"] == "slack_meridian"
+        for col in ("stop_d_bar", "d_wrinkle_bar"):
+            assert row[col] == pytest.approx(path[col], abs=1e-6), (r0, col)
+
+
 def test_a_tail_path_that_meets_another_event_leaves_the_case_to_the_path(monkeypatch):
     """Where the path from the last located event to the support meets anything before the tip
     (here a contact loss put at d/(2 r0) = 0.97 for r0 > 1.12 only, so the first case's path does

@@ -94,9 +94,14 @@ def solve_group(material: Material, rho: float, r0s, *, tol: float, path_tol: fl
             n_fallback += bool(history)
             case = path_case(material, r0, rho, tol=tol, path_tol=path_tol, wrinkling=wrinkling)
             case.n_solves += G.n_solves - n0  # the curves' solves that did not decide it
-            case.why, history = why, [case]
-        else:
-            history = (history + [case])[-3:]
+            case.why = why
+        # a fallback's path anchors the cases after it; where it met the events of the case
+        # before in the same order, the cases before it stay in the history, and its
+        # neighbour's roots are predicted from two or three marks of each curve, not from one
+        # (at J0 10, rho 0.5, r0 1.01 the slack meridian's d moves by as much as itself per
+        # step of 0.005: from one mark its first state lay before the wrinkling onset)
+        same = history and history[-1].signature() == case.signature()
+        history = (history + [case])[-3:] if case.method == "curve" or same else [case]
         cases.append(case)
         times.append(time.perf_counter() - t0)
     n_coarse, n_coarse_fail = _check_stretch_ends(G, cases, times, path_tol)
