@@ -29,8 +29,10 @@ The lowest curve is the path's answer only where the path meets the same events 
 order.  A case computed from curves is *certified* when (i) every event of the anchor's
 sequence was solved, (ii) they keep the anchor's order along the path with a margin
 :data:`ORDER_MARGIN` in d/(2 r0), (iii) at each located state every event function that has not
-been met yet is > 0 (nothing else crossed first), and (iv) no event sits below the path's first
-contact displacement (the path records such an event at its first state, not at its root).
+been met yet is > 0 (nothing else crossed first), (iv) no event sits below the path's first
+contact displacement (the path records such an event at its first state, not at its root), and
+(v) where the case ends at a fold after a switch of model, the path still rises in d at the
+switch (:func:`rises`).
 A case that fails any of these is solved by the path method (a *fallback*) and becomes the
 anchor of the following cases.  :mod:`membrane_cli.core.curve_map` adds the coarse paths that
 check the ends of each stretch of certified cases.
@@ -630,9 +632,9 @@ def rises(G: Group, P: Continuation, m: Mark) -> bool:
 
     A fold after a switch of model is located in the new model, and no sign at the switch's
     state shows whether the old model's path folded before reaching it: measured at J0 15,
-    rho 0.2, r0 1.2-1.25, the path folds in the three-region model before shank contact while
-    the fold's curve went on in the four-region one (the shank contact located past the
-    three-region fold, where d falls as lam(0) rises).
+    rho 0.2, r0 1.2-1.25 (and 1.165 on a grid of step 0.005), the path folds in the three-region
+    model before shank contact while the fold's curve went on in the four-region one (the shank
+    contact located past the three-region fold, where d falls as lam(0) rises).
     """
     P.shank, P.wrinkled = m.model
     pt = m.point
