@@ -257,3 +257,19 @@ def test_a_fold_whose_fall_of_d_is_within_the_path_tolerances_noise_is_the_stop(
     tighter = run_indentation(Varga(15.0), r0=r0, rho=0.01, tol=1e-6, path_tol=1e-4, dense=False)
     assert tighter.stop.reason == "limit_point"
     assert res.stop.d_bar == pytest.approx(tighter.stop.d_bar, abs=1e-8)
+
+
+def test_a_fold_whose_peak_inside_a_rising_step_is_within_the_noise_is_the_stop():
+    """J0 12, rho 0.15, r0 1.1 at a failure map's path tol 1e-2 (found by the curve method's
+    cross-check): the step in lam(0) from lam(0)/r0 3.008 to 3.158 rose in d, its quadratic
+    peaked at 3.134 only 8e-6 above its ends (below FOLD_NOISE x 1e-2), and local failure was
+    reported at 3.149, past the fold at 3.143, d 3.8e-7 below d_max.  The peak is weighed at the
+    reporting tolerance (PathRun.turned_unseen): the fold is the stop, as at path tol 1e-4 and
+    for the curves (0.5278884690)."""
+    res = run_indentation(Varga(12.0), r0=1.1, rho=0.15, tol=1e-6, path_tol=1e-2, dense=False)
+    assert res.stop.reason == "limit_point", res.stop.message
+    tighter = run_indentation(Varga(12.0), r0=1.1, rho=0.15, tol=1e-6, path_tol=1e-4, dense=False)
+    assert tighter.stop.reason == "limit_point"
+    assert res.stop.d_bar == pytest.approx(tighter.stop.d_bar, abs=1e-8)
+    assert res.stop.d_bar == pytest.approx(0.5278884690, abs=1e-8)
+    assert not any(e.kind == "local_failure" for e in res.events)

@@ -478,24 +478,30 @@ class PathRun:
         """
         if control != "lambda_0" or new.d_bar <= self.cur.d_bar:
             return False  # a step in d cannot turn in d; a fall of d is falls_back's
+        peak = self.step_peak(new)
+        return peak is not None and peak[1] - max(self.cur.d_bar, new.d_bar) > FOLD_NOISE * self.P.tol
+
+    def step_peak(self, new: Point) -> tuple[float, float] | None:
+        """(lam(0)/r0, d/(2 r0)) of the maximum inside the step from ``cur`` to ``new`` of the
+        quadratic in lam(0) through the step's middle state (or the state before it), its start
+        and its end; None where that quadratic has no maximum inside the step."""
         # three states in path order, monotone in lam(0): where lam(0) turns (J0 200, rho 0.9,
         # r0 2 at d/(2 r0) 0.618) d is no function of it
         seq = (self.cur, self.mid, new) if self.mid is not None else (self.prev, self.cur, new)
         if seq[0] is None:
-            return False
+            return None
         (s0, d0), (s1, d1), (s2, d2) = ((p.l_bar, p.d_bar) for p in seq)
         if not (s0 < s1 < s2 or s0 > s1 > s2):
-            return False
+            return None
         c1 = (d1 - d0) / (s1 - s0)
         c2 = ((d2 - d1) / (s2 - s1) - c1) / (s2 - s0)  # half the quadratic's second derivative
         if c2 >= 0.0:
-            return False  # convex: no interior maximum
+            return None  # convex: no interior maximum
         s_v = 0.5 * (s0 + s1) - 0.5 * c1 / c2  # the vertex, where d' = c1 + c2 (2 s - s0 - s1) = 0
         lo, hi = sorted((self.cur.l_bar, new.l_bar))
         if not lo < s_v < hi:
-            return False
-        d_v = d0 + (s_v - s0) * (c1 + c2 * (s_v - s1))
-        return d_v - max(self.cur.d_bar, new.d_bar) > FOLD_NOISE * self.P.tol
+            return None
+        return s_v, d0 + (s_v - s0) * (c1 + c2 * (s_v - s1))
 
     def turned_unseen(self, new: Point, crossed) -> bool:
         """Whether a step that crossed a terminal event passed a fold whose fall of d lies within
@@ -513,10 +519,26 @@ class PathRun:
                 ev.is_terminal(k, self.stop_on_energy, self.stop_at_shank) for k in crossed):
             return False
         top = max((p for p, _ in self.recent), key=lambda p: p.d_bar)
-        if not new.d_bar < top.d_bar:
+        peak = self.step_peak(new)
+        if new.d_bar < top.d_bar:
+            weigh = top
+        elif peak is not None and peak[1] > max(self.cur.d_bar, new.d_bar):
+            # d rose over the step, but its quadratic peaks inside it by less than the path
+            # tolerance's noise (folds_within): J0 12, rho 0.15, r0 1.1 at path tol 1e-2, the
+            # step from lam(0)/r0 3.008 to 3.158 peaked at 3.134, 8e-6 above its ends, and
+            # local failure was reported at 3.149, past the fold at 3.143 (d 3.8e-7 below
+            # d_max).  Weighed at the reporting tolerance at the peak and the step's end
+            idx = pruned_mesh(new.state)
+            try:
+                weigh = self.P.solve("lambda_0", peak[0], new.state.x[idx], new.state.y[:, idx],
+                                     full_params(new), tol=self.tol)
+            except SolveFailure:
+                return False
+        else:
             return False
         try:
-            a, b = (solved_again(self.P, p, self.tol) for p in (top, new))
+            a, b = (solved_again(self.P, p, self.tol) if p.state.tol > self.tol else p
+                    for p in (weigh, new))
         except SolveFailure:
             return False  # no tight states to weigh it by: the crossing as the path saw it
         return a.d_bar - b.d_bar > FOLD_NOISE * self.tol
