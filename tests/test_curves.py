@@ -37,6 +37,14 @@ def _agree(curve, path):
         assert (c["stop_reason"], c["mode"]) == (p["stop_reason"], p["mode"]), (c["rho"], c["r0"])
 
 
+def _group_and_paths(J0: float, rho: float, r0s: tuple, formula: str):
+    """One (J0, rho) unit by event curves at a failure map's tolerances, and the path method's
+    row of each of its r0: ``(out, rows)``."""
+    out = fc.solve_group_unit(J0, rho, r0s, tol=1e-6, path_tol=1e-2, energy_formula=formula)
+    rows = [fc.solve_case(J0, rho, r0, tol=1e-6, path_tol=1e-2, energy_formula=formula)["row"] for r0 in r0s]
+    return out, rows
+
+
 @pytest.fixture(scope="module")
 def subset_maps():
     """The subset by both methods on 2 workers."""
@@ -212,10 +220,9 @@ def test_a_fold_is_followed_as_a_curve_and_agrees_with_the_path():
     the first case's fold the others are curve cases (the largest d over lam(0) at each r0), each
     within 1e-6 of the path method's d_max."""
     r0s = (1.05, 1.1, 1.15, 1.2)
-    out = fc.solve_group_unit(15.0, 0.01, r0s, tol=1e-6, path_tol=1e-2, energy_formula="thesis")
+    out, paths = _group_and_paths(15.0, 0.01, r0s, "thesis")
     assert out["methods"] == ["path", "curve", "curve", "curve"]
-    for r0, row in zip(r0s, out["group_rows"]):
-        path = fc.solve_case(15.0, 0.01, r0, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
+    for r0, row, path in zip(r0s, out["group_rows"], paths):
         assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("limit_point", "none")
         assert row["stop_d_bar"] == pytest.approx(path["stop_d_bar"], abs=1e-6), r0
 
@@ -226,10 +233,9 @@ def test_a_fold_after_a_switch_of_model_is_a_curve_case():
     solves; now the fold is followed as a curve in its model, after a check that the path still
     rises in d at the switch (curves.rises), and the rows are the path method's within 1e-6."""
     r0s = (1.07, 1.075, 1.08)
-    out = fc.solve_group_unit(15.0, 0.2, r0s, tol=1e-6, path_tol=1e-2, energy_formula="thesis")
+    out, paths = _group_and_paths(15.0, 0.2, r0s, "thesis")
     assert out["methods"] == ["path", "curve", "curve"], out["why"]
-    for r0, row in zip(r0s, out["group_rows"]):
-        path = fc.solve_case(15.0, 0.2, r0, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
+    for r0, row, path in zip(r0s, out["group_rows"], paths):
         assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("limit_point", "none")
         assert row["stop_d_bar"] == pytest.approx(path["stop_d_bar"], abs=1e-6), r0
         if r0 == 1.075:
@@ -243,11 +249,10 @@ def test_a_fold_before_the_switch_leaves_the_case_to_the_path():
     above and one below the contact in lam(0)), so the path method decides 1.165 and anchors 1.17;
     every row is the path method's."""
     r0s = (1.16, 1.165, 1.17)
-    out = fc.solve_group_unit(15.0, 0.2, r0s, tol=1e-6, path_tol=1e-2, energy_formula="thesis")
+    out, paths = _group_and_paths(15.0, 0.2, r0s, "thesis")
     assert out["methods"] == ["path", "path", "curve"], out["why"]
     assert "folded in d before shank_contact" in out["why"][1]
-    for r0, row in zip(r0s, out["group_rows"]):
-        path = fc.solve_case(15.0, 0.2, r0, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
+    for r0, row, path in zip(r0s, out["group_rows"], paths):
         assert row["stop_reason"] == path["stop_reason"] == "limit_point"
         assert row["stop_d_bar"] == pytest.approx(path["stop_d_bar"], abs=1e-6), r0
 
@@ -313,10 +318,9 @@ def test_a_tip_at_the_support_is_a_curve_case_reached_by_a_tail_path():
     the way); the rows are the path method's, the tip exactly at d/(2 r0) = 1, and the middle
     case (no coarse check) takes a fraction of a path's solves."""
     r0s = (1.1, 1.15, 1.2)
-    out = fc.solve_group_unit(10.0, 1.0, r0s, tol=1e-6, path_tol=1e-2, energy_formula="corrected")
+    out, paths = _group_and_paths(10.0, 1.0, r0s, "corrected")
     assert out["methods"] == ["path", "curve", "curve"], out["why"]
-    for r0, row in zip(r0s, out["group_rows"]):
-        path = fc.solve_case(10.0, 1.0, r0, tol=1e-6, path_tol=1e-2, energy_formula="corrected")["row"]
+    for r0, row, path in zip(r0s, out["group_rows"], paths):
         assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("bottomed_out", "energy")
         assert row["stop_d_bar"] == path["stop_d_bar"] == 1.0
         for col in ("d_energy_bar", "d_energy_thesis_bar"):
@@ -339,10 +343,9 @@ def test_a_tip_after_a_switch_of_model_is_reached_by_a_tail_through_the_next_mod
     next model at the switch's state (as the path does, PathRun.enter) and walks to the support.
     The rows are the path method's; a middle case (no coarse check) takes under half a path's
     solves (the path from first contact walks the wrinkled zone: ~100 solves)."""
-    out = fc.solve_group_unit(J0, 0.5, r0s, tol=1e-6, path_tol=1e-2, energy_formula="corrected")
+    out, paths = _group_and_paths(J0, 0.5, r0s, "corrected")
     assert out["methods"] == ["path"] + ["curve"] * (len(r0s) - 1), out["why"]
-    for k, (r0, row) in enumerate(zip(r0s, out["group_rows"])):
-        path = fc.solve_case(J0, 0.5, r0, tol=1e-6, path_tol=1e-2, energy_formula="corrected")["row"]
+    for k, (r0, row, path) in enumerate(zip(r0s, out["group_rows"], paths)):
         assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("bottomed_out", "energy")
         assert row["stop_d_bar"] == path["stop_d_bar"] == 1.0
         for col in ("d_energy_bar", "d_wrinkle_bar"):
@@ -364,11 +367,10 @@ def test_a_fallback_with_the_same_events_keeps_the_curves_history():
     before the wrinkling onset, and the path decides it; its events are the first case's, so both
     stay in the history and 1.015 is predicted from two marks: a curve case, equal to the path's."""
     r0s = (1.005, 1.01, 1.015)
-    out = fc.solve_group_unit(10.0, 0.5, r0s, tol=1e-6, path_tol=1e-2, energy_formula="thesis")
+    out, paths = _group_and_paths(10.0, 0.5, r0s, "thesis")
     assert out["methods"] == ["path", "path", "curve"], out["why"]
     assert "slack_meridian" in out["why"][1]
-    for r0, row in zip(r0s, out["group_rows"]):
-        path = fc.solve_case(10.0, 0.5, r0, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
+    for r0, row, path in zip(r0s, out["group_rows"], paths):
         assert row["stop_reason"] == path["stop_reason"] == "slack_meridian"
         for col in ("stop_d_bar", "d_wrinkle_bar"):
             assert row[col] == pytest.approx(path[col], abs=1e-6), (r0, col)
