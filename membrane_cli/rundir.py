@@ -79,11 +79,18 @@ def check_out_dir(out: str | Path) -> Path:
         raise SpecError(f"'out' must be a directory that can be written: {str(out)!r} is a file")
     try:
         out.mkdir(parents=True, exist_ok=True)
-        probe = out / f".membrane-write-test-{os.getpid()}"
+    except OSError as exc:
+        raise SpecError(f"'out' must be a directory that can be written: {str(out)!r} cannot be made: "
+                        f"{exc.strerror or exc}") from None
+    probe = out / f".membrane-write-test-{os.getpid()}"
+    try:
         probe.write_text("")
         probe.unlink()
     except OSError as exc:
-        raise SpecError(f"'out' must be a directory that can be written: {str(out)!r}: {exc.strerror or exc}") from None
+        # the probe's own error names the probe (on /proc: "No such file or directory"), so the
+        # message says what was tried
+        raise SpecError(f"'out' must be a directory that can be written: no file can be written in "
+                        f"{str(out)!r}: {exc.strerror or exc}") from None
     return out
 
 

@@ -8,6 +8,7 @@ a run folder exists, so nothing can be left marked COMPLETED and the solver is n
 from __future__ import annotations
 
 import json
+import os
 
 import pytest
 
@@ -133,6 +134,17 @@ def test_out_that_cannot_be_written(tripwire, invoke, tmp_path, command):
         assert r.exit_code == 2 and "'out' must be a directory that can be written" in r.stderr, r.stderr
         assert r.stderr.count("\n") == 1 and str(blocker) in r.stderr
     assert blocker.read_text() == "x" and tripwire == []
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs procfs")
+def test_out_where_no_file_can_be_written(tripwire, invoke):
+    """--out /proc (a directory that exists, but holds no file a run could write: also as root,
+    where a read-only mode bit would not stop the probe): exit 2, and the message says that no
+    file can be written there, not only the probe's "No such file or directory"."""
+    r = invoke("indent", "--out", "/proc", "--no-figures")
+    assert r.exit_code == 2, r.stderr
+    assert "no file can be written in '/proc'" in r.stderr and r.stderr.count("\n") == 1, r.stderr
+    assert tripwire == []
 
 
 @pytest.mark.parametrize("command", ["indent", "penetration-energy", "critical-inflation"])
