@@ -359,6 +359,23 @@ def test_resume_rejects_what_it_cannot_resume(invoke, tmp_path):
     assert r.exit_code == 2 and "not a JSON object" in r.stderr and "Traceback" not in r.stderr, r.stderr
 
 
+@pytest.mark.parametrize("table", ["failure_map.csv", "failure_map_changes.csv"])
+def test_resume_rejects_a_table_that_is_not_a_file(invoke, tmp_path, table):
+    """A directory where a table of the run folder belongs: exit 2 before any work, the folder
+    as it was (it read as an empty table, every case was solved again and the write then
+    failed, exit 4)."""
+    run, csv_path = _edited_map(invoke, tmp_path)
+    target = run / "tables" / table
+    if target.exists():
+        target.unlink()
+    target.mkdir()
+    manifest = (run / "manifest.json").read_text()
+    r = invoke("failure-map", "--resume", run, "--no-figures")
+    assert r.exit_code == 2, r.stderr
+    assert "'resume' run folder's table is not a file" in r.stderr and table in r.stderr, r.stderr
+    assert (run / "manifest.json").read_text() == manifest and target.is_dir()
+
+
 def _edited_map(invoke, tmp_path):
     """A finished map of cases the inflated sphere decides (r0^2 >= J0: no solve), its table."""
     r = invoke("failure-map", "--J0", "2", "--rho", "0.5", "--r0", "1.5,1.6,1.7", "--workers", "1",

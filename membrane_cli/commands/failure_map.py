@@ -312,6 +312,12 @@ def _check_resumable(path: Path) -> None:
         raise SpecError(f"'resume' run folder has a manifest.json that is not a JSON object: {str(path)!r}")
     if manifest.get("command") != "failure-map":
         raise SpecError(f"'resume' must be a failure-map run folder, not {manifest.get('command')!r}: {str(path)!r}")
+    # the tables before anything is written: a table that is not a file (a directory in its
+    # place) read as empty, so every case was solved again before the write failed (exit 4)
+    for name in (TABLE, CHANGES_TABLE):
+        table = path / "tables" / name
+        if table.exists() and not table.is_file():
+            raise SpecError(f"'resume' run folder's table is not a file: {str(table)!r}")
     # the table's header before anything is written: a rejected resume left a COMPLETED run
     # marked FAILED (SpecError), with a 'resumed' entry
     read_rows(path / "tables" / TABLE)
