@@ -361,11 +361,18 @@ def test_a_tip_after_a_switch_of_model_is_reached_by_a_tail_through_the_next_mod
     assert keys[-2:] == [switch, "bottomed_out"], keys
 
 
-def test_a_fallback_with_the_same_events_keeps_the_curves_history():
+def test_a_fallback_with_the_same_events_keeps_the_curves_history(monkeypatch):
     """J0 10, rho 0.5, r0 1.005-1.015: wrinkling, then a slack meridian, whose d nearly doubles per
     step of 0.005.  From the first case's mark alone the slack meridian's first state at 1.01 lies
-    before the wrinkling onset, and the path decides it; its events are the first case's, so both
+    before the wrinkling onset, and (with no walk from the wrinkling onset, which would decide
+    it otherwise: curves.tail_case) the path decides it; its events are the first case's, so both
     stay in the history and 1.015 is predicted from two marks: a curve case, equal to the path's."""
+    from membrane_cli.core import curves
+
+    def no_walk(G, P, r0, marks, first_d_bar, why):
+        raise why
+
+    monkeypatch.setattr(curves, "tail_case", no_walk)
     r0s = (1.005, 1.01, 1.015)
     out, paths = _group_and_paths(10.0, 0.5, r0s, "thesis")
     assert out["methods"] == ["path", "path", "curve"], out["why"]
@@ -376,10 +383,11 @@ def test_a_fallback_with_the_same_events_keeps_the_curves_history():
             assert row[col] == pytest.approx(path[col], abs=1e-6), (r0, col)
 
 
-def test_a_tail_path_that_meets_another_event_leaves_the_case_to_the_path(monkeypatch):
+def test_a_tail_path_that_meets_another_event_ends_the_case_there(monkeypatch):
     """Where the path from the last located event to the support meets anything before the tip
     (here a contact loss put at d/(2 r0) = 0.97 for r0 > 1.12 only, so the first case's path does
-    not see it), the curves do not decide the case: the path method does, and says why."""
+    not see it), the tip is not the case's stop: the walk's events are (curves.tail_case), as the
+    path method finds them from first contact."""
     from membrane_cli.core import path_state
     from membrane_cli.core import results as R
 
@@ -393,7 +401,42 @@ def test_a_tail_path_that_meets_another_event_leaves_the_case_to_the_path(monkey
 
     monkeypatch.setattr(path_state.Continuation, "event_functions", with_a_contact_loss)
     out = fc.solve_group_unit(10.0, 1.0, (1.1, 1.15), tol=1e-6, path_tol=1e-2, energy_formula="corrected")
-    assert out["methods"] == ["path", "path"]
-    assert "met contact_loss" in out["why"][1], out["why"]
-    assert out["group_rows"][1]["stop_reason"] == "contact_loss"
-    assert out["group_rows"][1]["stop_d_bar"] == pytest.approx(0.97, abs=1e-6)
+    path = fc.solve_case(10.0, 1.0, 1.15, tol=1e-6, path_tol=1e-2, energy_formula="corrected")["row"]
+    assert out["methods"] == ["path", "curve"], out["why"]
+    row = out["group_rows"][1]
+    assert row["stop_reason"] == path["stop_reason"] == "contact_loss"
+    assert row["stop_d_bar"] == pytest.approx(0.97, abs=1e-6)
+    for col in ("stop_d_bar", "d_energy_bar"):
+        assert row[col] == pytest.approx(path[col], abs=1e-8), col
+
+
+def test_a_change_of_sequence_after_a_located_event_is_the_path_from_that_event():
+    """J0 15, rho 1, r0 1.6-1.7 (the thesis grid): at 1.65 local failure comes before shank
+    contact, where at 1.6 it came after.  The curves certify the events up to the energy failure
+    under the printed E_p (d/(2 r0) ~0.85); from its state the path method walks on and meets
+    local failure first (curves.tail_case), so the case is not a path from first contact: fewer
+    solves than the path's, the rows the path method's, and the case after it a curve case of
+    the new sequence."""
+    r0s = (1.6, 1.65, 1.7)
+    out, paths = _group_and_paths(15.0, 1.0, r0s, "thesis")
+    assert out["methods"] == ["path", "curve", "curve"], out["why"]
+    for r0, row, path in zip(r0s, out["group_rows"], paths):
+        assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("local_failure", "energy")
+        for col in ("d_local_bar", "d_energy_thesis_bar", "stop_d_bar"):
+            assert row[col] == pytest.approx(path[col], abs=1e-8), (r0, col)
+    assert out["group_rows"][1]["n_solves"] < paths[1]["n_solves"], (out["group_rows"][1]["n_solves"], paths[1]["n_solves"])
+
+
+def test_a_walk_that_ends_where_the_zone_model_stops_converging_is_not_the_maps_answer():
+    """J0 10, rho 0.5, r0 1.005-1.04: at 1.035 the slack meridian's curve state is singular and
+    the walk from wrinkling onset meets the wrinkled zone's edge at a contact edge at d/(2 r0)
+    0.3569, while the path from first contact stops at 0.3121, where its zone model converges
+    no closer (wrinkled_contact, which run_indentation also repeats at other path tolerances).
+    Where such a stop lies depends on the steps that led there: the path method decides it."""
+    r0s = (1.005, 1.01, 1.015, 1.02, 1.025, 1.03, 1.035, 1.04)
+    out = fc.solve_group_unit(10.0, 0.5, r0s, tol=1e-6, path_tol=1e-2, energy_formula="thesis")
+    path = fc.solve_case(10.0, 0.5, 1.035, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
+    row = out["group_rows"][r0s.index(1.035)]
+    assert path["stop_reason"] == row["stop_reason"] == "wrinkled_contact"
+    assert row["stop_d_bar"] == pytest.approx(path["stop_d_bar"], abs=1e-8)
+    assert out["methods"][r0s.index(1.035)] == "path", out["why"]

@@ -3,8 +3,10 @@ governing failure changes, and where a failure curve reaches d = 0.
 
 The cases are taken in increasing r0.  The first is solved by the path method (the anchor);
 each following one from the curves of the previous cases' events, certified
-(:func:`~membrane_cli.core.curves.certify`), or, where the curves do not decide it, by the path
-method again (a *fallback*, which anchors the cases after it).  A stretch of certified cases
+(:func:`~membrane_cli.core.curves.certify`); where the sequence changed after a certified event,
+by the path method from that event on (:func:`~membrane_cli.core.curves.tail_case`); where the
+curves do not decide it, by the path method again (a *fallback*, which anchors the cases after
+it).  A stretch of certified cases
 ends at its last case; there a *coarse path* (the path method at the path tolerance throughout,
 a fraction of a full path's cost) must meet the same events in the same order, at
 displacements within :data:`COARSE_D` of the curves'; where it does not, that case is solved by

@@ -33,8 +33,12 @@ been met yet is > 0 (nothing else crossed first), (iv) no event sits below the p
 contact displacement (the path records such an event at its first state, not at its root), and
 (v) where the case ends at a fold after a switch of model, the path still rises in d at the
 switch (:func:`rises`).
-A case that fails any of these is solved by the path method (a *fallback*) and becomes the
-anchor of the following cases.  :mod:`membrane_cli.core.curve_map` adds the coarse paths that
+A case that fails any of these is walked by the path method from the last event of its
+certified beginning (:func:`tail_case`: the anchor's sequence changed after that event, and
+the walk meets what the path meets from there); where nothing before the change is certified,
+or the walk ends where the path's own stop depends on the steps that led there, the path
+method decides it from first contact (a *fallback*), and it becomes the anchor of the
+following cases.  :mod:`membrane_cli.core.curve_map` adds the coarse paths that
 check the ends of each stretch of certified cases.
 
 Bottoming out with the indenter's tip at the support is the line d/(2 r0) = 1, but no sign at
@@ -53,7 +57,7 @@ from . import results as R
 from .bvp import SolveFailure
 from .continuation import MAX_NODES, path_tol_cap, run_indentation
 from .guesses import blend, full_params
-from .path_run import FOLD_NOISE, MAX_STEP, PathRun, Switch, Unresolved
+from .path_run import FOLD_NOISE, LAST_STATE, MAX_STEP, PathRun, Switch, Unresolved
 from .path_state import Continuation
 from .point import Point
 from .materials import Material
@@ -99,6 +103,15 @@ NO_EVENT_FUNCTION = (R.LIMIT_POINT, R.UNSTABLE_SPHERE)
 
 class NotCertified(Exception):
     """The curves do not decide this case: the path method must."""
+
+
+class Walked(NotCertified):
+    """A walk to the tip (:func:`tail_to_tip`) that met more than the tip: the walk from
+    ``start`` (its record ``rec`` and stop ``stop``) is kept for :func:`tail_case`."""
+
+    def __init__(self, message: str, start, rec, stop):
+        super().__init__(message)
+        self.start, self.rec, self.stop = start, rec, stop
 
 
 @dataclass
@@ -161,26 +174,33 @@ def path_case(material: Material, r0: float, rho: float, *, tol: float, path_tol
     res = run_indentation(material, r0=r0, rho=rho, pressure="volume", tol=tol,
                           path_tol=path_tol, dense=False, keep_states=True, wrinkling=wrinkling)
     n = int(res.timings.get("n_solves", 0))
-    marks, curvable = [], res.stop.reason != R.SOLVER_FAILURE
-    located = [(row, st) for row, st in zip(res.rows, res.states or []) if st is not None]
-    on_path = [e for e in res.events if not e.before_indentation]
+    marks, curvable = _recorded_marks(r0, res.events, res.rows, res.states or [], res.stop)
+    return Case(r0, marks, res.stop, "path", n, res, curvable)
+
+
+def _recorded_marks(r0: float, events: list[Event], rows: list[dict], states: list, stop: Stop):
+    """The marks of the events a path recorded (``rows`` and ``states``: its event rows, in
+    order), and whether they can seed curves (every event on the path has its state, and the
+    stop is the last event, a terminal one)."""
+    marks, curvable = [], stop.reason != R.SOLVER_FAILURE
+    located = [(row, st) for row, st in zip(rows, states) if st is not None]
+    on_path = [e for e in events if not e.before_indentation]
     if len(located) != len(on_path):
         curvable = False  # an event without its own state: nothing to start a curve from
-    for e in res.events:
+    for e in events:
         marks.append(Mark(event_key(e, False), e.kind, e.formula))
     if curvable:
-        marks = [m for m, e in zip(marks, res.events) if e.before_indentation]
+        marks = [m for m, e in zip(marks, events) if e.before_indentation]
         for e, (row, st) in zip(on_path, located):
             pr = st.problem
             marks.append(Mark(event_key(e, pr.wrinkled), e.kind, e.formula, (pr.shank, pr.wrinkled),
                               row.get("continuation", "d"),
                               Point(st, row, float(e.d_bar), st.lam0 / r0)))
-    if curvable and (not res.events or res.stop.reason != res.events[-1].kind
-                     or not res.events[-1].terminal):
+    if curvable and (not events or stop.reason != events[-1].kind or not events[-1].terminal):
         curvable = False  # a stop that is not a located event (step limit, ...)
-    if res.stop.reason == R.UNSTABLE_SPHERE:
+    if stop.reason == R.UNSTABLE_SPHERE:
         curvable = False  # an unstable sphere: no state for a curve to follow
-    return Case(r0, marks, res.stop, "path", n, res, curvable)
+    return marks, curvable
 
 
 @dataclass
@@ -480,32 +500,14 @@ TAIL_STEPS = 400
 TAIL_FIRST_STEP = 0.4 * MAX_STEP
 
 
-def tail_to_tip(G: Group, r0: float, marks: list[Mark]) -> Mark:
-    """Bottoming out with the tip at the support at ``r0``, reached by the path method from the
-    last event the curves located (``marks``) on to the path's end.
-
-    The tip's curve is the line d/(2 r0) = 1, but no sign at the tip's state shows an overlap
-    of the free membrane on the way there (see :func:`certify`), so that stretch of the path
-    is walked: from the event's state at the map's path tolerance, watching every event
-    function as the path does, with the tip landed on at the reporting tolerance.  A tail that
-    meets anything before the tip raises :class:`NotCertified`, and the path method decides
-    the case from first contact.  Measured on the thesis grid (J0 15, rho 1, r0 1.2): the tail
-    from energy failure at 0.769 takes 9 solves, the case 15-17 with the energy failure's curve,
-    where the whole path takes 49.  A tail from a switch of model (shank contact, a wrinkled
-    zone opening or closing) enters the next model first, as the path does: at low inflation
-    (J0 10, rho 0.5, r0 1.045-1.085) the cases then take 23-33 solves, where the path from first
-    contact, through the wrinkled zone, takes ~105.  A tip with no
-    event located before it on the path (energy failure already at the sphere) has no stretch
-    the curves saved: raises too.
-    """
-    on_path = [m for m in marks if m.point is not None]
-    if not on_path:
-        raise NotCertified("bottoming out with the tip at the support and no event before it on the "
-                           "path: the path from first contact decides it")
-    start = on_path[-1]
-    if start.kind not in (R.ENERGY_FAILURE,) + SWITCHES:
-        raise NotCertified(f"bottoming out with the tip at the support after {start.key}: the "
-                           "path from first contact decides it")
+def _walk_from(G: Group, r0: float, marks: list[Mark], start: Mark) -> tuple[PathRecord, Stop | None]:
+    """The path method from ``start``'s state (the last event located by the curves, ``marks``
+    those located up to it) on to the path's end: at the map's path tolerance, every event
+    function watched as the path watches it, events located at the reporting tolerance.  From
+    a switch of model (shank contact, a wrinkled zone opening or closing) the walk enters the
+    next model first, as the path does.  Returns the walk's record (its events' rows and
+    states) and its stop (None: no stop within TAIL_STEPS); raises :class:`NotCertified` for
+    a stop the path tolerance does not resolve (the path method repeats a run tighter)."""
     # the path method's own path tolerance and node cap
     P = Continuation(G.material, r0, G.rho, "volume", min(G.path_tol, path_tol_cap(G.tol, r0)), MAX_NODES,
                      wrinkling=G.wrinkling)
@@ -521,9 +523,9 @@ def tail_to_tip(G: Group, r0: float, marks: list[Mark]) -> Mark:
     stop = None
     try:
         if start.kind in SWITCHES:
-            # on with the next model (the shank, a wrinkled zone opened or closed) as the path
-            # goes on (PathRun.enter: its first state just past the event, events crossed in
-            # between recorded), from the event's own state and a step of the tail's first length
+            # on with the next model as the path goes on (PathRun.enter: its first state just
+            # past the event, events crossed in between recorded), from the event's own state
+            # and a step of the tail's first length
             stop = run.enter(Switch(start.point, start.kind), start.point, start.control, 1.0,
                              step=TAIL_FIRST_STEP)
         for _ in range(TAIL_STEPS if stop is None else 0):
@@ -531,21 +533,124 @@ def tail_to_tip(G: Group, r0: float, marks: list[Mark]) -> Mark:
             if stop is not None:
                 break
     except Unresolved as exc:
-        raise NotCertified(f"the path from {start.key} to the support: {exc}") from None
+        raise NotCertified(f"the path from {start.key} to its end: {exc}") from None
     finally:
         G.n_solves += P.n_solves
+    return rec, stop
+
+
+def _tail_start(marks: list[Mark], what: str) -> Mark:
+    """The last event located on the path (``marks``), where a walk can start (:func:`_walk_from`:
+    an energy failure, which does not change the path, or a switch of model); raises
+    :class:`NotCertified` (``what``: the stop the walk is for) where there is none."""
+    on_path = [m for m in marks if m.point is not None]
+    if not on_path:
+        raise NotCertified(f"{what} and no event before it on the path: the path from first contact "
+                           "decides it")
+    start = on_path[-1]
+    if start.kind not in (R.ENERGY_FAILURE,) + SWITCHES:
+        raise NotCertified(f"{what} after {start.key}: the path from first contact decides it")
+    return start
+
+
+def tail_to_tip(G: Group, r0: float, marks: list[Mark]) -> Mark:
+    """Bottoming out with the tip at the support at ``r0``, reached by the path method from the
+    last event the curves located (``marks``) on to the path's end (:func:`_walk_from`).
+
+    The tip's curve is the line d/(2 r0) = 1, but no sign at the tip's state shows an overlap
+    of the free membrane on the way there (see :func:`certify`), so that stretch of the path
+    is walked, and must meet the tip and nothing else (where it meets more, :func:`curve_case`
+    takes the walk's events as the case's, :func:`tail_case`).  Measured on the thesis grid
+    (J0 15, rho 1, r0 1.2): the tail from energy failure at 0.769 takes 9 solves, the case
+    15-17 with the energy failure's curve, where the whole path takes 49.  From a switch of
+    model: at low inflation (J0 10, rho 0.5, r0 1.045-1.085) the cases then take 23-33 solves,
+    where the path from first contact, through the wrinkled zone, takes ~105.  A tip with no
+    event located before it on the path (energy failure already at the sphere) has no stretch
+    the curves saved: raises too.
+    """
+    start = _tail_start(marks, "bottoming out with the tip at the support")
+    rec, stop = _walk_from(G, r0, marks, start)
     kinds = [e.kind for e in rec.events]
     if stop is None or kinds != [R.BOTTOMED_OUT] or stop.reason != R.BOTTOMED_OUT:
         met = ", ".join(kinds) or "nothing"
-        raise NotCertified(f"the path from {start.key} at d/(2 r0) = {start.d_bar:.9g} met {met} "
-                           f"and stopped {stop.reason if stop else 'nowhere'}, not only at the tip")
+        raise Walked(f"the path from {start.key} at d/(2 r0) = {start.d_bar:.9g} met {met} "
+                     f"and stopped {stop.reason if stop else 'nowhere'}, not only at the tip", start, rec, stop)
     row, st = rec.rows[-1], rec.states[-1]
-    mark = Mark(R.BOTTOMED_OUT, R.BOTTOMED_OUT, None, (P.shank, P.wrinkled), "d",
+    mark = Mark(R.BOTTOMED_OUT, R.BOTTOMED_OUT, None, (st.problem.shank, st.problem.wrinkled), "d",
                 Point(st, row, float(stop.d_bar), st.lam0 / r0))
     if not at_tip(mark):
         raise NotCertified(f"the path from {start.key} bottomed out at d/(2 r0) = {stop.d_bar:.9g} "
                            "with the membrane pinched, not the tip at the support")
     return mark
+
+
+def tail_case(G: Group, P: Continuation, r0: float, marks: list[Mark], first_d_bar: float,
+              why: NotCertified) -> Case:
+    """The case at ``r0`` where the curves' events do not make the anchor's sequence (``why``):
+    the longest run of them from the start that the curves do certify (:func:`certified_prefix`),
+    then the path method from the last of them on (:func:`_walk_from`), whatever it meets.
+
+    The walk is the path itself from a state the path passes through having met exactly those
+    events: the stretch from first contact to it is the curves', the rest the path's.  Where
+    two curves cross after a located event (J0 15, rho 1, r0 1.65 on the thesis grid: local
+    failure now before shank contact, after the energy failure at d/(2 r0) 0.85) the walk is
+    the stretch after that event; where nothing before the change is certified, or the walk
+    does not end in a located terminal event, raises ``why`` and the path method decides the
+    case from first contact.
+    """
+    prefix = certified_prefix(G, P, marks, first_d_bar)
+    try:
+        start = _tail_start(prefix, "a change of the event sequence")
+    except NotCertified:
+        raise why from None
+    if not rises(G, P, start):
+        # the event's curve went on past a fold of the path, where d falls as lam(0) rises:
+        # the path folds before it (J0 15, rho 0.2, r0 1.165: shank contact at d/(2 r0)
+        # 0.536357, past the three-region model's fold at 0.5363594), and a walk from it would
+        # enter the next model beyond the path's end
+        raise why
+    if isinstance(why, Walked) and why.start is start:
+        rec, stop = why.rec, why.stop  # the walk to the tip met more: it is this walk
+    else:
+        rec, stop = _walk_from(G, r0, prefix, start)
+    if stop is None or rec.warnings or stop.reason == R.WRINKLED_CONTACT or LAST_STATE in stop.message:
+        # a stop where the steps could go no further, or a walk that warns of an event it
+        # stepped over or of a zone closing unlocated: where these lie depends on the steps
+        # that led there (J0 10, rho 0.5, r0 1.035: the zone model converged to d/(2 r0)
+        # 0.3121 on the path from first contact, to 0.3569 on the walk from wrinkling onset),
+        # and the path from first contact (run_indentation, which also repeats such runs at
+        # other path tolerances) is the map's answer
+        raise why
+    walked, curvable = _recorded_marks(r0, rec.events, rec.rows, rec.states or [], stop)
+    if not curvable or not walked:
+        raise why
+    out = prefix[:prefix.index(start) + 1] + walked
+    return Case(r0, out, stop, "curve", 0)
+
+
+def certified_prefix(G: Group, P: Continuation, marks: list[Mark], first_d_bar: float) -> list[Mark]:
+    """The longest run of ``marks`` from the start (the events the inflated sphere meets, then
+    those located on the path, in order) that :func:`certify` would pass as the beginning of a
+    case: each event at least ORDER_MARGIN after the one before, none before the first contact
+    state, and at each located state every event function not met yet > 0."""
+    out: list[Mark] = []
+    met: set[str] = set()
+    last = None
+    for m in marks:
+        if m.point is None:
+            out.append(m)
+            met.add(m.key)
+            continue
+        if (last is not None and m.d_bar - last.d_bar <= ORDER_MARGIN) or m.d_bar < first_d_bar \
+                or m.key == R.LIMIT_POINT or at_tip(m):
+            break
+        seen = met | {m.key}
+        if any(g <= 0.0 for key, g in G.functions(P, m.point, m.model).items()
+               if key not in seen and not key.startswith("profile:")):
+            break
+        out.append(m)
+        met, last = seen, m
+    return out
 
 
 def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e-4) -> Case:
@@ -563,18 +668,22 @@ def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e
             marks.append(Mark(key, kind, formula or None))
     met = {m.key for m in marks}
     tail = False
-    for m in last.marks:
-        if m.key in met:
-            continue
-        if m.point is None:
-            raise NotCertified(f"{m.key} is no longer met by the inflated sphere")
-        if m is last.marks[-1] and at_tip(m):
-            marks.append(tail_to_tip(G, r0, marks))
-            tail = True
-            continue
-        prev = _history(history, m.key, m.model)
-        marks.append(locate_mark(G, P, m, prev, [c.r0 for c in history[-len(prev):]]))
-    certify(G, P, marks, first_d_bar, tail=tail)
+    try:
+        for m in last.marks:
+            if m.key in met:
+                continue
+            if m.point is None:
+                raise NotCertified(f"{m.key} is no longer met by the inflated sphere")
+            if m is last.marks[-1] and at_tip(m):
+                marks.append(tail_to_tip(G, r0, marks))
+                tail = True
+                continue
+            prev = _history(history, m.key, m.model)
+            marks.append(locate_mark(G, P, m, prev, [c.r0 for c in history[-len(prev):]]))
+        certify(G, P, marks, first_d_bar, tail=tail)
+    except NotCertified as exc:
+        # the anchor's sequence does not hold here: the events it certifies, then the path
+        return tail_case(G, P, r0, marks, first_d_bar, exc)
     stop_mark = marks[-1]
     row = dict(stop_mark.point.row, event=stop_mark.kind)
     text = ev.STOP_TEXT.get(stop_mark.kind, stop_mark.kind)

@@ -113,6 +113,10 @@ CLOSE_NEAR = 2.0
 #: (a solver failure before; now the zone opens and the path folds at d/(2 r0) 0.03642 and
 #: 0.03622)
 SWITCH_OFFSETS = (1.0, 10.0, 100.0, 1000.0)
+#: how the message of a stop at the last state that converged (not at an event's root) names
+#: it (:meth:`PathRun.stuck`, :meth:`PathRun.touching`): where such a stop lies depends on the
+#: steps that led there, so only the whole path gives it (:func:`.curves.tail_case`)
+LAST_STATE = "at this, the last converged state"
 
 
 def model_of(pt: Point) -> tuple[bool, bool]:
@@ -339,7 +343,7 @@ class PathRun:
         where = "" if beyond is None else f", and touches it before d/(2 r0) = {beyond.d_bar:.6g}"
         return Stop(R.WRINKLED_CONTACT, pt.d_bar,
                     f"{ev.STOP_TEXT[R.WRINKLED_CONTACT]}: the zone's edge is {gap:.2g} of the free "
-                    "width from the contact edge at this, the last converged state" + where
+                    f"width from the contact edge {LAST_STATE}" + where
                     + (ev.NO_CLOSER if self.zone_clear else ev.NO_CLOSER_FROM_ONSET), row)
 
     def closing_zone(self) -> tuple[Point, int] | None:
@@ -383,8 +387,8 @@ class PathRun:
             self.emit(row, pt)
         return Stop(R.BOTTOMED_OUT, pt.d_bar,
                     f"{ev.STOP_TEXT[R.BOTTOMED_OUT]}: the free membrane's gap to a rigid body is "
-                    f"{pt.row['min_gap']:.2g} (contact within {ev.GAP_SLACK:g}) at this, the last "
-                    "converged state, and it overlaps the body before "
+                    f"{pt.row['min_gap']:.2g} (contact within {ev.GAP_SLACK:g}) {LAST_STATE}, "
+                    "and it overlaps the body before "
                     f"d/(2 r0) = {beyond.d_bar:.6g} (no state between converges: {exc})", row)
 
     def confirm_overlap(self, pt: Point, tol: float) -> None:
