@@ -194,7 +194,11 @@ def test_signal_to_a_real_run_leaves_interrupted_and_a_valid_table(tmp_path, sig
 
     cmd = [sys.executable, "-m", "membrane_cli", "indent", "--tol", "1e-8", "--quiet", "--no-figures",
            "--out", str(tmp_path)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # SIGINT as an interactive shell leaves it: a suite started in the background (`pytest &`,
+    # nohup) ignores SIGINT, the child inherits that, and Python keeps it ignored (README,
+    # "membrane indent ... &"), so the run would finish with exit 0
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 120
         table = None
