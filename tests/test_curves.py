@@ -430,9 +430,10 @@ def test_a_change_of_sequence_after_a_located_event_is_the_path_from_that_event(
 def test_a_walk_that_ends_where_the_zone_model_stops_converging_is_not_the_maps_answer():
     """J0 10, rho 0.5, r0 1.005-1.04: at 1.035 the slack meridian's curve state is singular and
     the walk from wrinkling onset meets the wrinkled zone's edge at a contact edge at d/(2 r0)
-    0.3569, while the path from first contact stops at 0.3121, where its zone model converges
-    no closer (wrinkled_contact, which run_indentation also repeats at other path tolerances).
-    Where such a stop lies depends on the steps that led there: the path method decides it."""
+    0.3569, while the path from first contact at the map's path tolerance stops at 0.3121,
+    where its zone model converges no closer, and run_indentation repeats it at path tol 1e-3
+    (0.35688758, 2.7e-8 from the walk's).  Where a wrinkled_contact lies depends on the steps
+    that led there and on those repeats: the path method decides it."""
     r0s = (1.005, 1.01, 1.015, 1.02, 1.025, 1.03, 1.035, 1.04)
     out = fc.solve_group_unit(10.0, 0.5, r0s, tol=1e-6, path_tol=1e-2, energy_formula="thesis")
     path = fc.solve_case(10.0, 0.5, 1.035, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]

@@ -202,6 +202,46 @@ def test_a_zone_that_converges_no_closer_is_tried_at_a_looser_path_tolerance(mon
         assert seen == [1e-8] and res.stop is first
 
 
+def test_a_loose_path_that_converges_no_closer_is_tried_at_path_tol_1e_3(monkeypatch):
+    """A failure map's path tol 1e-2: a wrinkled_contact where no step converged any more after
+    the zone came from afar is run once more at LOOSER_PATH_TOL (1e-3), and the farther located
+    stop is kept; at path tol 1e-3 or tighter such a run stands (the stress matrix's zones at the
+    pressure maximum end so at every tolerance)."""
+    from membrane_cli.core import continuation as C
+    from membrane_cli.core import events as ev
+    from membrane_cli.core.results import Stop
+
+    def runs(path_tol, stops):
+        seen = []
+
+        def path(P, rec, **kw):
+            seen.append(P.tol)
+            return stops[len(seen) - 1]
+
+        monkeypatch.setattr(C, "_follow", path)
+        return C.run_indentation(Varga(5.0), r0=1.1, rho=0.05, tol=1e-6, path_tol=path_tol), seen
+
+    stuck = Stop(R.WRINKLED_CONTACT, 0.31, "the wrinkled zone reached ..." + ev.NO_CLOSER)
+    located = Stop(R.WRINKLED_CONTACT, 0.36, "the wrinkled zone reached the edge of a contact region")
+    res, seen = runs(1e-2, [stuck, located])
+    assert seen == [1e-2, 1e-3] and res.stop is located
+    assert any("converged no farther than d/(2 r0) = 0.31" in w for w in res.warnings)
+    res, seen = runs(1e-3, [stuck, located])
+    assert seen == [1e-3] and res.stop is stuck
+
+
+def test_a_failure_maps_path_reaches_the_located_wrinkled_contact():
+    """J0 10, rho 0.5, r0 1.035 (volume): at the map's path tol 1e-2 the zone model converged no
+    closer than d/(2 r0) 0.3121 (its edge 0.2 % of the free width from the contact edge); the
+    repeat at path tol 1e-3 reaches the located wrinkled_contact, where `membrane indent`'s
+    default run (path tol 1e-3) stops too."""
+    res = run_indentation(Varga(10.0), r0=1.035, rho=0.5, tol=1e-6, path_tol=1e-2, dense=False)
+    ref = run_indentation(Varga(10.0), r0=1.035, rho=0.5, tol=1e-6, dense=False)
+    assert res.stop.reason == ref.stop.reason == R.WRINKLED_CONTACT
+    assert res.stop.d_bar == pytest.approx(ref.stop.d_bar, abs=1e-6)
+    assert res.stop.d_bar == pytest.approx(0.356888, abs=1e-6)
+
+
 @pytest.mark.stress
 def test_a_zone_born_next_to_the_contact_reaches_its_slack_meridian_at_tol_1e_8():
     """J0 5, rho 0.05, r0 1.001 (volume): the zone is 0.76 % of the free width from the

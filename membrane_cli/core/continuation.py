@@ -57,6 +57,11 @@ MAX_NODES = 20000
 #: that 1 % (J0 5, rho 0.05, r0 1.001, volume: 0.76 % at onset, 0.37 % at the slack meridian)
 #: ended at tol = path tol 1e-8 at d/(2 r0) 0.0073911, while path tol 1e-3 (events polished at
 #: 1e-8) reaches the slack meridian at 0.0077249680, as tol 1e-6 does
+#: ... and a run at a path tolerance looser than this (a failure map's 1e-2) that ends so after
+#: its zone approached the contact from afar is run once more at it, kept on the same terms:
+#: J0 10, rho 0.5, r0 1.035 (volume) stopped at d/(2 r0) 0.3121 at the map's path tol 1e-2, its
+#: zone's edge 0.2 % of the free width from the contact edge, where ``membrane indent`` (path
+#: tol 1e-3) reaches the located wrinkled_contact at 0.356888
 LOOSER_PATH_TOL = 1e-3
 
 
@@ -165,12 +170,17 @@ def run_indentation(material: Material, *, r0: float, rho: float, pressure: str 
                 and looser > path_tol * (1 + 1e-9):
             stuck, path_tol = (stop, rec, P, params), looser
             continue
+        if stuck is None and stop.reason == R.WRINKLED_CONTACT \
+                and stop.message.endswith(ev.NO_CLOSER) and path_tol > max(LOOSER_PATH_TOL, tol) * (1 + 1e-9):
+            stuck, path_tol = (stop, rec, P, params), max(LOOSER_PATH_TOL, tol)
+            continue
         if stuck is not None:
-            # the looser run is kept only where it ends at a located stop past the tight run's
-            # end; where its zone model converges no closer either, the tight run stands.  (A
-            # zone that approached the contact from afar is not tried again: J0 1.5-1000,
-            # rho 0.5, constant pressure end so at every tolerance, a few 1e-4 apart, and the
-            # repeat took J0 5 at the pressure maximum past the stress matrix's 60 s)
+            # the repeated run is kept only where it ends at a located stop past the first
+            # run's end; where its zone model converges no closer either, the first run stands.
+            # (A zone that approached the contact from afar is not tried again at a looser path
+            # tolerance: J0 1.5-1000, rho 0.5, constant pressure end so at every tolerance, a few
+            # 1e-4 apart, and the repeat took J0 5 at the pressure maximum past the stress
+            # matrix's 60 s; only a run looser than LOOSER_PATH_TOL is tried at it)
             if stop.d_bar > stuck[0].d_bar and not stop.message.endswith((ev.NO_CLOSER, ev.NO_CLOSER_FROM_ONSET)):
                 said.append(f"at path tol {stuck[3]['path_tol']:g} the wrinkled zone's model converged no "
                             f"farther than d/(2 r0) = {stuck[0].d_bar:.6g} (its edge within 1 % of the free "

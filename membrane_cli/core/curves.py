@@ -616,10 +616,10 @@ def tail_case(G: Group, P: Continuation, r0: float, marks: list[Mark], first_d_b
     if stop is None or rec.warnings or stop.reason == R.WRINKLED_CONTACT or LAST_STATE in stop.message:
         # a stop where the steps could go no further, or a walk that warns of an event it
         # stepped over or of a zone closing unlocated: where these lie depends on the steps
-        # that led there (J0 10, rho 0.5, r0 1.035: the zone model converged to d/(2 r0)
-        # 0.3121 on the path from first contact, to 0.3569 on the walk from wrinkling onset),
-        # and the path from first contact (run_indentation, which also repeats such runs at
-        # other path tolerances) is the map's answer
+        # that led there (J0 10, rho 0.5, r0 1.035 at the map's path tolerance: the zone model
+        # converged to d/(2 r0) 0.3121 on the path from first contact, to 0.3569 on the walk
+        # from wrinkling onset), and the path from first contact (run_indentation, which
+        # repeats such runs at another path tolerance) is the map's answer
         raise why
     walked, curvable = _recorded_marks(r0, rec.events, rec.rows, rec.states or [], stop)
     if not curvable or not walked:
