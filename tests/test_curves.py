@@ -45,6 +45,17 @@ def _group_and_paths(J0: float, rho: float, r0s: tuple, formula: str):
     return out, rows
 
 
+def _rows_are_the_paths(out, paths, r0s, stop: str, cols, abs: float, mode: str | None = None):
+    """Each case of a unit (``out``) ends as the path method's row of its r0 (``paths``) does: the
+    same stop (and ``mode``), the columns ``cols`` within ``abs``."""
+    for r0, row, path in zip(r0s, out["group_rows"], paths):
+        assert row["stop_reason"] == path["stop_reason"] == stop, r0
+        if mode is not None:
+            assert row["mode"] == path["mode"] == mode, r0
+        for col in cols:
+            assert row[col] == pytest.approx(path[col], abs=abs), (r0, col)
+
+
 @pytest.fixture(scope="module")
 def subset_maps():
     """The subset by both methods on 2 workers."""
@@ -222,9 +233,7 @@ def test_a_fold_is_followed_as_a_curve_and_agrees_with_the_path():
     r0s = (1.05, 1.1, 1.15, 1.2)
     out, paths = _group_and_paths(15.0, 0.01, r0s, "thesis")
     assert out["methods"] == ["path", "curve", "curve", "curve"]
-    for r0, row, path in zip(r0s, out["group_rows"], paths):
-        assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("limit_point", "none")
-        assert row["stop_d_bar"] == pytest.approx(path["stop_d_bar"], abs=1e-6), r0
+    _rows_are_the_paths(out, paths, r0s, "limit_point", ("stop_d_bar",), 1e-6, mode="none")
 
 
 def test_a_fold_after_a_switch_of_model_is_a_curve_case():
@@ -252,9 +261,7 @@ def test_a_fold_before_the_switch_leaves_the_case_to_the_path():
     out, paths = _group_and_paths(15.0, 0.2, r0s, "thesis")
     assert out["methods"] == ["path", "path", "curve"], out["why"]
     assert "folded in d before shank_contact" in out["why"][1]
-    for r0, row, path in zip(r0s, out["group_rows"], paths):
-        assert row["stop_reason"] == path["stop_reason"] == "limit_point"
-        assert row["stop_d_bar"] == pytest.approx(path["stop_d_bar"], abs=1e-6), r0
+    _rows_are_the_paths(out, paths, r0s, "limit_point", ("stop_d_bar",), 1e-6)
 
 
 def test_a_located_change_from_a_case_without_failure_starts_the_branch():
@@ -377,10 +384,7 @@ def test_a_fallback_with_the_same_events_keeps_the_curves_history(monkeypatch):
     out, paths = _group_and_paths(10.0, 0.5, r0s, "thesis")
     assert out["methods"] == ["path", "path", "curve"], out["why"]
     assert "slack_meridian" in out["why"][1]
-    for r0, row, path in zip(r0s, out["group_rows"], paths):
-        assert row["stop_reason"] == path["stop_reason"] == "slack_meridian"
-        for col in ("stop_d_bar", "d_wrinkle_bar"):
-            assert row[col] == pytest.approx(path[col], abs=1e-6), (r0, col)
+    _rows_are_the_paths(out, paths, r0s, "slack_meridian", ("stop_d_bar", "d_wrinkle_bar"), 1e-6)
 
 
 def test_a_tail_path_that_meets_another_event_ends_the_case_there(monkeypatch):
@@ -420,10 +424,8 @@ def test_a_change_of_sequence_after_a_located_event_is_the_path_from_that_event(
     r0s = (1.6, 1.65, 1.7)
     out, paths = _group_and_paths(15.0, 1.0, r0s, "thesis")
     assert out["methods"] == ["path", "curve", "curve"], out["why"]
-    for r0, row, path in zip(r0s, out["group_rows"], paths):
-        assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("local_failure", "energy")
-        for col in ("d_local_bar", "d_energy_thesis_bar", "stop_d_bar"):
-            assert row[col] == pytest.approx(path[col], abs=1e-8), (r0, col)
+    _rows_are_the_paths(out, paths, r0s, "local_failure", ("d_local_bar", "d_energy_thesis_bar", "stop_d_bar"),
+                        1e-8, mode="energy")
     assert out["group_rows"][1]["n_solves"] < paths[1]["n_solves"], (out["group_rows"][1]["n_solves"], paths[1]["n_solves"])
 
 
