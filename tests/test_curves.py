@@ -443,3 +443,25 @@ def test_a_walk_that_ends_where_the_zone_model_stops_converging_is_not_the_maps_
     assert path["stop_reason"] == row["stop_reason"] == "wrinkled_contact"
     assert row["stop_d_bar"] == pytest.approx(path["stop_d_bar"], abs=1e-8)
     assert out["methods"][r0s.index(1.035)] == "path", out["why"]
+
+
+@pytest.mark.parametrize("control_value", [-0.05, 1.3, float("nan")])
+def test_a_root_iterate_outside_the_physical_states_is_not_solved(monkeypatch, control_value):
+    """A curve's root iterate at d/(2 r0) <= 0 or > 1 (or not finite) ends the attempt at once:
+    solving there only fails, slowly (up to 0.6 s each on the step-0.005 thesis grid)."""
+    from membrane_cli.core import curves as C
+    from membrane_cli.core.materials import make_material
+
+    mat = make_material("varga", 5.0)
+    case = C.path_case(mat, 1.2, 1.0, tol=1e-6, path_tol=1e-2, wrinkling="relax")
+    m = case.mark("energy_failure:corrected")  # located in d on the path
+    assert m.control == "d" and m.point is not None
+    G = C.Group(mat, 1.0, 1e-6, "relax", path_tol=1e-2)
+    P = G.continuation(1.25)
+    guess = (m.point.state.x, m.point.state.y, C.full_params(m.point))
+    monkeypatch.setattr(C, "_predict", lambda prev, r0s, r0, fixed: (guess, control_value, m.slope))
+    with pytest.raises(C.NotCertified, match="left the physical states"):
+        C.locate_mark(G, P, m, [m], [1.2])
+    assert G.n_solves == 0
+    assert C.in_range("d", 1.0) and C.in_range("d", 1e-9) and not C.in_range("d", 0.0)
+    assert C.in_range("lambda_0", 1e-3) and not C.in_range("lambda_0", -1e-3)

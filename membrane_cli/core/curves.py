@@ -287,6 +287,19 @@ def extrapolate(sigs: list[float], r0s: list[float], r0: float) -> float:
     return quad if abs(quad - line) <= abs(line - s3) else line
 
 
+_CONTROL_TEXT = {"d": "d/(2 r0)", "lambda_0": "lam(0)/r0"}
+
+
+def in_range(control: str, value: float) -> bool:
+    """Is ``value`` of the path's control a physical state: 0 < d/(2 r0) <= 1 (in contact, the
+    indenter not below the support), lam(0)/r0 > 0?  A secant step outside it is not solved:
+    such solves fail, and slowly (measured on the step-0.005 thesis grid: 33 of them at d < 0,
+    d > 1 or lam(0) < 0, 8.6 s of 305 s of solves, up to 0.6 s each, every one a failure)"""
+    if not math.isfinite(value):
+        return False
+    return 0.0 < value <= 1.0 if control == "d" else value > 0.0
+
+
 def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[float]) -> Mark:
     """The state of event ``m`` at ``P.r0``, continued from its marks ``prev`` at ``r0s``.
 
@@ -308,6 +321,9 @@ def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[
     solved: dict[float, Point] = {}
 
     def f(sig: float) -> float:
+        if not in_range(m.control, sig):
+            raise NotCertified(f"{m.key} at r0 = {r0:.9g}: the root's iterate left the physical states "
+                               f"({_CONTROL_TEXT[m.control]} = {sig:.6g})")
         if solved:
             near = solved[min(solved, key=lambda v: abs(v - sig))]
             g = (near.state.x, near.state.y, full_params(near))
@@ -374,6 +390,9 @@ def locate_fold_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: 
     pts: dict[float, Point] = {}
 
     def at(l: float) -> Point:
+        if not in_range("lambda_0", l):
+            raise NotCertified(f"limit_point at r0 = {r0:.9g}: the fold's states left the physical ones "
+                               f"(lam(0)/r0 = {l:.6g})")
         if l not in pts:
             if pts:
                 near = pts[min(pts, key=lambda v: abs(v - l))]
