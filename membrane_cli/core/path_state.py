@@ -34,8 +34,12 @@ from .wrinkling import edge_slopes, merge_free, zone_guess
 #: guess that wanders refines without end (first contact of J0 200, rho 0.01, r0 1.01 spent 16 s
 #: reaching 20000 nodes before failing; J0 1.5, rho 0.001, r0 1.001 two zone-model solves at tol
 #: 1e-3 36 s reaching 5000); a converging one needs a few times its guess's nodes at most, so a
-#: capped failure is cut and retried at once
-NODE_FLOOR, NODE_GROWTH = 500, 10
+#: capped failure is cut and retried at once.  NODE_GROWTH 4 (it was 10): of 1,380 warm solves of
+#: the default failure map's paths (J0 5, corrected E_p, r0 1.0006-1.3) the largest grew its mesh
+#: 7.4-fold, three more than 4-fold, 99 % less than 2-fold, while the 13 that reached the cap and
+#: failed took 16.8 of its 52.6 s of solves; at 4 the map's paths take 24 % less time, their
+#: events within 4.7e-9 of before, every stop the same
+NODE_FLOOR, NODE_GROWTH = 500, 4
 #: node cap of the coarse first-contact solves (tol 1e-3 needs a few dozen to a few hundred)
 FIRST_CONTACT_NODES = 2000
 #: first contact is tried at the requested d/(2 r0), then at these fractions of it: a barely
