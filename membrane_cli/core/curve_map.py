@@ -42,8 +42,9 @@ from .results import governing_failure
 #: stretch.  Measured: the coarse path (tol = path_tol = 1e-2) places events within ~1e-3 of
 #: the tol-1e-6 ones; a curve that followed another root of its function is off by far more
 COARSE_D = 5e-3
-#: tolerance in r0 of a located change of mode and of a critical inflation
-R0_TOL = 1e-8
+#: tolerance in r0 of a located change of mode (the issue asks for 1e-6; 1e-7 keeps a tenth of
+#: it, where 1e-8 took the Illinois method one trial more, two events' states each, per change)
+R0_TOL = 1e-7
 
 
 @dataclass
