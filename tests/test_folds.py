@@ -273,3 +273,21 @@ def test_a_fold_whose_peak_inside_a_rising_step_is_within_the_noise_is_the_stop(
     assert res.stop.d_bar == pytest.approx(tighter.stop.d_bar, abs=1e-8)
     assert res.stop.d_bar == pytest.approx(0.5278884690, abs=1e-8)
     assert not any(e.kind == "local_failure" for e in res.events)
+
+
+def test_constant_pressure_at_the_pressure_maximum_keeps_the_wide_node_cap():
+    """Varga J0 1000, rho 0.001, constant pressure at the inflation-pressure maximum, tol 1e-3:
+    next to the neutral sphere the steps near first contact grow their meshes more than
+    fourfold, and with the failure maps' node cap (4 times the guess, ``NODE_GROWTH_VOLUME``)
+    the path took other steps and located a "fold" at d/(2 r0) 4.8e-4 (J0 50, rho 0.2: a
+    bottoming out at 3e-4 instead of the fold at 0.547).  Under constant pressure the cap is
+    NODE_GROWTH, and the path rises to the fold where tol 1e-6 puts it (0.01372)."""
+    from membrane_cli.core import path_state
+    from membrane_cli.core.sphere import inflation_pressure_maximum
+
+    assert path_state.NODE_GROWTH_VOLUME < path_state.NODE_GROWTH
+    mat = Varga(1000.0)
+    res = run_indentation(mat, r0=float(inflation_pressure_maximum(mat)), rho=0.001, pressure="constant",
+                          tol=1e-3)
+    assert res.stop.reason == "limit_point", res.stop.message
+    assert res.stop.d_bar == pytest.approx(0.013716, abs=5e-5)

@@ -34,12 +34,18 @@ from .wrinkling import edge_slopes, merge_free, zone_guess
 #: guess that wanders refines without end (first contact of J0 200, rho 0.01, r0 1.01 spent 16 s
 #: reaching 20000 nodes before failing; J0 1.5, rho 0.001, r0 1.001 two zone-model solves at tol
 #: 1e-3 36 s reaching 5000); a converging one needs a few times its guess's nodes at most, so a
-#: capped failure is cut and retried at once.  NODE_GROWTH 4 (it was 10): of 1,380 warm solves of
-#: the default failure map's paths (J0 5, corrected E_p, r0 1.0006-1.3) the largest grew its mesh
-#: 7.4-fold, three more than 4-fold, 99 % less than 2-fold, while the 13 that reached the cap and
-#: failed took 16.8 of its 52.6 s of solves; at 4 the map's paths take 24 % less time, their
-#: events within 4.7e-9 of before, every stop the same
-NODE_FLOOR, NODE_GROWTH = 500, 4
+#: capped failure is cut and retried at once
+NODE_FLOOR, NODE_GROWTH = 500, 10
+#: NODE_GROWTH under volume control (every failure map's pressure).  Of 1,380 warm solves of the
+#: default failure map's paths (J0 5, corrected E_p, r0 1.0006-1.3) the largest grew its mesh
+#: 7.4-fold, three more than 4-fold, 99 % less than 2-fold, while the 13 that reached a cap of 10
+#: times and failed took 16.8 of its 52.6 s of solves; at 4 the map's paths take a quarter less
+#: time, their events within 4.7e-9 of before, every stop the same (also on 354 stress cases
+#: at tol 1e-3, r0 1.001 and 1.01).  Not under constant pressure: at the pressure maximum, where
+#: the sphere is neutral, steps near first contact need the larger meshes, and with 4 two
+#: stress cases at tol 1e-3 ended elsewhere (J0 50, rho 0.2: bottomed_out at d/(2 r0) 3e-4
+#: instead of limit_point at 0.547; J0 1000, rho 0.001: a fold at 4.8e-4 instead of 0.0137)
+NODE_GROWTH_VOLUME = 4
 #: node cap of the coarse first-contact solves (tol 1e-3 needs a few dozen to a few hundred)
 FIRST_CONTACT_NODES = 2000
 #: first contact is tried at the requested d/(2 r0), then at these fractions of it: a barely
@@ -117,7 +123,8 @@ class Continuation:
         params = convert_params(params, pr)
         tol = self.tol if tol is None else tol
         if max_nodes is None:
-            max_nodes = max(NODE_FLOOR * (COARSE_TOL / tol) ** 0.25, NODE_GROWTH * np.size(x))
+            growth = NODE_GROWTH_VOLUME if self.pressure == "volume" else NODE_GROWTH
+            max_nodes = max(NODE_FLOOR * (COARSE_TOL / tol) ** 0.25, growth * np.size(x))
         nodes = int(min(self.max_nodes, max_nodes))
         # (tol 1e-3 and looser: solve_bvp as it is, every run at the default tolerances unchanged)
         stall = (None if cold or tol >= COARSE_TOL
