@@ -40,11 +40,12 @@ NODE_FLOOR, NODE_GROWTH = 500, 10
 #: default failure map's paths (J0 5, corrected E_p, r0 1.0006-1.3) the largest grew its mesh
 #: 7.4-fold, three more than 4-fold, 99 % less than 2-fold, while the 13 that reached a cap of 10
 #: times and failed took 16.8 of its 52.6 s of solves; at 4 the map's paths take a quarter less
-#: time, their events within 4.7e-9 of before, every stop the same (also on 354 stress cases
-#: at tol 1e-3, r0 1.001 and 1.01).  Not under constant pressure: at the pressure maximum, where
-#: the sphere is neutral, steps near first contact need the larger meshes, and with 4 two
-#: stress cases at tol 1e-3 ended elsewhere (J0 50, rho 0.2: bottomed_out at d/(2 r0) 3e-4
-#: instead of limit_point at 0.547; J0 1000, rho 0.001: a fold at 4.8e-4 instead of 0.0137)
+#: time, their events within 4.7e-9 of before, every stop the same (and the stress matrix's
+#: 826 cases at tol 1e-3 end where they did, to the digit).  Not under constant pressure: at
+#: the pressure maximum, where the sphere is neutral, steps near first contact need the larger
+#: meshes, and with 4 two stress cases at tol 1e-3 ended elsewhere (J0 50, rho 0.2:
+#: bottomed_out at d/(2 r0) 3e-4 instead of limit_point at 0.547; J0 1000, rho 0.001: a fold
+#: at 4.8e-4 instead of 0.0137)
 NODE_GROWTH_VOLUME = 4
 #: node cap of the coarse first-contact solves (tol 1e-3 needs a few dozen to a few hundred)
 FIRST_CONTACT_NODES = 2000
