@@ -421,7 +421,7 @@ def failure_map(spec: FailureMapSpec | Mapping[str, Any] | None = None, /, *,
                 tol: float = 1e-6,
                 path_tol: float = 1e-2,
                 wrinkling: str = "relax",
-                method: str = "path",
+                method: str = "curve",
                 workers: int | None = None,
                 scheduler: str | None = None):
     """The failure map as a DataFrame, without files (``membrane failure-map``, 4.0.5).
@@ -431,10 +431,10 @@ def failure_map(spec: FailureMapSpec | Mapping[str, Any] | None = None, /, *,
     ``d_energy_thesis_bar`` (printed), the governing ``d_fail_bar`` and ``mode`` under
     ``energy_formula``, the wrinkling onset ``d_wrinkle_bar`` (``wrinkling="relax"``: the path goes
     on past it with a tension-field zone; ``"stop"``: it ends there), and the path's stop.  ``r0`` None: per (J0, rho), 1 + r0_step, ... below
-    the critical inflation under ``energy_formula``.  ``method="curve"`` follows each
-    failure event in r0 per (J0, rho) and solves by the path method only the cases the curves do
-    not certify (today slower than the path method on the thesis grid); ``"path"`` (default)
-    indents every case.  The cases run on ``workers`` processes
+    the critical inflation under ``energy_formula``.  ``method="curve"`` (default) follows
+    each failure event in r0 per (J0, rho) and solves by the path method only the cases the curves
+    do not certify (the same rows; on the thesis grid 0.7 of the path method's time, on a grid of
+    step 0.005 0.4); ``"path"`` indents every case.  The cases run on ``workers`` processes
     (every core by default) or on the Dask ``scheduler``.  ``df.attrs``: ``energy_formula``,
     ``method``, ``changes`` (a DataFrame of the located mode changes and critical inflations,
     columns ``commands.failure_cases.CHANGE_COLUMNS``) and ``curves`` (counts: cases from curves,

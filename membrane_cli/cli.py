@@ -397,7 +397,8 @@ def failure_map(
     method: Annotated[
         Optional[str],
         _opt("--method", "curve: follow each failure event in r0 per (J0, rho), certified, the path method "
-             "where not (on the thesis grid about 0.7 of path's time); path: indent every case [default: path].", "curve|path"),
+             "where not (on the thesis grid about 0.7 of path's time); path: indent every case [default: curve; "
+             "path with --keep-tables].", "curve|path"),
     ] = None,
     resume: Annotated[
         Optional[Path], _opt("--resume", "Finish the interrupted map of this run folder (its spec.json).", "RUN_DIR")
@@ -414,10 +415,10 @@ def failure_map(
 ) -> None:
     """Failure displacement d/(2 r0) and mode against inflation r0/R (thesis 4.0.5, Figs. 4.17-4.20).
 
-    Every combination of J0, rho and r0 is a case.  --method path (default) indents every case to
-    its first terminal stop; --method curve follows each failure event in r0 per (J0, rho), solves
-    by the path method only the cases the curves do not certify, and locates the mode changes
-    (tables/failure_map_changes.csv).  The work runs in a pool of worker processes (or on a Dask
+    Every combination of J0, rho and r0 is a case.  --method curve (default) follows each failure
+    event in r0 per (J0, rho), solves by the path method only the cases the curves do not certify,
+    and locates the mode changes (tables/failure_map_changes.csv); --method path (and
+    --keep-tables) indents every case to its first terminal stop.  The work runs in a pool of worker processes (or on a Dask
     cluster); finished cases are appended to tables/failure_map.csv at once, so --resume RUN_DIR
     finishes an interrupted map.
     """

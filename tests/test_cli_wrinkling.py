@@ -55,18 +55,27 @@ def test_failure_map_spec_takes_wrinkling():
         FailureMapSpec(wrinkling="later")
 
 
-def test_failure_map_passes_wrinkling_to_each_case(monkeypatch, invoke, tmp_path):
-    """membrane failure-map --wrinkling stop: every case is solved with wrinkling='stop'."""
+@pytest.mark.parametrize("method", ["path", "curve"])
+def test_failure_map_passes_wrinkling_to_each_case(monkeypatch, invoke, tmp_path, method):
+    """membrane failure-map --wrinkling stop: every case (path) or (J0, rho) unit (curve, the
+    default) is solved with wrinkling='stop'."""
     seen = []
+    res = IndentResult(params={}, rows=[], events=[], stop=Stop("bottomed_out", 1.0), profiles={},
+                       E_p=None, E_p_thesis=None, p0=1.0)
 
     def case(J0, rho, r0, **kw):
         seen.append(kw["wrinkling"])
-        res = IndentResult(params={}, rows=[], events=[], stop=Stop("bottomed_out", 1.0), profiles={},
-                           E_p=None, E_p_thesis=None, p0=1.0)
         return {"row": fc.case_row(J0, rho, r0, res, kw["energy_formula"], 0.0), "rows": None}
 
+    def group(J0, rho, r0s, **kw):
+        seen.extend([kw["wrinkling"]] * len(r0s))
+        return {"group_rows": [fc.case_row(J0, rho, r0, res, kw["energy_formula"], 0.0) for r0 in r0s],
+                "changes": [], "stats": {}}
+
     monkeypatch.setattr(fm, "CASE_FUNCTION", case)
-    r = invoke("failure-map", "--J0", "5", "--rho", "0.2", "--r0", "1.05,1.1", "--wrinkling", "stop",
+    monkeypatch.setattr(fm, "GROUP_FUNCTION", group)
+    given = () if method == "curve" else ("--method", "path")
+    r = invoke("failure-map", "--J0", "5", "--rho", "0.2", "--r0", "1.05,1.1", "--wrinkling", "stop", *given,
                "--workers", "1", "--no-figures", "--quiet", "--out", tmp_path)
     assert r.exit_code == 0, r.stderr
     assert seen == ["stop", "stop"]

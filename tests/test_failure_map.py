@@ -321,6 +321,17 @@ def test_default_grid_follows_the_energy_formula():
     assert [c[2] for c in spec.cases() if c[1] == 1.0][:2] == [1.05, 1.1]
 
 
+def test_the_default_method_is_curve_and_keep_tables_walks_paths():
+    """Event curves by default; asked for the per-case path tables with no method, every case is
+    indented by the path method (a spec file's keep_tables too), and an explicit method stays."""
+    assert FailureMapSpec().method == "curve"
+    assert FailureMapSpec(keep_tables=True).method == "path"
+    assert FailureMapSpec(keep_tables=False).method == "curve"
+    assert FailureMapSpec(keep_tables=True, method="path").method == "path"
+    with pytest.raises(ValueError, match="'keep_tables' needs 'method' = 'path'"):
+        FailureMapSpec(keep_tables=True, method="curve")
+
+
 # --------------------------------------------------------------------------------------------
 # bad input: exit 2 before any work
 # --------------------------------------------------------------------------------------------

@@ -484,11 +484,21 @@ class FailureMapSpec(RunSpec):
     #: event curves continued in r0 per (J0, rho), certified, with the path method as fallback;
     #: or every case by the path method.  Same rows (within 1e-6 on the thesis grid but one fold,
     #: where the path's own d_max is 1.3e-6 below the vertex: README); part of the hash
-    #: because the solve counts and times in the table differ
-    method: Literal["curve", "path"] = "path"
+    #: because the solve counts and times in the table differ.  ``keep_tables`` with no method
+    #: given is the path method (:meth:`_keep_tables_walks_paths`)
+    method: Literal["curve", "path"] = "curve"
 
     #: fields that choose how the map is computed or shown, not what it is (left out of the run's hash)
     EXECUTION: ClassVar[frozenset] = RunSpec.OUTPUT | {"workers", "scheduler"}
+
+    @model_validator(mode="before")
+    @classmethod
+    def _keep_tables_walks_paths(cls, data):
+        # each case's path table is a path's rows: asked for with no method given, every case is
+        # indented by the path method (the curve method, the default, has no path for most)
+        if isinstance(data, dict) and data.get("keep_tables") is True and data.get("method") is None:
+            data = {**data, "method": "path"}
+        return data
 
     @model_validator(mode="after")
     def _rules(self):
