@@ -39,6 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--r0-step", default="0.05")
     ap.add_argument("--tol", default=None, help="event tolerance [the command's default]")
     ap.add_argument("--path-tol", default=None, help="path tolerance [the command's default]")
+    ap.add_argument("--method", default=None, choices=("curve", "path"),
+                    help="the map's method [the command's default, curve]")
     ap.add_argument("--out", default=str(HERE / "out"))
     args = ap.parse_args(argv)
 
@@ -66,6 +68,8 @@ def main(argv: list[str] | None = None) -> int:
                 data["tol"] = args.tol
             if args.path_tol:
                 data["path_tol"] = args.path_tol
+            if args.method:
+                data["method"] = args.method
             spec = validate(FailureMapSpec, data)
             code, payload = run_job(spec, failure_map_job, argv=sys.argv, quiet=True)
             if code not in (0, 3):
@@ -92,7 +96,7 @@ def _report(args, results: list[dict], tables: dict, out: Path, runs: Path) -> N
     for r in results:
         r["speed_up"] = base / r["wall_s"]
     print(f"\nmembrane failure-map benchmark ({platform.node()}, {os.cpu_count()} cores; "
-          f"J0 {args.J0}; rho {args.rho}; r0 step {args.r0_step})")
+          f"J0 {args.J0}; rho {args.rho}; r0 step {args.r0_step}; method {args.method or 'curve (default)'})")
     print(f"{'workers':>7} {'cases':>6} {'wall s':>8} {'cases/s':>8} {'speed-up':>8} {'sum case s':>10} "
           f"{'solves':>7} {'load':>5}")
     for r in results:
