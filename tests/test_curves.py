@@ -114,6 +114,30 @@ def test_bottoming_out_to_local_failure_change_separates_the_modes(subset_maps):
     assert above["d_local_bar"] == pytest.approx(1.0, abs=1e-3)
 
 
+def test_fold_to_local_failure_change_is_located_in_lam0():
+    """J0 15, rho 0.1: between r0 1.35 (the path folds in d, mode none) and 1.4 (local failure
+    first) the change is located where local failure reaches the fold.  The two curves touch in
+    d there (a fold is the path's largest d) and cross in lam(0); the path method 2e-6 below and
+    above the located r0 folds and fails locally, both at the located d.  (The fold's lam(0) is
+    located to ~1e-7 only, d being flat there: from the cases 1.3-1.45 the change lies 5e-7
+    lower, and the path's own switch from fold to local failure lies between the two.)"""
+    df = api.failure_map(J0=15, rho=0.1, r0=[1.35, 1.4], energy_formula="thesis", method="curve", workers=1)
+    ch = pd.DataFrame(df.attrs["changes"])
+    row = ch[ch["change"] == "none->local"].iloc[0]
+    assert row["status"] == "located", row["message"]
+    r_star, d_star = float(row["r0"]), float(row["d_bar"])
+    assert 1.35 < r_star < 1.4
+    eps = 2e-6
+    path = api.failure_map(J0=15, rho=0.1, r0=[r_star - eps, r_star + eps], energy_formula="thesis",
+                           method="path", workers=1)
+    below, above = _rows(path)
+    assert (below["stop_reason"], below["mode"]) == ("limit_point", "none")
+    assert (above["stop_reason"], above["mode"]) == ("local_failure", "local")
+    # d moves by ~0.25 per unit r0 here: within 1e-6 of the located d on both sides
+    assert below["stop_d_bar"] == pytest.approx(d_star, abs=1e-6)
+    assert above["d_local_bar"] == pytest.approx(d_star, abs=1e-6)
+
+
 def test_curve_end_at_d_zero_agrees_with_critical_inflation(subset_maps, invoke, tmp_path):
     """Where the energy-failure curve reaches d = 0 equals `membrane critical-inflation`'s r0_energy (1e-9)."""
     curve, _ = subset_maps
@@ -215,15 +239,15 @@ def test_a_unit_the_core_fails_keeps_every_case_in_the_table(monkeypatch, invoke
     assert all(row["stop_reason"] == "solver_failure" and "KeyError" in row["stop_message"] for row in rows)
 
 
-def test_a_mode_change_next_to_a_limit_point_is_not_located_and_the_rows_stand():
+def test_a_mode_change_next_to_a_limit_point_keeps_the_rows():
     """J0 15, rho 0.01: r0 1.35 ends at a fold (limit_point, no event function), r0 1.4 in local
-    failure.  The none->local change between them cannot be a crossing of two event curves: it
-    is written 'not located', and both cases keep their own stops (locating it raised a
-    KeyError that made every case of the unit a solver_failure)."""
+    failure.  Both cases keep their own stops (locating the change between them once raised a
+    KeyError that made every case of the unit a solver_failure), and the change is located
+    where local failure reaches the fold (in lam(0): test_fold_to_local_failure_change_...)."""
     out = fc.solve_group_unit(15.0, 0.01, (1.35, 1.4), tol=1e-6, path_tol=1e-2, energy_formula="thesis")
     assert [r["stop_reason"] for r in out["group_rows"]] == ["limit_point", "local_failure"]
     (change,) = [c for c in out["changes"] if c["change"] == "none->local"]
-    assert change["status"] == "not located"
+    assert change["status"] == "located" and 1.35 < change["r0"] < 1.4, change
 
 
 def test_a_fold_is_followed_as_a_curve_and_agrees_with_the_path():

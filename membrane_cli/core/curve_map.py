@@ -33,8 +33,8 @@ from scipy.optimize import brentq
 
 from . import events as ev
 from . import results as R
-from .curves import (NO_EVENT_FUNCTION, PASSIVE, Case, Group, Mark, NotCertified, at_tip, case_result,
-                     curve_case, locate_mark, path_case)
+from .curves import (PASSIVE, Case, Group, Mark, NotCertified, at_tip, case_result, curve_case,
+                     locate_mark, path_case)
 from .materials import Material
 from .results import governing_failure
 
@@ -207,9 +207,22 @@ class _Curve:
         P = G.continuation(r0)
         if P.event_functions(P.sphere_row()).get(self.key, 1.0) <= 0.0:
             return 0.0  # the inflated sphere meets it: the curve has reached d = 0
+        return self._mark_at(G, P).d_bar
+
+    def l_at(self, G: Group, r0: float) -> float:
+        """lam(0)/r0 of the curve's state at ``r0`` (the coordinate a fold is crossed in)."""
+        if self.fixed is not None:
+            raise NotCertified(f"{self.key}: the tip's line has no lam(0)")
+        return self._mark_at(G, G.continuation(r0)).point.l_bar
+
+    def at(self, G: Group, r0: float, coordinate: str) -> float:
+        return self.d_at(G, r0) if coordinate == "d" else self.l_at(G, r0)
+
+    def _mark_at(self, G: Group, P) -> Mark:
+        r0 = P.r0
         exact = [m for r, m in self.samples if r == r0]
         if exact:
-            return exact[0].d_bar
+            return exact[0]
         nearest = min(self.samples, key=lambda t: abs(t[0] - r0))
         # a secant through two states of one model (the curve may change model between cases)
         near = sorted((t for t in self.samples if t[1].model == nearest[1].model),
@@ -217,7 +230,7 @@ class _Curve:
         prev = [m for _, m in near]
         mark = locate_mark(G, P, prev[-1], prev, [r for r, _ in near])
         self.samples.append((r0, mark))
-        return mark.d_bar
+        return mark
 
 
 def _seeds(cases: list[Case], key: str) -> list[tuple[float, Mark]]:
@@ -233,8 +246,8 @@ def mode_changes(G: Group, cases: list[Case], formula: str) -> list[dict]:
             continue
         row = dict(J0=G.J0, rho=G.rho, formula=formula, change=f"{mode_a}->{mode_b}", r0=None,
                    d_bar=None, r0_before=a.r0, r0_after=b.r0, status="located", message="")
-        if key_a is None or key_b is None or key_a == key_b or {key_a, key_b} & set(NO_EVENT_FUNCTION):
-            # a fold (limit_point) has no event function whose curve could cross another's
+        if key_a is None or key_b is None or key_a == key_b or R.UNSTABLE_SPHERE in (key_a, key_b):
+            # an unstable sphere has no state whose curve could cross another's
             row.update(status="not located", message="the change is not between two event curves")
             out.append(row)
             continue
@@ -243,8 +256,13 @@ def mode_changes(G: Group, cases: list[Case], formula: str) -> list[dict]:
             row.update(status="not located", message="an event without a located state on either side")
             out.append(row)
             continue
+        # a fold of the path in d (limit_point) is its largest d: every state of the path, the
+        # other event's too, lies at or below it, so the two curves touch in d at the change
+        # and do not cross.  In lam(0) they cross: before the change the other event lies past
+        # the fold, after it before (J0 15, rho 0.01-0.2: limit_point -> local failure)
+        coordinate = "lambda_0" if R.LIMIT_POINT in (key_a, key_b) else "d"
         try:
-            r_star = _crossing(G, curves, a, b)
+            r_star = _crossing(G, curves, a, b, coordinate)
             row.update(r0=float(r_star), d_bar=float(curves[0].d_at(G, r_star)))
         except (NotCertified, ZeroDivisionError) as exc:
             row.update(status="not located", message=str(exc))
@@ -259,8 +277,9 @@ BRACKET_STEPS = 8
 CROSS_SECANT = 6
 
 
-def _slope(curve: "_Curve", r0: float) -> float | None:
-    """dd/dr0 of a curve at its sample at ``r0``, from its nearest other sample (None: one only)."""
+def _slope(curve: "_Curve", r0: float, coordinate: str = "d") -> float | None:
+    """d(coordinate)/dr0 of a curve at its sample at ``r0``, from its nearest other sample (None:
+    one only)."""
     if curve.fixed is not None:
         return 0.0
     here = [m for r, m in curve.samples if r == r0]
@@ -268,10 +287,11 @@ def _slope(curve: "_Curve", r0: float) -> float | None:
     if not other:
         return None
     r1, m1 = min(other, key=lambda t: abs(t[0] - r0))
-    return (m1.d_bar - here[0].d_bar) / (r1 - r0)
+    value = (lambda m: m.d_bar) if coordinate == "d" else (lambda m: m.point.l_bar)
+    return (value(m1) - value(here[0])) / (r1 - r0)
 
 
-def _crossing(G: Group, curves: list[_Curve], a: Case, b: Case) -> float:
+def _crossing(G: Group, curves: list[_Curve], a: Case, b: Case, coordinate: str = "d") -> float:
     """The r0 in [a.r0, b.r0] where the two curves cross.
 
     Both curves are smooth in r0 and their gap nearly linear over one step of the map's grid:
@@ -282,14 +302,14 @@ def _crossing(G: Group, curves: list[_Curve], a: Case, b: Case) -> float:
     before (8 walked, 4 Illinois), 3-4 now.  Where a secant step leaves [a.r0, b.r0] or a trial
     does not converge, :func:`_walked_crossing` walks in :data:`BRACKET_STEPS` steps as before.
     """
-    gap = lambda r: curves[1].d_at(G, r) - curves[0].d_at(G, r)  # noqa: E731
+    gap = lambda r: curves[1].at(G, r, coordinate) - curves[0].at(G, r, coordinate)  # noqa: E731
     both_b = all(c.has(b.r0) for c in curves)
     r_from, r_to = (b.r0, a.r0) if both_b else (a.r0, b.r0)
     g_from = gap(r_from)
     if g_from == 0.0:
         return r_from
     lo, hi = min(a.r0, b.r0), max(a.r0, b.r0)
-    slopes = [_slope(c, r_from) for c in curves]
+    slopes = [_slope(c, r_from, coordinate) for c in curves]
     try:
         x0, g0 = r_from, g_from
         if None in slopes or slopes[1] == slopes[0]:

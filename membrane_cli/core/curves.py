@@ -94,11 +94,6 @@ PASSIVE = ("energy_failure:corrected", "energy_failure:thesis")
 FLAT = (R.BOTTOMED_OUT,)
 #: keys of the event functions that never enter a signature (requested displacements)
 _IGNORED = (R.END_REACHED,)
-#: stops located without an event function of their own (a fold of the path in d, found from
-#: its states; the sphere unstable under pressure control): no curve of theirs can cross
-#: another's (mode changes next to them are not located).  A fold in the three-region model is
-#: still followed in r0 as the largest d over lam(0) (:func:`locate_fold_mark`)
-NO_EVENT_FUNCTION = (R.LIMIT_POINT, R.UNSTABLE_SPHERE)
 
 
 class NotCertified(Exception):
