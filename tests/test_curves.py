@@ -138,6 +138,28 @@ def test_fold_to_local_failure_change_is_located_in_lam0():
     assert above["d_local_bar"] == pytest.approx(d_star, abs=1e-6)
 
 
+def test_an_energy_failure_too_steep_to_follow_is_located_at_the_other_events_state():
+    """J0 15, rho 0.1, printed E_p: between r0 1.75 (local failure) and 1.8 (energy failure first,
+    at d/(2 r0) 0.078) the energy failure's curve is nearly flat in lam(0) and its secant leaves the
+    physical states; the change is located where the energy function vanishes at local failure's
+    state (E_p - E falls along the path: dE/dd = F > 0).  The path method 1e-6 below and above
+    gives the two modes, local failure at the located d."""
+    df = api.failure_map(J0=15, rho=0.1, r0=[1.75, 1.8], energy_formula="thesis", method="curve", workers=1)
+    ch = pd.DataFrame(df.attrs["changes"])
+    row = ch[ch["change"] == "local->energy"].iloc[0]
+    assert row["status"] == "located", row["message"]
+    r_star, d_star = float(row["r0"]), float(row["d_bar"])
+    assert 1.75 < r_star < 1.8
+    eps = 1e-6
+    # path tol 1e-6: at r0* + 1e-6 the energy failure lies 2e-5 before local failure
+    path = api.failure_map(J0=15, rho=0.1, r0=[r_star - eps, r_star + eps], energy_formula="thesis",
+                           method="path", path_tol=1e-6, workers=1)
+    below, above = _rows(path)
+    assert (below["mode"], above["mode"]) == ("local", "energy")
+    assert below["d_local_bar"] == pytest.approx(d_star, abs=1e-6)
+    assert above["d_local_bar"] == pytest.approx(d_star, abs=1e-6)
+
+
 def test_curve_end_at_d_zero_agrees_with_critical_inflation(subset_maps, invoke, tmp_path):
     """Where the energy-failure curve reaches d = 0 equals `membrane critical-inflation`'s r0_energy (1e-9)."""
     curve, _ = subset_maps

@@ -265,9 +265,42 @@ def mode_changes(G: Group, cases: list[Case], formula: str) -> list[dict]:
             r_star = _crossing(G, curves, a, b, coordinate)
             row.update(r0=float(r_star), d_bar=float(curves[0].d_at(G, r_star)))
         except (NotCertified, ZeroDivisionError) as exc:
-            row.update(status="not located", message=str(exc))
+            try:
+                r_star, d_star = _energy_at_the_other(G, curves, a, b)
+                row.update(r0=float(r_star), d_bar=float(d_star))
+            except (NotCertified, ZeroDivisionError):
+                row.update(status="not located", message=str(exc))
         out.append(row)
     return out
+
+
+def _energy_at_the_other(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[float, float]:
+    """A change between an energy failure and another event, where the energy failure's own
+    curve does not converge across the interval: the r0 where the energy function vanishes at
+    the other event's state, and that state's d.
+
+    Along a path E_p - E falls as d rises (dE/dd = F > 0), so the energy failure comes before
+    the other event exactly where its function is < 0 at that event's state: one curve to follow
+    instead of two, and no root of a function that is nearly flat in the control.  Measured at
+    J0 15, rho 0.1, r0 1.75-1.8 (printed E_p): at r0 1.8 the energy failure lies at d/(2 r0)
+    0.078, before local failure at 0.146, and at 1.79375 its function changes by 0.005 over
+    lam(0)/r0 1.2-4.7, so its secant steps left the physical states.  Raises NotCertified.
+    """
+    energy = [c for c in curves if c.key in PASSIVE]
+    other = [c for c in curves if c.key not in PASSIVE]
+    if len(energy) != 1 or len(other) != 1 or other[0].fixed is not None:
+        raise NotCertified("not a change between an energy failure and an event with states")
+    E, key = other[0], energy[0].key
+
+    def gap(r0: float) -> float:
+        m = E._mark_at(G, G.continuation(r0))
+        return G.functions(G.continuation(r0), m.point, m.model)[key]
+
+    ga, gb = gap(a.r0), gap(b.r0)
+    if not ga * gb < 0.0:
+        raise NotCertified(f"{key} does not change sign at {E.key}'s state between the cases")
+    r_star = ev.illinois(gap, a.r0, ga, b.r0, gb, xtol=R0_TOL, ftol=1e-13)
+    return r_star, E._mark_at(G, G.continuation(r_star)).d_bar
 
 
 #: steps between two cases when a mode change is bracketed by walking: a curve continued past the
