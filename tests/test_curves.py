@@ -160,6 +160,44 @@ def test_an_energy_failure_too_steep_to_follow_is_located_at_the_other_events_st
     assert above["d_local_bar"] == pytest.approx(d_star, abs=1e-6)
 
 
+def _least_slack_by_walk(r0: float) -> float:
+    """The slack meridian's least function value at J0 5, rho 0.2 (corrected E_p), from a walk in
+    d/(2 r0) in steps of 0.002 down from the energy failure's state (the wrinkled model)."""
+    import numpy as np
+
+    from membrane_cli.core import curves as C
+    from membrane_cli.core.guesses import full_params
+    from membrane_cli.core.materials import make_material
+
+    G = C.Group(make_material("varga", 5.0), 0.2, 1e-6, "relax", path_tol=1e-2)
+    m = C.path_case(G.material, r0, 0.2, tol=1e-6, path_tol=1e-2, wrinkling="relax").mark(
+        "energy_failure:corrected")
+    P = G.continuation(r0)
+    P.shank, P.wrinkled = m.model
+    pt, least = m.point, math.inf
+    for d in np.arange(m.d_bar - 0.002, 0.30, -0.002):
+        pt = P.solve("d", float(d), pt.state.x, pt.state.y, full_params(pt))
+        least = min(least, G.functions(P, pt, m.model)["slack_meridian"])
+    return least
+
+
+def test_a_mode_change_where_a_curve_ends_is_located_at_its_end():
+    """The default map's J0 5, rho 0.2: at r0 1.024 the meridian goes slack (the path ends, mode
+    none), at 1.036 energy failure governs.  No crossing: the slack meridian's curve ends between
+    them, where its function's least value along the path rises through 0.  Located there
+    (successive parabolas in d at each trial r0), and a walk in d confirms the sign either side.
+    (The path method already misses the dip at 1.02435, 2.4e-5 below the end: -6.4e-4 over
+    d/(2 r0) 0.325-0.344, between two of its steps.)"""
+    df = api.failure_map(J0=5, rho=0.2, r0=[1.024, 1.036], method="curve", workers=1)
+    ch = pd.DataFrame(df.attrs["changes"])
+    row = ch[ch["change"] == "none->energy"].iloc[0]
+    assert row["status"] == "located", row["message"]
+    assert "curve ends here" in row["message"]
+    r_star = float(row["r0"])
+    assert 1.024 < r_star < 1.036 and 0.3 < float(row["d_bar"]) < 0.37
+    assert _least_slack_by_walk(r_star - 1e-5) < 0.0 < _least_slack_by_walk(r_star + 1e-5)
+
+
 def test_curve_end_at_d_zero_agrees_with_critical_inflation(subset_maps, invoke, tmp_path):
     """Where the energy-failure curve reaches d = 0 equals `membrane critical-inflation`'s r0_energy (1e-9)."""
     curve, _ = subset_maps

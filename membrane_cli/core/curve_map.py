@@ -33,8 +33,10 @@ from scipy.optimize import brentq
 
 from . import events as ev
 from . import results as R
-from .curves import (PASSIVE, Case, Group, Mark, NotCertified, at_tip, case_result, curve_case,
+from .bvp import SolveFailure
+from .curves import (PASSIVE, Case, Group, Mark, NotCertified, at_tip, case_result, curve_case, in_range,
                      locate_mark, path_case)
+from .guesses import full_params
 from .materials import Material
 from .results import governing_failure
 
@@ -269,9 +271,97 @@ def mode_changes(G: Group, cases: list[Case], formula: str) -> list[dict]:
                 r_star, d_star = _energy_at_the_other(G, curves, a, b)
                 row.update(r0=float(r_star), d_bar=float(d_star))
             except (NotCertified, ZeroDivisionError):
-                row.update(status="not located", message=str(exc))
+                try:
+                    r_star, d_star, key = _curve_end(G, curves, a, b)
+                    row.update(r0=float(r_star), d_bar=float(d_star),
+                               message=f"{key}'s curve ends here: its event function's least value "
+                                       "along the path reaches 0, and past it the event is not met")
+                except (NotCertified, ZeroDivisionError, SolveFailure):
+                    row.update(status="not located", message=str(exc))
         out.append(row)
     return out
+
+
+#: solves of :func:`_least` at most (successive parabolas), and its relative step to stop at: the
+#: least value is flat there, off by ~curvature x step^2 (J0 5, rho 0.2: curvature ~50 in d/(2 r0),
+#: so 5e-8 at a step of 1e-4 of d, where the function's 6 digits no longer change)
+LEAST_ITER, LEAST_STEP = 12, 1e-4
+
+
+def _least(G: Group, P, m: Mark, sig0: float, h: float, start) -> tuple[float, float, object]:
+    """The least value of event ``m``'s function over the control near ``sig0`` at ``P.r0`` (in
+    m's model): successive parabolas through the three states nearest the lowest, from states at
+    ``sig0`` and ``sig0`` +- ``h`` warm-started from ``start`` (a Point).  Returns (control, least
+    value, state)."""
+    pts: dict[float, object] = {}
+
+    def g(sig: float) -> float:
+        if not in_range(m.control, sig):
+            raise NotCertified(f"{m.key} at r0 = {P.r0:.9g}: its least value left the physical states")
+        if sig not in pts:
+            near = pts[min(pts, key=lambda v: abs(v - sig))] if pts else start
+            P.shank, P.wrinkled = m.model
+            pts[sig] = P.solve(m.control, sig, near.state.x, near.state.y, full_params(near))
+        return G.functions(P, pts[sig], m.model)[m.key]
+
+    vals = {x: g(x) for x in (sig0, sig0 - h, sig0 + h)}
+    scale = max(abs(sig0), 1e-3)
+    for _ in range(LEAST_ITER):
+        xs = sorted(vals)
+        k = min(max(xs.index(min(vals, key=vals.get)), 1), len(xs) - 2)
+        (x1, x2, x3) = xs[k - 1:k + 2]
+        g1, g2, g3 = vals[x1], vals[x2], vals[x3]
+        curv = ((g3 - g2) / (x3 - x2) - (g2 - g1) / (x2 - x1)) / (x3 - x1)
+        if curv <= 0.0:
+            # no minimum between them: a step beyond the lower end
+            v = x1 - (x3 - x1) if g1 < g3 else x3 + (x3 - x1)
+        else:
+            # the vertex of the parabola g1 + d12 (x - x1) + curv (x - x1)(x - x2)
+            v = 0.5 * (x1 + x2) - 0.5 * ((g2 - g1) / (x2 - x1)) / curv
+            v = min(max(v, x1 - 2.0 * (x3 - x1)), x3 + 2.0 * (x3 - x1))
+        if curv > 0.0 and abs(v - x2) <= LEAST_STEP * scale:
+            return x2, g2, pts[x2]
+        if v in vals:
+            return x2, g2, pts[x2]
+        vals[v] = g(v)
+    raise NotCertified(f"{m.key} at r0 = {P.r0:.9g}: no least value within {LEAST_ITER} parabolas")
+
+
+def _curve_end(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[float, float, str]:
+    """A change where a governing event is met on one side only because its curve ends between
+    the cases: its function's least value along the path (past its root) rises through 0 there,
+    and the event is no longer met at all.  Returns (r0, d/(2 r0) of the least value there, key).
+
+    Measured on the default map (J0 5, rho 0.2, corrected E_p): at r0 1.024 the meridian goes
+    slack at d/(2 r0) 0.2953 and the path ends; at 1.0255 the slack meridian's function has its
+    least value 0.029 > 0 near 0.33, the path goes on, and at 1.036 energy failure governs at
+    0.37.  The governing d jumps there: the row's d_bar is the ending curve's.  Raises
+    NotCertified.
+    """
+    for c, here, there in ((curves[0], a, b), (curves[1], b, a)):
+        m = here.mark(c.key)
+        if c.key in PASSIVE or c.fixed is not None or m is None or m.point is None \
+                or there.mark(c.key) is not None or c.key == R.LIMIT_POINT:
+            continue
+        # the least value past the root: the path runs towards larger control past it
+        h = 0.02 * max(abs(m.sig), 1e-3)
+        P = G.continuation(here.r0)
+        sig, g_here, pt = _least(G, P, m, m.sig + h, h, m.point)
+        if not g_here < 0.0:
+            continue
+        seen = {here.r0: (sig, pt)}
+
+        def g_min(r0: float) -> float:
+            near = min(seen, key=lambda r: abs(r - r0))
+            s0, p0 = seen[near]
+            s1, g1, p1 = _least(G, G.continuation(r0), m, s0, 0.1 * h, p0)
+            seen[r0] = (s1, p1)
+            return g1
+
+        r_star = _walked_crossing(g_min, here.r0, g_here, there.r0)
+        least = seen[min(seen, key=lambda r: abs(r - r_star))][1]
+        return r_star, float(least.d_bar), c.key
+    raise NotCertified("no governing event whose curve ends between the cases")
 
 
 def _energy_at_the_other(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[float, float]:
