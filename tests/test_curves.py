@@ -162,7 +162,8 @@ def test_an_energy_failure_too_steep_to_follow_is_located_at_the_other_events_st
 
 def _least_slack_by_walk(r0: float) -> float:
     """The slack meridian's least function value at J0 5, rho 0.2 (corrected E_p), from a walk in
-    d/(2 r0) in steps of 0.002 down from the energy failure's state (the wrinkled model)."""
+    d/(2 r0) in steps of 0.002 down from the energy failure's state (the wrinkled model) of the
+    path at r0 1.0245, past the slack meridian's curve."""
     import numpy as np
 
     from membrane_cli.core import curves as C
@@ -170,12 +171,12 @@ def _least_slack_by_walk(r0: float) -> float:
     from membrane_cli.core.materials import make_material
 
     G = C.Group(make_material("varga", 5.0), 0.2, 1e-6, "relax", path_tol=1e-2)
-    m = C.path_case(G.material, r0, 0.2, tol=1e-6, path_tol=1e-2, wrinkling="relax").mark(
+    m = C.path_case(G.material, 1.0245, 0.2, tol=1e-6, path_tol=1e-2, wrinkling="relax").mark(
         "energy_failure:corrected")
     P = G.continuation(r0)
     P.shank, P.wrinkled = m.model
     pt, least = m.point, math.inf
-    for d in np.arange(m.d_bar - 0.002, 0.30, -0.002):
+    for d in np.arange(m.d_bar, 0.30, -0.002):
         pt = P.solve("d", float(d), pt.state.x, pt.state.y, full_params(pt))
         least = min(least, G.functions(P, pt, m.model)["slack_meridian"])
     return least
@@ -196,6 +197,18 @@ def test_a_mode_change_where_a_curve_ends_is_located_at_its_end():
     r_star = float(row["r0"])
     assert 1.024 < r_star < 1.036 and 0.3 < float(row["d_bar"]) < 0.37
     assert _least_slack_by_walk(r_star - 1e-5) < 0.0 < _least_slack_by_walk(r_star + 1e-5)
+
+
+def test_the_path_meets_a_dip_of_an_event_function_between_its_steps():
+    """J0 5, rho 0.2, r0 1.02435 (2.4e-5 below the end of the slack meridian's curve): the slack
+    meridian's function is below 0 over d/(2 r0) 0.325-0.344 only.  The path's steps went across
+    it to energy failure at 0.439; the least value at a local minimum between three states is
+    searched now (PathRun.dipped), and the path stops at the slack meridian, where the walk in d
+    finds the function's least value below 0."""
+    row = _rows(api.failure_map(J0=5, rho=0.2, r0=[1.02435], method="path", workers=1))[0]
+    assert (row["stop_reason"], row["mode"]) == ("slack_meridian", "none")
+    assert 0.32 < row["stop_d_bar"] < 0.33
+    assert _least_slack_by_walk(1.02435) < 0.0
 
 
 def test_curve_end_at_d_zero_agrees_with_critical_inflation(subset_maps, invoke, tmp_path):

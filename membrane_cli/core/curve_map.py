@@ -282,49 +282,23 @@ def mode_changes(G: Group, cases: list[Case], formula: str) -> list[dict]:
     return out
 
 
-#: solves of :func:`_least` at most (successive parabolas), and its relative step to stop at: the
-#: least value is flat there, off by ~curvature x step^2 (J0 5, rho 0.2: curvature ~50 in d/(2 r0),
-#: so 5e-8 at a step of 1e-4 of d, where the function's 6 digits no longer change)
-LEAST_ITER, LEAST_STEP = 12, 1e-4
-
-
 def _least(G: Group, P, m: Mark, sig0: float, h: float, start) -> tuple[float, float, object]:
     """The least value of event ``m``'s function over the control near ``sig0`` at ``P.r0`` (in
-    m's model): successive parabolas through the three states nearest the lowest, from states at
-    ``sig0`` and ``sig0`` +- ``h`` warm-started from ``start`` (a Point).  Returns (control, least
-    value, state)."""
-    pts: dict[float, object] = {}
+    m's model), from states at ``sig0`` and ``sig0`` +- ``h`` warm-started from ``start`` (a
+    Point): :func:`~membrane_cli.core.locate.least`.  Returns (control, least value, state);
+    raises NotCertified or SolveFailure."""
+    from .locate import least
 
-    def g(sig: float) -> float:
+    def solve(sig: float, near):
         if not in_range(m.control, sig):
             raise NotCertified(f"{m.key} at r0 = {P.r0:.9g}: its least value left the physical states")
-        if sig not in pts:
-            near = pts[min(pts, key=lambda v: abs(v - sig))] if pts else start
-            P.shank, P.wrinkled = m.model
-            pts[sig] = P.solve(m.control, sig, near.state.x, near.state.y, full_params(near))
-        return G.functions(P, pts[sig], m.model)[m.key]
+        P.shank, P.wrinkled = m.model
+        return P.solve(m.control, sig, near.state.x, near.state.y, full_params(near))
 
-    vals = {x: g(x) for x in (sig0, sig0 - h, sig0 + h)}
-    scale = max(abs(sig0), 1e-3)
-    for _ in range(LEAST_ITER):
-        xs = sorted(vals)
-        k = min(max(xs.index(min(vals, key=vals.get)), 1), len(xs) - 2)
-        (x1, x2, x3) = xs[k - 1:k + 2]
-        g1, g2, g3 = vals[x1], vals[x2], vals[x3]
-        curv = ((g3 - g2) / (x3 - x2) - (g2 - g1) / (x2 - x1)) / (x3 - x1)
-        if curv <= 0.0:
-            # no minimum between them: a step beyond the lower end
-            v = x1 - (x3 - x1) if g1 < g3 else x3 + (x3 - x1)
-        else:
-            # the vertex of the parabola g1 + d12 (x - x1) + curv (x - x1)(x - x2)
-            v = 0.5 * (x1 + x2) - 0.5 * ((g2 - g1) / (x2 - x1)) / curv
-            v = min(max(v, x1 - 2.0 * (x3 - x1)), x3 + 2.0 * (x3 - x1))
-        if curv > 0.0 and abs(v - x2) <= LEAST_STEP * scale:
-            return x2, g2, pts[x2]
-        if v in vals:
-            return x2, g2, pts[x2]
-        vals[v] = g(v)
-    raise NotCertified(f"{m.key} at r0 = {P.r0:.9g}: no least value within {LEAST_ITER} parabolas")
+    pts = {}
+    for sig in (sig0, sig0 - h, sig0 + h):
+        pts[sig] = solve(sig, pts[sig0] if pts else start)
+    return least(lambda pt: G.functions(P, pt, m.model)[m.key], solve, pts, max(abs(sig0), 1e-3))
 
 
 def _curve_end(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[float, float, str]:

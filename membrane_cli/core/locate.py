@@ -209,6 +209,41 @@ def _polish(f, sig, sa, ga, sb, gb, xtol, key, tol, slope=None) -> float:
     return ev.illinois(f, sa, ga_t, sb, gb_t, xtol=xtol, ftol=1e-12)
 
 
+#: solves of :func:`least` at most (successive parabolas), and its relative step to stop at: the
+#: least value is flat there, off by ~curvature x step^2 (J0 5, rho 0.2, r0 1.0244, the slack
+#: meridian: curvature ~50 in d/(2 r0), so 5e-8 at a step of 1e-4 of d, where the function's six
+#: digits no longer change)
+LEAST_ITER, LEAST_STEP = 12, 1e-4
+
+
+def least(g, solve, pts: dict, scale: float) -> tuple[float, float, Point]:
+    """The least value of an event function along the states of one model, near three or more
+    solved ones: successive parabolas through the three states nearest the lowest, each vertex
+    one solve.  ``g(point)`` is the function, ``solve(control, nearest point)`` a state at that
+    control value, ``pts`` {control: point}, ``scale`` the control's size (LEAST_STEP is relative
+    to it).  Returns (control, least value, state); raises SolveFailure if no vertex settles."""
+    vals = {x: g(pt) for x, pt in pts.items()}
+    for _ in range(LEAST_ITER):
+        xs = sorted(vals)
+        k = min(max(xs.index(min(vals, key=vals.get)), 1), len(xs) - 2)
+        x1, x2, x3 = xs[k - 1:k + 2]
+        g1, g2, g3 = vals[x1], vals[x2], vals[x3]
+        curv = ((g3 - g2) / (x3 - x2) - (g2 - g1) / (x2 - x1)) / (x3 - x1)
+        if curv <= 0.0:
+            v = x1 - (x3 - x1) if g1 < g3 else x3 + (x3 - x1)  # no minimum between: beyond the lower end
+        else:
+            # the vertex of the parabola g1 + d12 (x - x1) + curv (x - x1)(x - x2)
+            v = 0.5 * (x1 + x2) - 0.5 * ((g2 - g1) / (x2 - x1)) / curv
+            v = min(max(v, x1 - 2.0 * (x3 - x1)), x3 + 2.0 * (x3 - x1))
+            if abs(v - x2) <= LEAST_STEP * scale:
+                return x2, g2, pts[x2]
+        if v in vals:
+            return x2, g2, pts[x2]
+        pts[v] = solve(v, pts[min(pts, key=lambda u: abs(u - v))])
+        vals[v] = g(pts[v])
+    raise SolveFailure(3, f"no least value of the event function within {LEAST_ITER} parabolas")
+
+
 class NoFold(SolveFailure):
     """A fold search whose largest d stays at an end of its states: d still rises there."""
 

@@ -91,6 +91,15 @@ CONFIRM, ESCALATE, CONFIRM_FLOOR = 1e-2, 10.0, 1e-9
 CONFIRM_SHARE = 0.5
 #: accepted states kept for locating a fold
 RECENT = 3
+#: terminal events whose function can dip below zero between two steps and rise again (PathRun.
+#: dipped): the slack meridian at J0 5, rho 0.2, r0 1.02435 (corrected E_p's default map) was
+#: below zero over d/(2 r0) 0.325-0.344 only, least -6.4e-4, and the steps at path tol 1e-2 and
+#: 1e-4 went across it to energy failure at 0.439.  (Bottoming out's clearance is flat at its
+#: slack, and its transient overlaps are weighed as before: README, "Event curves")
+DIP_KINDS = (R.SLACK_MERIDIAN, R.LOCAL_FAILURE, R.CONTACT_LOSS)
+#: a local minimum of such a function at the middle of three states is searched when the parabola
+#: through them dips below this share of the middle value (noise on a flat function does not)
+DIP_SHARE = 0.5
 #: a zone edge within this many WRINKLE_GAPs (1 % of the free width) of a contact edge, where
 #: no step or trial converges any more, ends the run as wrinkled_contact at the last state, its
 #: gap in the message (J0 5, rho 0.5, r0 1.5, constant pressure: steps failed from a gap of
@@ -287,6 +296,10 @@ class PathRun:
             self.h *= 0.3  # an event crossed and crossed back within the step: a shorter one sees it
             return None
         crossed = self.new_crossings(self.g_cur, g_new)
+        if not crossed and self.prev is not None:
+            stop = self.dipped(control, direction, new, g_new)
+            if stop is not None:
+                return stop
         if crossed and control == "lambda_0" and self.turned_unseen(new, crossed):
             stop = self.fold(new, direction)
             if stop is None or stop.reason != R.SOLVER_FAILURE:
@@ -313,6 +326,50 @@ class PathRun:
         fac = 0.9 * math.sqrt(self.target_err / max(err, 1e-12))
         self.h = min(new_ds * min(3.0, max(0.25, fac)),
                      self.max_step * max(1.0, REL_STEP * new.l_bar))
+        return None
+
+    def dipped(self, control: str, direction: float, new: Point, g_new: dict) -> Stop | None:
+        """A terminal event (DIP_KINDS) whose function has a local minimum at the current state,
+        above zero at it and at both neighbours (the previous and the new state), but below zero
+        in between: the least value is searched (successive parabolas, :func:`locate.least`),
+        and where it is below zero the event is located between the last state before it and
+        it, and ends the run there.  None where nothing dipped."""
+        from .locate import least
+
+        P, prev, cur = self.P, self.prev, self.cur
+        g_prev = P.event_functions(prev.row)
+        s0, s1, s2 = (p.coordinate(control) for p in (prev, cur, new))
+        if not (s0 - s1) * (s2 - s1) < 0.0:
+            return None  # not three states in order along the control
+        for key, g1 in self.g_cur.items():
+            g0, g2 = g_prev.get(key), g_new.get(key)
+            if key.partition(":")[0] not in DIP_KINDS or g0 is None or g2 is None \
+                    or not 0.0 < g1 < min(g0, g2):
+                continue
+            d01, d12 = (g1 - g0) / (s1 - s0), (g2 - g1) / (s2 - s1)
+            curv = (d12 - d01) / (s2 - s0)
+            vertex = 0.5 * (s0 + s1) - 0.5 * d01 / curv
+            if not g0 + d01 * (vertex - s0) + curv * (vertex - s0) * (vertex - s1) < DIP_SHARE * g1:
+                continue
+
+            def solve(sig: float, near: Point) -> Point:
+                return P.solve(control, sig, near.state.x, near.state.y, full_params(near))
+
+            try:
+                sig, g_least, low = least(lambda pt: P.event_functions(pt.row)[key], solve,
+                                          {s0: prev, s1: cur, s2: new}, max(abs(s1), 1e-3))
+            except SolveFailure:
+                continue
+            if not g_least < 0.0:
+                continue
+            a = cur if (sig - s1) * direction > 0.0 else prev
+            if a is prev:  # the event lies before the current state: its rows are taken back
+                count = next((k for pt, k in self.recent if pt is prev), None)
+                if count is not None:
+                    self.rec.retract(lambda k, row: k >= count)
+            stop = self.record(a, low, [key], P.event_functions(a.row), control)
+            if isinstance(stop, Stop):
+                return stop
         return None
 
     def crossed_and_back(self, g_mid: dict, g_new: dict) -> bool:
