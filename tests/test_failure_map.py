@@ -321,6 +321,18 @@ def test_default_grid_follows_the_energy_formula():
     assert [c[2] for c in spec.cases() if c[1] == 1.0][:2] == [1.05, 1.1]
 
 
+def test_curve_units_go_out_costliest_first():
+    """The curve method's units are sent by decreasing cost estimate (fc.unit_cost): on the
+    default map the barely inflated small indenters first (their paths cost the most), on a grid
+    of one r0 list the unit with more cases, then the larger rho and J0."""
+    spec = FailureMapSpec()
+    units = fc.group_tasks(spec.cases(), {})
+    assert [u[0][1] for u in units] == [0.01, 0.1, 0.2, 0.5, 1.0]
+    assert all(u[0][2] == tuple(sorted(u[0][2])) for u in units)
+    grid = [(J0, rho, r0) for J0 in (5.0, 15.0) for rho in (0.1, 1.0) for r0 in (1.1, 1.2)] + [(15.0, 0.1, 1.3)]
+    assert [u[0][:2] for u in fc.group_tasks(grid, {})] == [(15.0, 0.1), (15.0, 1.0), (5.0, 1.0), (5.0, 0.1)]
+
+
 def test_the_default_method_is_curve_and_keep_tables_walks_paths():
     """Event curves by default; asked for the per-case path tables with no method, every case is
     indented by the path method (a spec file's keep_tables too), and an explicit method stays."""
