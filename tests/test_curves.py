@@ -114,6 +114,17 @@ def test_bottoming_out_to_local_failure_change_separates_the_modes(subset_maps):
     assert above["d_local_bar"] == pytest.approx(1.0, abs=1e-3)
 
 
+def _located_change(change: str, **kw):
+    """The located row ``change`` of a curve map of two cases (``kw``: its r0 and the rest), which
+    lies between them."""
+    df = api.failure_map(**kw, method="curve", workers=1)
+    ch = pd.DataFrame(df.attrs["changes"])
+    row = ch[ch["change"] == change].iloc[0]
+    assert row["status"] == "located", row["message"]
+    assert min(kw["r0"]) < float(row["r0"]) < max(kw["r0"])
+    return row
+
+
 def test_fold_to_local_failure_change_is_located_in_lam0():
     """J0 15, rho 0.1: between r0 1.35 (the path folds in d, mode none) and 1.4 (local failure
     first) the change is located where local failure reaches the fold.  The two curves touch in
@@ -121,16 +132,10 @@ def test_fold_to_local_failure_change_is_located_in_lam0():
     above the located r0 folds and fails locally, both at the located d.  (The fold's lam(0) is
     located to ~1e-7 only, d being flat there: from the cases 1.3-1.45 the change lies 5e-7
     lower, and the path's own switch from fold to local failure lies between the two.)"""
-    df = api.failure_map(J0=15, rho=0.1, r0=[1.35, 1.4], energy_formula="thesis", method="curve", workers=1)
-    ch = pd.DataFrame(df.attrs["changes"])
-    row = ch[ch["change"] == "none->local"].iloc[0]
-    assert row["status"] == "located", row["message"]
+    row = _located_change("none->local", J0=15, rho=0.1, r0=[1.35, 1.4], energy_formula="thesis")
     r_star, d_star = float(row["r0"]), float(row["d_bar"])
-    assert 1.35 < r_star < 1.4
-    eps = 2e-6
-    path = api.failure_map(J0=15, rho=0.1, r0=[r_star - eps, r_star + eps], energy_formula="thesis",
-                           method="path", workers=1)
-    below, above = _rows(path)
+    below, above = _rows(api.failure_map(J0=15, rho=0.1, r0=[r_star - 2e-6, r_star + 2e-6],
+                                         energy_formula="thesis", method="path", workers=1))
     assert (below["stop_reason"], below["mode"]) == ("limit_point", "none")
     assert (above["stop_reason"], above["mode"]) == ("local_failure", "local")
     # d moves by ~0.25 per unit r0 here: within 1e-6 of the located d on both sides
@@ -144,17 +149,11 @@ def test_an_energy_failure_too_steep_to_follow_is_located_at_the_other_events_st
     physical states; the change is located where the energy function vanishes at local failure's
     state (E_p - E falls along the path: dE/dd = F > 0).  The path method 1e-6 below and above
     gives the two modes, local failure at the located d."""
-    df = api.failure_map(J0=15, rho=0.1, r0=[1.75, 1.8], energy_formula="thesis", method="curve", workers=1)
-    ch = pd.DataFrame(df.attrs["changes"])
-    row = ch[ch["change"] == "local->energy"].iloc[0]
-    assert row["status"] == "located", row["message"]
+    row = _located_change("local->energy", J0=15, rho=0.1, r0=[1.75, 1.8], energy_formula="thesis")
     r_star, d_star = float(row["r0"]), float(row["d_bar"])
-    assert 1.75 < r_star < 1.8
-    eps = 1e-6
     # path tol 1e-6: at r0* + 1e-6 the energy failure lies 2e-5 before local failure
-    path = api.failure_map(J0=15, rho=0.1, r0=[r_star - eps, r_star + eps], energy_formula="thesis",
-                           method="path", path_tol=1e-6, workers=1)
-    below, above = _rows(path)
+    below, above = _rows(api.failure_map(J0=15, rho=0.1, r0=[r_star - 1e-6, r_star + 1e-6],
+                                         energy_formula="thesis", method="path", path_tol=1e-6, workers=1))
     assert (below["mode"], above["mode"]) == ("local", "energy")
     assert below["d_local_bar"] == pytest.approx(d_star, abs=1e-6)
     assert above["d_local_bar"] == pytest.approx(d_star, abs=1e-6)
@@ -189,13 +188,10 @@ def test_a_mode_change_where_a_curve_ends_is_located_at_its_end():
     (successive parabolas in d at each trial r0), and a walk in d confirms the sign either side.
     (The path method already misses the dip at 1.02435, 2.4e-5 below the end: -6.4e-4 over
     d/(2 r0) 0.325-0.344, between two of its steps.)"""
-    df = api.failure_map(J0=5, rho=0.2, r0=[1.024, 1.036], method="curve", workers=1)
-    ch = pd.DataFrame(df.attrs["changes"])
-    row = ch[ch["change"] == "none->energy"].iloc[0]
-    assert row["status"] == "located", row["message"]
+    row = _located_change("none->energy", J0=5, rho=0.2, r0=[1.024, 1.036])
     assert "curve ends here" in row["message"]
     r_star = float(row["r0"])
-    assert 1.024 < r_star < 1.036 and 0.3 < float(row["d_bar"]) < 0.37
+    assert 0.3 < float(row["d_bar"]) < 0.37
     assert _least_slack_by_walk(r_star - 1e-5) < 0.0 < _least_slack_by_walk(r_star + 1e-5)
 
 
