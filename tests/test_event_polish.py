@@ -200,3 +200,36 @@ def test_solver_failure_repeat_never_runs_at_the_same_path_tolerance_again(monke
     assert len(seen) == 2 and seen[0] == pytest.approx(1e-5) and seen[1] == 1e-6
     repeats = [w for w in res.warnings if "so the run was repeated" in w]
     assert len(repeats) == 1 and "repeated at path tol 1e-06" in repeats[0]
+
+
+def test_least_finds_the_minimum_of_a_function_along_the_control():
+    """locate.least (successive parabolas, one solve each): a parabola's vertex from its three
+    states at once; a non-parabolic dip (the slack meridian's is steeper on one side) to its
+    LEAST_STEP, its value within curvature x step^2; three states with no minimum between them
+    step beyond the lower end until there is one."""
+    import math
+
+    from membrane_cli.core.locate import LEAST_STEP, least
+
+    solves = []
+
+    def solve(x, near):
+        solves.append(x)
+        return x  # a "state" is its control value here
+
+    def parabola(x):
+        return 3.0 * (x - 0.331) ** 2 - 6e-4
+
+    x, g, _ = least(parabola, solve, {0.30: 0.30, 0.36: 0.36, 0.42: 0.42}, 0.33)
+    assert x == pytest.approx(0.331, abs=1e-12) and g == pytest.approx(-6e-4, abs=1e-12)
+    assert len(solves) <= 2
+
+    def dip(x):
+        return math.exp(8.0 * (x - 0.334)) - 8.0 * (x - 0.334) - 1.0 - 6.4e-4
+
+    solves.clear()
+    x, g, _ = least(dip, solve, {0.30: 0.30, 0.37: 0.37, 0.44: 0.44}, 0.33)
+    assert abs(x - 0.334) < 10 * LEAST_STEP * 0.33 and g == pytest.approx(-6.4e-4, abs=1e-6)
+    solves.clear()
+    x, g, _ = least(parabola, solve, {0.40: 0.40, 0.45: 0.45, 0.50: 0.50}, 0.45)
+    assert x == pytest.approx(0.331, abs=1e-9) and solves and min(solves) < 0.40

@@ -333,8 +333,8 @@ def _curve_end(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[floa
             return g1
 
         r_star = _walked_crossing(g_min, here.r0, g_here, there.r0)
-        least = seen[min(seen, key=lambda r: abs(r - r_star))][1]
-        return r_star, float(least.d_bar), c.key
+        lowest = seen[min(seen, key=lambda r: abs(r - r_star))][1]
+        return r_star, float(lowest.d_bar), c.key
     raise NotCertified("no governing event whose curve ends between the cases")
 
 

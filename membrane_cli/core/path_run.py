@@ -360,8 +360,8 @@ class PathRun:
                                           {s0: prev, s1: cur, s2: new}, max(abs(s1), 1e-3))
             except SolveFailure:
                 continue
-            if not g_least < 0.0:
-                continue
+            if not g_least < 0.0 or not min(s0, s2) < sig < max(s0, s2):
+                continue  # no dip, or one outside the two steps (where no step went)
             a = cur if (sig - s1) * direction > 0.0 else prev
             if a is prev:  # the event lies before the current state: its rows are taken back
                 count = next((k for pt, k in self.recent if pt is prev), None)
