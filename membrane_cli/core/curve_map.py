@@ -304,7 +304,9 @@ def _least(G: Group, P, m: Mark, sig0: float, h: float, start) -> tuple[float, f
 def _curve_end(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[float, float, str]:
     """A change where a governing event is met on one side only because its curve ends between
     the cases: its function's least value along the path (past its root) rises through 0 there,
-    and the event is no longer met at all.  Returns (r0, d/(2 r0) of the least value there, key).
+    and the event is no longer met at all.  The least value must lie before the other side's
+    path ends (its terminal stop): past that it is no state of the path, and the change is a
+    crossing.  Returns (r0, d/(2 r0) of the least value there, key).
 
     Measured on the default map (J0 5, rho 0.2, corrected E_p): at r0 1.024 the meridian goes
     slack at d/(2 r0) 0.2953 and the path ends; at 1.0255 the slack meridian's function has its
@@ -321,7 +323,10 @@ def _curve_end(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[floa
         h = 0.02 * max(abs(m.sig), 1e-3)
         P = G.continuation(here.r0)
         sig, g_here, pt = _least(G, P, m, m.sig + h, h, m.point)
-        if not g_here < 0.0:
+        if not g_here < 0.0 or not pt.d_bar < there.stop.d_bar:
+            # no dip here, or one past where the other side's path ends (J0 10, rho 0.01, r0
+            # 1.015-1.02: the slack meridian's least value lies at d/(2 r0) 0.1795, past the
+            # local failure at 0.161 that ends the path at 1.02: a crossing, not a curve's end)
             continue
         seen = {here.r0: (sig, pt)}
 
@@ -334,6 +339,8 @@ def _curve_end(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[floa
 
         r_star = _walked_crossing(g_min, here.r0, g_here, there.r0)
         lowest = seen[min(seen, key=lambda r: abs(r - r_star))][1]
+        if not lowest.d_bar < there.stop.d_bar:
+            continue
         return r_star, float(lowest.d_bar), c.key
     raise NotCertified("no governing event whose curve ends between the cases")
 
