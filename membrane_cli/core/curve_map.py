@@ -37,6 +37,7 @@ from .bvp import SolveFailure
 from .curves import (PASSIVE, Case, Group, Mark, NotCertified, at_tip, case_result, curve_case, in_range,
                      locate_mark, path_case)
 from .guesses import full_params
+from .locate import least
 from .materials import Material
 from .results import governing_failure
 
@@ -258,28 +259,41 @@ def mode_changes(G: Group, cases: list[Case], formula: str) -> list[dict]:
             row.update(status="not located", message="an event without a located state on either side")
             out.append(row)
             continue
-        # a fold of the path in d (limit_point) is its largest d: every state of the path, the
-        # other event's too, lies at or below it, so the two curves touch in d at the change
-        # and do not cross.  In lam(0) they cross: before the change the other event lies past
-        # the fold, after it before (J0 15, rho 0.01-0.2: limit_point -> local failure)
-        coordinate = "lambda_0" if R.LIMIT_POINT in (key_a, key_b) else "d"
         try:
-            r_star = _crossing(G, curves, a, b, coordinate)
-            row.update(r0=float(r_star), d_bar=float(curves[0].d_at(G, r_star)))
-        except (NotCertified, ZeroDivisionError) as exc:
-            try:
-                r_star, d_star = _energy_at_the_other(G, curves, a, b)
-                row.update(r0=float(r_star), d_bar=float(d_star))
-            except (NotCertified, ZeroDivisionError):
-                try:
-                    r_star, d_star, key = _curve_end(G, curves, a, b)
-                    row.update(r0=float(r_star), d_bar=float(d_star),
-                               message=f"{key}'s curve ends here: its event function's least value "
-                                       "along the path reaches 0, and past it the event is not met")
-                except (NotCertified, ZeroDivisionError, SolveFailure):
-                    row.update(status="not located", message=str(exc))
+            r_star, d_star, message = _locate_change(G, curves, a, b)
+            row.update(r0=float(r_star), d_bar=float(d_star), message=message)
+        except NotCertified as exc:
+            row.update(status="not located", message=str(exc))
         out.append(row)
     return out
+
+
+def _locate_change(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[float, float, str]:
+    """(r0, d/(2 r0), message) of the change between cases a and b whose governing events'
+    curves are ``curves``, by the first of these that succeeds: the crossing of the two curves
+    (:func:`_crossing`), the energy function at the other event's state
+    (:func:`_energy_at_the_other`), the end of one curve (:func:`_curve_end`).  Raises the
+    crossing's NotCertified where none does."""
+    # a fold of the path in d (limit_point) is its largest d: every state of the path, the other
+    # event's too, lies at or below it, so the two curves touch in d at the change and do not
+    # cross.  In lam(0) they cross: before the change the other event lies past the fold, after
+    # it before (J0 15, rho 0.01-0.2: limit_point -> local failure)
+    coordinate = "lambda_0" if R.LIMIT_POINT in (curves[0].key, curves[1].key) else "d"
+    try:
+        r_star = _crossing(G, curves, a, b, coordinate)
+        return r_star, curves[0].d_at(G, r_star), ""
+    except (NotCertified, ZeroDivisionError) as exc:
+        first = exc if isinstance(exc, NotCertified) else NotCertified(str(exc))
+    try:
+        return (*_energy_at_the_other(G, curves, a, b), "")
+    except (NotCertified, ZeroDivisionError):
+        pass
+    try:
+        r_star, d_star, key = _curve_end(G, curves, a, b)
+    except (NotCertified, ZeroDivisionError, SolveFailure):
+        raise first from None
+    return r_star, d_star, (f"{key}'s curve ends here: its event function's least value along the "
+                            "path reaches 0, and past it the event is not met")
 
 
 def _least(G: Group, P, m: Mark, sig0: float, h: float, start) -> tuple[float, float, object]:
@@ -287,8 +301,6 @@ def _least(G: Group, P, m: Mark, sig0: float, h: float, start) -> tuple[float, f
     m's model), from states at ``sig0`` and ``sig0`` +- ``h`` warm-started from ``start`` (a
     Point): :func:`~membrane_cli.core.locate.least`.  Returns (control, least value, state);
     raises NotCertified or SolveFailure."""
-    from .locate import least
-
     def solve(sig: float, near):
         if not in_range(m.control, sig):
             raise NotCertified(f"{m.key} at r0 = {P.r0:.9g}: its least value left the physical states")
@@ -364,8 +376,9 @@ def _energy_at_the_other(G: Group, curves: list["_Curve"], a: Case, b: Case) -> 
     E, key = other[0], energy[0].key
 
     def gap(r0: float) -> float:
-        m = E._mark_at(G, G.continuation(r0))
-        return G.functions(G.continuation(r0), m.point, m.model)[key]
+        P = G.continuation(r0)
+        m = E._mark_at(G, P)
+        return G.functions(P, m.point, m.model)[key]
 
     ga, gb = gap(a.r0), gap(b.r0)
     if not ga * gb < 0.0:

@@ -25,7 +25,7 @@ from . import events as ev
 from . import results as R
 from .bvp import SolveFailure, pruned_mesh
 from .guesses import blend, full_params, predictor_error
-from .locate import Locator, NoFold, locate_fold, solved_again
+from .locate import Locator, NoFold, least, locate_fold, solved_again
 from .measures import profile
 from .path_state import Continuation
 from .point import Point
@@ -334,8 +334,6 @@ class PathRun:
         in between: the least value is searched (successive parabolas, :func:`locate.least`),
         and where it is below zero the event is located between the last state before it and
         it, and ends the run there.  None where nothing dipped."""
-        from .locate import least
-
         P, prev, cur = self.P, self.prev, self.cur
         g_prev = P.event_functions(prev.row)
         s0, s1, s2 = (p.coordinate(control) for p in (prev, cur, new))
