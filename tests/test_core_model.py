@@ -78,9 +78,9 @@ def _random_shank_guess(pr, seed=0, m=23):
     return s, y, pr.pack(0.45, math.pi - 0.6, 0.8, 2.5, phi_s=0.3)
 
 
-@pytest.mark.parametrize("shank", [False, True])
 @pytest.mark.parametrize("pressure", ["volume", "constant"])
-@pytest.mark.parametrize("control", ["d", "lambda_0"])
+@pytest.mark.parametrize("control, shank", [("d", False), ("d", True), ("lambda_0", False),
+                                            ("lambda_0", True), ("cap_equator", False)])
 @pytest.mark.parametrize("mat", [Varga(15.0), NeoHookean()])
 def test_jacobians_match_finite_differences(pressure, control, mat, shank):
     """Analytic ODE and boundary-condition Jacobians agree with scipy's finite differences."""

@@ -558,3 +558,26 @@ def test_a_root_iterate_outside_the_physical_states_is_not_solved(monkeypatch, c
     assert G.n_solves == 0
     assert C.in_range("d", 1.0) and C.in_range("d", 1e-9) and not C.in_range("d", 0.0)
     assert C.in_range("lambda_0", 1e-3) and not C.in_range("lambda_0", -1e-3)
+
+
+def test_shank_contact_in_one_solve_is_the_paths_located_shank_contact():
+    """Shank contact as one augmented solve (control "cap_equator": the contact edge at the
+    cap's equator, the tip height unknown), warm-started from the neighbouring r0's contact, is
+    the state the path method locates as the root of the shank function by its polish: the
+    same d/(2 r0) within 1e-8 and lam(0) within 1e-8, the shank function 0 there."""
+    from membrane_cli.core import events as ev
+    from membrane_cli.core.curves import Group, path_case
+    from membrane_cli.core.guesses import full_params
+    from membrane_cli.core.materials import make_material
+
+    mat = make_material("varga", 5.0)
+    before, after = (path_case(mat, r0, 0.5, tol=1e-6, path_tol=1e-2, wrinkling="relax") for r0 in (1.2, 1.25))
+    m0, m1 = before.mark("shank_contact"), after.mark("shank_contact")
+    assert m0.model == m1.model == (False, False)
+    P = Group(mat, 0.5, 1e-6, "relax").continuation(1.25)
+    st = m0.point.state
+    pt = P.solve("cap_equator", 0.0, st.x, st.y, full_params(m0.point))
+    assert abs(ev.shank_function(pt.row)) <= 1e-12
+    assert pt.d_bar == pytest.approx(m1.d_bar, abs=1e-8)
+    assert pt.l_bar == pytest.approx(m1.point.l_bar, abs=1e-8)
+    assert abs(pt.d_bar - m0.d_bar) > 1e-3  # the guess was another r0's state

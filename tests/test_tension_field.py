@@ -85,9 +85,9 @@ def _random_wrinkled_guess(pr, seed=1, m=23):
                          phi_w=(a + 0.3 * (b - a), a + 0.55 * (b - a)))
 
 
-@pytest.mark.parametrize("shank", [False, True])
 @pytest.mark.parametrize("pressure", ["volume", "constant"])
-@pytest.mark.parametrize("control", ["d", "lambda_0"])
+@pytest.mark.parametrize("control, shank", [("d", False), ("d", True), ("lambda_0", False),
+                                            ("lambda_0", True), ("cap_equator", False)])
 @pytest.mark.parametrize("mat", [Varga(15.0), NeoHookean()], ids=lambda m: m.name)
 def test_wrinkled_jacobians_match_finite_differences(pressure, control, mat, shank):
     """Analytic ODE and boundary Jacobians of the zone layouts agree with scipy's differences."""

@@ -332,8 +332,15 @@ def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[
         return G.functions(P, solved[sig], m.model)[m.key]
 
     try:
-        g0 = f(sig0)
-        if pole and abs(g0) <= 1e-12:
+        edge = _at_cap_equator(G, P, m, guess) if m.key == R.SHANK_CONTACT and not m.model[0] else None
+        if edge is not None:
+            # the secant goes on from the equator's state where its function is not yet ~0
+            sig0 = edge.coordinate(m.control)
+            solved[sig0] = edge
+            g0 = G.functions(P, edge, m.model)[m.key]
+        else:
+            g0 = f(sig0)
+        if (pole or edge is not None) and abs(g0) <= 1e-12:
             sig, slope = sig0, slope0
         else:
             try:
@@ -355,6 +362,21 @@ def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[
         G.n_solves += P.n_solves
         P.n_solves = 0
     return Mark(m.key, m.kind, m.formula, m.model, m.control, solved[sig], slope)
+
+
+def _at_cap_equator(G: Group, P: Continuation, m: Mark, guess) -> Point | None:
+    """Shank contact at ``P.r0`` in one solve: the three-region state with the contact edge at
+    the cap's equator and the tip height unknown (``control="cap_equator"``), from the curve's
+    predicted state ``guess``.  None where that solve fails (the secant steps then decide).
+
+    The shank function is the solve's own boundary condition there, so its root is the state
+    itself, where the secant in the path's control took 2-5 solves (measured on the step-0.005
+    thesis grid, J0 10, rho 0.5: 74 roots, 212 solves)."""
+    P.shank, P.wrinkled = m.model
+    try:
+        return P.solve("cap_equator", 0.0, *guess)
+    except SolveFailure:
+        return None
 
 
 #: a fold's three first states lie this far apart in lam(0)/r0 (relative), at least: the

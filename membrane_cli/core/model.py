@@ -124,13 +124,16 @@ class Problem:
 
     pressure  ``"volume"`` (V = V0, p unknown) or ``"constant"`` (p = p_fixed, permeable membrane)
     control   ``"d"``: tip height ``h_d`` prescribed; ``"lambda_0"``: pole stretch ``lam0``
-              prescribed and ``h_d`` unknown (passes the near-vertical rise of lam0 at failure)
+              prescribed and ``h_d`` unknown (passes the near-vertical rise of lam0 at failure);
+              ``"cap_equator"`` (three regions only): the contact edge at the cap's equator,
+              tau(phi_c1) = -pi/2, and ``h_d`` unknown: the state of shank contact itself, in
+              one solve (the shank function :func:`~.events.shank_function` is that condition)
     shank     four regions (membrane on the cylinder, see the module docstring)
     wrinkled  a hoop-wrinkled zone [phi_w1, phi_w2] inside the free membrane
 
     Unknown parameters, in order: logit(phi_s/pi) (shank only), logit(phi_c1/pi),
     logit(phi_c2/pi), then z1, z2 of the zone edges (wrinkled only, see the module docstring),
-    then p (volume mode), then h_d (lambda_0 mode).  The logits keep
+    then p (volume mode), then h_d (lambda_0 and cap_equator modes).  The logits keep
     0 < phi_s < phi_c1 < phi_c2 < pi through every Newton iterate (the free-region map needs it)
     and resolve contact angles near the poles in relative terms.
     """
@@ -145,6 +148,12 @@ class Problem:
     p_fixed: float = 0.0  # used when pressure == "constant"
     shank: bool = False
     wrinkled: bool = False
+
+    def __post_init__(self):
+        if self.control not in ("d", "lambda_0", "cap_equator"):
+            raise ValueError(f"unknown control {self.control!r}")
+        if self.control == "cap_equator" and self.shank:
+            raise ValueError("the cap_equator control is the three-region model's shank contact")
 
     # --- parameter bookkeeping -------------------------------------------------------------
     @property
@@ -172,7 +181,7 @@ class Problem:
     @property
     def n_params(self) -> int:
         return (self.n_edges + self.n_zone + (self.pressure == "volume")
-                + (self.control == "lambda_0"))
+                + (self.control != "d"))
 
     @property
     def i_p(self) -> int | None:
@@ -180,7 +189,7 @@ class Problem:
 
     @property
     def i_hd(self) -> int | None:
-        return self.n_params - 1 if self.control == "lambda_0" else None
+        return self.n_params - 1 if self.control != "d" else None
 
     def edges(self, params):
         """Return ``(phi_s, phi_c1, phi_c2, p, h_d)``; phi_s is None without the shank."""
@@ -188,7 +197,7 @@ class Problem:
         phs = e[0] if self.shank else None
         a, b = e[-2], e[-1]
         p = params[self.i_p] if self.pressure == "volume" else self.p_fixed
-        h_d = params[self.i_hd] if self.control == "lambda_0" else self.h_d
+        h_d = params[self.i_hd] if self.control != "d" else self.h_d
         return phs, a, b, p, h_d
 
     def unpack(self, params):
@@ -233,7 +242,7 @@ class Problem:
                     float(_logit((w2 - w1) / (phi_c2 - w1)))]
         if self.pressure == "volume":
             out.append(p)
-        if self.control == "lambda_0":
+        if self.control != "d":
             out.append(h_d)
         return np.array(out, dtype=float)
 
@@ -520,6 +529,8 @@ class Problem:
             r.append(yb[o_v] - 1.0)  # V = V0 (2.156)
         if self.control == "lambda_0":
             r.append(ya[c_lam] - self.lam0)
+        elif self.control == "cap_equator":
+            r.append(yb[c_tau] + PI / 2.0)  # the contact edge at the cap's equator
         if self.wrinkled:
             # all five states continuous at both zone edges, and the hoop tension zero there:
             # the geometric hoop stretch equals the natural width mu*(lam)
@@ -581,8 +592,11 @@ class Problem:
         if self.pressure == "volume":
             B[i, o_v] = 1.0
             i += 1
-        if self.control == "lambda_0":
-            A[i, c_lam] = 1.0
+        if self.control != "d":
+            if self.control == "lambda_0":
+                A[i, c_lam] = 1.0
+            else:
+                B[i, c_tau] = 1.0
             P[i_h, self.i_hd] = -1.0
             i += 1
         if self.wrinkled:

@@ -104,8 +104,9 @@ class Continuation:
                   control=control, p_fixed=self.p0, shank=self.shank, wrinkled=self.wrinkled)
         if control == "d":
             kw["h_d"] = 2.0 * r0 * (1.0 - value)
-        else:
+        elif control == "lambda_0":
             kw["lam0"] = value * r0
+        # "cap_equator" prescribes a condition, not a value (model.Problem)
         return Problem(**kw)
 
     def solve(self, control: str, value: float, x, y, params, tol: float | None = None,
