@@ -401,14 +401,33 @@ def test_secant_returns_the_slope_of_a_wide_chord_not_of_its_noisy_last_step():
 
 
 def test_a_fallback_row_counts_the_curve_attempt_that_did_not_decide_it():
-    """J0 5, rho 0.5, r0 1.3 after 1.25: the curves cross there (local failure no longer after shank
-    contact), the path decides the case, and its row's n_solves is the path's plus the failed
-    curve attempt's (the path's count alone hid the attempt)."""
-    out = fc.solve_group_unit(5.0, 0.5, (1.25, 1.3), tol=1e-6, path_tol=1e-2, energy_formula="thesis")
-    assert out["methods"] == ["path", "path"] and "cross" in out["why"][1]
-    alone = fc.solve_case(5.0, 0.5, 1.3, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
+    """J0 5, rho 0.5, r0 1.1 after 1.05: the wrinkling onset's curve does not reach 1.1 (its
+    secant left the physical states), the path decides the case, and its row's n_solves is the
+    path's plus the failed curve attempt's (the path's count alone hid the attempt)."""
+    out = fc.solve_group_unit(5.0, 0.5, (1.05, 1.1), tol=1e-6, path_tol=1e-2, energy_formula="thesis")
+    assert out["methods"] == ["path", "path"] and "wrinkling" in out["why"][1]
+    alone = fc.solve_case(5.0, 0.5, 1.1, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
     assert out["group_rows"][1]["n_solves"] > alone["n_solves"]
     assert out["group_rows"][1]["stop_d_bar"] == pytest.approx(alone["stop_d_bar"], abs=1e-12)
+
+
+@pytest.mark.parametrize("J0, rho, r0s, before", [
+    (5.0, 0.5, (1.25, 1.3), "shank_contact"),  # its curve, continued on the shank, lay below the contact
+    (15.0, 0.1, (1.35, 1.4), "limit_point"),  # the three-region model fails before its fold
+])
+def test_local_failure_that_comes_before_a_located_event_is_a_curve_case(J0, rho, r0s, before):
+    """Where the path now fails locally before an event of the previous case's sequence, the
+    case is decided by the curves: local failure at the pole in that event's model (one solve
+    at lam(0) = sqrt(J0) from the event's state), the events after it dropped; its row is the
+    path method's."""
+    out, paths = _group_and_paths(J0, rho, r0s, "thesis")
+    assert out["methods"] == ["path", "curve"], out["why"]
+    row, path = out["group_rows"][1], paths[1]
+    if before == "limit_point":
+        assert paths[0]["stop_reason"] == "limit_point"
+    for col in ("d_local_bar", "stop_d_bar"):
+        assert row[col] == pytest.approx(path[col], abs=1e-8), col
+    assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("local_failure", "local")
 
 
 def test_a_tip_at_the_support_is_a_curve_case_reached_by_a_tail_path():
@@ -581,3 +600,20 @@ def test_shank_contact_in_one_solve_is_the_paths_located_shank_contact():
     assert pt.d_bar == pytest.approx(m1.d_bar, abs=1e-8)
     assert pt.l_bar == pytest.approx(m1.point.l_bar, abs=1e-8)
     assert abs(pt.d_bar - m0.d_bar) > 1e-3  # the guess was another r0's state
+
+
+def test_an_energy_failure_that_appears_before_a_located_event_is_a_curve_case():
+    """J0 5, rho 0.5 (printed E_p): at r0 1.6 the path fails locally with no energy failure on
+    the way, at 1.65 the printed E_p's energy failure comes first (d/(2 r0) 0.4254, local failure
+    0.5280).  The case at 1.65 is decided by the curves: the energy failure's root between the
+    sphere and the local failure's state (E_p - E falls along the path), not a fallback path,
+    and its row is the path method's."""
+    r0s = (1.6, 1.65)
+    out, paths = _group_and_paths(5.0, 0.5, r0s, "thesis")
+    assert out["methods"] == ["path", "curve"], out["why"]
+    row, path = out["group_rows"][1], paths[1]
+    assert path["d_energy_thesis_bar"] == pytest.approx(0.4254, abs=1e-4)
+    assert paths[0]["d_energy_thesis_bar"] is None or math.isnan(paths[0]["d_energy_thesis_bar"])
+    for col in ("d_energy_thesis_bar", "d_local_bar", "stop_d_bar"):
+        assert row[col] == pytest.approx(path[col], abs=1e-8), col
+    assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("local_failure", "energy")

@@ -54,7 +54,7 @@ from dataclasses import dataclass
 
 from . import events as ev
 from . import results as R
-from .bvp import SolveFailure
+from .bvp import SolveFailure, pruned_mesh
 from .continuation import MAX_NODES, path_tol_cap, run_indentation
 from .guesses import blend, full_params
 from .path_run import FOLD_NOISE, LAST_STATE, MAX_STEP, PathRun, Switch, Unresolved
@@ -716,6 +716,7 @@ def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e
                 continue
             prev = _history(history, m.key, m.model)
             marks.append(locate_mark(G, P, m, prev, [c.r0 for c in history[-len(prev):]]))
+        marks = with_new_energy_failures(G, P, with_earlier_local_failure(G, P, marks))
         certify(G, P, marks, first_d_bar, tail=tail)
     except NotCertified as exc:
         # the anchor's sequence does not hold here: the events it certifies, then the path
@@ -728,6 +729,115 @@ def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e
                  f"lam(0)/r0 = {stop_mark.point.l_bar:.9g}")
     stop = Stop(stop_mark.kind, stop_mark.d_bar, text, row)
     return Case(r0, marks, stop, "curve", 0)
+
+
+def with_earlier_local_failure(G: Group, P: Continuation, marks: list[Mark]) -> list[Mark]:
+    """``marks`` ending at local failure where the path now fails locally, at the pole, before
+    one of its located events: the marks before that event, then local failure located in the
+    event's model (one solve, lam(0) = sqrt(J0) prescribed, from the event's state).
+
+    Local failure ends the path, so where its function is <= 0 at a located state the path
+    failed on the stretch that ends there, in that state's model.  Measured on the thesis grid:
+    local failure coming before the fold (J0 15, rho 0.01-0.2, r0 1.4) or before shank contact
+    (its curve, continued in the four-region model, then lay below the contact: J0 5, 10, 15
+    at rho 0.5 and 1) made 7 fallbacks.  Where the solve fails, or the maximum of J is not at
+    the pole, or the state does not lie on that stretch, the marks stay as they are and
+    :func:`certify` raises as before.
+    """
+    on_path = [m for m in marks if m.point is not None]
+    for i, m in enumerate(on_path):
+        if m.key == R.LOCAL_FAILURE:
+            return marks
+        if G.functions(P, m.point, m.model)[R.LOCAL_FAILURE] > 0.0:
+            continue
+        P.shank, P.wrinkled = m.model
+        st = m.point.state
+        try:
+            pt = P.solve("lambda_0", math.sqrt(G.J0) / P.r0, st.x, st.y, full_params(m.point))
+        except SolveFailure:
+            return marks
+        finally:
+            G.n_solves += P.n_solves
+            P.n_solves = 0
+        low = on_path[i - 1].d_bar if i else 0.0
+        g = G.functions(P, pt, m.model)[R.LOCAL_FAILURE]
+        if pt.row["phi_J_max_bar"] != 0.0 or abs(g) > 1e-12 or not low < pt.d_bar <= m.d_bar:
+            return marks
+        local = Mark(R.LOCAL_FAILURE, R.LOCAL_FAILURE, None, m.model, "lambda_0", pt, None)
+        return marks[:marks.index(m)] + [local]
+    return marks
+
+
+def with_new_energy_failures(G: Group, P: Continuation, marks: list[Mark]) -> list[Mark]:
+    """``marks`` with each energy failure the anchor's sequence did not have but the path now
+    meets before one of its located events, located and put in its place.
+
+    E_p - E falls along the path (dE/dd = F > 0), so an energy function <= 0 at a located state
+    has its one root between that state and the located state before it (or the sphere, where
+    it is > 0: it would be a mark otherwise), in the later state's model (the model a mark was
+    located in is the one of the stretch that ends at it).  Energy failure changes no path, so
+    the events around it stay as located, and :func:`certify` checks the sequence as usual.
+    The root is taken in d, from the later state, the first secant step along the analytic slope
+    d(1 - E/E_p)/d(d/(2 r0)) = -r0^2 F_bar / (2 pi E_p) (in the row's scaled units).  Not before
+    a fold (d is no coordinate of the path there) and not where a solve fails: then certify
+    raises as before, and the path decides.  Measured on the thesis grid: the printed E_p's
+    failure appearing before local failure (J0 5, 10, 15 at r0 1.65-1.8) made 6 fallbacks.
+    """
+    out = list(marks)
+    for key in PASSIVE:
+        if any(m.key == key for m in out):
+            continue
+        on_path = [m for m in out if m.point is not None]
+        for i, m in enumerate(on_path):
+            if m.key == R.LIMIT_POINT:
+                break
+            g_hi = G.functions(P, m.point, m.model)[key]
+            if g_hi > 0.0:
+                continue
+            low = on_path[i - 1].d_bar if i else 0.0
+            try:
+                mark = _energy_root(G, P, key, m, g_hi, low)
+            except NotCertified:
+                break
+            out.insert(out.index(m), mark)
+            break
+    return out
+
+
+def _energy_slope(row: dict, key: str, r0: float) -> float:
+    """d(1 - E/E_p)/d(d/(2 r0)) at a state, from dE/dd = F: E/(A G) changes by r0^2 F_bar / (2 pi)
+    per unit d/(2 r0) (A = 4 pi R^2, d = 2 r0 d_bar, F = r0 F_bar)."""
+    ratio = row["E_over_Ep_thesis"] if key.endswith(":thesis") else row["E_over_Ep"]
+    return -(ratio / row["E_over_AG"]) * r0**2 * row["F_bar"] / (2.0 * math.pi)
+
+
+def _energy_root(G: Group, P: Continuation, key: str, m: Mark, g_hi: float, low: float) -> Mark:
+    """Energy failure ``key`` between d/(2 r0) ``low`` and mark ``m`` (its function ``g_hi`` <= 0
+    at m), in m's model, by secant steps in d from m's state (:func:`with_new_energy_failures`)."""
+    P.shank, P.wrinkled = m.model
+    hi = m.d_bar
+    solved = {hi: m.point}
+
+    def f(d: float) -> float:
+        if not low < d <= hi:
+            raise NotCertified(f"{key} at r0 = {P.r0:.9g}: its root's iterate left the stretch before "
+                               f"{m.key} (d/(2 r0) = {d:.6g})")
+        if d not in solved:
+            near = solved[min(solved, key=lambda v: abs(v - d))]
+            idx = pruned_mesh(near.state)
+            try:
+                solved[d] = P.solve("d", d, near.state.x[idx], near.state.y[:, idx], full_params(near))
+            except SolveFailure as exc:
+                raise NotCertified(f"{key} at r0 = {P.r0:.9g}: {exc.message}") from None
+        return G.functions(P, solved[d], m.model)[key]
+
+    try:
+        d, slope = _secant(f, hi, g_hi, _energy_slope(m.point.row, key, P.r0), SECANT_STEP * G.tol)
+    finally:
+        G.n_solves += P.n_solves
+        P.n_solves = 0
+    kind, _, formula = key.partition(":")
+    return Mark(key, kind, formula, m.model, "d", solved[d], slope)
 
 
 def certify(G: Group, P: Continuation, marks: list[Mark], first_d_bar: float, tail: bool = False) -> None:
