@@ -617,3 +617,19 @@ def test_an_energy_failure_that_appears_before_a_located_event_is_a_curve_case()
     for col in ("d_energy_thesis_bar", "d_local_bar", "stop_d_bar"):
         assert row[col] == pytest.approx(path[col], abs=1e-8), col
     assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("local_failure", "energy")
+
+
+def test_the_coarse_check_of_a_barely_inflated_case_is_as_tight_as_its_path():
+    """Default map, J0 5, rho 0.01, r0 1.00305 after 1.00244: the printed sequence gains an energy
+    failure before wrinkling (d/(2 r0) 0.00969, wrinkling 0.01324).  The stretch's coarse path
+    is located at the path tolerance capped by the inflation strain (3.05e-3 here, as the path's
+    own steps are): at 1e-2 it met wrinkling first and rejected the curves' right answer.  The
+    case is a curve case, and its energy failure lies within 1e-6 of a path at tol 1e-8."""
+    out = fc.solve_group_unit(5.0, 0.01, (1.00244, 1.00305), tol=1e-6, path_tol=1e-2, energy_formula="corrected")
+    assert out["methods"] == ["path", "curve"], out["why"]
+    row = out["group_rows"][1]
+    tight = fc.solve_case(5.0, 0.01, 1.00305, tol=1e-8, path_tol=1e-2, energy_formula="corrected")["row"]
+    assert row["d_energy_bar"] < row["d_wrinkle_bar"]
+    for col in ("d_energy_bar", "d_wrinkle_bar", "stop_d_bar"):
+        assert row[col] == pytest.approx(tight[col], abs=1e-6), col
+    assert row["stop_reason"] == tight["stop_reason"] == "slack_meridian"

@@ -34,6 +34,7 @@ from scipy.optimize import brentq
 from . import events as ev
 from . import results as R
 from .bvp import SolveFailure
+from .continuation import path_tol_cap
 from .curves import (PASSIVE, Case, Group, Mark, NotCertified, at_tip, case_result, curve_case, in_range,
                      locate_mark, path_case)
 from .guesses import full_params
@@ -60,9 +61,17 @@ class GroupResult:
 
 
 def _coarse_agrees(G: Group, case: Case, path_tol: float) -> tuple[bool, int, str]:
-    """Does a coarse path at ``case.r0`` meet the case's events, in order, near its values?"""
-    coarse = path_case(G.material, case.r0, G.rho, tol=path_tol, path_tol=path_tol,
-                       wrinkling=G.wrinkling)
+    """Does a coarse path at ``case.r0`` meet the case's events, in order, near its values?
+
+    Its events are located at its path tolerance, capped as a path's is in proportion to the
+    inflation strain (:func:`~membrane_cli.core.continuation.path_tol_cap`): a barely inflated
+    sphere's tensions are of the order of r0 - 1.  Measured on the default map (J0 5, rho 0.01,
+    r0 1.00305): at tol 1e-2 the coarse path met wrinkling (d/(2 r0) 0.01315) before energy
+    failure (0.01384), where the tight path and the curves have energy failure first (0.00969,
+    wrinkling 0.01324), and the case fell back to the path; at the capped 3.05e-3 it meets them
+    in that order (0.00963, 0.01323)."""
+    tol = min(path_tol, path_tol_cap(G.tol, case.r0))
+    coarse = path_case(G.material, case.r0, G.rho, tol=tol, path_tol=tol, wrinkling=G.wrinkling)
     keys = [m.key for m in coarse.marks]
     if (keys, coarse.stop.reason) != ([m.key for m in case.marks], case.stop.reason):
         return False, coarse.n_solves, (f"coarse path: {', '.join(keys)} then {coarse.stop.reason}, "
