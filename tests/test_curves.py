@@ -633,3 +633,27 @@ def test_the_coarse_check_of_a_barely_inflated_case_is_as_tight_as_its_path():
     for col in ("d_energy_bar", "d_wrinkle_bar", "stop_d_bar"):
         assert row[col] == pytest.approx(tight[col], abs=1e-6), col
     assert row["stop_reason"] == tight["stop_reason"] == "slack_meridian"
+
+
+def test_an_energy_root_far_below_the_located_event_is_reached_in_moves():
+    """J0 15, rho 0.5, r0 1.8 (printed E_p): energy failure at d/(2 r0) 0.3611, local failure at
+    0.5342.  From the local failure's state the root is reached in warm solves of at most
+    ENERGY_JUMP in d (on the map a single solve 0.17 away stalled and the case fell back to the
+    path); the root is the path method's."""
+    from membrane_cli.core import curves as C
+    from membrane_cli.core.materials import make_material
+
+    mat = make_material("varga", 15.0)
+    path = C.path_case(mat, 1.8, 0.5, tol=1e-6, path_tol=1e-2, wrinkling="relax")
+    local, energy = path.mark("local_failure"), path.mark("energy_failure:thesis")
+    assert local.d_bar - energy.d_bar > C.ENERGY_JUMP
+    G = C.Group(mat, 0.5, 1e-6, "relax")
+    P = G.continuation(1.8)
+    g_hi = G.functions(P, local.point, local.model)["energy_failure:thesis"]
+    assert g_hi < 0.0
+    asked, solve = [], P.solve
+    P.solve = lambda control, value, *a, **k: (asked.append(value), solve(control, value, *a, **k))[1]
+    mark = C._energy_root(G, P, "energy_failure:thesis", local, g_hi, 0.0)
+    assert mark.d_bar == pytest.approx(energy.d_bar, abs=1e-8)
+    assert abs(G.functions(P, mark.point, mark.model)["energy_failure:thesis"]) < 1e-9
+    assert abs(asked[0] - local.d_bar) == pytest.approx(C.ENERGY_JUMP)  # a move, not the root's guess

@@ -811,6 +811,10 @@ def _energy_slope(row: dict, key: str, r0: float) -> float:
     return -(ratio / row["E_over_AG"]) * r0**2 * row["F_bar"] / (2.0 * math.pi)
 
 
+#: longest move in d/(2 r0) of one warm solve of :func:`_energy_root` (twice the path's step cap)
+ENERGY_JUMP = 2.0 * MAX_STEP
+
+
 def _energy_root(G: Group, P: Continuation, key: str, m: Mark, g_hi: float, low: float) -> Mark:
     """Energy failure ``key`` between d/(2 r0) ``low`` and mark ``m`` (its function ``g_hi`` <= 0
     at m), in m's model, by secant steps in d from m's state (:func:`with_new_energy_failures`)."""
@@ -822,11 +826,15 @@ def _energy_root(G: Group, P: Continuation, key: str, m: Mark, g_hi: float, low:
         if not low < d <= hi:
             raise NotCertified(f"{key} at r0 = {P.r0:.9g}: its root's iterate left the stretch before "
                                f"{m.key} (d/(2 r0) = {d:.6g})")
-        if d not in solved:
-            near = solved[min(solved, key=lambda v: abs(v - d))]
+        while d not in solved:
+            start = min(solved, key=lambda v: abs(v - d))
+            # a root far from the state (J0 15, rho 0.5, r0 1.8: 0.17 below local failure) is
+            # reached in moves of at most ENERGY_JUMP: from 0.17 away the warm solve stalled
+            to = d if abs(d - start) <= ENERGY_JUMP else start + math.copysign(ENERGY_JUMP, d - start)
+            near = solved[start]
             idx = pruned_mesh(near.state)
             try:
-                solved[d] = P.solve("d", d, near.state.x[idx], near.state.y[:, idx], full_params(near))
+                solved[to] = P.solve("d", to, near.state.x[idx], near.state.y[:, idx], full_params(near))
             except SolveFailure as exc:
                 raise NotCertified(f"{key} at r0 = {P.r0:.9g}: {exc.message}") from None
         return G.functions(P, solved[d], m.model)[key]
