@@ -781,7 +781,8 @@ def with_new_energy_failures(G: Group, P: Continuation, marks: list[Mark]) -> li
     d(1 - E/E_p)/d(d/(2 r0)) = -r0^2 F_bar / (2 pi E_p) (in the row's scaled units).  Not before
     a fold (d is no coordinate of the path there) and not where a solve fails: then certify
     raises as before, and the path decides.  Measured on the thesis grid: the printed E_p's
-    failure appearing before local failure (J0 5, 10, 15 at r0 1.65-1.8) made 6 fallbacks.
+    failure appearing before local failure or shank contact (J0 5, 10, 15 at r0 1.6-1.8) made 6
+    fallbacks.
     """
     out = list(marks)
     for key in PASSIVE:
