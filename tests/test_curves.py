@@ -657,3 +657,27 @@ def test_an_energy_root_far_below_the_located_event_is_reached_in_moves():
     assert mark.d_bar == pytest.approx(energy.d_bar, abs=1e-8)
     assert abs(G.functions(P, mark.point, mark.model)["energy_failure:thesis"]) < 1e-9
     assert abs(asked[0] - local.d_bar) == pytest.approx(C.ENERGY_JUMP)  # a move, not the root's guess
+
+
+def test_an_energy_failure_whose_curve_fails_is_found_again_from_the_states_located(monkeypatch):
+    """J0 5, rho 1, r0 1.7 after 1.65 (printed E_p: energy failure at d/(2 r0) 0.4918, local
+    failure at 0.7954).  Where the energy failure's own curve does not reach the r0 (forced here;
+    on the thesis grid its warm solve stalled at J0 5, rho 1, r0 1.75 and J0 15, rho 1, r0 1.65),
+    the case is still decided by the curves: the root between the sphere and the local
+    failure's state (E_p - E falls along the path), equal to the path method's."""
+    from membrane_cli.core import curves as C
+
+    real = C.locate_mark
+
+    def failing(G, P, m, prev, r0s):
+        if m.key == "energy_failure:thesis":
+            raise C.NotCertified("forced: the curve does not reach this r0")
+        return real(G, P, m, prev, r0s)
+
+    monkeypatch.setattr(C, "locate_mark", failing)
+    out, paths = _group_and_paths(5.0, 1.0, (1.65, 1.7), "thesis")
+    assert out["methods"] == ["path", "curve"], out["why"]
+    row, path = out["group_rows"][1], paths[1]
+    for col in ("d_energy_thesis_bar", "d_local_bar", "stop_d_bar"):
+        assert row[col] == pytest.approx(path[col], abs=1e-8), col
+    assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"])

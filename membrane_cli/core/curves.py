@@ -715,7 +715,14 @@ def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e
                 tail = True
                 continue
             prev = _history(history, m.key, m.model)
-            marks.append(locate_mark(G, P, m, prev, [c.r0 for c in history[-len(prev):]]))
+            try:
+                marks.append(locate_mark(G, P, m, prev, [c.r0 for c in history[-len(prev):]]))
+            except NotCertified:
+                if m.key not in PASSIVE:
+                    raise
+                # an energy failure whose curve does not reach this r0 is found again from the
+                # states located here (with_new_energy_failures), or is not met at all: E_p - E
+                # falls along the path, so > 0 at the last located state is > 0 before it
         marks = with_new_energy_failures(G, P, with_earlier_local_failure(G, P, marks))
         certify(G, P, marks, first_d_bar, tail=tail)
     except NotCertified as exc:
@@ -769,8 +776,9 @@ def with_earlier_local_failure(G: Group, P: Continuation, marks: list[Mark]) -> 
 
 
 def with_new_energy_failures(G: Group, P: Continuation, marks: list[Mark]) -> list[Mark]:
-    """``marks`` with each energy failure the anchor's sequence did not have but the path now
-    meets before one of its located events, located and put in its place.
+    """``marks`` with each energy failure they lack (the anchor's sequence did not have it, or
+    its curve did not reach this r0) but the path meets before one of its located events,
+    located and put in its place.
 
     E_p - E falls along the path (dE/dd = F > 0), so an energy function <= 0 at a located state
     has its one root between that state and the located state before it (or the sphere, where
