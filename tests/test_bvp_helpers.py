@@ -119,21 +119,98 @@ def test_the_model_is_pointwise_so_one_call_on_both_point_sets_is_two(core_state
         np.testing.assert_array_equal(P[:, :, part], Pr)
 
 
+def _scipys_csc(n, m, k, h, *blocks):
+    """scipy's construct_global_jac as the swaps run it (np.matmul for its stacked products),
+    its COO made CSC by structural_csc."""
+    saved = scipy_bvp.stacked_matmul, scipy_bvp.csc_matrix
+    scipy_bvp.stacked_matmul, scipy_bvp.csc_matrix = np.matmul, bvp.structural_csc
+    try:
+        i_jac, j_jac = scipy_bvp.compute_jac_indices(n, m, k)
+        return scipy_bvp.construct_global_jac(n, m, k, i_jac, j_jac, h, *[np.copy(b) for b in blocks])
+    finally:
+        scipy_bvp.stacked_matmul, scipy_bvp.csc_matrix = saved
+
+
+def _same_csc(A, B):
+    assert A.format == B.format == "csc" and A.shape == B.shape
+    np.testing.assert_array_equal(A.indptr, B.indptr)
+    np.testing.assert_array_equal(A.indices, B.indices)
+    np.testing.assert_array_equal(A.data, B.data)
+
+
 def test_fused_prepare_sys_builds_scipys_matrix(core_state):
+    """The swapped prepare_sys's Jacobian is scipy's (with the swaps' matmul), array for array."""
     st = core_state
     pr, x, y, p = st.problem, st.x, st.y, st.params
     n, m, k = y.shape[0], x.size, p.size
     h = np.diff(x)
     args = (n, m, k, pr.fun, pr.bc, pr.jac, pr.bc_jac, x, h)
-    col_a, jac_a = scipy_bvp.prepare_sys(*args)
+    col_a, _ = scipy_bvp.prepare_sys(*args)
     col_b, jac_b = bvp.fused_prepare_sys(*args)
     col_res, y_mid, f, f_mid = col_a(y, p)
     for got, want in zip(col_b(y, p), (col_res, y_mid, f, f_mid)):
         np.testing.assert_array_equal(got, want)
     bc0 = pr.bc(y[:, 0], y[:, -1], p)
-    A, B = jac_a(y, p, y_mid, f, f_mid, bc0), jac_b(y, p, y_mid, f, f_mid, bc0)
-    assert A.shape == B.shape
-    assert abs(A - B).max() == 0.0
+    df_dy, df_dp = pr.jac(x, y, p)
+    dm_dy, dm_dp = pr.jac(x[:-1] + 0.5 * h, y_mid, p)
+    want = _scipys_csc(n, m, k, h, df_dy, dm_dy, df_dp, dm_dp, *pr.bc_jac(y[:, 0], y[:, -1], p))
+    _same_csc(jac_b(y, p, y_mid, f, f_mid, bc0), want)
+    assert want.nnz < 0.5 * (2 * (m - 1) * n * n)  # the regions' blocks are mostly zeros
+
+
+@pytest.mark.parametrize("n, m, k", [(4, 2, 0), (6, 9, 0), (7, 12, 3), (11, 30, 5)])
+def test_direct_global_jac_is_scipys_matrix_without_its_zeros(n, m, k):
+    """On random blocks with the model's kind of sparsity (separate systems on one mesh, zero
+    columns, a diagonal entry cancelling the identity exactly), the smallest meshes and no
+    parameters: the same CSC arrays as scipy's COO after structural_csc."""
+    rng = np.random.default_rng(n * 100 + m * 10 + k)
+    mask = np.zeros((n, n), bool)
+    half = n // 2
+    mask[:half, :half] = mask[half:, half:] = True
+    mask &= rng.random((n, n)) < 0.7
+    mask[:, 1] = False  # a state no right-hand side depends on
+    df_dy = rng.normal(size=(n, n, m)) * mask[:, :, None]
+    df_dy_middle = rng.normal(size=(n, n, m - 1)) * mask[:, :, None]
+    # dPhi_dy_0[0, 0, 0] = -1 - h/6 (f + 2 f_mid) - h^2/12 (f_mid f)_00: exactly 0 for h = 0.75
+    # (h/6 exact), f = 0 and f_mid = -4 on row 0 (so the product term vanishes too)
+    h = rng.uniform(0.01, 0.2, m - 1)
+    h[0] = 0.75
+    df_dy[0, :, 0] = 0.0
+    df_dy_middle[0, :, 0] = 0.0
+    df_dy_middle[0, 0, 0] = -4.0
+    df_dp = rng.normal(size=(n, k, m)) * (rng.random((n, k, 1)) < 0.5) if k else None
+    df_dp_middle = rng.normal(size=(n, k, m - 1)) * (df_dp[:, :, :1] != 0) if k else None
+    dbc_dya = rng.normal(size=(n + k, n)) * (rng.random((n + k, n)) < 0.3)
+    dbc_dyb = rng.normal(size=(n + k, n)) * (rng.random((n + k, n)) < 0.3)
+    dbc_dp = rng.normal(size=(n + k, k)) * (rng.random((n + k, k)) < 0.5) if k else None
+    blocks = (df_dy, df_dy_middle, df_dp, df_dp_middle, dbc_dya, dbc_dyb, dbc_dp)
+    want = _scipys_csc(n, m, k, h, *blocks)
+    got = bvp.direct_global_jac(n, m, k, None, None, h, *[None if b is None else np.copy(b) for b in blocks])
+    _same_csc(got, want)
+    assert got.shape == (n * m + k,) * 2
+    assert 0.0 not in got.data
+    assert got[0, 0] == 0.0  # the cancelled diagonal entry is not stored
+
+
+def test_natural_splu_solves_as_scipys_ordering_does(core_state):
+    """The LU in the matrix's own column order: the solution of scipy's COLAMD-ordered LU to
+    rounding, with no more fill than twice COLAMD's."""
+    from scipy.sparse.linalg import splu
+
+    st = core_state
+    pr, x, y, p = st.problem, st.x, st.y, st.params
+    n, m, k = y.shape[0], x.size, p.size
+    h = np.diff(x)
+    col, jac = bvp.fused_prepare_sys(n, m, k, pr.fun, pr.bc, pr.jac, pr.bc_jac, x, h)
+    col_res, y_mid, f, f_mid = col(y, p)
+    J = jac(y, p, y_mid, f, f_mid, pr.bc(y[:, 0], y[:, -1], p))
+    b = np.random.default_rng(3).normal(size=J.shape[0])
+    ours, theirs = bvp.natural_splu(J), splu(J)
+    xo, xt = ours.solve(b), theirs.solve(b)
+    np.testing.assert_allclose(xo, xt, rtol=0, atol=1e-10 * np.abs(xt).max())
+    assert np.abs(J @ xo - b).max() < 1e-10 * np.abs(b).max()
+    np.testing.assert_array_equal(ours.perm_c, np.arange(J.shape[0]))
+    assert ours.L.nnz + ours.U.nnz < 2 * (theirs.L.nnz + theirs.U.nnz)
 
 
 def test_fused_rms_residuals_equal_scipys(core_state):
@@ -240,18 +317,19 @@ def test_the_core_solves_with_the_structural_lu():
     from membrane_cli.core.materials import Varga
 
     sizes = []
-    real = bvp.structural_csc
+    real = bvp.direct_global_jac
 
-    def counting(J):
-        out = real(J)
-        sizes.append((J.nnz, out.nnz))
+    def counting(n, m, k, *args):
+        out = real(n, m, k, *args)
+        stored = 2 * (m - 1) * n * n + 2 * (n + k) * n + (m - 1) * n * k + (n + k) * k  # scipy's COO
+        sizes.append((stored, out.nnz))
         return out
 
-    bvp.SWAPS["csc_matrix"] = counting
+    bvp.direct_global_jac = counting
     try:
         res = run_indentation(Varga(15.0), r0=1.5, rho=0.5, until=0.05, path_tol=1e-3)
     finally:
-        bvp.SWAPS["csc_matrix"] = real
+        bvp.direct_global_jac = real
     assert res.stop.reason == "end_reached"
     assert sizes
     stored, kept = np.array(sizes).sum(axis=0)

@@ -21,7 +21,15 @@ another signature, gets the plain solve_bvp (``tests/test_bvp_helpers.py``).
   residuals at Newton's last iterate again right after its Newton has done so (two right-hand
   sides per solve_bvp round, the same arrays); the last evaluation is handed back instead.
 - ``prepare_sys`` by :func:`fused_prepare_sys`: the Jacobian of the right-hand side at the nodes
-  and at the interval midpoints in one call on both point sets, where scipy makes two calls.
+  and at the interval midpoints in one call on both point sets, where scipy makes two calls,
+  and the collocation Jacobian put together by :func:`direct_global_jac`: scipy's blocks by
+  scipy's arithmetic, straight into the CSC arrays structural_csc makes of scipy's COO (the
+  same arrays; no COO index arrays to make, no COO to filter and sort).  Measured on 1,312
+  Jacobians of three thesis-grid units (best of 5 in one process): 0.28 -> 0.16 ms each for
+  the 757 of up to 40 nodes, 2.5 -> 1.3 ms for the 509 of more than 100; the blocks' own
+  arithmetic is 0.09 and 0.57 ms of that.
+- ``splu`` by :func:`natural_splu`: SuperLU in the matrix's own column order, not COLAMD's
+  (the collocation matrix is nearly block-bidiagonal already: as little fill, no ordering).
 - ``estimate_rms_residuals`` by :func:`fused_rms_residuals`: the right-hand side at the two
   Lobatto points of every interval in one call, where scipy makes two.
 - ``create_spline`` by :func:`cubic_spline`: the solution's piecewise cubic as
@@ -46,8 +54,86 @@ import numpy as np
 from scipy.integrate import _bvp as _scipy_bvp  # private: the helpers swapped are its globals
 from scipy.integrate import solve_bvp
 from scipy.sparse import coo_matrix, csc_matrix
+from scipy.sparse.linalg import splu
 
 from .cubic import CubicPieces, hermite  # noqa: F401 - CubicPieces: what State.sol is
+
+
+def direct_global_jac(n, m, k, i_jac, j_jac, h, df_dy, df_dy_middle, df_dp, df_dp_middle,
+                      dbc_dya, dbc_dyb, dbc_dp):
+    """scipy's ``construct_global_jac`` (its blocks, by its arithmetic) put straight into CSC
+    without the stored zeros: the matrix :func:`structural_csc` makes of scipy's COO, array for
+    array, without building the COO, filtering it and sorting it into columns.
+
+    Column ``i n + c`` (component c of node i) holds, by increasing row, the off-diagonal block
+    of the collocation residuals i - 1, the diagonal block of residuals i, and at i = 0 and
+    i = m - 1 the boundary conditions; a parameter's column holds every row.  ``i_jac`` and
+    ``j_jac`` (scipy's indices of its COO) are not needed.
+    """
+    df_dy = np.transpose(df_dy, (2, 0, 1))
+    df_dy_middle = np.transpose(df_dy_middle, (2, 0, 1))
+    h = h[:, np.newaxis, np.newaxis]
+    dtype = df_dy.dtype
+    # the blocks as scipy computes them (construct_global_jac, scipy 1.17), bit for bit
+    dPhi_dy_0 = np.empty((m - 1, n, n), dtype=dtype)
+    dPhi_dy_0[:] = -np.identity(n)
+    dPhi_dy_0 -= h / 6 * (df_dy[:-1] + 2 * df_dy_middle)
+    dPhi_dy_0 -= h**2 / 12 * np.matmul(df_dy_middle, df_dy[:-1])
+    dPhi_dy_1 = np.empty((m - 1, n, n), dtype=dtype)
+    dPhi_dy_1[:] = np.identity(n)
+    dPhi_dy_1 -= h / 6 * (df_dy[1:] + 2 * df_dy_middle)
+    dPhi_dy_1 += h**2 / 12 * np.matmul(df_dy_middle, df_dy[1:])
+    # the y columns: V[i, c, slot], slots [residuals i - 1 | residuals i | boundary conditions]
+    V = np.zeros((m, n, 3 * n + k), dtype=dtype)
+    V[1:, :, :n] = dPhi_dy_1.transpose(0, 2, 1)
+    V[:-1, :, n:2 * n] = dPhi_dy_0.transpose(0, 2, 1)
+    V[0, :, 2 * n:] = dbc_dya.T
+    V[-1, :, 2 * n:] = dbc_dyb.T
+    keep = V != 0.0
+    data, rows, counts = [V[keep]], [_slot_rows(n, m, k)[keep]], [keep.sum(axis=2).ravel()]
+    N = n * m + k
+    if k > 0:
+        df_dp = np.transpose(df_dp, (2, 0, 1))
+        df_dp_middle = np.transpose(df_dp_middle, (2, 0, 1))
+        df_dp_middle += 0.125 * h * np.matmul(df_dy_middle, df_dp[:-1] - df_dp[1:])
+        dPhi_dp = -h / 6 * (df_dp[:-1] + df_dp[1:] + 4 * df_dp_middle)
+        P = np.concatenate((dPhi_dp.reshape((m - 1) * n, k), dbc_dp), axis=0).T  # (k, N)
+        keep = P != 0.0
+        data.append(P[keep])
+        rows.append(np.broadcast_to(np.arange(N, dtype=np.int32), P.shape)[keep])
+        counts.append(keep.sum(axis=1))
+    indptr = np.zeros(N + 1, dtype=np.int32)
+    np.cumsum(np.concatenate(counts), out=indptr[1:])
+    return csc_matrix((np.concatenate(data), np.concatenate(rows), indptr), shape=(N, N))
+
+
+_SLOT_ROWS: dict = {}
+
+
+def _slot_rows(n, m, k):
+    """The row of every slot of :func:`direct_global_jac`'s ``V`` (slots outside the matrix
+    hold zeros and are never kept); one array per mesh size, a few kept."""
+    key = (n, m, k)
+    rows = _SLOT_ROWS.get(key)
+    if rows is None:
+        if len(_SLOT_ROWS) > 32:
+            _SLOT_ROWS.clear()
+        node = np.arange(m, dtype=np.int32)[:, None, None]
+        r = np.arange(3 * n + k, dtype=np.int32)[None, None, :]
+        rows = np.where(r < n, (node - 1) * n + r, np.where(r < 2 * n, node * n + r - n,
+                                                             (m - 1) * n + r - 2 * n))
+        rows = _SLOT_ROWS[key] = np.broadcast_to(rows, (m, n, 3 * n + k)).astype(np.int32)
+    return rows
+
+
+def natural_splu(J):
+    """SuperLU of the collocation Jacobian in its own column order, where scipy's splu first
+    orders the columns by COLAMD.  The matrix is nearly block-bidiagonal already (one block
+    row per mesh interval, the boundary conditions last), so the natural order fills in about
+    as much (measured over the 721 LUs of the thesis grid's J0 15, rho 0.2: 20,900 against
+    19,700 entries of L and U) without the ordering's cost: factor 1.63 -> 0.76 s, solve 0.20
+    -> 0.11 s.  Threshold partial pivoting is SuperLU's default either way."""
+    return splu(J, permc_spec="NATURAL")
 
 
 def structural_csc(J):
@@ -93,7 +179,6 @@ def fused_prepare_sys(n, m, k, fun, bc, fun_jac, bc_jac, x, h):
     if fun_jac is None or bc_jac is None:
         return _ORIGINAL["prepare_sys"](n, m, k, fun, bc, fun_jac, bc_jac, x, h)
     both = np.concatenate((x, x[:-1] + 0.5 * h))
-    i_jac, j_jac = _scipy_bvp.compute_jac_indices(n, m, k)
 
     def col_fun(y, p):
         return _scipy_bvp.collocation_fun(fun, y, p, x, h)
@@ -104,9 +189,8 @@ def fused_prepare_sys(n, m, k, fun, bc, fun_jac, bc_jac, x, h):
         if df_dp is not None:
             dp_nodes, dp_middle = df_dp[:, :, :m], df_dp[:, :, m:]
         dbc_dya, dbc_dyb, dbc_dp = bc_jac(y[:, 0], y[:, -1], p)
-        return _scipy_bvp.construct_global_jac(n, m, k, i_jac, j_jac, h, df_dy[:, :, :m],
-                                               df_dy[:, :, m:], dp_nodes, dp_middle, dbc_dya,
-                                               dbc_dyb, dbc_dp)
+        return direct_global_jac(n, m, k, None, None, h, df_dy[:, :, :m], df_dy[:, :, m:],
+                                 dp_nodes, dp_middle, dbc_dya, dbc_dyb, dbc_dp)
 
     return col_fun, sys_jac
 
@@ -138,7 +222,8 @@ def cubic_spline(y, yp, x, h):
 #: scipy.integrate._bvp's helpers -> their faster equivalents (module docstring)
 SWAPS = {"csc_matrix": structural_csc, "stacked_matmul": np.matmul,
          "collocation_fun": remembered_collocation, "prepare_sys": fused_prepare_sys,
-         "estimate_rms_residuals": fused_rms_residuals, "create_spline": cubic_spline}
+         "estimate_rms_residuals": fused_rms_residuals, "create_spline": cubic_spline,
+         "splu": natural_splu}
 #: the parameters scipy's helpers must have for the swapped ones to stand in for them
 _SIGNATURES = {"collocation_fun": ["fun", "y", "p", "x", "h"], "create_spline": ["y", "yp", "x", "h"],
                "prepare_sys": ["n", "m", "k", "fun", "bc", "fun_jac", "bc_jac", "x", "h"],
