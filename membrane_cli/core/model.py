@@ -77,6 +77,7 @@ turn inside out):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -156,38 +157,38 @@ class Problem:
             raise ValueError("the cap_equator control is the three-region model's shank contact")
 
     # --- parameter bookkeeping -------------------------------------------------------------
-    @property
+    @cached_property
     def layout(self) -> Layout:
         if self.wrinkled:
             return LAYOUT4W if self.shank else LAYOUT3W
         return LAYOUT4 if self.shank else LAYOUT3
 
-    @property
+    @cached_property
     def n_states(self) -> int:
         return self.layout.n
 
-    @property
+    @cached_property
     def V0(self) -> float:
         return 4.0 * PI * self.r0**3 / 3.0
 
-    @property
+    @cached_property
     def n_edges(self) -> int:
         return 3 if self.shank else 2
 
-    @property
+    @cached_property
     def n_zone(self) -> int:
         return 2 if self.wrinkled else 0
 
-    @property
+    @cached_property
     def n_params(self) -> int:
         return (self.n_edges + self.n_zone + (self.pressure == "volume")
                 + (self.control != "d"))
 
-    @property
+    @cached_property
     def i_p(self) -> int | None:
         return self.n_edges + self.n_zone if self.pressure == "volume" else None
 
-    @property
+    @cached_property
     def i_hd(self) -> int | None:
         return self.n_params - 1 if self.control != "d" else None
 
@@ -278,10 +279,9 @@ class Problem:
         return (L_l, L_m, L_t, L_p), (M_l, M_m, M_t, M_p)
 
     # --- regions: each returns f (k, m) and, with jac, (J (k, k, m), {endpoint: df (k, m)}) ---
-    def _cap(self, s, y, e, jac):
+    def _cap(self, s, y, e, jac, pole):
         """On the cap, phi = s e (e = phi_c1, or phi_s with the shank)."""
         lam, mu, tau = y[0], y[1], y[2]
-        pole = _poles(s)
         phi = s * e
         S, C = np.sin(phi), np.cos(phi)
         ct, st = np.cos(tau), np.sin(tau)
@@ -400,10 +400,9 @@ class Problem:
         return f, (J, {"start": D_a * g + D * g_phi * phi_a, "end": D_b * g + D * g_phi * phi_b,
                        "p": d_p})
 
-    def _base(self, s, y, b, jac):
+    def _base(self, s, y, b, jac, pole):
         """On the support, integrated from the pole phi = pi: phi = pi - s c, c = pi - phi_c2."""
         lam, mu = y[0], y[1]
-        pole = _poles(s)
         c = PI - b
         S = np.sin(s * c)  # sin(phi) from the distance to the pole phi = pi
         C = -np.cos(s * c)
@@ -423,28 +422,29 @@ class Problem:
     def _regions(self, s, y, params, jac):
         lay = self.layout
         phs, a, b, p, h_d = self.edges(params)
+        pole = _poles(s)  # the cap's and the base's s = 0 nodes
         out = []
         cap_end = phs if self.shank else a
         cap_end_col = 0 if self.shank else self.n_edges - 2
-        f, j = self._cap(s, y[list(lay.cap)], cap_end, jac)
+        f, j = self._cap(s, y[_rows(lay.cap)], cap_end, jac, pole)
         out.append((lay.cap, f, j, {"end": cap_end_col}))
         if self.shank:
-            f, j = self._shank(s, y[list(lay.shank)], phs, a, jac)
+            f, j = self._shank(s, y[_rows(lay.shank)], phs, a, jac)
             out.append((lay.shank, f, j, {"start": 0, "end": 1}))
         c1, c2 = self.n_edges - 2, self.n_edges - 1
         if self.wrinkled:
             # zone edges enter as named columns "w1", "w2"; jac() applies their chain rule
             w1, w2 = self.zone_edges(params)
-            f, j = self._free(s, y[list(lay.free)], a, w1, p, jac)
+            f, j = self._free(s, y[_rows(lay.free)], a, w1, p, jac)
             out.append((lay.free, f, j, {"start": c1, "end": "w1", "p": self.i_p}))
-            f, j = self._zone(s, y[list(lay.zone)], w1, w2, p, jac)
+            f, j = self._zone(s, y[_rows(lay.zone)], w1, w2, p, jac)
             out.append((lay.zone, f, j, {"start": "w1", "end": "w2", "p": self.i_p}))
-            f, j = self._free(s, y[list(lay.outer)], w2, b, p, jac)
+            f, j = self._free(s, y[_rows(lay.outer)], w2, b, p, jac)
             out.append((lay.outer, f, j, {"start": "w2", "end": c2, "p": self.i_p}))
         else:
-            f, j = self._free(s, y[list(lay.free)], a, b, p, jac)
+            f, j = self._free(s, y[_rows(lay.free)], a, b, p, jac)
             out.append((lay.free, f, j, {"start": c1, "end": c2, "p": self.i_p}))
-        f, j = self._base(s, y[list(lay.base)], b, jac)
+        f, j = self._base(s, y[_rows(lay.base)], b, jac, pole)
         out.append((lay.base, f, j, {"start": self.n_edges - 1}))
         return out
 
@@ -452,7 +452,7 @@ class Problem:
         """Right-hand side dy/ds, shape (n_states, m)."""
         f = np.empty_like(y)
         for idx, fr, _, _ in self._regions(s, y, params, False):
-            f[list(idx)] = fr
+            f[_rows(idx)] = fr
         return f
 
     def jac(self, s, y, params):
@@ -462,8 +462,8 @@ class Problem:
         P = np.zeros((n, k, m))
         Pw = {"w1": np.zeros((n, m)), "w2": np.zeros((n, m))}  # d f / d phi_w1, d phi_w2
         for idx, _, (Jr, dE), cols in self._regions(s, y, params, True):
-            ix = np.array(idx)
-            J[ix[:, None], ix[None, :]] = Jr
+            ix = _rows(idx)
+            J[ix, ix] = Jr
             for key, col in cols.items():
                 if col is None or key not in dE:
                     continue
@@ -612,6 +612,15 @@ class Problem:
                 i += 1
             B[i, z[1]], B[i, z[0]] = 1.0, -dmu_star(yb[z[0]])
         return A, B, P
+
+
+@lru_cache(maxsize=None)
+def _rows(idx: tuple) -> slice:
+    """The slice of a region's rows (each layout's regions are contiguous runs of rows): a view of
+    the states, where a list index copies them."""
+    if tuple(range(idx[0], idx[-1] + 1)) != tuple(idx):
+        raise ValueError(f"a region's rows must be contiguous: {idx}")
+    return slice(idx[0], idx[-1] + 1)
 
 
 def _poles(s):
