@@ -420,3 +420,20 @@ def test_first_contact_at_the_pressure_maximum_refines_a_decade_at_a_time(monkey
     monkeypatch.setattr(P, "from_above", fails)
     with pytest.raises(SolveFailure, match="converges at tol 0.001 but not at 1e-06"):
         P.first_contact(1e-4)
+
+
+def test_every_layout_is_contiguous_regions_that_cover_its_rows_once():
+    """The regions read their rows as slices (model._rows): each layout's regions must be runs
+    of consecutive rows that together hold every state exactly once; a run that is not one is
+    refused."""
+    from membrane_cli.core import model as M
+
+    for lay in (M.LAYOUT3, M.LAYOUT4, M.LAYOUT3W, M.LAYOUT4W):
+        regions = [r for r in (lay.cap, lay.shank, lay.free, lay.zone, lay.outer, lay.base) if r]
+        rows = sorted(i for r in regions for i in r)
+        assert rows == list(range(lay.n))
+        y = np.arange(lay.n * 3.0).reshape(lay.n, 3)
+        for r in regions:
+            np.testing.assert_array_equal(y[M._rows(r)], y[list(r)])
+    with pytest.raises(ValueError, match="contiguous"):
+        M._rows((0, 2, 3))

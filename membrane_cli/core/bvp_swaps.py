@@ -13,7 +13,9 @@ another signature, gets the plain solve_bvp (``tests/test_bvp_helpers.py``).
   and SuperLU orders and factorises them all.  The matrix is the same, so are Newton's steps up
   to the rounding of another pivot order.  Measured (J0 50, rho 0.05, r0 1.001, constant
   pressure, a wrinkled state on 590 nodes, 11,786 unknowns): 554,000 stored entries, 108,000
-  nonzero; one LU 33 -> 7 ms.
+  nonzero; one LU 33 -> 7 ms.  The core's solves (analytic Jacobians) now get that matrix from
+  :func:`direct_global_jac` below; this swap serves scipy's own prepare_sys, where a Jacobian
+  is estimated by differences.
 - ``stacked_matmul`` (the n x n products at every node in the Jacobian) by ``np.matmul``: scipy
   takes an einsum for n <= 50, 6.4 ms for 590 nodes of n = 20 against matmul's 0.8 ms (equal to
   4e-15).
