@@ -185,7 +185,7 @@ def test_direct_global_jac_is_scipys_matrix_without_its_zeros(n, m, k):
     dbc_dp = rng.normal(size=(n + k, k)) * (rng.random((n + k, k)) < 0.5) if k else None
     blocks = (df_dy, df_dy_middle, df_dp, df_dp_middle, dbc_dya, dbc_dyb, dbc_dp)
     want = _scipys_csc(n, m, k, h, *blocks)
-    got = bvp.direct_global_jac(n, m, k, None, None, h, *[None if b is None else np.copy(b) for b in blocks])
+    got = bvp.direct_global_jac(n, m, k, h, *[None if b is None else np.copy(b) for b in blocks])
     _same_csc(got, want)
     assert got.shape == (n * m + k,) * 2
     assert 0.0 not in got.data

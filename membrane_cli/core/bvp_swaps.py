@@ -61,16 +61,16 @@ from scipy.sparse.linalg import splu
 from .cubic import CubicPieces, hermite  # noqa: F401 - CubicPieces: what State.sol is
 
 
-def direct_global_jac(n, m, k, i_jac, j_jac, h, df_dy, df_dy_middle, df_dp, df_dp_middle,
-                      dbc_dya, dbc_dyb, dbc_dp):
+def direct_global_jac(n, m, k, h, df_dy, df_dy_middle, df_dp, df_dp_middle, dbc_dya, dbc_dyb,
+                      dbc_dp):
     """scipy's ``construct_global_jac`` (its blocks, by its arithmetic) put straight into CSC
     without the stored zeros: the matrix :func:`structural_csc` makes of scipy's COO, array for
     array, without building the COO, filtering it and sorting it into columns.
 
     Column ``i n + c`` (component c of node i) holds, by increasing row, the off-diagonal block
     of the collocation residuals i - 1, the diagonal block of residuals i, and at i = 0 and
-    i = m - 1 the boundary conditions; a parameter's column holds every row.  ``i_jac`` and
-    ``j_jac`` (scipy's indices of its COO) are not needed.
+    i = m - 1 the boundary conditions; a parameter's column holds every row.  The arguments are
+    construct_global_jac's but for its COO indices ``i_jac``, ``j_jac``, which are not needed.
     """
     df_dy = np.transpose(df_dy, (2, 0, 1))
     df_dy_middle = np.transpose(df_dy_middle, (2, 0, 1))
@@ -191,8 +191,8 @@ def fused_prepare_sys(n, m, k, fun, bc, fun_jac, bc_jac, x, h):
         if df_dp is not None:
             dp_nodes, dp_middle = df_dp[:, :, :m], df_dp[:, :, m:]
         dbc_dya, dbc_dyb, dbc_dp = bc_jac(y[:, 0], y[:, -1], p)
-        return direct_global_jac(n, m, k, None, None, h, df_dy[:, :, :m], df_dy[:, :, m:],
-                                 dp_nodes, dp_middle, dbc_dya, dbc_dyb, dbc_dp)
+        return direct_global_jac(n, m, k, h, df_dy[:, :, :m], df_dy[:, :, m:], dp_nodes, dp_middle,
+                                 dbc_dya, dbc_dyb, dbc_dp)
 
     return col_fun, sys_jac
 
