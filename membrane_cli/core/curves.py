@@ -221,6 +221,11 @@ class Group:
         return Continuation(self.material, r0, self.rho, "volume", self.tol, self.max_nodes,
                             wrinkling=self.wrinkling)
 
+    def take_solves(self, P: Continuation) -> None:
+        """Add ``P``'s solves to the group's count and reset P's (P is reused for the next root)."""
+        self.n_solves += P.n_solves
+        P.n_solves = 0
+
     def functions(self, P: Continuation, pt: Point, model: tuple[bool, bool]) -> dict:
         """Every event function at ``pt`` in ``model`` (the zone's closing always watched)."""
         P.shank, P.wrinkled = model
@@ -307,8 +312,7 @@ def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[
         try:
             return locate_fold_mark(G, P, m, prev, r0s)
         finally:
-            G.n_solves += P.n_solves
-            P.n_solves = 0
+            G.take_solves(P)
     pole = m.key == R.LOCAL_FAILURE and m.control == "lambda_0" \
         and prev[-1].point.row.get("phi_J_max_bar", 1.0) == 0.0
     fixed = math.sqrt(G.J0) / r0 if pole else None
@@ -359,8 +363,7 @@ def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[
                     else 1e-3 * max(abs(sig0), 1e-3)
                 sig, slope = _bracketed(f, sig0, g0, h0), None
     finally:
-        G.n_solves += P.n_solves
-        P.n_solves = 0
+        G.take_solves(P)
     return Mark(m.key, m.kind, m.formula, m.model, m.control, solved[sig], slope)
 
 
@@ -571,7 +574,7 @@ def _walk_from(G: Group, r0: float, marks: list[Mark], start: Mark) -> tuple[Pat
     except Unresolved as exc:
         raise NotCertified(f"the path from {start.key} to its end: {exc}") from None
     finally:
-        G.n_solves += P.n_solves
+        G.take_solves(P)
     return rec, stop
 
 
@@ -764,8 +767,7 @@ def with_earlier_local_failure(G: Group, P: Continuation, marks: list[Mark]) -> 
         except SolveFailure:
             return marks
         finally:
-            G.n_solves += P.n_solves
-            P.n_solves = 0
+            G.take_solves(P)
         low = on_path[i - 1].d_bar if i else 0.0
         g = G.functions(P, pt, m.model)[R.LOCAL_FAILURE]
         if pt.row["phi_J_max_bar"] != 0.0 or abs(g) > 1e-12 or not low < pt.d_bar <= m.d_bar:
@@ -851,8 +853,7 @@ def _energy_root(G: Group, P: Continuation, key: str, m: Mark, g_hi: float, low:
     try:
         d, slope = _secant(f, hi, g_hi, _energy_slope(m.point.row, key, P.r0), SECANT_STEP * G.tol)
     finally:
-        G.n_solves += P.n_solves
-        P.n_solves = 0
+        G.take_solves(P)
     kind, _, formula = key.partition(":")
     return Mark(key, kind, formula, m.model, "d", solved[d], slope)
 
@@ -916,8 +917,7 @@ def rises(G: Group, P: Continuation, m: Mark) -> bool:
     except SolveFailure:
         return False
     finally:
-        G.n_solves += P.n_solves
-        P.n_solves = 0
+        G.take_solves(P)
     return hi.d_bar - lo.d_bar > FOLD_NOISE * P.tol
 
 
