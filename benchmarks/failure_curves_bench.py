@@ -12,7 +12,8 @@ of 0.05 below the printed formula's critical inflation, ``--energy-formula thesi
         --reference benchmarks/out/failure_map_path.csv       # the finer grid, checked where they overlap
     .venv/bin/python benchmarks/failure_curves_bench.py --reference runs/<path map>/tables/failure_map.csv
 
-Prints a table (method, cases, wall s, CPU s (with ``--workers 1`` only), summed case s, solves, curve cases, fallbacks, load average)
+Prints a table (method, cases, wall s, CPU s (with ``--workers 1`` only), summed case s, solves, curve cases, new
+anchors among them, fallbacks, load average)
 and the disagreements; writes ``benchmarks/out/failure_curves_bench.csv`` (one line per method)
 and ``benchmarks/out/failure_curves_cases.csv`` (every case: both methods' values side by side).
 A script, not a timed test: the machine may be shared, so read the load average it prints.
@@ -60,7 +61,7 @@ def run_map(method: str, args, runs: Path) -> dict:
     rows = out["rows"]
     return {"method": method, "cases": len(rows), "wall_s": wall, "cpu_s": cpu, "case_time_sum_s": sum(r["time_s"] for r in rows),
             "n_solves": sum(r["n_solves"] for r in rows), "n_curve": curves.get("n_curve", 0),
-            "n_fallback": curves.get("n_fallback", 0), "n_coarse": curves.get("n_coarse", 0),
+            "n_anchored": curves.get("n_anchored", 0), "n_fallback": curves.get("n_fallback", 0), "n_coarse": curves.get("n_coarse", 0),
             "load_avg_1min_before": load0, "load_avg_1min_after": os.getloadavg()[0],
             "rows": rows, "run_dir": out["run_dir"]}
 
@@ -140,11 +141,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\nfailure-map --method curve vs path ({os.cpu_count()} cores, {args.workers} workers; J0 {args.J0}; "
           f"rho {args.rho}; r0 step {args.r0_step}; --energy-formula {args.energy_formula}; --wrinkling "
           f"{args.wrinkling})")
-    print(f"{'method':>6} {'cases':>6} {'wall s':>7} {'CPU s':>7} {'sum case s':>10} {'solves':>7} {'curve':>6} {'fallback':>8} "
+    print(f"{'method':>6} {'cases':>6} {'wall s':>7} {'CPU s':>7} {'sum case s':>10} {'solves':>7} {'curve':>6} {'anchors':>7} {'fallback':>8} "
           f"{'coarse':>6} {'load':>9}")
     for r in results:
         print(f"{r['method']:>6} {r['cases']:>6} {r['wall_s']:>7.1f} {r['cpu_s'] if r['cpu_s'] is None else round(r['cpu_s'], 1)!s:>7} {r['case_time_sum_s']:>10.1f} {r['n_solves']:>7} "
-              f"{r['n_curve']:>6} {r['n_fallback']:>8} {r['n_coarse']:>6} "
+              f"{r['n_curve']:>6} {r['n_anchored']:>7} {r['n_fallback']:>8} {r['n_coarse']:>6} "
               f"{r['load_avg_1min_before']:>4.1f}-{r['load_avg_1min_after']:<4.1f}")
     path_rows = by["path"]["rows"] if "path" in by else (read_reference(args.reference) if args.reference else None)
     if "path" in by:  # the reference of later runs on finer grids (--reference)

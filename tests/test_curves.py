@@ -69,8 +69,9 @@ def test_curve_rows_equal_the_path_methods(subset_maps):
     curve, path = subset_maps
     _agree(_rows(curve), _rows(path))
     stats = curve.attrs["curves"]
-    # the curves decide most cases, and the ones they do not are counted, not hidden
-    assert stats["n_curve"] > stats["n_cases"] / 2 and stats["n_fallback"] >= 1
+    # the curves decide most cases, each rho's first from its own coarse path (an anchor), and
+    # the ones they do not are counted, not hidden
+    assert stats["n_curve"] > stats["n_cases"] / 2 and stats["n_anchored"] >= len(SUBSET["rho"])
     assert stats["n_curve"] + stats["n_fallback"] <= stats["n_cases"]
     assert curve["n_solves"].sum() < path["n_solves"].sum()
 
@@ -325,7 +326,7 @@ def test_a_fold_is_followed_as_a_curve_and_agrees_with_the_path():
     within 1e-6 of the path method's d_max."""
     r0s = (1.05, 1.1, 1.15, 1.2)
     out, paths = _group_and_paths(15.0, 0.01, r0s, "thesis")
-    assert out["methods"] == ["path", "curve", "curve", "curve"]
+    assert out["methods"] == ["anchor", "curve", "curve", "curve"]
     _rows_are_the_paths(out, paths, r0s, "limit_point", ("stop_d_bar",), 1e-6, mode="none")
 
 
@@ -336,7 +337,7 @@ def test_a_fold_after_a_switch_of_model_is_a_curve_case():
     rises in d at the switch (curves.rises), and the rows are the path method's within 1e-6."""
     r0s = (1.07, 1.075, 1.08)
     out, paths = _group_and_paths(15.0, 0.2, r0s, "thesis")
-    assert out["methods"] == ["path", "curve", "curve"], out["why"]
+    assert out["methods"] == ["anchor", "curve", "curve"], out["why"]
     for r0, row, path in zip(r0s, out["group_rows"], paths):
         assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("limit_point", "none")
         assert row["stop_d_bar"] == pytest.approx(path["stop_d_bar"], abs=1e-6), r0
@@ -348,11 +349,14 @@ def test_a_fold_before_the_switch_leaves_the_case_to_the_path():
     """J0 15, rho 0.2, r0 1.16-1.17: at 1.16 the path folds just after shank contact (four-region
     model); by 1.165 the three-region model folds before the contact, and the contact the curves
     locate lies past that fold, where d falls as lam(0) rises.  curves.rises sees it (one state
-    above and one below the contact in lam(0)), so the path method decides 1.165 and anchors 1.17;
-    every row is the path method's."""
+    above and one below the contact in lam(0)), so the curves from 1.16 do not decide 1.165: its
+    own coarse path does (a new anchor, which meets the fold first), and it anchors 1.17.  Every
+    row is the path method's.  (1.16 is decided by the path method: on its coarse path the fold
+    and the shank contact lie 5e-7 apart, closer than the curves certify an order.)"""
     r0s = (1.16, 1.165, 1.17)
     out, paths = _group_and_paths(15.0, 0.2, r0s, "thesis")
-    assert out["methods"] == ["path", "path", "curve"], out["why"]
+    assert out["methods"] == ["path", "anchor", "curve"], out["why"]
+    assert "no longer comes after" in out["why"][0]
     assert "folded in d before shank_contact" in out["why"][1]
     _rows_are_the_paths(out, paths, r0s, "limit_point", ("stop_d_bar",), 1e-6)
 
@@ -400,10 +404,20 @@ def test_secant_returns_the_slope_of_a_wide_chord_not_of_its_noisy_last_step():
     assert slope == pytest.approx(0.25, rel=3e-5)  # the last step's slope: 1.8e-4 off
 
 
-def test_a_fallback_row_counts_the_curve_attempt_that_did_not_decide_it():
+def _no_anchors(monkeypatch):
+    """No new anchor from its own coarse path: the path method decides every case the curves do
+    not (the fallback, as where a coarse path's events do not start curves)."""
+    from membrane_cli.core import curve_map
+
+    monkeypatch.setattr(curve_map, "_anchored_case", lambda G, r0, path_tol: (None, ""))
+
+
+def test_a_fallback_row_counts_the_curve_attempt_that_did_not_decide_it(monkeypatch):
     """J0 5, rho 0.5, r0 1.1 after 1.05: the wrinkling onset's curve does not reach 1.1 (its
-    secant left the physical states), the path decides the case, and its row's n_solves is the
-    path's plus the failed curve attempt's (the path's count alone hid the attempt)."""
+    secant left the physical states), the path decides the case (no new anchor here), and its
+    row's n_solves is the path's plus the failed curve attempt's (the path's count alone hid the
+    attempt)."""
+    _no_anchors(monkeypatch)
     out = fc.solve_group_unit(5.0, 0.5, (1.05, 1.1), tol=1e-6, path_tol=1e-2, energy_formula="thesis")
     assert out["methods"] == ["path", "path"] and "wrinkling" in out["why"][1]
     alone = fc.solve_case(5.0, 0.5, 1.1, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
@@ -421,7 +435,7 @@ def test_local_failure_that_comes_before_a_located_event_is_a_curve_case(J0, rho
     at lam(0) = sqrt(J0) from the event's state), the events after it dropped; its row is the
     path method's."""
     out, paths = _group_and_paths(J0, rho, r0s, "thesis")
-    assert out["methods"] == ["path", "curve"], out["why"]
+    assert out["methods"] == ["anchor", "curve"], out["why"]
     row, path = out["group_rows"][1], paths[1]
     if before == "limit_point":
         assert paths[0]["stop_reason"] == "limit_point"
@@ -438,7 +452,7 @@ def test_a_tip_at_the_support_is_a_curve_case_reached_by_a_tail_path():
     case (no coarse check) takes a fraction of a path's solves."""
     r0s = (1.1, 1.15, 1.2)
     out, paths = _group_and_paths(10.0, 1.0, r0s, "corrected")
-    assert out["methods"] == ["path", "curve", "curve"], out["why"]
+    assert out["methods"] == ["anchor", "curve", "curve"], out["why"]
     for r0, row, path in zip(r0s, out["group_rows"], paths):
         assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("bottomed_out", "energy")
         assert row["stop_d_bar"] == path["stop_d_bar"] == 1.0
@@ -463,12 +477,15 @@ def test_a_tip_after_a_switch_of_model_is_reached_by_a_tail_through_the_next_mod
     The rows are the path method's; a middle case (no coarse check) takes under half a path's
     solves (the path from first contact walks the wrinkled zone: ~100 solves)."""
     out, paths = _group_and_paths(J0, 0.5, r0s, "corrected")
-    assert out["methods"] == ["path"] + ["curve"] * (len(r0s) - 1), out["why"]
+    # (the first case: at J0 10 its coarse path ends in a solver failure, so the path decides it)
+    assert out["methods"][0] in ("anchor", "path") and out["methods"][1:] == ["curve"] * (len(r0s) - 1), out["why"]
     for k, (r0, row, path) in enumerate(zip(r0s, out["group_rows"], paths)):
         assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("bottomed_out", "energy")
         assert row["stop_d_bar"] == path["stop_d_bar"] == 1.0
-        for col in ("d_energy_bar", "d_wrinkle_bar"):
-            assert row[col] == pytest.approx(path[col], abs=1e-8), (r0, col)
+        assert row["d_energy_bar"] == pytest.approx(path["d_energy_bar"], abs=1e-8), r0
+        # near the support the onset is flat in d: at J0 5, r0 1.07 the path's at tol 1e-6 lies
+        # 1.7e-8 from a path's at tol 1e-8 (0.9974021274), the curves' 1.3e-9
+        assert row["d_wrinkle_bar"] == pytest.approx(path["d_wrinkle_bar"], abs=5e-8), r0
         if 0 < k < len(r0s) - 1:
             assert row["n_solves"] < path["n_solves"] / 2, (row["n_solves"], path["n_solves"])
     # the scenario itself: the path's last two events are the switch and the tip
@@ -484,14 +501,16 @@ def test_a_fallback_with_the_same_events_keeps_the_curves_history(monkeypatch):
     """J0 10, rho 0.5, r0 1.005-1.015: wrinkling, then a slack meridian, whose d nearly doubles per
     step of 0.005.  From the first case's mark alone the slack meridian's first state at 1.01 lies
     before the wrinkling onset, and (with no walk from the wrinkling onset, which would decide
-    it otherwise: curves.tail_case) the path decides it; its events are the first case's, so both
-    stay in the history and 1.015 is predicted from two marks: a curve case, equal to the path's."""
+    it otherwise: curves.tail_case, and no new anchor) the path decides it; its events are the
+    first case's, so both stay in the history and 1.015 is predicted from two marks: a curve
+    case, equal to the path's."""
     from membrane_cli.core import curves
 
     def no_walk(G, P, r0, marks, first_d_bar, why):
         raise why
 
     monkeypatch.setattr(curves, "tail_case", no_walk)
+    _no_anchors(monkeypatch)
     r0s = (1.005, 1.01, 1.015)
     out, paths = _group_and_paths(10.0, 0.5, r0s, "thesis")
     assert out["methods"] == ["path", "path", "curve"], out["why"]
@@ -518,7 +537,7 @@ def test_a_tail_path_that_meets_another_event_ends_the_case_there(monkeypatch):
     monkeypatch.setattr(path_state.Continuation, "event_functions", with_a_contact_loss)
     out = fc.solve_group_unit(10.0, 1.0, (1.1, 1.15), tol=1e-6, path_tol=1e-2, energy_formula="corrected")
     path = fc.solve_case(10.0, 1.0, 1.15, tol=1e-6, path_tol=1e-2, energy_formula="corrected")["row"]
-    assert out["methods"] == ["path", "curve"], out["why"]
+    assert out["methods"] == ["anchor", "curve"], out["why"]
     row = out["group_rows"][1]
     assert row["stop_reason"] == path["stop_reason"] == "contact_loss"
     assert row["stop_d_bar"] == pytest.approx(0.97, abs=1e-6)
@@ -535,19 +554,21 @@ def test_a_change_of_sequence_after_a_located_event_is_the_path_from_that_event(
     the new sequence."""
     r0s = (1.6, 1.65, 1.7)
     out, paths = _group_and_paths(15.0, 1.0, r0s, "thesis")
-    assert out["methods"] == ["path", "curve", "curve"], out["why"]
+    assert out["methods"] == ["anchor", "curve", "curve"], out["why"]
     _rows_are_the_paths(out, paths, r0s, "local_failure", ("d_local_bar", "d_energy_thesis_bar", "stop_d_bar"),
                         1e-8, mode="energy")
     assert out["group_rows"][1]["n_solves"] < paths[1]["n_solves"], (out["group_rows"][1]["n_solves"], paths[1]["n_solves"])
 
 
-def test_a_walk_that_ends_where_the_zone_model_stops_converging_is_not_the_maps_answer():
+def test_a_walk_that_ends_where_the_zone_model_stops_converging_is_not_the_maps_answer(monkeypatch):
     """J0 10, rho 0.5, r0 1.005-1.04: at 1.035 the slack meridian's curve state is singular and
     the walk from wrinkling onset meets the wrinkled zone's edge at a contact edge at d/(2 r0)
     0.3569, while the path from first contact at the map's path tolerance stops at 0.3121,
     where its zone model converges no closer, and run_indentation repeats it at path tol 1e-3
     (0.35688758, 2.7e-8 from the walk's).  Where a wrinkled_contact lies depends on the steps
-    that led there and on those repeats: the path method decides it."""
+    that led there and on those repeats: a walk does not decide it (here without new anchors,
+    whose own coarse path would: test_a_new_anchor_is_its_coarse_paths_events_at_the_reporting_tolerance)."""
+    _no_anchors(monkeypatch)
     r0s = (1.005, 1.01, 1.015, 1.02, 1.025, 1.03, 1.035, 1.04)
     out = fc.solve_group_unit(10.0, 0.5, r0s, tol=1e-6, path_tol=1e-2, energy_formula="thesis")
     path = fc.solve_case(10.0, 0.5, 1.035, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
@@ -555,6 +576,45 @@ def test_a_walk_that_ends_where_the_zone_model_stops_converging_is_not_the_maps_
     assert path["stop_reason"] == row["stop_reason"] == "wrinkled_contact"
     assert row["stop_d_bar"] == pytest.approx(path["stop_d_bar"], abs=1e-8)
     assert out["methods"][r0s.index(1.035)] == "path", out["why"]
+
+
+def test_a_new_anchor_is_its_coarse_paths_events_at_the_reporting_tolerance():
+    """J0 10, rho 0.5, r0 1.035 alone: the unit's first case is decided by its own coarse path
+    (path tolerance capped by the inflation strain, 3.5e-3 here), whose events (wrinkling onset,
+    then the wrinkled zone's edge at a contact edge) are located again at the reporting
+    tolerance by the curves' root solves from the coarse states, and certified.  Its row is the
+    path method's, which at the map's path tolerance stalls at d/(2 r0) 0.3121 and repeats the
+    run at 1e-3 to reach the same contact."""
+    out = fc.solve_group_unit(10.0, 0.5, (1.035,), tol=1e-6, path_tol=1e-2, energy_formula="thesis")
+    assert out["methods"] == ["anchor"] and out["stats"]["n_anchored"] == 1, out["why"]
+    path = fc.solve_case(10.0, 0.5, 1.035, tol=1e-6, path_tol=1e-2, energy_formula="thesis")["row"]
+    row = out["group_rows"][0]
+    assert row["stop_reason"] == path["stop_reason"] == "wrinkled_contact"
+    for col in ("stop_d_bar", "d_wrinkle_bar"):
+        assert row[col] == pytest.approx(path[col], abs=1e-7), col
+
+
+def test_a_tip_with_no_event_before_it_is_an_anchor_at_the_reporting_tolerance():
+    """J0 5, rho 1, r0 1.35 (thesis grid): energy failure (corrected E_p) already at the sphere,
+    then the tip at the support, nothing on the path between.  The curves have no event on the
+    path to walk to the tip from, so this case was a fallback to the path method; its own coarse
+    path is that walk, and the tip's state solved again at the reporting tolerance (one solve)
+    makes the case: the path method's events and stop, and its tip state (the coarse state's
+    force is 1.7e-5 off)."""
+    from membrane_cli.core import curve_map as CM
+    from membrane_cli.core import curves as C
+    from membrane_cli.core.materials import make_material
+
+    mat = make_material("varga", 5.0)
+    G = C.Group(mat, 1.0, 1e-6, "relax", path_tol=1e-2)
+    case, why = CM._anchored_case(G, 1.35, 1e-2)
+    assert case is not None and case.anchored, why
+    tip = case.marks[-1]
+    assert C.at_tip(tip) and tip.d_bar == 1.0 and tip.point.state.tol == 1e-6
+    assert [m.point for m in case.marks[:-1]] == [None]  # the sphere's energy failure only
+    path = C.path_case(mat, 1.35, 1.0, tol=1e-6, path_tol=1e-2, wrinkling="relax")
+    assert case.signature() == path.signature()
+    assert tip.point.row["F_bar"] == pytest.approx(path.stop.row["F_bar"], rel=1e-8)
 
 
 @pytest.mark.parametrize("control_value", [-0.05, 1.3, float("nan")])
@@ -610,7 +670,7 @@ def test_an_energy_failure_that_appears_before_a_located_event_is_a_curve_case()
     and its row is the path method's."""
     r0s = (1.6, 1.65)
     out, paths = _group_and_paths(5.0, 0.5, r0s, "thesis")
-    assert out["methods"] == ["path", "curve"], out["why"]
+    assert out["methods"] == ["anchor", "curve"], out["why"]
     row, path = out["group_rows"][1], paths[1]
     assert path["d_energy_thesis_bar"] == pytest.approx(0.4254, abs=1e-4)
     assert paths[0]["d_energy_thesis_bar"] is None or math.isnan(paths[0]["d_energy_thesis_bar"])
@@ -626,7 +686,7 @@ def test_the_coarse_check_of_a_barely_inflated_case_is_as_tight_as_its_path():
     own steps are): at 1e-2 it met wrinkling first and rejected the curves' right answer.  The
     case is a curve case, and its energy failure lies within 1e-6 of a path at tol 1e-8."""
     out = fc.solve_group_unit(5.0, 0.01, (1.00244, 1.00305), tol=1e-6, path_tol=1e-2, energy_formula="corrected")
-    assert out["methods"] == ["path", "curve"], out["why"]
+    assert out["methods"] == ["anchor", "curve"], out["why"]
     row = out["group_rows"][1]
     tight = fc.solve_case(5.0, 0.01, 1.00305, tol=1e-8, path_tol=1e-2, energy_formula="corrected")["row"]
     assert row["d_energy_bar"] < row["d_wrinkle_bar"]
@@ -676,7 +736,7 @@ def test_an_energy_failure_whose_curve_fails_is_found_again_from_the_states_loca
 
     monkeypatch.setattr(C, "locate_mark", failing)
     out, paths = _group_and_paths(5.0, 1.0, (1.65, 1.7), "thesis")
-    assert out["methods"] == ["path", "curve"], out["why"]
+    assert out["methods"] == ["anchor", "curve"], out["why"]
     row, path = out["group_rows"][1], paths[1]
     for col in ("d_energy_thesis_bar", "d_local_bar", "stop_d_bar"):
         assert row[col] == pytest.approx(path[col], abs=1e-8), col

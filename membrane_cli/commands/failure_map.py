@@ -216,8 +216,9 @@ def _finish(spec: FailureMapSpec, run: RunFolder, ui: UI, payload: dict, collect
         tables.write_table(run.tables / CHANGES_TABLE, changes, CHANGE_COLUMNS)
         run.manifest["tables"].append(run.relative(run.tables / CHANGES_TABLE))
         stats = collect.curve_stats
-        ui.info(f"event curves: {stats.get('n_curve', 0)} case(s) from curves, {stats.get('n_fallback', 0)} "
-                f"fallback(s) to the path method, {stats.get('n_coarse', 0)} coarse path check(s)")
+        ui.info(f"event curves: {stats.get('n_curve', 0)} case(s) from curves ({stats.get('n_anchored', 0)} of "
+                f"them new anchors from their own coarse paths), {stats.get('n_fallback', 0)} fallback(s) to "
+                f"the path method, {stats.get('n_coarse', 0)} coarse path check(s)")
 
     run.write_manifest()
     if spec.figures:

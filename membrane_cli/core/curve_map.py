@@ -1,18 +1,19 @@
 """One (J0, rho) of a failure map by event curves (:mod:`.curves`): every r0, the r0 where the
 governing failure changes, and where a failure curve reaches d = 0.
 
-The cases are taken in increasing r0.  The first is solved by the path method (the anchor);
-each following one from the curves of the previous cases' events, certified
-(:func:`~membrane_cli.core.curves.certify`); where the sequence changed after a certified event,
-by the path method from that event on (:func:`~membrane_cli.core.curves.tail_case`); where the
-curves do not decide it, by the path method again (a *fallback*, which anchors the cases after
-it).  A stretch of certified cases
-ends at its last case; there a *coarse path* (the path method at the path tolerance throughout,
-a fraction of a full path's cost) must meet the same events in the same order, at
-displacements within :data:`COARSE_D` of the curves'; where it does not, that case is solved by
-the path method too and the check moves to the case before it.  So every stretch of curves is
-bounded by paths on both sides, including next to every change of the event sequence (two
-curves crossing, an event appearing or leaving).
+The cases are taken in increasing r0.  Each is solved from the curves of the previous cases'
+events, certified (:func:`~membrane_cli.core.curves.certify`); where the sequence changed after
+a certified event, by the path method from that event on
+(:func:`~membrane_cli.core.curves.tail_case`).  The first case, and every case the curves from
+before do not decide, is a new *anchor* for the cases after it: decided from its own *coarse
+path* (the path method at the path tolerance throughout), whose events are located again at
+the reporting tolerance by the curves' root solves, certified, and must be the coarse path's
+(:func:`_anchored_case`); where they are not, by the path method (a *fallback*).  A stretch
+of certified cases ends at its last case; there a coarse path must meet the same events in the
+same order, at displacements within :data:`COARSE_D` of the curves'; where it does not, that
+case is solved by the path method too and the check moves to the case before it.  So every
+stretch of curves is bounded by paths on both sides, including next to every change of the
+event sequence (two curves crossing, an event appearing or leaving).
 
 Mode changes: between two neighbouring cases whose governing failure (local, energy or none,
 :func:`~membrane_cli.core.results.governing_failure`) differs, the r0 where the two governing
@@ -60,27 +61,74 @@ class GroupResult:
     stats: dict = field(default_factory=dict)
 
 
-def _coarse_agrees(G: Group, case: Case, path_tol: float) -> tuple[bool, int, str]:
-    """Does a coarse path at ``case.r0`` meet the case's events, in order, near its values?
+def _coarse_path(G: Group, r0: float, path_tol: float) -> Case:
+    """The coarse path at ``r0``: the path method at its path tolerance throughout, capped as a
+    path's is in proportion to the inflation strain (:func:`~membrane_cli.core.continuation.path_tol_cap`):
+    a barely inflated sphere's tensions are of the order of r0 - 1.  Measured on the default map
+    (J0 5, rho 0.01, r0 1.00305): at tol 1e-2 the coarse path met wrinkling (d/(2 r0) 0.01315)
+    before energy failure (0.01384), where the tight path and the curves have energy failure
+    first (0.00969, wrinkling 0.01324); at the capped 3.05e-3 it meets them in that order
+    (0.00963, 0.01323)."""
+    tol = min(path_tol, path_tol_cap(G.tol, r0))
+    return path_case(G.material, r0, G.rho, tol=tol, path_tol=tol, wrinkling=G.wrinkling)
 
-    Its events are located at its path tolerance, capped as a path's is in proportion to the
-    inflation strain (:func:`~membrane_cli.core.continuation.path_tol_cap`): a barely inflated
-    sphere's tensions are of the order of r0 - 1.  Measured on the default map (J0 5, rho 0.01,
-    r0 1.00305): at tol 1e-2 the coarse path met wrinkling (d/(2 r0) 0.01315) before energy
-    failure (0.01384), where the tight path and the curves have energy failure first (0.00969,
-    wrinkling 0.01324), and the case fell back to the path; at the capped 3.05e-3 it meets them
-    in that order (0.00963, 0.01323)."""
-    tol = min(path_tol, path_tol_cap(G.tol, case.r0))
-    coarse = path_case(G.material, case.r0, G.rho, tol=tol, path_tol=tol, wrinkling=G.wrinkling)
+
+def _disagreement(coarse: Case, case: Case) -> str:
+    """Why the coarse path ``coarse`` does not confirm ``case`` at the same r0 ("" where it does):
+    it must meet the same events, in order, each within COARSE_D, and stop the same way."""
     keys = [m.key for m in coarse.marks]
     if (keys, coarse.stop.reason) != ([m.key for m in case.marks], case.stop.reason):
-        return False, coarse.n_solves, (f"coarse path: {', '.join(keys)} then {coarse.stop.reason}, "
-                                        f"the curves: {', '.join(m.key for m in case.marks)}")
+        return (f"coarse path: {', '.join(keys)} then {coarse.stop.reason}, "
+                f"the curves: {', '.join(m.key for m in case.marks)}")
     for a, b in zip(coarse.marks, case.marks):
         if abs(a.d_bar - b.d_bar) > COARSE_D:
-            return False, coarse.n_solves, (f"coarse path: {a.key} at {a.d_bar:.6g}, the curves at "
-                                            f"{b.d_bar:.6g}")
-    return True, coarse.n_solves, ""
+            return f"coarse path: {a.key} at {a.d_bar:.6g}, the curves at {b.d_bar:.6g}"
+    return ""
+
+
+def _coarse_agrees(G: Group, case: Case, path_tol: float) -> tuple[bool, int, str]:
+    """Does a coarse path at ``case.r0`` meet the case's events, in order, near its values?"""
+    coarse = _coarse_path(G, case.r0, path_tol)
+    why = _disagreement(coarse, case)
+    return not why, coarse.n_solves, why
+
+
+#: what the curve method catches from a curve step the solver rejects outright (a predicted mesh
+#: or state it cannot take): the path method decides the case, as for any uncertified one
+_STEP_FAILURES = (ValueError, ArithmeticError, IndexError, np.linalg.LinAlgError)
+
+
+def _anchored_case(G: Group, r0: float, path_tol: float) -> tuple[Case | None, str]:
+    """The case at ``r0`` from the events of its own coarse path: each located again at the
+    reporting tolerance by the curves' root solves (:func:`~membrane_cli.core.curves.curve_case`
+    with the coarse path as the anchor, at the same r0, each first solve from the coarse state
+    judged against the coarse tolerance), certified as every curve case is, and confirmed by
+    the coarse path (:func:`_disagreement`) as the end of a stretch is.  The coarse path is also
+    the walk to a tip at the support (:func:`~membrane_cli.core.curves.tip_at_tol`).  Returns
+    (None, why) where the case is not so decided: the path method decides it.  The coarse
+    path's solves are the group's (``G.n_solves``).
+
+    A case the curves from the cases before do not decide was the path method's (a fallback).
+    Measured on the thesis grid: a unit's first case costs the same either way (J0 15, rho 0.2,
+    r0 1.05: 108 solves, the path's 106), but the 21 fallbacks become anchors (4,186 -> 3,808
+    solves); on the step-0.005 grid 95 fallbacks fall to 6 (19,629 -> 18,734 solves), among
+    them 58 tips at the support with no event before them on the path: after the curve attempt
+    each was a path of ~45 solves, and is now its coarse path (as many) and one solve."""
+    coarse = _coarse_path(G, r0, path_tol)
+    G.n_solves += coarse.n_solves
+    if not coarse.curvable:
+        return None, f"coarse path: {coarse.stop.reason}, its events can not start curves"
+    try:
+        case = curve_case(G, r0, [coarse])
+    except NotCertified as exc:
+        return None, f"from the coarse path: {exc}"
+    except _STEP_FAILURES as exc:
+        return None, f"curve step from the coarse path failed: {type(exc).__name__}: {exc}"
+    why = _disagreement(coarse, case)
+    if why:
+        return None, why
+    case.anchored = True
+    return case, ""
 
 
 def solve_group(material: Material, rho: float, r0s, *, tol: float, path_tol: float,
@@ -91,21 +139,28 @@ def solve_group(material: Material, rho: float, r0s, *, tol: float, path_tol: fl
     cases: list[Case] = []
     times: list[float] = []
     history: list[Case] = []
-    n_fallback = 0
+    n_fallback = n_anchored = 0
     for r0 in sorted(r0s):
         t0, n0, why = time.perf_counter(), G.n_solves, ""
         case = None
         if history and history[-1].curvable:
             try:
                 case = curve_case(G, r0, history)
-                case.n_solves = G.n_solves - n0
             except NotCertified as exc:
                 why = str(exc)
-            except (ValueError, ArithmeticError, IndexError, np.linalg.LinAlgError) as exc:
-                # a curve step the solver rejects outright (a predicted mesh or state it cannot
-                # take): the path method decides the case, as for any uncertified one
+            except _STEP_FAILURES as exc:
                 why = f"curve step failed: {type(exc).__name__}: {exc}"
         if case is None:
+            # a new anchor: from its own coarse path, or else by the path method
+            case, why_not = _anchored_case(G, r0, path_tol)
+            n_anchored += case is not None
+            if case is not None:
+                case.why = why
+            else:
+                why = "; ".join(w for w in (why, why_not) if w)
+        if case is not None:
+            case.n_solves = G.n_solves - n0
+        else:
             n_fallback += bool(history)
             case = path_case(material, r0, rho, tol=tol, path_tol=path_tol, wrinkling=wrinkling)
             case.n_solves += G.n_solves - n0  # the curves' solves that did not decide it
@@ -116,12 +171,14 @@ def solve_group(material: Material, rho: float, r0s, *, tol: float, path_tol: fl
         # (at J0 10, rho 0.5, r0 1.01 the slack meridian's d moves by as much as itself per
         # step of 0.005: from one mark its first state lay before the wrinkling onset)
         same = history and history[-1].signature() == case.signature()
-        history = (history + [case])[-3:] if case.method == "curve" or same else [case]
+        history = (history + [case])[-3:] if (case.method == "curve" and not case.anchored) or same \
+            else [case]
         cases.append(case)
         times.append(time.perf_counter() - t0)
     n_coarse, n_coarse_fail = _check_stretch_ends(G, cases, times, path_tol)
     for case, t in zip(cases, times):
-        out.cases.append(dict(r0=case.r0, result=case_result(G, case), method=case.method, why=case.why,
+        out.cases.append(dict(r0=case.r0, result=case_result(G, case), why=case.why,
+                              method="anchor" if case.anchored else case.method,
                               time_s=t))
     t0, n0 = time.perf_counter(), G.n_solves
     try:
@@ -132,7 +189,8 @@ def solve_group(material: Material, rho: float, r0s, *, tol: float, path_tol: fl
                             r0_before=None, r0_after=None, status="not located",
                             message=f"locating the changes failed: {type(exc).__name__}: {exc}")]
     out.stats = dict(n_cases=len(cases), n_curve=sum(c.method == "curve" for c in cases),
-                     n_fallback=n_fallback + n_coarse_fail, n_coarse=n_coarse,
+                     n_fallback=n_fallback + n_coarse_fail, n_anchored=n_anchored,
+                     n_coarse=n_coarse,
                      n_solves_changes=G.n_solves - n0, time_changes_s=time.perf_counter() - t0)
     return out
 
@@ -147,6 +205,8 @@ def _check_stretch_ends(G: Group, cases: list[Case], times: list[float], path_to
             i -= 1
             continue
         while i >= 0 and cases[i].method == "curve":  # the end of a stretch, moving back
+            if cases[i].anchored:
+                break  # confirmed by its own coarse path (_anchored_case)
             t0 = time.perf_counter()
             ok, n, why = _coarse_agrees(G, cases[i], path_tol)
             n_coarse += 1

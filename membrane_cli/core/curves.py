@@ -18,7 +18,8 @@ continuation packages (AUTO-07p, BifurcationKit.jl) follow a fold in a second pa
 Each curve is followed in r0 by natural-parameter continuation with a secant predictor (the
 event's state and control value extrapolated from the two previous r0 on the newer mesh), from
 the event states of a path computed once (the *anchor*: :func:`run_indentation` with its
-states kept).
+states kept; a coarse path's, whose events are then located again at the reporting tolerance
+at the anchor's own r0, or a path's at that tolerance).
 
 Symbols: r0 inflation r0/R, rho indenter radius rho/R, J0 Varga parameter (2.117), d_bar =
 d/(2 r0), l_bar = lam(0)/r0 (the path's two control coordinates, ``Point.coordinate``).
@@ -36,10 +37,10 @@ switch (:func:`rises`).
 A case that fails any of these is walked by the path method from the last event of its
 certified beginning (:func:`tail_case`: the anchor's sequence changed after that event, and
 the walk meets what the path meets from there); where nothing before the change is certified,
-or the walk ends where the path's own stop depends on the steps that led there, the path
-method decides it from first contact (a *fallback*), and it becomes the anchor of the
-following cases.  :mod:`membrane_cli.core.curve_map` adds the coarse paths that
-check the ends of each stretch of certified cases.
+or the walk ends where the path's own stop depends on the steps that led there, the case
+becomes a new anchor of the following cases: decided from its own coarse path, or by the path
+method from first contact (a *fallback*; :mod:`membrane_cli.core.curve_map`, which adds the
+coarse paths that check the ends of each stretch of certified cases).
 
 Bottoming out with the indenter's tip at the support is the line d/(2 r0) = 1, but no sign at
 the tip's state shows an overlap of the free membrane on the way there, so the stretch of path
@@ -146,6 +147,8 @@ class Case:
     result: IndentResult | None = None  # the path's result (method "path")
     curvable: bool = True  # its marks can seed curves (every event's state is known)
     why: str = ""  # why a curve case was not certified (the fallback's reason)
+    #: a new anchor from its own coarse path (curve_map._anchored_case), which met its events
+    anchored: bool = False
 
     def signature(self) -> tuple:
         return tuple(m.key for m in self.marks) + (self.stop.reason,)
@@ -317,6 +320,7 @@ def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[
         and prev[-1].point.row.get("phi_J_max_bar", 1.0) == 0.0
     fixed = math.sqrt(G.J0) / r0 if pole else None
     guess, sig0, slope0 = _predict(prev, r0s, r0, fixed)
+    guess_tol = _guess_tol(prev)
     solved: dict[float, Point] = {}
 
     def f(sig: float) -> float:
@@ -325,18 +329,18 @@ def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[
                                f"({_CONTROL_TEXT[m.control]} = {sig:.6g})")
         if solved:
             near = solved[min(solved, key=lambda v: abs(v - sig))]
-            g = (near.state.x, near.state.y, full_params(near))
+            g, g_tol = (near.state.x, near.state.y, full_params(near)), near.state.tol
         else:
-            g = guess
+            g, g_tol = guess, guess_tol
         P.shank, P.wrinkled = m.model
         try:
-            solved[sig] = P.solve(m.control, sig, *g)
+            solved[sig] = P.solve(m.control, sig, *g, guess_tol=g_tol)
         except SolveFailure as exc:
             raise NotCertified(f"{m.key} at r0 = {r0:.9g}: {exc.message}") from None
         return G.functions(P, solved[sig], m.model)[m.key]
 
     try:
-        edge = _at_cap_equator(G, P, m, guess) if m.key == R.SHANK_CONTACT and not m.model[0] else None
+        edge = _at_cap_equator(G, P, m, guess, guess_tol) if m.key == R.SHANK_CONTACT and not m.model[0] else None
         if edge is not None:
             # the secant goes on from the equator's state where its function is not yet ~0
             sig0 = edge.coordinate(m.control)
@@ -367,7 +371,14 @@ def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[
     return Mark(m.key, m.kind, m.formula, m.model, m.control, solved[sig], slope)
 
 
-def _at_cap_equator(G: Group, P: Continuation, m: Mark, guess) -> Point | None:
+def _guess_tol(prev: list[Mark]) -> float:
+    """The tolerance the states of a curve's predicted guess were converged at (a coarse path's
+    events anchor a case at their path tolerance, :func:`~.curve_map._anchored_case`): a warm
+    solve's Newton is judged against it (:meth:`~.path_state.Continuation.solve`)."""
+    return max(m.point.state.tol for m in prev[-2:])
+
+
+def _at_cap_equator(G: Group, P: Continuation, m: Mark, guess, guess_tol: float) -> Point | None:
     """Shank contact at ``P.r0`` in one solve: the three-region state with the contact edge at
     the cap's equator and the tip height unknown (``control="cap_equator"``), from the curve's
     predicted state ``guess``.  None where that solve fails (the secant steps then decide).
@@ -377,7 +388,7 @@ def _at_cap_equator(G: Group, P: Continuation, m: Mark, guess) -> Point | None:
     thesis grid, J0 10, rho 0.5: 74 roots, 212 solves)."""
     P.shank, P.wrinkled = m.model
     try:
-        return P.solve("cap_equator", 0.0, *guess)
+        return P.solve("cap_equator", 0.0, *guess, guess_tol=guess_tol)
     except SolveFailure:
         return None
 
@@ -416,11 +427,11 @@ def locate_fold_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: 
         if l not in pts:
             if pts:
                 near = pts[min(pts, key=lambda v: abs(v - l))]
-                g = (near.state.x, near.state.y, full_params(near))
+                g, g_tol = (near.state.x, near.state.y, full_params(near)), near.state.tol
             else:
-                g = guess
+                g, g_tol = guess, _guess_tol(prev)
             try:
-                pts[l] = P.solve("lambda_0", l, *g, max_nodes=G.max_nodes)
+                pts[l] = P.solve("lambda_0", l, *g, max_nodes=G.max_nodes, guess_tol=g_tol)
             except SolveFailure as exc:
                 raise NotCertified(f"limit_point at r0 = {r0:.9g}: {exc.message}") from None
         return pts[l]
@@ -623,6 +634,24 @@ def tail_to_tip(G: Group, r0: float, marks: list[Mark]) -> Mark:
     return mark
 
 
+def tip_at_tol(G: Group, P: Continuation, m: Mark) -> Mark:
+    """The tip at the support (``m``, a path's at its path tolerance) at the reporting tolerance:
+    one solve at d/(2 r0) = 1 from the path's state there."""
+    st = m.point.state
+    P.shank, P.wrinkled = m.model
+    try:
+        pt = P.solve("d", 1.0, st.x, st.y, full_params(m.point), guess_tol=st.tol)
+    except SolveFailure as exc:
+        raise NotCertified(f"the tip at the support at r0 = {P.r0:.9g}: {exc.message}") from None
+    finally:
+        G.take_solves(P)
+    mark = Mark(R.BOTTOMED_OUT, R.BOTTOMED_OUT, None, m.model, "d", pt)
+    if not at_tip(mark):
+        raise NotCertified("the tip at the support: the membrane is pinched there at the reporting "
+                           "tolerance")
+    return mark
+
+
 def tail_case(G: Group, P: Continuation, r0: float, marks: list[Mark], first_d_bar: float,
               why: NotCertified) -> Case:
     """The case at ``r0`` where the curves' events do not make the anchor's sequence (``why``):
@@ -714,7 +743,9 @@ def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e
             if m.point is None:
                 raise NotCertified(f"{m.key} is no longer met by the inflated sphere")
             if m is last.marks[-1] and at_tip(m):
-                marks.append(tail_to_tip(G, r0, marks))
+                # the stretch to the tip walked by the path method: by the anchor itself where it
+                # is this r0's own coarse path (curve_map._anchored_case), else from here on
+                marks.append(tip_at_tol(G, P, m) if last.r0 == r0 else tail_to_tip(G, r0, marks))
                 tail = True
                 continue
             prev = _history(history, m.key, m.model)
