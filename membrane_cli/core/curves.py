@@ -340,7 +340,8 @@ def locate_mark(G: Group, P: Continuation, m: Mark, prev: list[Mark], r0s: list[
         return G.functions(P, solved[sig], m.model)[m.key]
 
     try:
-        edge = _at_cap_equator(G, P, m, guess, guess_tol) if m.key == R.SHANK_CONTACT and not m.model[0] else None
+        edge = (_at_cap_equator(G, P, m, guess, guess_tol) if m.key == R.SHANK_CONTACT and not m.model[0]
+                else None)
         if edge is not None:
             # the secant goes on from the equator's state where its function is not yet ~0
             sig0 = edge.coordinate(m.control)
