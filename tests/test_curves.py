@@ -617,6 +617,22 @@ def test_a_tip_with_no_event_before_it_is_an_anchor_at_the_reporting_tolerance()
     assert tip.point.row["F_bar"] == pytest.approx(path.stop.row["F_bar"], rel=1e-8)
 
 
+def test_an_anchor_that_does_not_certify_is_left_to_the_path_without_a_walk(monkeypatch):
+    """J0 15, rho 0.2, r0 1.16: on the coarse path the fold and the shank contact lie 5e-7 apart,
+    closer than the curves certify an order.  The anchor is given up at once (its coarse path has
+    walked the path already; a walk from the certified events would repeat it) and says why."""
+    from membrane_cli.core import curve_map as CM
+    from membrane_cli.core import curves as C
+    from membrane_cli.core.materials import make_material
+
+    walks = []
+    monkeypatch.setattr(C, "tail_case", lambda *a, **k: walks.append(a) or None)
+    G = C.Group(make_material("varga", 15.0), 0.2, 1e-6, "relax", path_tol=1e-2)
+    case, why = CM._anchored_case(G, 1.16, 1e-2)
+    assert case is None and "no longer comes after" in why and not walks
+    assert G.n_solves > 0  # the coarse path's and the roots' solves are counted
+
+
 @pytest.mark.parametrize("control_value", [-0.05, 1.3, float("nan")])
 def test_a_root_iterate_outside_the_physical_states_is_not_solved(monkeypatch, control_value):
     """A curve's root iterate at d/(2 r0) <= 0 or > 1 (or not finite) ends the attempt at once:

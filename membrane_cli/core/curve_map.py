@@ -104,7 +104,8 @@ def _anchored_case(G: Group, r0: float, path_tol: float) -> tuple[Case | None, s
     with the coarse path as the anchor, at the same r0, each first solve from the coarse state
     judged against the coarse tolerance), certified as every curve case is, and confirmed by
     the coarse path (:func:`_disagreement`) as the end of a stretch is.  The coarse path is also
-    the walk to a tip at the support (:func:`~membrane_cli.core.curves.tip_at_tol`).  Returns
+    the walk to a tip at the support (:func:`~membrane_cli.core.curves.tip_at_tol`), and no
+    other walk is tried (``curve_case(walk=False)``).  Returns
     (None, why) where the case is not so decided: the path method decides it.  The coarse
     path's solves are the group's (``G.n_solves``).
 
@@ -119,7 +120,7 @@ def _anchored_case(G: Group, r0: float, path_tol: float) -> tuple[Case | None, s
     if not coarse.curvable:
         return None, f"coarse path: {coarse.stop.reason}, its events can not start curves"
     try:
-        case = curve_case(G, r0, [coarse])
+        case = curve_case(G, r0, [coarse], walk=False)
     except NotCertified as exc:
         return None, f"from the coarse path: {exc}"
     except _STEP_FAILURES as exc:

@@ -722,9 +722,14 @@ def certified_prefix(G: Group, P: Continuation, marks: list[Mark], first_d_bar: 
     return out
 
 
-def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e-4) -> Case:
+def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e-4,
+               walk: bool = True) -> Case:
     """The case at ``r0`` from the curves of the anchor's events, certified; raises
-    :class:`NotCertified` with the reason when the path method must decide it."""
+    :class:`NotCertified` with the reason when the path method must decide it.  ``walk``: where
+    the anchor's sequence does not hold, walk on from its certified beginning (:func:`tail_case`);
+    not for an anchor at this r0, whose coarse path has walked the path already (measured on
+    the step-0.005 grid: the six anchors that failed spent up to 4 s each on such walks first,
+    and the path decided every one of them)."""
     last = history[-1]
     P = G.continuation(r0)
     row0 = P.sphere_row()
@@ -761,6 +766,8 @@ def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e
         marks = with_new_energy_failures(G, P, with_earlier_local_failure(G, P, marks))
         certify(G, P, marks, first_d_bar, tail=tail)
     except NotCertified as exc:
+        if not walk:
+            raise
         # the anchor's sequence does not hold here: the events it certifies, then the path
         return tail_case(G, P, r0, marks, first_d_bar, exc)
     stop_mark = marks[-1]
