@@ -409,7 +409,7 @@ def _no_anchors(monkeypatch):
     not (the fallback, as where a coarse path's events do not start curves)."""
     from membrane_cli.core import curve_map
 
-    monkeypatch.setattr(curve_map, "_anchored_case", lambda G, r0, path_tol: (None, ""))
+    monkeypatch.setattr(curve_map, "_anchored_case", lambda G, r0: (None, ""))
 
 
 def test_a_fallback_row_counts_the_curve_attempt_that_did_not_decide_it(monkeypatch):
@@ -465,11 +465,13 @@ def test_a_tip_at_the_support_is_a_curve_case_reached_by_a_tail_path():
             assert row["n_solves"] < path["n_solves"] / 2, (row["n_solves"], path["n_solves"])
 
 
-@pytest.mark.parametrize("J0, r0s, switch", [
-    (10.0, (1.045, 1.05, 1.055), "shank_contact"),  # the contact in the wrinkled model, then the shank
-    (5.0, (1.065, 1.07), "wrinkling"),  # on the shank, then a zone opens
+@pytest.mark.parametrize("J0, r0s, switch, first", [
+    # the contact in the wrinkled model, then the shank; the first case's coarse path ends in a
+    # solver failure, so the path method decides it
+    (10.0, (1.045, 1.05, 1.055), "shank_contact", "path"),
+    (5.0, (1.065, 1.07), "wrinkling", "anchor"),  # on the shank, then a zone opens
 ])
-def test_a_tip_after_a_switch_of_model_is_reached_by_a_tail_through_the_next_model(J0, r0s, switch):
+def test_a_tip_after_a_switch_of_model_is_reached_by_a_tail_through_the_next_model(J0, r0s, switch, first):
     """rho 0.5 at low inflation (wrinkling relaxed): energy failure (corrected E_p), then a switch of
     model (shank contact; wrinkling onset), then the tip at the support.  From the first case's
     events the others are curve cases: the events by their curves, then a tail that enters the
@@ -477,17 +479,21 @@ def test_a_tip_after_a_switch_of_model_is_reached_by_a_tail_through_the_next_mod
     The rows are the path method's; a middle case (no coarse check) takes under half a path's
     solves (the path from first contact walks the wrinkled zone: ~100 solves)."""
     out, paths = _group_and_paths(J0, 0.5, r0s, "corrected")
-    # (the first case: at J0 10 its coarse path ends in a solver failure, so the path decides it)
-    assert out["methods"][0] in ("anchor", "path") and out["methods"][1:] == ["curve"] * (len(r0s) - 1), out["why"]
+    assert out["methods"] == [first] + ["curve"] * (len(r0s) - 1), out["why"]
     for k, (r0, row, path) in enumerate(zip(r0s, out["group_rows"], paths)):
         assert (row["stop_reason"], row["mode"]) == (path["stop_reason"], path["mode"]) == ("bottomed_out", "energy")
         assert row["stop_d_bar"] == path["stop_d_bar"] == 1.0
         assert row["d_energy_bar"] == pytest.approx(path["d_energy_bar"], abs=1e-8), r0
-        # near the support the onset is flat in d: at J0 5, r0 1.07 the path's at tol 1e-6 lies
-        # 1.7e-8 from a path's at tol 1e-8 (0.9974021274), the curves' 1.3e-9
-        assert row["d_wrinkle_bar"] == pytest.approx(path["d_wrinkle_bar"], abs=5e-8), r0
+        # the onset is flat in d next to the support: the path's and the curves' at tol 1e-6 lie
+        # up to 1.7e-8 from a path's at tol 1e-8 (measured on these five cases; the two 1.6e-8
+        # apart at J0 5, r0 1.07), so they are held to the tighter path below
+        assert row["d_wrinkle_bar"] == pytest.approx(path["d_wrinkle_bar"], abs=2e-8), r0
         if 0 < k < len(r0s) - 1:
             assert row["n_solves"] < path["n_solves"] / 2, (row["n_solves"], path["n_solves"])
+    # the last case's onset within 2e-8 of a path at tol 1e-8 (measured: the curves 1.1e-8 off at
+    # J0 10, r0 1.055, 1.3e-9 at J0 5, r0 1.07, where the path at tol 1e-6 is 1.7e-8 off)
+    tight = fc.solve_case(J0, 0.5, r0s[-1], tol=1e-8, path_tol=1e-2, energy_formula="corrected")["row"]
+    assert out["group_rows"][-1]["d_wrinkle_bar"] == pytest.approx(tight["d_wrinkle_bar"], abs=2e-8)
     # the scenario itself: the path's last two events are the switch and the tip
     from membrane_cli.core.curves import path_case
     from membrane_cli.core.materials import make_material
@@ -607,7 +613,7 @@ def test_a_tip_with_no_event_before_it_is_an_anchor_at_the_reporting_tolerance()
 
     mat = make_material("varga", 5.0)
     G = C.Group(mat, 1.0, 1e-6, "relax", path_tol=1e-2)
-    case, why = CM._anchored_case(G, 1.35, 1e-2)
+    case, why = CM._anchored_case(G, 1.35)
     assert case is not None and case.anchored, why
     tip = case.marks[-1]
     assert C.at_tip(tip) and tip.d_bar == 1.0 and tip.point.state.tol == 1e-6
@@ -628,7 +634,7 @@ def test_an_anchor_that_does_not_certify_is_left_to_the_path_without_a_walk(monk
     walks = []
     monkeypatch.setattr(C, "tail_case", lambda *a, **k: walks.append(a) or None)
     G = C.Group(make_material("varga", 15.0), 0.2, 1e-6, "relax", path_tol=1e-2)
-    case, why = CM._anchored_case(G, 1.16, 1e-2)
+    case, why = CM._anchored_case(G, 1.16)
     assert case is None and "no longer comes after" in why and not walks
     assert G.n_solves > 0  # the coarse path's and the roots' solves are counted
 

@@ -35,7 +35,6 @@ from scipy.optimize import brentq
 from . import events as ev
 from . import results as R
 from .bvp import SolveFailure
-from .continuation import path_tol_cap
 from .curves import (PASSIVE, Case, Group, Mark, NotCertified, at_tip, case_result, curve_case, in_range,
                      locate_mark, path_case)
 from .guesses import full_params
@@ -61,15 +60,15 @@ class GroupResult:
     stats: dict = field(default_factory=dict)
 
 
-def _coarse_path(G: Group, r0: float, path_tol: float) -> Case:
+def _coarse_path(G: Group, r0: float) -> Case:
     """The coarse path at ``r0``: the path method at its path tolerance throughout, capped as a
-    path's is in proportion to the inflation strain (:func:`~membrane_cli.core.continuation.path_tol_cap`):
+    path's is in proportion to the inflation strain (:meth:`~membrane_cli.core.curves.Group.coarse_tol`):
     a barely inflated sphere's tensions are of the order of r0 - 1.  Measured on the default map
     (J0 5, rho 0.01, r0 1.00305): at tol 1e-2 the coarse path met wrinkling (d/(2 r0) 0.01315)
     before energy failure (0.01384), where the tight path and the curves have energy failure
     first (0.00969, wrinkling 0.01324); at the capped 3.05e-3 it meets them in that order
     (0.00963, 0.01323)."""
-    tol = min(path_tol, path_tol_cap(G.tol, r0))
+    tol = G.coarse_tol(r0)
     return path_case(G.material, r0, G.rho, tol=tol, path_tol=tol, wrinkling=G.wrinkling)
 
 
@@ -86,9 +85,9 @@ def _disagreement(coarse: Case, case: Case) -> str:
     return ""
 
 
-def _coarse_agrees(G: Group, case: Case, path_tol: float) -> tuple[bool, int, str]:
+def _coarse_agrees(G: Group, case: Case) -> tuple[bool, int, str]:
     """Does a coarse path at ``case.r0`` meet the case's events, in order, near its values?"""
-    coarse = _coarse_path(G, case.r0, path_tol)
+    coarse = _coarse_path(G, case.r0)
     why = _disagreement(coarse, case)
     return not why, coarse.n_solves, why
 
@@ -98,7 +97,7 @@ def _coarse_agrees(G: Group, case: Case, path_tol: float) -> tuple[bool, int, st
 _STEP_FAILURES = (ValueError, ArithmeticError, IndexError, np.linalg.LinAlgError)
 
 
-def _anchored_case(G: Group, r0: float, path_tol: float) -> tuple[Case | None, str]:
+def _anchored_case(G: Group, r0: float) -> tuple[Case | None, str]:
     """The case at ``r0`` from the events of its own coarse path: each located again at the
     reporting tolerance by the curves' root solves (:func:`~membrane_cli.core.curves.curve_case`
     with the coarse path as the anchor, at the same r0, each first solve from the coarse state
@@ -115,7 +114,7 @@ def _anchored_case(G: Group, r0: float, path_tol: float) -> tuple[Case | None, s
     solves); on the step-0.005 grid 95 fallbacks fall to 6 (19,629 -> 18,734 solves), among
     them 58 tips at the support with no event before them on the path: after the curve attempt
     each was a path of ~45 solves, and is now its coarse path (as many) and one solve."""
-    coarse = _coarse_path(G, r0, path_tol)
+    coarse = _coarse_path(G, r0)
     G.n_solves += coarse.n_solves
     if not coarse.curvable:
         return None, f"coarse path: {coarse.stop.reason}, its events can not start curves"
@@ -153,7 +152,7 @@ def solve_group(material: Material, rho: float, r0s, *, tol: float, path_tol: fl
                 why = f"curve step failed: {type(exc).__name__}: {exc}"
         if case is None:
             # a new anchor: from its own coarse path, or else by the path method
-            case, why_not = _anchored_case(G, r0, path_tol)
+            case, why_not = _anchored_case(G, r0)
             n_anchored += case is not None
             if case is not None:
                 case.why = why
@@ -176,7 +175,7 @@ def solve_group(material: Material, rho: float, r0s, *, tol: float, path_tol: fl
             else [case]
         cases.append(case)
         times.append(time.perf_counter() - t0)
-    n_coarse, n_coarse_fail = _check_stretch_ends(G, cases, times, path_tol)
+    n_coarse, n_coarse_fail = _check_stretch_ends(G, cases, times)
     for case, t in zip(cases, times):
         out.cases.append(dict(r0=case.r0, result=case_result(G, case), why=case.why,
                               method="anchor" if case.anchored else case.method,
@@ -196,7 +195,7 @@ def solve_group(material: Material, rho: float, r0s, *, tol: float, path_tol: fl
     return out
 
 
-def _check_stretch_ends(G: Group, cases: list[Case], times: list[float], path_tol: float):
+def _check_stretch_ends(G: Group, cases: list[Case], times: list[float]):
     """Coarse paths at the last case of every stretch of curve cases (module docstring); a case
     they disagree with is solved by the path method.  Returns (coarse paths, fallbacks)."""
     n_coarse = n_fail = 0
@@ -209,7 +208,7 @@ def _check_stretch_ends(G: Group, cases: list[Case], times: list[float], path_to
             if cases[i].anchored:
                 break  # confirmed by its own coarse path (_anchored_case)
             t0 = time.perf_counter()
-            ok, n, why = _coarse_agrees(G, cases[i], path_tol)
+            ok, n, why = _coarse_agrees(G, cases[i])
             n_coarse += 1
             cases[i].n_solves += n
             if ok:
@@ -217,7 +216,7 @@ def _check_stretch_ends(G: Group, cases: list[Case], times: list[float], path_to
                 break
             n_fail += 1
             spent = cases[i].n_solves
-            cases[i] = path_case(G.material, cases[i].r0, G.rho, tol=G.tol, path_tol=path_tol,
+            cases[i] = path_case(G.material, cases[i].r0, G.rho, tol=G.tol, path_tol=G.path_tol,
                                  wrinkling=G.wrinkling)
             cases[i].n_solves += spent
             cases[i].why = why

@@ -224,6 +224,11 @@ class Group:
         return Continuation(self.material, r0, self.rho, "volume", self.tol, self.max_nodes,
                             wrinkling=self.wrinkling)
 
+    def coarse_tol(self, r0: float) -> float:
+        """The tolerance of a coarse path and of a walk at ``r0``: the map's path tolerance, capped
+        as every path's is in proportion to the inflation strain (:func:`path_tol_cap`)."""
+        return min(self.path_tol, path_tol_cap(self.tol, r0))
+
     def take_solves(self, P: Continuation) -> None:
         """Add ``P``'s solves to the group's count and reset P's (P is reused for the next root)."""
         self.n_solves += P.n_solves
@@ -560,8 +565,7 @@ def _walk_from(G: Group, r0: float, marks: list[Mark], start: Mark) -> tuple[Pat
     states) and its stop (None: no stop within TAIL_STEPS); raises :class:`NotCertified` for
     a stop the path tolerance does not resolve (the path method repeats a run tighter)."""
     # the path method's own path tolerance and node cap
-    P = Continuation(G.material, r0, G.rho, "volume", min(G.path_tol, path_tol_cap(G.tol, r0)), MAX_NODES,
-                     wrinkling=G.wrinkling)
+    P = Continuation(G.material, r0, G.rho, "volume", G.coarse_tol(r0), MAX_NODES, wrinkling=G.wrinkling)
     P.shank, P.wrinkled = start.model
     P.closing_watched = start.model[1]
     rec = PathRecord(keep_states=True)
@@ -728,8 +732,9 @@ def curve_case(G: Group, r0: float, history: list[Case], first_d_bar: float = 1e
     :class:`NotCertified` with the reason when the path method must decide it.  ``walk``: where
     the anchor's sequence does not hold, walk on from its certified beginning (:func:`tail_case`);
     not for an anchor at this r0, whose coarse path has walked the path already (measured on
-    the step-0.005 grid: the six anchors that failed spent up to 4 s each on such walks first,
-    and the path decided every one of them)."""
+    the step-0.005 grid: the seven anchors that failed, six fallbacks and one unit's first case,
+    took 117-311 solves with their paths, 92-275 without such walks; J0 10, rho 0.5, r0 1.09:
+    9.8 -> 4.0 s; the path decided every one of them either way)."""
     last = history[-1]
     P = G.continuation(r0)
     row0 = P.sphere_row()
