@@ -192,6 +192,75 @@ def test_direct_global_jac_is_scipys_matrix_without_its_zeros(n, m, k):
     assert got[0, 0] == 0.0  # the cancelled diagonal entry is not stored
 
 
+@pytest.mark.parametrize("n, m, k", [(4, 2, 0), (6, 9, 0), (7, 12, 3), (11, 30, 5), (14, 70, 4)])
+def test_block_global_jac_is_scipys_matrix_region_by_region(n, m, k):
+    """Blocks of the right-hand side's Jacobian in three regions (rows 0..2, 2..half, half..n; a
+    diagonal entry cancelling the identity exactly): scipy's CSC arrays after structural_csc,
+    the pattern exactly and the values to rounding (the matrix products run over a region's
+    rows, not all n)."""
+    rng = np.random.default_rng(n * 100 + m * 10 + k + 1)
+    half = n // 2
+    blocks = ((0, 2), (2, half), (half, n))
+    mask = np.zeros((n, n), bool)
+    for a, b in blocks:
+        mask[a:b, a:b] = True
+    mask &= rng.random((n, n)) < 0.7
+    df_dy = rng.normal(size=(n, n, m)) * mask[:, :, None]
+    df_dy_middle = rng.normal(size=(n, n, m - 1)) * mask[:, :, None]
+    h = rng.uniform(0.01, 0.2, m - 1)
+    h[0] = 0.75
+    df_dy[0, :, 0] = 0.0
+    df_dy_middle[0, :, 0] = 0.0
+    df_dy_middle[0, 0, 0] = -4.0
+    df_dp = rng.normal(size=(n, k, m)) * (rng.random((n, k, 1)) < 0.5) if k else None
+    df_dp_middle = rng.normal(size=(n, k, m - 1)) * (df_dp[:, :, :1] != 0) if k else None
+    dbc_dya = rng.normal(size=(n + k, n)) * (rng.random((n + k, n)) < 0.3)
+    dbc_dyb = rng.normal(size=(n + k, n)) * (rng.random((n + k, n)) < 0.3)
+    dbc_dp = rng.normal(size=(n + k, k)) * (rng.random((n + k, k)) < 0.5) if k else None
+    arrays = (df_dy, df_dy_middle, df_dp, df_dp_middle, dbc_dya, dbc_dyb, dbc_dp)
+    want = _scipys_csc(n, m, k, h, *arrays)
+    got = bvp.block_global_jac(n, m, k, h, *[None if b is None else np.copy(b) for b in arrays],
+                               blocks)
+    assert got.format == "csc" and got.shape == want.shape == (n * m + k,) * 2
+    np.testing.assert_array_equal(got.indptr, want.indptr)
+    np.testing.assert_array_equal(got.indices, want.indices)
+    # to rounding of the terms (an entry can be a small difference of larger ones)
+    np.testing.assert_allclose(got.data, want.data, rtol=1e-13, atol=1e-15 * np.abs(want.data).max())
+    assert 0.0 not in got.data
+    assert got[0, 0] == 0.0
+
+
+def test_the_core_builds_its_large_jacobians_region_by_region(core_state):
+    """A state refined past BLOCK_MIN_NODES: prepare_sys with the problem's blocks (as the core
+    solves) builds the matrix scipy's does, the same pattern and values to rounding, and a
+    solve from a perturbed guess converges to the same state with and without them."""
+    st = core_state
+    pr = st.problem
+    x = np.linspace(0.0, 1.0, 4 * bvp.BLOCK_MIN_NODES)
+    y, p = st.sol(x), st.params
+    n, m, k = y.shape[0], x.size, p.size
+    h = np.diff(x)
+    bvp._BLOCKS[0] = pr.layout.blocks
+    try:
+        col, jac = bvp.fused_prepare_sys(n, m, k, pr.fun, pr.bc, pr.jac, pr.bc_jac, x, h)
+    finally:
+        bvp._BLOCKS[0] = None
+    col_res, y_mid, f, f_mid = col(y, p)
+    got = jac(y, p, y_mid, f, f_mid, pr.bc(y[:, 0], y[:, -1], p))
+    df_dy, df_dp = pr.jac(x, y, p)
+    dm_dy, dm_dp = pr.jac(x[:-1] + 0.5 * h, y_mid, p)
+    want = _scipys_csc(n, m, k, h, df_dy, dm_dy, df_dp, dm_dp, *pr.bc_jac(y[:, 0], y[:, -1], p))
+    np.testing.assert_array_equal(got.indices, want.indices)
+    np.testing.assert_allclose(got.data, want.data, rtol=1e-13, atol=1e-15 * np.abs(want.data).max())
+    y0 = y * (1.0 + 1e-4 * np.sin(7.0 * x))
+    kw = dict(p=p, tol=1e-6, fun_jac=pr.jac, bc_jac=pr.bc_jac, max_nodes=5000)
+    a = bvp.solve_bvp_swapped(pr.fun, pr.bc, x, y0, blocks=pr.layout.blocks, **kw)
+    b = bvp.solve_bvp_swapped(pr.fun, pr.bc, x, y0, **kw)
+    assert a.status == b.status == 0 and a.x.size == b.x.size
+    np.testing.assert_allclose(a.p, b.p, rtol=1e-10, atol=1e-12)
+    assert bvp._BLOCKS[0] is None  # nothing of the solve is left for the next one
+
+
 def test_natural_splu_solves_as_scipys_ordering_does(core_state):
     """The LU in the matrix's own column order: the solution of scipy's COLAMD-ordered LU to
     rounding, with no more fill than twice COLAMD's."""

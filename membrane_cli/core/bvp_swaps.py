@@ -109,6 +109,100 @@ def direct_global_jac(n, m, k, h, df_dy, df_dy_middle, df_dp, df_dp_middle, dbc_
     return csc_matrix((np.concatenate(data), np.concatenate(rows), indptr), shape=(N, N))
 
 
+def block_global_jac(n, m, k, h, df_dy, df_dy_middle, df_dp, df_dp_middle, dbc_dya, dbc_dyb,
+                     dbc_dp, blocks):
+    """:func:`direct_global_jac` for a right-hand side whose Jacobian is block-diagonal, the
+    blocks the row ranges ``blocks`` ((start, stop) pairs, in order, covering 0..n): the
+    problem's regions, separate ODE systems on one mesh (coupled only through the boundary
+    conditions and the parameters).  The blocks of the collocation Jacobian are then
+    block-diagonal too, and they are computed region by region, by scipy's arithmetic on each
+    region's (q, q) blocks, where scipy's covers all n x n (the entries between regions are
+    exact zeros, never stored).  The same matrix, the matrix products' entries to rounding (a
+    dot product of the region's q terms, not of all n with zeros among them).
+
+    Each column ``i n + c`` holds at most the q rows of its region in residuals i - 1 and i
+    (and the boundary conditions at i = 0, m - 1): ``V[i, c]`` has 2 q_max slots, where
+    direct_global_jac's has 3 n + k, so there is that much less to filter for zeros.  Measured
+    on 106 Jacobians sampled from three thesis-grid units (n 11-24, m 13-400, best of 5 in one
+    process): the same CSC arrays, bit for bit, in 0.75 ms on average against 1.07 ms, with
+    the small meshes left to direct_global_jac (:data:`BLOCK_MIN_NODES`).
+    """
+    qmax = max(b - a for a, b in blocks)
+    hm = h[:, np.newaxis, np.newaxis]
+    dtype = df_dy.dtype
+    V = np.zeros((m, n, 2 * qmax), dtype=dtype)
+    dp_middle = None
+    if k > 0:
+        df_dp = np.transpose(df_dp, (2, 0, 1))
+        dp_middle = np.transpose(df_dp_middle, (2, 0, 1)).copy()
+        dp_diff = df_dp[:-1] - df_dp[1:]
+    for a, b in blocks:
+        q = b - a
+        J = np.transpose(df_dy[a:b, a:b], (2, 0, 1))
+        Jm = np.transpose(df_dy_middle[a:b, a:b], (2, 0, 1))
+        # the blocks as scipy computes them (construct_global_jac, scipy 1.17), on the region
+        d0 = np.empty((m - 1, q, q), dtype=dtype)
+        d0[:] = -np.identity(q)
+        d0 -= hm / 6 * (J[:-1] + 2 * Jm)
+        d0 -= hm**2 / 12 * np.matmul(Jm, J[:-1])
+        d1 = np.empty((m - 1, q, q), dtype=dtype)
+        d1[:] = np.identity(q)
+        d1 -= hm / 6 * (J[1:] + 2 * Jm)
+        d1 += hm**2 / 12 * np.matmul(Jm, J[1:])
+        V[1:, a:b, :q] = d1.transpose(0, 2, 1)
+        V[:-1, a:b, qmax:qmax + q] = d0.transpose(0, 2, 1)
+        if k > 0:
+            dp_middle[:, a:b] += 0.125 * hm * np.matmul(Jm, dp_diff[:, a:b])
+    rows_first, rows_mid, rows_last = _block_rows(n, m, k, blocks)
+    first = np.concatenate((V[0], dbc_dya.T), axis=1)
+    last = np.concatenate((V[-1], dbc_dyb.T), axis=1)
+    data, rows, counts = [], [], []
+    for vals, idx in ((first, rows_first), (V[1:-1], rows_mid), (last, rows_last)):
+        keep = vals != 0.0
+        data.append(vals[keep])
+        rows.append(idx[keep])
+        counts.append(keep.sum(axis=-1).ravel())
+    N = n * m + k
+    if k > 0:
+        dPhi_dp = -hm / 6 * (df_dp[:-1] + df_dp[1:] + 4 * dp_middle)
+        P = np.concatenate((dPhi_dp.reshape((m - 1) * n, k), dbc_dp), axis=0).T  # (k, N)
+        keep = P != 0.0
+        data.append(P[keep])
+        rows.append(np.broadcast_to(np.arange(N, dtype=np.int32), P.shape)[keep])
+        counts.append(keep.sum(axis=1))
+    indptr = np.zeros(N + 1, dtype=np.int32)
+    np.cumsum(np.concatenate(counts), out=indptr[1:])
+    return csc_matrix((np.concatenate(data), np.concatenate(rows), indptr), shape=(N, N))
+
+
+_BLOCK_ROWS: dict = {}
+
+
+def _block_rows(n, m, k, blocks):
+    """The row of every slot of :func:`block_global_jac`'s columns: of node 0 (its V slots and
+    the boundary conditions), of nodes 1..m-2, of node m - 1; one set per layout and mesh size,
+    a few kept.  Slot j < q_max of column (i, c) is row a + j of residuals i - 1, slot q_max + j
+    row a + j of residuals i (a: the first row of c's region); slots past the region's q hold
+    zeros and are never kept."""
+    key = (n, m, k, blocks)
+    out = _BLOCK_ROWS.get(key)
+    if out is None:
+        if len(_BLOCK_ROWS) > 32:
+            _BLOCK_ROWS.clear()
+        qmax = max(b - a for a, b in blocks)
+        start = np.empty(n, dtype=np.int32)
+        for a, b in blocks:
+            start[a:b] = a
+        j = np.arange(2 * qmax, dtype=np.int32)
+        within = start[:, None] + np.where(j < qmax, j, j - qmax)[None, :]  # (n, 2 qmax)
+        node = np.arange(m, dtype=np.int32)[:, None, None]
+        rows = (node - 1 + (j >= qmax)[None, None, :]) * n + within[None]
+        bc = np.broadcast_to((m - 1) * n + np.arange(n + k, dtype=np.int32), (n, n + k))
+        out = _BLOCK_ROWS[key] = (np.concatenate((rows[0], bc), axis=1), rows[1:-1].copy(),
+                                  np.concatenate((rows[-1], bc), axis=1))
+    return out
+
+
 _SLOT_ROWS: dict = {}
 
 
@@ -181,6 +275,7 @@ def fused_prepare_sys(n, m, k, fun, bc, fun_jac, bc_jac, x, h):
     if fun_jac is None or bc_jac is None:
         return _ORIGINAL["prepare_sys"](n, m, k, fun, bc, fun_jac, bc_jac, x, h)
     both = np.concatenate((x, x[:-1] + 0.5 * h))
+    blocks = _BLOCKS[0]
 
     def col_fun(y, p):
         return _scipy_bvp.collocation_fun(fun, y, p, x, h)
@@ -191,6 +286,9 @@ def fused_prepare_sys(n, m, k, fun, bc, fun_jac, bc_jac, x, h):
         if df_dp is not None:
             dp_nodes, dp_middle = df_dp[:, :, :m], df_dp[:, :, m:]
         dbc_dya, dbc_dyb, dbc_dp = bc_jac(y[:, 0], y[:, -1], p)
+        if blocks is not None and m >= BLOCK_MIN_NODES:
+            return block_global_jac(n, m, k, h, df_dy[:, :, :m], df_dy[:, :, m:], dp_nodes,
+                                    dp_middle, dbc_dya, dbc_dyb, dbc_dp, blocks)
         return direct_global_jac(n, m, k, h, df_dy[:, :, :m], df_dy[:, :, m:], dp_nodes, dp_middle,
                                  dbc_dya, dbc_dyb, dbc_dp)
 
@@ -232,6 +330,15 @@ _SIGNATURES = {"collocation_fun": ["fun", "y", "p", "x", "h"], "create_spline": 
                "estimate_rms_residuals": ["fun", "sol", "x", "h", "p", "r_middle", "f_middle"]}
 _ORIGINAL = {name: getattr(_scipy_bvp, name, None) for name in SWAPS}
 _LAST = _LastCollocation()
+#: the row blocks of the right-hand side's Jacobian for the solve under way (solve_bvp_swapped's
+#: ``blocks``), or None: prepare_sys is called inside solve_bvp, which does not pass them on
+_BLOCKS: list = [None]
+#: meshes from this many nodes get their collocation Jacobian region by region
+#: (:func:`block_global_jac`); below it the per-region loop costs more than the n x n blocks'
+#: arithmetic saves (measured on 106 Jacobians of three thesis-grid units: 0.19-0.34 ms against
+#: 0.29-0.46 ms at 13-21 nodes; from ~60 nodes on the regions' win, 1.5 -> 1.2 ms at 283 nodes
+#: of n = 11, 3.7 -> 1.8 ms at 160 nodes of the wrinkled four-region problem, n = 24)
+BLOCK_MIN_NODES = 60
 
 
 def _scipy_has_the_helpers() -> bool:
@@ -250,16 +357,24 @@ def _scipy_has_the_helpers() -> bool:
 _USABLE = _scipy_has_the_helpers()
 
 
-def solve_bvp_swapped(*args, **kw):
-    """scipy's solve_bvp with the helpers of :data:`SWAPS` swapped in for this call."""
+def solve_bvp_swapped(*args, blocks: tuple | None = None, **kw):
+    """scipy's solve_bvp with the helpers of :data:`SWAPS` swapped in for this call.
+
+    ``blocks``: where the right-hand side's Jacobian is block-diagonal, its blocks' row ranges
+    ((start, stop) pairs in order, covering every row): the collocation Jacobian is then put
+    together region by region on larger meshes (:func:`block_global_jac`).  An entry of
+    ``fun_jac`` outside them would be dropped, so they must be the problem's own
+    (:attr:`~membrane_cli.core.model.Layout.blocks`)."""
     if not _USABLE or any(not hasattr(_scipy_bvp, name) for name in SWAPS):
         return solve_bvp(*args, **kw)
     saved = {name: getattr(_scipy_bvp, name) for name in SWAPS}
     for name, fast in SWAPS.items():
         setattr(_scipy_bvp, name, fast)
+    _BLOCKS[0] = blocks
     try:
         return solve_bvp(*args, **kw)
     finally:
+        _BLOCKS[0] = None
         _LAST.key = _LAST.value = None  # hold no arrays of this solve
         for name, orig in saved.items():
             setattr(_scipy_bvp, name, orig)

@@ -99,6 +99,14 @@ class Layout:
     outer: tuple | None = None  # taut free membrane [phi_w2, phi_c2]: lam, mu, tau, h, v
 
     @property
+    def blocks(self) -> tuple:
+        """The (start, stop) rows of each region, in order: the right-hand side's Jacobian is
+        block-diagonal in them (each region its own ODE system on the mesh)."""
+        regions = [r for r in (self.cap, self.shank, self.free, self.zone, self.outer, self.base)
+                   if r is not None]
+        return tuple(sorted((r[0], r[-1] + 1) for r in regions))
+
+    @property
     def last_free(self) -> tuple:
         """The free-membrane region that ends at phi_c2 (force, volume, support conditions)."""
         return self.free if self.outer is None else self.outer
