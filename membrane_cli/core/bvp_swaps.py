@@ -29,7 +29,11 @@ another signature, gets the plain solve_bvp (``tests/test_bvp_helpers.py``).
   same arrays; no COO index arrays to make, no COO to filter and sort).  Measured on 1,312
   Jacobians of three thesis-grid units (best of 5 in one process): 0.28 -> 0.16 ms each for
   the 757 of up to 40 nodes, 2.5 -> 1.3 ms for the 509 of more than 100; the blocks' own
-  arithmetic is 0.09 and 0.57 ms of that.
+  arithmetic is 0.09 and 0.57 ms of that.  On meshes of BLOCK_MIN_NODES or more the core's
+  solves get it region by region (:func:`block_global_jac`: the regions' right-hand-side
+  Jacobians are separate blocks, so are the collocation blocks): measured on the thesis grid's
+  5,295 Jacobians, each call timed both ways on the same arguments in one process, 4.30 ->
+  3.15 s.
 - ``splu`` by :func:`natural_splu`: SuperLU in the matrix's own column order, not COLAMD's
   (the collocation matrix is nearly block-bidiagonal already: as little fill, no ordering).
 - ``estimate_rms_residuals`` by :func:`fused_rms_residuals`: the right-hand side at the two
