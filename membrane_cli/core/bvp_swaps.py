@@ -338,10 +338,12 @@ _LAST = _LastCollocation()
 #: ``blocks``), or None: prepare_sys is called inside solve_bvp, which does not pass them on
 _BLOCKS: list = [None]
 #: meshes from this many nodes get their collocation Jacobian region by region
-#: (:func:`block_global_jac`); below it the per-region loop costs more than the n x n blocks'
-#: arithmetic saves (measured on 106 Jacobians of three thesis-grid units: 0.19-0.34 ms against
-#: 0.29-0.46 ms at 13-21 nodes; from ~60 nodes on the regions' win, 1.5 -> 1.2 ms at 283 nodes
-#: of n = 11, 3.7 -> 1.8 ms at 160 nodes of the wrinkled four-region problem, n = 24)
+#: (:func:`block_global_jac`).  Repeated on the same arguments (106 Jacobians of three
+#: thesis-grid units, best of 5), the per-region loop costs more than it saves on small meshes
+#: (0.29-0.46 ms against 0.19-0.34 ms at 13-21 nodes) and wins from ~60 nodes on (1.5 -> 1.2 ms
+#: at 283 nodes of n = 11, 3.7 -> 1.8 ms at 160 nodes of the wrinkled four-region problem,
+#: n = 24).  On the thesis grid's own 5,295 calls, each timed both ways in the run, any
+#: threshold from 0 to 100 nodes gives 3.13-3.17 s (4.30 s without the blocks)
 BLOCK_MIN_NODES = 60
 
 
