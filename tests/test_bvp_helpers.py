@@ -158,17 +158,19 @@ def test_fused_prepare_sys_builds_scipys_matrix(core_state):
     assert want.nnz < 0.5 * (2 * (m - 1) * n * n)  # the regions' blocks are mostly zeros
 
 
-@pytest.mark.parametrize("n, m, k", [(4, 2, 0), (6, 9, 0), (7, 12, 3), (11, 30, 5)])
-def test_direct_global_jac_is_scipys_matrix_without_its_zeros(n, m, k):
-    """On random blocks with the model's kind of sparsity (separate systems on one mesh, zero
-    columns, a diagonal entry cancelling the identity exactly), the smallest meshes and no
-    parameters: the same CSC arrays as scipy's COO after structural_csc."""
-    rng = np.random.default_rng(n * 100 + m * 10 + k)
+def _random_jacobians(n, m, k, blocks, seed, zero_column=None):
+    """Mesh steps h and random (df_dy, df_dy_middle, df_dp, df_dp_middle, dbc_dya, dbc_dyb,
+    dbc_dp) with the model's kind of sparsity: df_dy block-diagonal in ``blocks`` (separate
+    systems on one mesh) and sparse within them, a column of zeros (``zero_column``: a state no
+    right-hand side depends on), a diagonal entry of the collocation blocks that cancels the
+    identity exactly, sparse parameter and boundary-condition columns."""
+    rng = np.random.default_rng(seed)
     mask = np.zeros((n, n), bool)
-    half = n // 2
-    mask[:half, :half] = mask[half:, half:] = True
+    for a, b in blocks:
+        mask[a:b, a:b] = True
     mask &= rng.random((n, n)) < 0.7
-    mask[:, 1] = False  # a state no right-hand side depends on
+    if zero_column is not None:
+        mask[:, zero_column] = False
     df_dy = rng.normal(size=(n, n, m)) * mask[:, :, None]
     df_dy_middle = rng.normal(size=(n, n, m - 1)) * mask[:, :, None]
     # dPhi_dy_0[0, 0, 0] = -1 - h/6 (f + 2 f_mid) - h^2/12 (f_mid f)_00: exactly 0 for h = 0.75
@@ -183,7 +185,17 @@ def test_direct_global_jac_is_scipys_matrix_without_its_zeros(n, m, k):
     dbc_dya = rng.normal(size=(n + k, n)) * (rng.random((n + k, n)) < 0.3)
     dbc_dyb = rng.normal(size=(n + k, n)) * (rng.random((n + k, n)) < 0.3)
     dbc_dp = rng.normal(size=(n + k, k)) * (rng.random((n + k, k)) < 0.5) if k else None
-    blocks = (df_dy, df_dy_middle, df_dp, df_dp_middle, dbc_dya, dbc_dyb, dbc_dp)
+    return h, (df_dy, df_dy_middle, df_dp, df_dp_middle, dbc_dya, dbc_dyb, dbc_dp)
+
+
+@pytest.mark.parametrize("n, m, k", [(4, 2, 0), (6, 9, 0), (7, 12, 3), (11, 30, 5)])
+def test_direct_global_jac_is_scipys_matrix_without_its_zeros(n, m, k):
+    """On random blocks with the model's kind of sparsity (separate systems on one mesh, zero
+    columns, a diagonal entry cancelling the identity exactly), the smallest meshes and no
+    parameters: the same CSC arrays as scipy's COO after structural_csc."""
+    half = n // 2
+    h, blocks = _random_jacobians(n, m, k, ((0, half), (half, n)), n * 100 + m * 10 + k,
+                                  zero_column=1)
     want = _scipys_csc(n, m, k, h, *blocks)
     got = bvp.direct_global_jac(n, m, k, h, *[None if b is None else np.copy(b) for b in blocks])
     _same_csc(got, want)
@@ -194,30 +206,13 @@ def test_direct_global_jac_is_scipys_matrix_without_its_zeros(n, m, k):
 
 @pytest.mark.parametrize("n, m, k", [(4, 2, 0), (6, 9, 0), (7, 12, 3), (11, 30, 5), (14, 70, 4)])
 def test_block_global_jac_is_scipys_matrix_region_by_region(n, m, k):
-    """Blocks of the right-hand side's Jacobian in three regions (rows 0..2, 2..half, half..n; a
-    diagonal entry cancelling the identity exactly): scipy's CSC arrays after structural_csc,
+    """The right-hand side's Jacobian in three regions (rows 0..2, 2..half, half..n; a diagonal
+    entry cancelling the identity exactly): scipy's CSC arrays after structural_csc,
     the pattern exactly and the values to rounding (the matrix products run over a region's
     rows, not all n)."""
-    rng = np.random.default_rng(n * 100 + m * 10 + k + 1)
     half = n // 2
     blocks = ((0, 2), (2, half), (half, n))
-    mask = np.zeros((n, n), bool)
-    for a, b in blocks:
-        mask[a:b, a:b] = True
-    mask &= rng.random((n, n)) < 0.7
-    df_dy = rng.normal(size=(n, n, m)) * mask[:, :, None]
-    df_dy_middle = rng.normal(size=(n, n, m - 1)) * mask[:, :, None]
-    h = rng.uniform(0.01, 0.2, m - 1)
-    h[0] = 0.75
-    df_dy[0, :, 0] = 0.0
-    df_dy_middle[0, :, 0] = 0.0
-    df_dy_middle[0, 0, 0] = -4.0
-    df_dp = rng.normal(size=(n, k, m)) * (rng.random((n, k, 1)) < 0.5) if k else None
-    df_dp_middle = rng.normal(size=(n, k, m - 1)) * (df_dp[:, :, :1] != 0) if k else None
-    dbc_dya = rng.normal(size=(n + k, n)) * (rng.random((n + k, n)) < 0.3)
-    dbc_dyb = rng.normal(size=(n + k, n)) * (rng.random((n + k, n)) < 0.3)
-    dbc_dp = rng.normal(size=(n + k, k)) * (rng.random((n + k, k)) < 0.5) if k else None
-    arrays = (df_dy, df_dy_middle, df_dp, df_dp_middle, dbc_dya, dbc_dyb, dbc_dp)
+    h, arrays = _random_jacobians(n, m, k, blocks, n * 100 + m * 10 + k + 1)
     want = _scipys_csc(n, m, k, h, *arrays)
     got = bvp.block_global_jac(n, m, k, h, *[None if b is None else np.copy(b) for b in arrays],
                                blocks)

@@ -97,12 +97,22 @@ def direct_global_jac(n, m, k, h, df_dy, df_dy_middle, df_dp, df_dp_middle, dbc_
     V[-1, :, 2 * n:] = dbc_dyb.T
     keep = V != 0.0
     data, rows, counts = [V[keep]], [_slot_rows(n, m, k)[keep]], [keep.sum(axis=2).ravel()]
-    N = n * m + k
+    dPhi_dp = None
     if k > 0:
         df_dp = np.transpose(df_dp, (2, 0, 1))
         df_dp_middle = np.transpose(df_dp_middle, (2, 0, 1))
         df_dp_middle += 0.125 * h * np.matmul(df_dy_middle, df_dp[:-1] - df_dp[1:])
         dPhi_dp = -h / 6 * (df_dp[:-1] + df_dp[1:] + 4 * df_dp_middle)
+    return _csc(n, m, k, data, rows, counts, dPhi_dp, dbc_dp)
+
+
+def _csc(n, m, k, data, rows, counts, dPhi_dp, dbc_dp):
+    """The collocation Jacobian as CSC from its y columns (their stored values ``data`` and
+    rows ``rows`` in column order, ``counts`` entries per column) and its k parameter columns
+    (the collocation residuals' ``dPhi_dp``, shape (m - 1, n, k), then the boundary
+    conditions' ``dbc_dp``), their zeros left out."""
+    N = n * m + k
+    if k > 0:
         P = np.concatenate((dPhi_dp.reshape((m - 1) * n, k), dbc_dp), axis=0).T  # (k, N)
         keep = P != 0.0
         data.append(P[keep])
@@ -166,17 +176,8 @@ def block_global_jac(n, m, k, h, df_dy, df_dy_middle, df_dp, df_dp_middle, dbc_d
         data.append(vals[keep])
         rows.append(idx[keep])
         counts.append(keep.sum(axis=-1).ravel())
-    N = n * m + k
-    if k > 0:
-        dPhi_dp = -hm / 6 * (df_dp[:-1] + df_dp[1:] + 4 * dp_middle)
-        P = np.concatenate((dPhi_dp.reshape((m - 1) * n, k), dbc_dp), axis=0).T  # (k, N)
-        keep = P != 0.0
-        data.append(P[keep])
-        rows.append(np.broadcast_to(np.arange(N, dtype=np.int32), P.shape)[keep])
-        counts.append(keep.sum(axis=1))
-    indptr = np.zeros(N + 1, dtype=np.int32)
-    np.cumsum(np.concatenate(counts), out=indptr[1:])
-    return csc_matrix((np.concatenate(data), np.concatenate(rows), indptr), shape=(N, N))
+    dPhi_dp = -hm / 6 * (df_dp[:-1] + df_dp[1:] + 4 * dp_middle) if k > 0 else None
+    return _csc(n, m, k, data, rows, counts, dPhi_dp, dbc_dp)
 
 
 _BLOCK_ROWS: dict = {}
