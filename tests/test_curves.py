@@ -320,6 +320,33 @@ def test_a_mode_change_next_to_a_limit_point_keeps_the_rows():
     assert change["status"] == "located" and 1.35 < change["r0"] < 1.4, change
 
 
+def test_a_fold_change_is_where_the_paths_slope_vanishes_and_where_the_curves_cross(monkeypatch):
+    """J0 15, rho 0.01, r0 1.35 (fold) and 1.4 (local failure): the change located where the
+    path's slope dd/dlam(0) at local failure's state vanishes (curve_map._fold_reached) is the
+    crossing of the fold's and local failure's curves in lam(0) (curve_map._crossing, which
+    locates the fold at every trial r0), two independent ways, within 1e-7 in r0 and in d."""
+    from membrane_cli.core import curve_map as CM
+    from membrane_cli.core.materials import make_material
+
+    seen = []
+    real = CM._fold_reached
+
+    def both(G, curves, a, b):
+        r_slope, d_slope = real(G, curves, a, b)
+        r_cross = CM._crossing(G, curves, a, b, "lambda_0")
+        seen.append((r_slope, d_slope, r_cross, curves[0].d_at(G, r_cross)))
+        return r_slope, d_slope
+
+    monkeypatch.setattr(CM, "_fold_reached", both)
+    out = CM.solve_group(make_material("varga", 15.0), 0.01, (1.35, 1.4), tol=1e-6, path_tol=1e-2,
+                         energy_formula="thesis")
+    (change,) = [c for c in out.changes if c["change"] == "none->local"]
+    (r_slope, d_slope, r_cross, d_cross), = seen
+    assert change["status"] == "located" and change["r0"] == r_slope and change["d_bar"] == d_slope
+    assert 1.35 < r_slope < 1.4
+    assert abs(r_slope - r_cross) < 1e-7 and abs(d_slope - d_cross) < 1e-7
+
+
 def test_a_fold_is_followed_as_a_curve_and_agrees_with_the_path():
     """J0 15, rho 0.01, r0 1.05-1.2: every case ends at a fold of the path in d (limit_point); from
     the first case's fold the others are curve cases (the largest d over lam(0) at each r0), each

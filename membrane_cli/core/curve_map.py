@@ -36,7 +36,7 @@ from . import events as ev
 from . import results as R
 from .bvp import SolveFailure
 from .curves import (PASSIVE, Case, Group, Mark, NotCertified, at_tip, case_result, curve_case, in_range,
-                     locate_mark, path_case)
+                     locate_mark, path_case, states_around)
 from .guesses import full_params
 from .locate import least
 from .materials import Material
@@ -348,6 +348,11 @@ def _locate_change(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[
     # cross.  In lam(0) they cross: before the change the other event lies past the fold, after
     # it before (J0 15, rho 0.01-0.2: limit_point -> local failure)
     coordinate = "lambda_0" if R.LIMIT_POINT in (curves[0].key, curves[1].key) else "d"
+    if coordinate == "lambda_0":
+        try:
+            return (*_fold_reached(G, curves, a, b), "")
+        except (NotCertified, ZeroDivisionError, SolveFailure):
+            pass  # the crossing of the two curves in lam(0) decides
     try:
         r_star = _crossing(G, curves, a, b, coordinate)
         return r_star, curves[0].d_at(G, r_star), ""
@@ -363,6 +368,42 @@ def _locate_change(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[
         raise first from None
     return r_star, d_star, (f"{key}'s curve ends here: its event function's least value along the "
                             "path reaches 0, and past it the event is not met")
+
+
+#: half the spread in lam(0)/r0 (relative) of the two states whose chord is the path's slope
+#: dd/dlam(0) at an event's state (:func:`_fold_reached`): the chord's slope is the slope at the
+#: centre to (step lam(0))^2 d'''/6, ~1e-8 of a slope of 1e-4 (J0 15, rho 0.01, r0 1.358)
+SLOPE_STEP = 1e-4
+
+
+def _fold_reached(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[float, float]:
+    """A change between a fold of the path (limit_point) and another event X: the r0 where X's
+    state is the fold, i.e. where the path's slope dd/dlam(0) at X's state vanishes (> 0 where
+    the path still rises at X and X comes first, < 0 where it has folded before X).  The slope
+    is the chord of two states next to X's (:func:`~membrane_cli.core.curves.states_around`),
+    its root the Illinois method's in r0.  Returns (r0, d/(2 r0) of X's state there).
+
+    Where the crossing of the two curves in lam(0) (:func:`_crossing`) locates the fold at
+    every trial r0 (three states and successive parabolas, 8-12 solves), this solves X's state
+    and two more.  Measured on the thesis grid (J0 15, rho 0.01, 0.1, 0.2; r0 1.35-1.4): 17, 17
+    and 14 solves against 54, 30 and 70, the change within 1.9e-8, 3.5e-8 and 1.9e-9 in r0 of
+    the crossing's.  Raises NotCertified where the slope has one sign at both cases, or a
+    solve fails (SolveFailure): the crossing decides then.
+    """
+    X = curves[1] if curves[0].key == R.LIMIT_POINT else curves[0]
+    if X.key == R.LIMIT_POINT or X.fixed is not None:
+        raise NotCertified("not a change between a fold and an event with states")
+
+    def slope(r0: float) -> float:
+        P = G.continuation(r0)
+        lo, hi = states_around(G, P, X._mark_at(G, P), SLOPE_STEP)
+        return (hi.d_bar - lo.d_bar) / (hi.l_bar - lo.l_bar)
+
+    ga, gb = slope(a.r0), slope(b.r0)
+    if not ga * gb < 0.0:
+        raise NotCertified(f"the path's slope at {X.key}'s state has one sign at both cases")
+    r_star = ev.illinois(slope, a.r0, ga, b.r0, gb, xtol=R0_TOL, ftol=1e-13)
+    return r_star, X.d_at(G, r_star)
 
 
 def _least(G: Group, P, m: Mark, sig0: float, h: float, start) -> tuple[float, float, object]:

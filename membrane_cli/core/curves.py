@@ -953,16 +953,23 @@ def rises(G: Group, P: Continuation, m: Mark) -> bool:
     model before shank contact while the fold's curve went on in the four-region one (the shank
     contact located past the three-region fold, where d falls as lam(0) rises).
     """
+    try:
+        lo, hi = states_around(G, P, m, RISE_STEP)
+    except SolveFailure:
+        return False
+    return hi.d_bar - lo.d_bar > FOLD_NOISE * P.tol
+
+
+def states_around(G: Group, P: Continuation, m: Mark, step: float) -> tuple[Point, Point]:
+    """The states at lam(0)/r0 ``step`` (relative) below and above ``m``'s, in ``m``'s model at
+    ``P.r0``, each warm-started from m's state.  Raises SolveFailure."""
     P.shank, P.wrinkled = m.model
     pt = m.point
     try:
-        lo, hi = (P.solve("lambda_0", pt.l_bar * (1.0 + k * RISE_STEP), pt.state.x, pt.state.y,
-                          full_params(pt)) for k in (-1.0, 1.0))
-    except SolveFailure:
-        return False
+        return tuple(P.solve("lambda_0", pt.l_bar * (1.0 + k * step), pt.state.x, pt.state.y,
+                             full_params(pt)) for k in (-1.0, 1.0))
     finally:
         G.take_solves(P)
-    return hi.d_bar - lo.d_bar > FOLD_NOISE * P.tol
 
 
 def case_result(G: Group, case: Case) -> IndentResult:
