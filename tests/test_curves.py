@@ -126,13 +126,12 @@ def _located_change(change: str, **kw):
     return row
 
 
-def test_fold_to_local_failure_change_is_located_in_lam0():
+def test_fold_to_local_failure_change_separates_the_modes():
     """J0 15, rho 0.1: between r0 1.35 (the path folds in d, mode none) and 1.4 (local failure
-    first) the change is located where local failure reaches the fold.  The two curves touch in
-    d there (a fold is the path's largest d) and cross in lam(0); the path method 2e-6 below and
-    above the located r0 folds and fails locally, both at the located d.  (The fold's lam(0) is
-    located to ~1e-7 only, d being flat there: from the cases 1.3-1.45 the change lies 5e-7
-    lower, and the path's own switch from fold to local failure lies between the two.)"""
+    first) the change is located where local failure reaches the fold (the two curves touch in d
+    there, a fold being the path's largest d: where the path's slope dd/dlam(0) at local
+    failure's state vanishes).  The path method 2e-6 below and above the located r0 folds and
+    fails locally, both at the located d."""
     row = _located_change("none->local", J0=15, rho=0.1, r0=[1.35, 1.4], energy_formula="thesis")
     r_star, d_star = float(row["r0"]), float(row["d_bar"])
     below, above = _rows(api.failure_map(J0=15, rho=0.1, r0=[r_star - 2e-6, r_star + 2e-6],
@@ -313,7 +312,7 @@ def test_a_mode_change_next_to_a_limit_point_keeps_the_rows():
     """J0 15, rho 0.01: r0 1.35 ends at a fold (limit_point, no event function), r0 1.4 in local
     failure.  Both cases keep their own stops (locating the change between them once raised a
     KeyError that made every case of the unit a solver_failure), and the change is located
-    where local failure reaches the fold (in lam(0): test_fold_to_local_failure_change_...)."""
+    where local failure reaches the fold (test_fold_to_local_failure_change_separates_the_modes)."""
     out = fc.solve_group_unit(15.0, 0.01, (1.35, 1.4), tol=1e-6, path_tol=1e-2, energy_formula="thesis")
     assert [r["stop_reason"] for r in out["group_rows"]] == ["limit_point", "local_failure"]
     (change,) = [c for c in out["changes"] if c["change"] == "none->local"]
