@@ -195,6 +195,37 @@ def test_a_mode_change_where_a_curve_ends_is_located_at_its_end():
     assert _least_slack_by_walk(r_star - 1e-5) < 0.0 < _least_slack_by_walk(r_star + 1e-5)
 
 
+def test_every_solve_that_locates_the_changes_is_counted(monkeypatch):
+    """The default map's J0 5, rho 0.2, r0 1.024 and 1.036 (a curve that ends between them: each
+    trial r0 a least-value search): n_solves_changes is every solve made while the changes are
+    located, counted at the solver.  (The least-value searches' solves were not counted: 0 for
+    9.4 s of the step-0.005 grid's curve ends.)"""
+    from membrane_cli.core import curve_map as CM
+    from membrane_cli.core import path_state
+    from membrane_cli.core.materials import make_material
+
+    counted = {"on": False, "n": 0}
+    real_solve, real_changes = path_state.Continuation.solve, CM.mode_changes
+
+    def solve(self, *args, **kw):
+        counted["n"] += counted["on"]
+        return real_solve(self, *args, **kw)
+
+    def changes(*args, **kw):
+        counted["on"] = True
+        try:
+            return real_changes(*args, **kw)
+        finally:
+            counted["on"] = False
+
+    monkeypatch.setattr(path_state.Continuation, "solve", solve)
+    monkeypatch.setattr(CM, "mode_changes", changes)
+    out = CM.solve_group(make_material("varga", 5.0), 0.2, (1.024, 1.036), tol=1e-6, path_tol=1e-2)
+    (row,) = [c for c in out.changes if c["change"] == "none->energy"]
+    assert "curve ends here" in row["message"]
+    assert counted["n"] > 10 and out.stats["n_solves_changes"] == counted["n"]
+
+
 def test_the_path_meets_a_dip_of_an_event_function_between_its_steps():
     """J0 5, rho 0.2, r0 1.02435 (2.4e-5 below the end of the slack meridian's curve): the slack
     meridian's function is below 0 over d/(2 r0) 0.325-0.344 only.  The path's steps went across

@@ -418,9 +418,12 @@ def _least(G: Group, P, m: Mark, sig0: float, h: float, start) -> tuple[float, f
         return P.solve(m.control, sig, near.state.x, near.state.y, full_params(near))
 
     pts = {}
-    for sig in (sig0, sig0 - h, sig0 + h):
-        pts[sig] = solve(sig, pts[sig0] if pts else start)
-    return least(lambda pt: G.functions(P, pt, m.model)[m.key], solve, pts, max(abs(sig0), 1e-3))
+    try:
+        for sig in (sig0, sig0 - h, sig0 + h):
+            pts[sig] = solve(sig, pts[sig0] if pts else start)
+        return least(lambda pt: G.functions(P, pt, m.model)[m.key], solve, pts, max(abs(sig0), 1e-3))
+    finally:
+        G.take_solves(P)  # the change's solves are the group's (n_solves_changes)
 
 
 def _curve_end(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[float, float, str]:
