@@ -372,7 +372,8 @@ def _locate_change(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[
 
 #: half the spread in lam(0)/r0 (relative) of the two states whose chord is the path's slope
 #: dd/dlam(0) at an event's state (:func:`_fold_reached`): the chord's slope is the slope at the
-#: centre to (step lam(0))^2 d'''/6, ~1e-8 of a slope of 1e-4 (J0 15, rho 0.01, r0 1.358)
+#: centre but for (step lam(0))^2 d'''/6, 1.3e-8 d''' at lam(0)/r0 2.8 (J0 15, rho 0.01, r0
+#: 1.358), where the slopes at the two cases are -4e-5 and 2e-4
 SLOPE_STEP = 1e-4
 
 
@@ -386,8 +387,8 @@ def _fold_reached(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[f
     Where the crossing of the two curves in lam(0) (:func:`_crossing`) locates the fold at
     every trial r0 (three states and successive parabolas, 8-12 solves), this solves X's state
     and two more.  Measured on the thesis grid (J0 15, rho 0.01, 0.1, 0.2; r0 1.35-1.4): 17, 17
-    and 14 solves against 54, 30 and 70, the change within 1.9e-8, 3.5e-8 and 1.9e-9 in r0 of
-    the crossing's.  Raises NotCertified where the slope has one sign at both cases, or a
+    and 14 solves against 54, 30 and 70, the change within 1.9e-8, 3.5e-8 and 2.0e-9 in r0 of
+    the crossing's, and the path method 1e-7 below and above each gives the two modes.  Raises NotCertified where the slope has one sign at both cases, or a
     solve fails (SolveFailure): the crossing decides then.
     """
     X = curves[1] if curves[0].key == R.LIMIT_POINT else curves[0]
