@@ -195,6 +195,25 @@ def test_a_mode_change_where_a_curve_ends_is_located_at_its_end():
     assert _least_slack_by_walk(r_star - 1e-5) < 0.0 < _least_slack_by_walk(r_star + 1e-5)
 
 
+def test_a_curve_that_does_not_reach_the_other_case_is_ended_without_a_crossing_walk(monkeypatch):
+    """The default map's J0 5, rho 0.2, r0 1.024 and 1.036: the slack meridian's root is not found
+    at 1.036 (its curve ends between the cases), so its end is located first and no crossing of
+    the two curves is tried (whose walk followed the slack meridian up to its end before failing:
+    on the step-0.005 grid, 361 solves over six such changes); the change is at the curve's end
+    as before (test_a_mode_change_where_a_curve_ends_is_located_at_its_end)."""
+    from membrane_cli.core import curve_map as CM
+    from membrane_cli.core.materials import make_material
+
+    crossings = []
+    real = CM._crossing
+    monkeypatch.setattr(CM, "_crossing", lambda *a, **k: crossings.append(a[3:]) or real(*a, **k))
+    out = CM.solve_group(make_material("varga", 5.0), 0.2, (1.024, 1.036), tol=1e-6, path_tol=1e-2)
+    (row,) = [c for c in out.changes if c["change"] == "none->energy"]
+    assert row["status"] == "located" and "curve ends here" in row["message"]
+    assert 1.0243 < row["r0"] < 1.0245  # the meridian goes slack at 1.024 and not from 1.0243743 on
+    assert crossings == []
+
+
 def test_every_solve_that_locates_the_changes_is_counted(monkeypatch):
     """The default map's J0 5, rho 0.2, r0 1.024 and 1.036 (a curve that ends between them: each
     trial r0 a least-value search): n_solves_changes is every solve made while the changes are

@@ -353,6 +353,17 @@ def _locate_change(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[
             return (*_fold_reached(G, curves, a, b), "")
         except (NotCertified, ZeroDivisionError, SolveFailure):
             pass  # the crossing of the two curves in lam(0) decides
+    ended = None
+    if coordinate == "d" and _falls_short(G, curves, a, b):
+        # a curve that does not reach the other case most likely ends between them: its end is
+        # tried before the crossing, whose walk would follow that curve up to its end first
+        # (step-0.005 grid: the six slack meridians' ends, 361 solves of walks that failed there)
+        try:
+            ended = _curve_end(G, curves, a, b)
+        except (NotCertified, ZeroDivisionError, SolveFailure):
+            ended = False
+        if ended:
+            return _ended(*ended)
     try:
         r_star = _crossing(G, curves, a, b, coordinate)
         return r_star, curves[0].d_at(G, r_star), ""
@@ -362,12 +373,33 @@ def _locate_change(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[
         return (*_energy_at_the_other(G, curves, a, b), "")
     except (NotCertified, ZeroDivisionError):
         pass
+    if ended is False:
+        raise first  # its end was tried already
     try:
-        r_star, d_star, key = _curve_end(G, curves, a, b)
+        return _ended(*_curve_end(G, curves, a, b))
     except (NotCertified, ZeroDivisionError, SolveFailure):
         raise first from None
+
+
+def _ended(r_star: float, d_star: float, key: str) -> tuple[float, float, str]:
     return r_star, d_star, (f"{key}'s curve ends here: its event function's least value along the "
                             "path reaches 0, and past it the event is not met")
+
+
+def _falls_short(G: Group, curves: list["_Curve"], a: Case, b: Case) -> bool:
+    """Does one of the two curves not reach one of the cases: its event's root not found at that
+    r0 from its states (those located are kept for the crossing's trials)?"""
+    for c in curves:
+        if c.fixed is not None:
+            continue
+        for case in (a, b):
+            if c.has(case.r0):
+                continue
+            try:
+                c._mark_at(G, G.continuation(case.r0))
+            except (NotCertified, ZeroDivisionError):
+                return True
+    return False
 
 
 #: half the spread in lam(0)/r0 (relative) of the two states whose chord is the path's slope
