@@ -206,7 +206,12 @@ def test_a_curve_that_does_not_reach_the_other_case_is_ended_without_a_crossing_
 
     crossings = []
     real = CM._crossing
-    monkeypatch.setattr(CM, "_crossing", lambda *a, **k: crossings.append(a[3:]) or real(*a, **k))
+
+    def crossing(*args, **kw):
+        crossings.append(args[2:4])  # the two cases
+        return real(*args, **kw)
+
+    monkeypatch.setattr(CM, "_crossing", crossing)
     out = CM.solve_group(make_material("varga", 5.0), 0.2, (1.024, 1.036), tol=1e-6, path_tol=1e-2)
     (row,) = [c for c in out.changes if c["change"] == "none->energy"]
     assert row["status"] == "located" and "curve ends here" in row["message"]

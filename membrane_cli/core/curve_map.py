@@ -339,9 +339,11 @@ def mode_changes(G: Group, cases: list[Case], formula: str) -> list[dict]:
 
 def _locate_change(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[float, float, str]:
     """(r0, d/(2 r0), message) of the change between cases a and b whose governing events'
-    curves are ``curves``, by the first of these that succeeds: the crossing of the two curves
-    (:func:`_crossing`), the energy function at the other event's state
-    (:func:`_energy_at_the_other`), the end of one curve (:func:`_curve_end`).  Raises the
+    curves are ``curves``, by the first of these that succeeds: next to a fold, where the
+    other event reaches it (:func:`_fold_reached`); where a curve does not reach one of the
+    cases (:func:`_falls_short`), the end of that curve (:func:`_curve_end`); the crossing of
+    the two curves (:func:`_crossing`); the energy function at the other event's state
+    (:func:`_energy_at_the_other`); the end of one curve, if not tried yet.  Raises the
     crossing's NotCertified where none does."""
     # a fold of the path in d (limit_point) is its largest d: every state of the path, the other
     # event's too, lies at or below it, so the two curves touch in d at the change and do not
@@ -353,17 +355,16 @@ def _locate_change(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[
             return (*_fold_reached(G, curves, a, b), "")
         except (NotCertified, ZeroDivisionError, SolveFailure):
             pass  # the crossing of the two curves in lam(0) decides
-    ended = None
-    if coordinate == "d" and _falls_short(G, curves, a, b):
+    end_first = coordinate == "d" and _falls_short(G, curves, a, b)
+    if end_first:
         # a curve that does not reach the other case most likely ends between them: its end is
         # tried before the crossing, whose walk would follow that curve up to its end first
-        # (step-0.005 grid: the six slack meridians' ends, 361 solves of walks that failed there)
+        # (step-0.005 grid: the six slack meridians' ends, 361 solves of walks that failed there;
+        # the roots tried at the cases cost the thesis grid, which has no such end, 14 solves)
         try:
-            ended = _curve_end(G, curves, a, b)
+            return _ended(*_curve_end(G, curves, a, b))
         except (NotCertified, ZeroDivisionError, SolveFailure):
-            ended = False
-        if ended:
-            return _ended(*ended)
+            pass
     try:
         r_star = _crossing(G, curves, a, b, coordinate)
         return r_star, curves[0].d_at(G, r_star), ""
@@ -373,8 +374,8 @@ def _locate_change(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[
         return (*_energy_at_the_other(G, curves, a, b), "")
     except (NotCertified, ZeroDivisionError):
         pass
-    if ended is False:
-        raise first  # its end was tried already
+    if end_first:
+        raise first  # the curve's end was tried already
     try:
         return _ended(*_curve_end(G, curves, a, b))
     except (NotCertified, ZeroDivisionError, SolveFailure):
@@ -382,6 +383,7 @@ def _locate_change(G: Group, curves: list["_Curve"], a: Case, b: Case) -> tuple[
 
 
 def _ended(r_star: float, d_star: float, key: str) -> tuple[float, float, str]:
+    """:func:`_curve_end`'s (r0, d/(2 r0), key) as a change's (r0, d/(2 r0), message)."""
     return r_star, d_star, (f"{key}'s curve ends here: its event function's least value along the "
                             "path reaches 0, and past it the event is not met")
 
