@@ -11,6 +11,7 @@ from scipy.integrate import solve_bvp
 from scipy.sparse import coo_matrix, csc_matrix
 
 from membrane_cli.core import bvp_swaps as bvp
+from membrane_cli.core import kernel
 
 
 def _mathieu():
@@ -204,18 +205,25 @@ def test_direct_global_jac_is_scipys_matrix_without_its_zeros(n, m, k):
     assert got[0, 0] == 0.0  # the cancelled diagonal entry is not stored
 
 
+def _compiled_collocation_jac(*args):
+    if not kernel.AVAILABLE:
+        pytest.skip("the compiled collocation Jacobian is not built")
+    return kernel.collocation_jac(*args)
+
+
+@pytest.mark.parametrize("build", [bvp.block_global_jac, _compiled_collocation_jac],
+                         ids=["numpy", "C"])
 @pytest.mark.parametrize("n, m, k", [(4, 2, 0), (6, 9, 0), (7, 12, 3), (11, 30, 5), (14, 70, 4)])
-def test_block_global_jac_is_scipys_matrix_region_by_region(n, m, k):
+def test_block_global_jac_is_scipys_matrix_region_by_region(n, m, k, build):
     """The right-hand side's Jacobian in three regions (rows 0..2, 2..half, half..n; a diagonal
     entry cancelling the identity exactly): scipy's CSC arrays after structural_csc,
     the pattern exactly and the values to rounding (the matrix products run over a region's
-    rows, not all n)."""
+    rows, not all n), built by block_global_jac and by its C version (_collocation.c)."""
     half = n // 2
     blocks = ((0, 2), (2, half), (half, n))
     h, arrays = _random_jacobians(n, m, k, blocks, n * 100 + m * 10 + k + 1)
     want = _scipys_csc(n, m, k, h, *arrays)
-    got = bvp.block_global_jac(n, m, k, h, *[None if b is None else np.copy(b) for b in arrays],
-                               blocks)
+    got = build(n, m, k, h, *[None if b is None else np.copy(b) for b in arrays], blocks)
     assert got.format == "csc" and got.shape == want.shape == (n * m + k,) * 2
     np.testing.assert_array_equal(got.indptr, want.indptr)
     np.testing.assert_array_equal(got.indices, want.indices)
@@ -381,7 +389,9 @@ def test_the_core_solves_with_the_structural_lu():
     from membrane_cli.core.materials import Varga
 
     sizes = []
-    real = bvp.direct_global_jac
+    # the builder the core's solves use: the compiled one where it is built
+    owner, name = (kernel, "collocation_jac") if kernel.AVAILABLE else (bvp, "direct_global_jac")
+    real = getattr(owner, name)
 
     def counting(n, m, k, *args):
         out = real(n, m, k, *args)
@@ -389,11 +399,11 @@ def test_the_core_solves_with_the_structural_lu():
         sizes.append((stored, out.nnz))
         return out
 
-    bvp.direct_global_jac = counting
+    setattr(owner, name, counting)
     try:
         res = run_indentation(Varga(15.0), r0=1.5, rho=0.5, until=0.05, path_tol=1e-3)
     finally:
-        bvp.direct_global_jac = real
+        setattr(owner, name, real)
     assert res.stop.reason == "end_reached"
     assert sizes
     stored, kept = np.array(sizes).sum(axis=0)

@@ -1,4 +1,5 @@
-"""The numerical core: equations, solver, continuation and energies (numpy and scipy only).
+"""The numerical core: equations, solver, continuation and energies (numpy and scipy only, and
+three small C files compiled at install, loaded with ctypes: ``kernel``).
 
 Nothing in this sub-package imports typer, rich, pandas, matplotlib, file code or anything else
 of ``membrane_cli`` outside ``core/``; a test checks it.  The formulation, the numerical traps the
@@ -10,6 +11,9 @@ materials     strain energies w(lam, mu) and their derivatives: Varga (2.117), n
 model         the boundary-value problem in solve_bvp's form: regions stacked on s in [0, 1]
 bvp           one solve (``solve_state``) and a solution region by region (``regions_at``)
 bvp_swaps     scipy's solve_bvp with faster equivalents of some of its helpers (same steps)
+kernel        the compiled right-hand side and its Jacobian (``_rhs.c``, also the free-region
+              map and the stored energy), collocation Jacobian (``_collocation.c``) and
+              spline evaluation (``_cubic.c``); the numpy code is their reference and fallback
 cubic         piecewise cubics as scipy's PPoly evaluates them; PCHIP (numpy only)
 measures      what a state measures: the scaled outputs and diagnostics (``measure``), profiles
 sphere        the inflated sphere (d = 0): exact row, events it meets, first-contact guess

@@ -62,6 +62,7 @@ from scipy.integrate import solve_bvp
 from scipy.sparse import coo_matrix, csc_matrix
 from scipy.sparse.linalg import splu
 
+from . import kernel
 from .cubic import CubicPieces, hermite  # noqa: F401 - CubicPieces: what State.sol is
 
 
@@ -291,6 +292,9 @@ def fused_prepare_sys(n, m, k, fun, bc, fun_jac, bc_jac, x, h):
         if df_dp is not None:
             dp_nodes, dp_middle = df_dp[:, :, :m], df_dp[:, :, m:]
         dbc_dya, dbc_dyb, dbc_dp = bc_jac(y[:, 0], y[:, -1], p)
+        if blocks is not None and kernel.AVAILABLE:
+            return kernel.collocation_jac(n, m, k, h, df_dy[:, :, :m], df_dy[:, :, m:],
+                                          dp_nodes, dp_middle, dbc_dya, dbc_dyb, dbc_dp, blocks)
         if blocks is not None and m >= BLOCK_MIN_NODES:
             return block_global_jac(n, m, k, h, df_dy[:, :, :m], df_dy[:, :, m:], dp_nodes,
                                     dp_middle, dbc_dya, dbc_dyb, dbc_dp, blocks)

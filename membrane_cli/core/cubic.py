@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import kernel
+
 
 class CubicPieces:
     """A piecewise cubic with ``c`` of shape (4, n, m - 1) on the ``m`` increasing nodes ``x``
@@ -39,6 +41,12 @@ class CubicPieces:
         self.x = x  # the m nodes
 
     def __call__(self, xp, nu: int = 0):
+        if nu in (0, 1) and kernel.AVAILABLE:
+            return kernel.cubic(self.c, self.x, xp, nu)
+        return self.evaluate_numpy(xp, nu)
+
+    def evaluate_numpy(self, xp, nu: int = 0):
+        """``self(xp, nu)`` in numpy: the reference the compiled evaluation is held to."""
         xp = np.asarray(xp, dtype=float)
         i = np.searchsorted(self.x, xp, side="right") - 1
         i = np.clip(i, 0, self.x.size - 2)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from .bvp import BASE, CAP, FREE, SHANK, WRINKLED, State, region_arrays, regions_at
+from .cubic import CubicPieces
 from .model import PI, free_map
 
 def piola_tensions(material, reg: dict):
@@ -345,7 +346,18 @@ _GL_W = 0.5 * _GL_W
 
 
 def stored_energy(state: State) -> float:
-    """E / (A G) = (1/2) int_0^pi w sin(phi) dphi, by Gauss-Legendre on every mesh interval."""
+    """E / (A G) = (1/2) int_0^pi w sin(phi) dphi, by Gauss-Legendre on every mesh interval:
+    in C where the problem's right-hand side is compiled and the solution's cubic lies on the
+    state's mesh (:mod:`.kernel`), else :func:`stored_energy_numpy`."""
+    compiled, sol = state.problem._compiled, state.sol
+    if (compiled is not None and isinstance(sol, CubicPieces) and sol.x.shape == state.x.shape
+            and np.array_equal(sol.x, state.x)):
+        return float(compiled.stored_energy(sol.x, sol.c, state.params, _GL_X, _GL_W))
+    return stored_energy_numpy(state)
+
+
+def stored_energy_numpy(state: State) -> float:
+    """:func:`stored_energy` in numpy: the reference the compiled one is held to."""
     x = state.x
     h = np.diff(x)
     s = (x[:-1, None] + h[:, None] * _GL_X[None, :]).ravel()

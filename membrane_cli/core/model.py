@@ -81,6 +81,8 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 
+from . import kernel
+from .kernel import compiled_rhs
 from .materials import Material
 
 PI = np.pi
@@ -456,15 +458,31 @@ class Problem:
         out.append((lay.base, f, j, {"start": self.n_edges - 1}))
         return out
 
+    @cached_property
+    def _compiled(self):
+        return compiled_rhs(self, (_Z_TABLE, _W_TABLE))
+
     def fun(self, s, y, params):
-        """Right-hand side dy/ds, shape (n_states, m)."""
+        """Right-hand side dy/ds, shape (n_states, m): compiled where it can be
+        (:mod:`.kernel`), else :meth:`fun_numpy`."""
+        c = self._compiled
+        return c.fun(s, y, params) if c is not None else self.fun_numpy(s, y, params)
+
+    def jac(self, s, y, params):
+        """Analytic Jacobians (df/dy, df/dparams), shapes (n, n, m) and (n, k, m): compiled
+        where it can be (:mod:`.kernel`), else :meth:`jac_numpy`."""
+        c = self._compiled
+        return c.jac(s, y, params) if c is not None else self.jac_numpy(s, y, params)
+
+    def fun_numpy(self, s, y, params):
+        """Right-hand side dy/ds in numpy: the reference the compiled one is held to."""
         f = np.empty_like(y)
         for idx, fr, _, _ in self._regions(s, y, params, False):
             f[_rows(idx)] = fr
         return f
 
-    def jac(self, s, y, params):
-        """Analytic Jacobians (df/dy, df/dparams), shapes (n, n, m) and (n, k, m)."""
+    def jac_numpy(self, s, y, params):
+        """Analytic Jacobians in numpy: the reference the compiled ones are held to."""
         n, k, m = self.n_states, self.n_params, s.size
         J = np.zeros((n, n, m))
         P = np.zeros((n, k, m))
@@ -680,10 +698,13 @@ _MAP_CACHE: dict = {}
 
 
 def free_map(s, a, b):
-    """Cached :func:`_free_map`: solve_bvp evaluates the right-hand side and its Jacobian at
+    """The free-region map (phi, dphi/ds): compiled where :mod:`.kernel` is built, else the
+    cached :func:`_free_map`: solve_bvp evaluates the right-hand side and its Jacobian at
     the same nodes and parameters, and the map's Newton iterations are a fifth of the cost.
     (Only exact hits: a map started from the last one for other edges differed in the last
     bits with the history of the process, and a run must not.)"""
+    if kernel.AVAILABLE:  # the same map in C, cheaper than the cache's key
+        return kernel.free_map(s, float(a), float(b), (_Z_TABLE, _W_TABLE))
     s = np.asarray(s, dtype=float)
     key = (float(a), float(b), s.tobytes())
     hit = _MAP_CACHE.get(key)
