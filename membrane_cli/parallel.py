@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import time
+from pathlib import Path
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
@@ -75,9 +76,38 @@ def process_pool(n: int, preload: Iterable[str] = ()):
     try:
         ctx = mp.get_context("forkserver")
         ctx.set_forkserver_preload(list(preload))
+        _start_forkserver()
     except ValueError:  # no forkserver on this platform
         ctx = mp.get_context()
     return ProcessPoolExecutor(max_workers=n, mp_context=ctx)
+
+
+def _start_forkserver() -> None:
+    """Start the forkserver so that it imports this process's copy of the package.
+
+    It is started as ``python -c ...``, which puts the working directory first on sys.path,
+    and Python 3.11's forkserver ignores the parent's sys.path: run from a checkout, the workers
+    of an installed package imported the checkout's modules, and so ran other code than the
+    parent (found when the compiled library was installed but not built in the checkout: the
+    pool's rows differed from Dask's in the last digits).  PYTHONSAFEPATH (Python >= 3.11)
+    leaves the working directory out, and PYTHONPATH starts with the folder this package was
+    imported from; both only for the server's start.
+    """
+    from multiprocessing import forkserver
+
+    root = str(Path(__file__).resolve().parent.parent)
+    saved = {k: os.environ.get(k) for k in ("PYTHONSAFEPATH", "PYTHONPATH")}
+    os.environ["PYTHONSAFEPATH"] = "1"
+    os.environ["PYTHONPATH"] = os.pathsep.join([root] + ([saved["PYTHONPATH"]]
+                                                         if saved["PYTHONPATH"] else []))
+    try:
+        forkserver.ensure_running()
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 #: how long the up-front probe of a scheduler's address waits for its port to accept

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -437,3 +439,26 @@ def test_a_rejected_resume_leaves_the_run_folder_as_it_was(invoke, tmp_path):
     r = invoke("failure-map", "--resume", run, "--workers", "1")
     assert r.exit_code == 2 and "must have the columns" in r.stderr
     assert (run / "manifest.json").read_text() == manifest  # not marked FAILED, no 'resumed' entry
+
+
+def test_the_pools_workers_import_the_parents_package_not_a_copy_in_the_working_directory(tmp_path):
+    """Run from a folder holding another copy of the package (a checkout beside an installed
+    package), the pool's workers import the parent's copy: the forkserver started as
+    ``python -c`` would put the working directory first on its path (Python 3.11 ignores the
+    parent's sys.path there), and its workers then ran the other copy's code."""
+    if sys.version_info < (3, 11):
+        pytest.skip("PYTHONSAFEPATH needs Python 3.11")
+    fake = tmp_path / "membrane_cli"
+    fake.mkdir()
+    (fake / "__init__.py").write_text("COPY = 'the working directory's'\n")
+    import membrane_cli
+
+    root = str(Path(membrane_cli.__file__).resolve().parent.parent)
+    code = (f"import sys; sys.path.insert(0, {root!r})\n"  # the parent imports the real one
+            "from membrane_cli.parallel import process_pool, default_workers\n"
+            "with process_pool(1, ['membrane_cli.parallel']) as ex:\n"
+            "    print(ex.submit(default_workers).result())\n")
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert int(out.stdout.strip()) >= 1

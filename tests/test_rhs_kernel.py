@@ -9,6 +9,7 @@ compiled Jacobians (``Problem.jac`` is the compiled one wherever it is built).
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import sys
 
@@ -21,7 +22,21 @@ from membrane_cli.core import kernel
 from membrane_cli.core.materials import Material, NeoHookean, Varga
 from membrane_cli.core.model import _W_TABLE, _Z_TABLE, Problem, _free_map
 
-pytestmark = pytest.mark.skipif(not kernel.AVAILABLE, reason="the C right-hand side is not built")
+
+
+def test_the_compiled_library_is_built_where_there_is_a_c_compiler():
+    """The library is optional at install, so a broken build would only skip the tests below
+    and leave every solve on numpy: where a compiler is at hand, it must have been built."""
+    import shutil
+
+    if os.environ.get("MEMBRANE_NUMPY_RHS", "") not in ("", "0"):
+        pytest.skip("the numpy code was asked for")
+    if not (shutil.which("cc") or shutil.which("gcc")):
+        pytest.skip("no C compiler: the numpy code serves")
+    assert kernel.AVAILABLE
+
+
+needs_library = pytest.mark.skipif(not kernel.AVAILABLE, reason="the C library is not built")
 
 
 def _close(a, b):
@@ -38,13 +53,14 @@ CASES = [(pressure, control, shank, wrinkled)
          for wrinkled in (False, True)]
 
 
+@needs_library
 @pytest.mark.parametrize("pressure, control, shank, wrinkled", CASES)
 @pytest.mark.parametrize("mat", [Varga(15.0), Varga(2.0), NeoHookean()], ids=lambda m: str(m))
 def test_the_compiled_right_hand_side_and_jacobians_are_the_numpy_ones(
         pressure, control, shank, wrinkled, mat):
     pr = Problem(mat, 1.5, 0.5, pressure, control, h_d=2.6, lam0=1.45,
                  p_fixed=float(mat.inflation_pressure(1.5)), shank=shank, wrinkled=wrinkled)
-    assert pr._compiled is not None
+    assert pr.compiled is not None
     for seed in (0, 1, 2):
         if wrinkled:
             s, y, p = _random_wrinkled_guess(pr, seed=seed)
@@ -65,6 +81,7 @@ def test_the_compiled_right_hand_side_and_jacobians_are_the_numpy_ones(
         _close(pr.jac(sm, ym, p)[1], pr.jac_numpy(sm, ym, p)[1])
 
 
+@needs_library
 def test_the_free_map_of_the_c_code_is_the_numpy_map_near_both_poles():
     """The map's Newton iterations in C against model._free_map, at contact angles from 1e-9 to
     pi - 1e-9 (where the tabulated start and the clamping matter), relative to phi and to
@@ -85,6 +102,7 @@ def test_the_free_map_of_the_c_code_is_the_numpy_map_near_both_poles():
         _close(pr.jac(sg, y, p)[1], pr.jac_numpy(sg, y, p)[1])
 
 
+@needs_library
 def test_a_material_the_c_code_does_not_know_runs_on_numpy():
     class Softer(Varga):
         pass
@@ -92,12 +110,13 @@ def test_a_material_the_c_code_does_not_know_runs_on_numpy():
     class Other(Material):
         pass
 
-    assert Problem(Softer(15.0), 1.5, 0.5)._compiled is None
-    assert Problem(Other(), 1.5, 0.5)._compiled is None
-    assert Problem(Varga(15.0), 1.5, 0.5)._compiled is not None
-    assert Problem(NeoHookean(), 1.5, 0.5)._compiled is not None
+    assert Problem(Softer(15.0), 1.5, 0.5).compiled is None
+    assert Problem(Other(), 1.5, 0.5).compiled is None
+    assert Problem(Varga(15.0), 1.5, 0.5).compiled is not None
+    assert Problem(NeoHookean(), 1.5, 0.5).compiled is not None
 
 
+@needs_library
 def test_a_wrongly_shaped_state_is_refused_not_read_past_its_end():
     pr = Problem(Varga(15.0), 1.5, 0.5)
     s, y, p = _random_guess(pr)
@@ -108,12 +127,13 @@ def test_a_wrongly_shaped_state_is_refused_not_read_past_its_end():
 def test_the_numpy_code_serves_where_the_environment_asks_for_it():
     code = ("from membrane_cli.core import kernel; from membrane_cli.core.model import Problem;"
             "from membrane_cli.core.materials import Varga;"
-            "print(kernel.AVAILABLE, Problem(Varga(15.0), 1.5, 0.5)._compiled)")
+            "print(kernel.AVAILABLE, Problem(Varga(15.0), 1.5, 0.5).compiled)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          env={"MEMBRANE_NUMPY_RHS": "1", "PATH": ""}).stdout
     assert out.split() == ["False", "None"]
 
 
+@needs_library
 @pytest.mark.parametrize("ncomp", [None, 1, 7])
 def test_the_compiled_spline_evaluation_is_the_numpy_one_bit_for_bit(ncomp):
     """CubicPieces(x)(xp, nu) in C against its numpy code: inside, at the nodes, beyond both
@@ -133,6 +153,7 @@ def test_the_compiled_spline_evaluation_is_the_numpy_one_bit_for_bit(ncomp):
             np.testing.assert_array_equal(got, want)
 
 
+@needs_library
 @pytest.mark.parametrize("shank, wrinkled", [(False, False), (True, False), (False, True),
                                              (True, True)])
 @pytest.mark.parametrize("mat", [Varga(15.0), NeoHookean()], ids=lambda m: str(m))
@@ -156,3 +177,39 @@ def test_the_compiled_stored_energy_is_the_numpy_quadrature(shank, wrinkled, mat
     assert np.isfinite(want) and abs(got - want) <= 1e-13 * max(1.0, abs(want))
     off_mesh = State(pr, s[::2], y[:, ::2], p, st.sol, 0.0, 0.0)
     assert stored_energy(off_mesh) == stored_energy_numpy(off_mesh)
+
+
+@needs_library
+@pytest.mark.parametrize("shank, wrinkled", [(False, False), (True, True)])
+def test_the_compiled_collocation_residuals_are_scipys(shank, wrinkled):
+    """CompiledRHS.collocation against scipy's own collocation_fun of the same right-hand side:
+    the residuals, the midpoint states and both right-hand sides, to rounding."""
+    from scipy.integrate import _bvp as scipy_bvp
+
+    pr = Problem(Varga(15.0), 1.5, 0.5, shank=shank, wrinkled=wrinkled)
+    s, y, p = (_random_wrinkled_guess(pr, seed=6) if wrinkled else _random_guess(pr, seed=6))
+    h = np.diff(s)
+    got = pr.compiled.collocation(y, p, s, h)
+    want = scipy_bvp.collocation_fun(pr.fun_numpy, y, p, s, h)
+    for g, w in zip(got, want):
+        assert g.shape == w.shape
+        _close(g, w)
+
+
+@needs_library
+def test_a_core_solve_takes_its_collocation_residuals_from_the_c_code(monkeypatch):
+    """The core's solves pass their compiled right-hand side on: scipy's collocation_fun is not
+    called, and the solve converges as with scipy's residuals."""
+    from scipy.integrate import _bvp as scipy_bvp
+
+    from membrane_cli.core import bvp_swaps
+    from membrane_cli.core.continuation import run_indentation
+
+    calls = []
+    real = bvp_swaps._ORIGINAL["collocation_fun"]
+    monkeypatch.setitem(bvp_swaps._ORIGINAL, "collocation_fun",
+                        lambda *a: calls.append(1) or real(*a))
+    res = run_indentation(Varga(15.0), r0=1.5, rho=0.5, until=0.05, path_tol=1e-3)
+    assert res.stop.reason == "end_reached" and not calls
+    assert bvp_swaps._COLLOCATION[0] is None  # nothing of the last solve is left behind
+    assert scipy_bvp.collocation_fun is real  # scipy's own again after the solve

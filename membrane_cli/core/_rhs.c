@@ -582,3 +582,31 @@ double membrane_stored_energy(const int *icfg, const double *dcfg, int m, const 
 #undef Y
     return 0.5 * total;
 }
+
+/* scipy's collocation_fun (solve_bvp's collocation residuals) with this right-hand side, in one
+ * call: f at the m nodes x, the cubic's midpoints y_middle, f_middle there, and the residuals
+ * col_res = y_i+1 - y_i - h/6 (f_i + f_i+1 + 4 f_middle), by scipy's arithmetic in its order.
+ * y: (n, m); col_res, y_middle, f_middle: (n, m - 1); f: (n, m).  scratch: 4 m doubles. */
+int membrane_collocation(const int *icfg, const double *dcfg, int m, const double *x,
+                         const double *h, const double *y, const double *params,
+                         const double *ztab, const double *wtab, int nt, double *col_res,
+                         double *y_middle, double *f, double *f_middle, double *scratch) {
+    int n = icfg[I_N], mm = m - 1;
+    double *x_middle = scratch + 3 * m;
+    membrane_rhs(icfg, dcfg, m, x, y, params, ztab, wtab, nt, f, NULL, NULL, scratch);
+    for (int r = 0; r < n; r++)
+        for (int i = 0; i < mm; i++) {
+            size_t a = (size_t)r * m + i, o = (size_t)r * mm + i;
+            y_middle[o] = 0.5 * (y[a + 1] + y[a]) - 0.125 * h[i] * (f[a + 1] - f[a]);
+        }
+    for (int i = 0; i < mm; i++)
+        x_middle[i] = x[i] + 0.5 * h[i];
+    membrane_rhs(icfg, dcfg, mm, x_middle, y_middle, params, ztab, wtab, nt, f_middle, NULL,
+                 NULL, scratch);
+    for (int r = 0; r < n; r++)
+        for (int i = 0; i < mm; i++) {
+            size_t a = (size_t)r * m + i, o = (size_t)r * mm + i;
+            col_res[o] = y[a + 1] - y[a] - h[i] / 6 * (f[a] + f[a + 1] + 4 * f_middle[o]);
+        }
+    return 0;
+}

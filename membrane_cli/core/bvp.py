@@ -108,7 +108,7 @@ def solve_state(problem: Problem, x, y, params, *, tol: float = 1e-6, max_nodes:
     """
     t0 = time.perf_counter()
     kw = dict(fun_jac=problem.jac, bc_jac=problem.bc_jac, max_nodes=max_nodes,
-              blocks=problem.layout.blocks)
+              blocks=problem.layout.blocks, collocation=problem.compiled)
     bc_tol = tol if bc_tol is None else bc_tol
     if two_pass and tol < COARSE_TOL:  # (tol 1e-3: a few dozen nodes, Newton is robust there)
         res = _solve_bvp(problem, x, y, params, COARSE_TOL, COARSE_TOL, kw, stall)

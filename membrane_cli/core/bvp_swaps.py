@@ -22,6 +22,8 @@ another signature, gets the plain solve_bvp (``tests/test_bvp_helpers.py``).
 - ``collocation_fun`` by :func:`remembered_collocation`: solve_bvp evaluates the collocation
   residuals at Newton's last iterate again right after its Newton has done so (two right-hand
   sides per solve_bvp round, the same arrays); the last evaluation is handed back instead.
+  Where the problem's right-hand side is compiled, the residuals are its one C call
+  (:meth:`~membrane_cli.core.kernel.CompiledRHS.collocation`, scipy's arithmetic).
 - ``prepare_sys`` by :func:`fused_prepare_sys`: the Jacobian of the right-hand side at the nodes
   and at the interval midpoints in one call on both point sets, where scipy makes two calls,
   and the collocation Jacobian put together by :func:`direct_global_jac`: scipy's blocks by
@@ -265,7 +267,11 @@ class _LastCollocation:
                 and key[4] is h:
             value, self.key, self.value = self.value, None, None
             return value
-        value = _ORIGINAL["collocation_fun"](fun, y, p, x, h)
+        compiled = _COLLOCATION[0]
+        if compiled is not None:  # fun is this solve's problem's: its residuals in one C call
+            value = compiled.collocation(y, p, x, h)
+        else:
+            value = _ORIGINAL["collocation_fun"](fun, y, p, x, h)
         self.key, self.value = (fun, y, p, x, h), value
         return value
 
@@ -342,6 +348,9 @@ _LAST = _LastCollocation()
 #: the row blocks of the right-hand side's Jacobian for the solve under way (solve_bvp_swapped's
 #: ``blocks``), or None: prepare_sys is called inside solve_bvp, which does not pass them on
 _BLOCKS: list = [None]
+#: the compiled right-hand side of the solve under way (solve_bvp_swapped's ``collocation``),
+#: whose collocation residuals replace scipy's collocation_fun of the same function, or None
+_COLLOCATION: list = [None]
 #: meshes from this many nodes get their collocation Jacobian region by region
 #: (:func:`block_global_jac`).  Repeated on the same arguments (106 Jacobians of three
 #: thesis-grid units, best of 5), the per-region loop costs more than it saves on small meshes
@@ -368,24 +377,28 @@ def _scipy_has_the_helpers() -> bool:
 _USABLE = _scipy_has_the_helpers()
 
 
-def solve_bvp_swapped(*args, blocks: tuple | None = None, **kw):
+def solve_bvp_swapped(*args, blocks: tuple | None = None, collocation=None, **kw):
     """scipy's solve_bvp with the helpers of :data:`SWAPS` swapped in for this call.
 
     ``blocks``: where the right-hand side's Jacobian is block-diagonal, its blocks' row ranges
     ((start, stop) pairs in order, covering every row): the collocation Jacobian is then put
     together region by region on larger meshes (:func:`block_global_jac`).  An entry of
     ``fun_jac`` outside them would be dropped, so they must be the problem's own
-    (:attr:`~membrane_cli.core.model.Layout.blocks`)."""
+    (:attr:`~membrane_cli.core.model.Layout.blocks`).
+
+    ``collocation``: the compiled right-hand side (:class:`~membrane_cli.core.kernel.CompiledRHS`)
+    of the function solved, whose ``collocation`` gives scipy's collocation residuals in one C
+    call; it must compute the same function as the ``fun`` passed (the problem's own)."""
     if not _USABLE or any(not hasattr(_scipy_bvp, name) for name in SWAPS):
         return solve_bvp(*args, **kw)
     saved = {name: getattr(_scipy_bvp, name) for name in SWAPS}
     for name, fast in SWAPS.items():
         setattr(_scipy_bvp, name, fast)
-    _BLOCKS[0] = blocks
+    _BLOCKS[0], _COLLOCATION[0] = blocks, collocation
     try:
         return solve_bvp(*args, **kw)
     finally:
-        _BLOCKS[0] = None
+        _BLOCKS[0] = _COLLOCATION[0] = None
         _LAST.key = _LAST.value = None  # hold no arrays of this solve
         for name, orig in saved.items():
             setattr(_scipy_bvp, name, orig)

@@ -60,6 +60,8 @@ def _load():
             lib.membrane_rhs.restype = lib.membrane_free_map.restype = ctypes.c_int
             lib.membrane_rhs.argtypes = [p, p, i, p, p, p, p, p, i, p, p, p, p]
             lib.membrane_free_map.argtypes = [i, p, d, d, p, p, i, p, p, p]
+            lib.membrane_collocation.restype = ctypes.c_int
+            lib.membrane_collocation.argtypes = [p, p, i, p, p, p, p, p, p, i, p, p, p, p, p]
             lib.membrane_stored_energy.restype = ctypes.c_double
             lib.membrane_stored_energy.argtypes = [p, p, i, p, p, p, i, p, p, p, p, i, p]
             lib.membrane_cubic.restype = ctypes.c_int
@@ -148,6 +150,26 @@ class CompiledRHS:
         _RHS(ic, dc, m, s.ctypes.data, y.ctypes.data, params.ctypes.data, zt, wt, nt,
              f.ctypes.data, None, None, scratch.ctypes.data)
         return f
+
+    def collocation(self, y, p, x, h):
+        """scipy's ``collocation_fun(self.fun, y, p, x, h)`` in one C call: ``(col_res,
+        y_middle, f, f_middle)``, the same values (scipy's arithmetic in its order)."""
+        y = np.ascontiguousarray(y, dtype=float)
+        x = np.ascontiguousarray(x, dtype=float)
+        h = np.ascontiguousarray(h, dtype=float)
+        p = np.ascontiguousarray(p, dtype=float)
+        n, m = self.n, x.size
+        if y.shape != (n, m):
+            raise ValueError(f"states of shape {y.shape}, expected {(n, m)}")
+        col_res, y_middle = np.empty((n, m - 1)), np.empty((n, m - 1))
+        f, f_middle = np.empty((n, m)), np.empty((n, m - 1))
+        scratch = np.empty(4 * m)
+        ic, dc, zt, wt, nt = self._ptrs
+        _LIB.membrane_collocation(ic, dc, m, x.ctypes.data, h.ctypes.data, y.ctypes.data,
+                                  p.ctypes.data, zt, wt, nt, col_res.ctypes.data,
+                                  y_middle.ctypes.data, f.ctypes.data, f_middle.ctypes.data,
+                                  scratch.ctypes.data)
+        return col_res, y_middle, f, f_middle
 
     def stored_energy(self, x, c, params, gx, gw) -> float:
         """E / (A G) of the solution whose cubic ``c`` (4, n, m - 1) lies on the nodes ``x``,

@@ -349,7 +349,7 @@ def stored_energy(state: State) -> float:
     """E / (A G) = (1/2) int_0^pi w sin(phi) dphi, by Gauss-Legendre on every mesh interval:
     in C where the problem's right-hand side is compiled and the solution's cubic lies on the
     state's mesh (:mod:`.kernel`), else :func:`stored_energy_numpy`."""
-    compiled, sol = state.problem._compiled, state.sol
+    compiled, sol = state.problem.compiled, state.sol
     if (compiled is not None and isinstance(sol, CubicPieces) and sol.x.shape == state.x.shape
             and np.array_equal(sol.x, state.x)):
         return float(compiled.stored_energy(sol.x, sol.c, state.params, _GL_X, _GL_W))

@@ -459,19 +459,19 @@ class Problem:
         return out
 
     @cached_property
-    def _compiled(self):
+    def compiled(self):
         return compiled_rhs(self, (_Z_TABLE, _W_TABLE))
 
     def fun(self, s, y, params):
         """Right-hand side dy/ds, shape (n_states, m): compiled where it can be
         (:mod:`.kernel`), else :meth:`fun_numpy`."""
-        c = self._compiled
+        c = self.compiled
         return c.fun(s, y, params) if c is not None else self.fun_numpy(s, y, params)
 
     def jac(self, s, y, params):
         """Analytic Jacobians (df/dy, df/dparams), shapes (n, n, m) and (n, k, m): compiled
         where it can be (:mod:`.kernel`), else :meth:`jac_numpy`."""
-        c = self._compiled
+        c = self.compiled
         return c.jac(s, y, params) if c is not None else self.jac_numpy(s, y, params)
 
     def fun_numpy(self, s, y, params):
