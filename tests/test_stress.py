@@ -251,3 +251,16 @@ def test_a_row_is_checked_at_the_tolerance_it_was_solved_at():
     assert sm.row_flags(dict(row, tol=1e-3), case) == []
     assert sm.row_flags(dict(row, tol=1e-6), case) == ["spread"]
     assert sm.row_flags(row, case) == ["spread"]  # no tol column: the case's
+
+
+@pytest.mark.stress
+def test_a_jump_of_the_gap_at_the_neutral_sphere_is_not_a_bottoming_out():
+    """Neo-Hookean, rho 1, r0 at the pressure maximum, constant pressure, tol 1e-3: the sphere is
+    neutral there, and a state 1e-4 past first contact "overlapped" the support by the
+    tolerance's noise; the bottoming out was then located at d/(2 r0) 2.06e-4 on a gap of 4e-22
+    (a bracket shrunk onto the jump) and the run stopped there.  Its overlap is now confirmed at
+    a tighter tolerance first, and the run ends where it does at tol 1e-6: slack at 0.945."""
+    (case,) = [c for c in sm.matrix_cases() if c.id == "neo_rho1_rpmax_constant_tol0.001"]
+    summary, _ = sm.run_case(case)
+    assert summary["outcome"] == "slack_meridian"
+    assert abs(summary["stop_d_bar"] - 0.9450352) < 1e-5

@@ -106,6 +106,13 @@ DIP_SHARE = 0.5
 #: 3.7e-5 at d/(2 r0) = 0.9869; J0 15, rho 0.5, r0 at the pressure maximum: trials failed from
 #: 3.4e-3; before, solver_failure)
 NEAR_CONTACT = 1000.0
+#: a bottoming out located where the gap is still this share of GAP_SLACK from overlapping (its
+#: bracket shrank onto a jump, not onto a closing gap) has its overlap confirmed at a tighter
+#: tolerance (PathRun.confirm_overlap).  Neo-Hookean, rho 1, r0 at the pressure maximum, constant
+#: pressure, tol 1e-3 (the neutral sphere): a state 1e-4 past first contact "overlapped" the
+#: support, and the root located at d/(2 r0) 2.06e-4 had a gap of 4e-22, so the run stopped as
+#: bottomed_out there; at tol 1e-6 it ends slack at 0.945
+GAP_JUMP = 0.5
 #: a bottoming out whose location fails with the free membrane within this many GAP_SLACKs of
 #: a rigid body ends there as bottomed_out (PathRun.touching): J0 1.5, rho 0.2, r0 1.01, wrinkled,
 #: lay 1e-7 from the support at d/(2 r0) 0.607 and no state nearer converged
@@ -849,6 +856,12 @@ class PathRun:
                     if key == R.BOTTOMED_OUT:  # no overlap at the reporting tolerance to polish?
                         self.confirm_overlap(pt, P.tol)
                     return Stop(R.SOLVER_FAILURE, a.d_bar, f"locating {key}: {exc}", dict(a.row))
+                if (key == R.BOTTOMED_OUT
+                        and P.event_functions(pt.row)[key] > GAP_JUMP * ev.GAP_SLACK / P.r0):
+                    # the "root" is a bracket shrunk onto a jump of the gap, not a gap closing:
+                    # the overlap at b may be the tolerance's noise (confirm_overlap raises
+                    # Unresolved then, and the run is repeated at a tighter tolerance)
+                    self.confirm_overlap(b, P.tol)
             out = self.emit_event(key, pt)
             if out is not None:
                 return out
