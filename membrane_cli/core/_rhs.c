@@ -228,6 +228,17 @@ static void add_param(const Ctx *ctx, int row, int col, int i, double v) {
         PW(row, -2 - col, i) += v;
 }
 
+/* The lam' and mu' rows of a region's Jacobian block in lam, mu, tau at node i, times the map's
+ * factor k (the cap's e, the free region's D) */
+static void stretch_rows(const Ctx *ctx, int r0, int i, double k, const Stretch *o) {
+    JJ(r0, r0, i) = k * o->L_l;
+    JJ(r0, r0 + 1, i) = k * o->L_m;
+    JJ(r0, r0 + 2, i) = k * o->L_t;
+    JJ(r0 + 1, r0, i) = k * o->M_l;
+    JJ(r0 + 1, r0 + 1, i) = k * o->M_m;
+    JJ(r0 + 1, r0 + 2, i) = k * o->M_t;
+}
+
 /* On the cap, phi = s e (e = phi_c1, or phi_s with the shank): lam, mu, tau, v */
 static void cap(const Ctx *ctx, int r0, const double *s, const double *y, int i, double e,
                 int col_end) {
@@ -243,12 +254,7 @@ static void cap(const Ctx *ctx, int r0, const double *s, const double *y, int i,
         F(r0 + r, i) = e * g[r];
     if (!ctx->J)
         return;
-    JJ(r0, r0, i) = e * o.L_l;
-    JJ(r0, r0 + 1, i) = e * o.L_m;
-    JJ(r0, r0 + 2, i) = e * o.L_t;
-    JJ(r0 + 1, r0, i) = e * o.M_l;
-    JJ(r0 + 1, r0 + 1, i) = e * o.M_m;
-    JJ(r0 + 1, r0 + 2, i) = e * o.M_t;
+    stretch_rows(ctx, r0, i, e, &o);
     JJ(r0 + 2, r0, i) = -e / ctx->rho;
     JJ(r0 + 3, r0, i) = e * kV * u2 * st;
     JJ(r0 + 3, r0 + 1, i) = e * kV * 2.0 * mu * (S * S) * lam * st;
@@ -352,12 +358,7 @@ static void free_region(const Ctx *ctx, int r0, const double *s, const double *y
         double T_m = (lam * p - w_mm * st / S - T * w_lm) / w_l;
         double T_t = (-w_m * ct / S) / w_l;
         double T_p = (w_m * st * C / (S * S)) / w_l;
-        JJ(r0, r0, i) = D * o.L_l;
-        JJ(r0, r0 + 1, i) = D * o.L_m;
-        JJ(r0, r0 + 2, i) = D * o.L_t;
-        JJ(r0 + 1, r0, i) = D * o.M_l;
-        JJ(r0 + 1, r0 + 1, i) = D * o.M_m;
-        JJ(r0 + 1, r0 + 2, i) = D * o.M_t;
+        stretch_rows(ctx, r0, i, D, &o);
         JJ(r0 + 2, r0, i) = D * T_l;
         JJ(r0 + 2, r0 + 1, i) = D * T_m;
         JJ(r0 + 2, r0 + 2, i) = D * T_t;
