@@ -213,3 +213,18 @@ def test_a_core_solve_takes_its_collocation_residuals_from_the_c_code(monkeypatc
     assert res.stop.reason == "end_reached" and not calls
     assert bvp_swaps._COLLOCATION[0] is None  # nothing of the last solve is left behind
     assert scipy_bvp.collocation_fun is real  # scipy's own again after the solve
+
+
+@needs_library
+def test_a_problem_pickled_with_its_compiled_right_hand_side_computes_the_same():
+    """A Problem carries its CompiledRHS once used (a State's, a kept result's): pickled and
+    loaded, the addresses into its arrays are taken anew, and it computes what it did."""
+    import pickle
+
+    pr = Problem(Varga(15.0), 1.5, 0.5, wrinkled=True)
+    s, y, p = _random_wrinkled_guess(pr, seed=8)
+    want = pr.fun(s, y, p)
+    back = pickle.loads(pickle.dumps(pr))
+    assert back.compiled is not None and back.compiled._ptrs != pr.compiled._ptrs
+    np.testing.assert_array_equal(back.fun(s, y, p), want)
+    np.testing.assert_array_equal(back.jac(s, y, p)[1], pr.jac(s, y, p)[1])

@@ -98,8 +98,9 @@ def free_map(s, a, b, tables):
     (:func:`~membrane_cli.core.model._free_map` is the numpy reference); ``tables``: the
     model's tabulated inverse ``(z, w)`` that starts its Newton iterations."""
     z_table, w_table = tables
+    shape = np.shape(s)  # (ascontiguousarray makes a 0-d array 1-d)
     s = np.ascontiguousarray(s, dtype=float)
-    phi, D, w = np.empty(s.shape), np.empty(s.shape), np.empty(s.shape)
+    phi, D, w = np.empty(shape), np.empty(shape), np.empty(shape)
     _LIB.membrane_free_map(s.size, s.ctypes.data, a, b, z_table.ctypes.data,
                            w_table.ctypes.data, z_table.size, phi.ctypes.data, D.ctypes.data,
                            w.ctypes.data)
@@ -127,8 +128,21 @@ class CompiledRHS:
         J0 = getattr(problem.material, "J0", 0.0)
         self.dcfg = np.array([J0, problem.rho, problem.V0, problem.p_fixed], dtype=float)
         self._tables = tables  # held: the pointers below are into them
-        self._ptrs = (self.icfg.ctypes.data, self.dcfg.ctypes.data, z_table.ctypes.data,
-                      w_table.ctypes.data, z_table.size)
+        self._ptrs = self._pointers()
+
+    def _pointers(self):
+        z_table, w_table = self._tables
+        return (self.icfg.ctypes.data, self.dcfg.ctypes.data, z_table.ctypes.data,
+                w_table.ctypes.data, z_table.size)
+
+    # pickled with its problem (a State's, an IndentResult's): the arrays travel, the addresses
+    # into them are taken anew where they land (a copied address would point anywhere)
+    def __getstate__(self):
+        return self.icfg, self.dcfg, self.n, self.k, self.wrinkled, self._tables
+
+    def __setstate__(self, state):
+        self.icfg, self.dcfg, self.n, self.k, self.wrinkled, self._tables = state
+        self._ptrs = self._pointers()
 
     def _call(self, s, y, params, jac):
         s = np.ascontiguousarray(s, dtype=float)
