@@ -120,8 +120,12 @@ def test_a_material_the_c_code_does_not_know_runs_on_numpy():
 def test_a_wrongly_shaped_state_is_refused_not_read_past_its_end():
     pr = Problem(Varga(15.0), 1.5, 0.5)
     s, y, p = _random_guess(pr)
-    with pytest.raises(ValueError, match="states of shape"):
+    with pytest.raises(ValueError, match="an array of shape"):
         pr.fun(s, y[:-1], p)
+    with pytest.raises(ValueError, match="parameters, expected"):
+        pr.jac(s, y, p[:-1])
+    with pytest.raises(ValueError, match="mesh steps"):
+        pr.compiled.collocation(y, p, s, np.diff(s)[:-1])
 
 
 def test_the_numpy_code_serves_where_the_environment_asks_for_it():

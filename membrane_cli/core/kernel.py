@@ -144,13 +144,19 @@ class CompiledRHS:
         self.icfg, self.dcfg, self.n, self.k, self.wrinkled, self._tables = state
         self._ptrs = self._pointers()
 
+    def _check(self, array, shape, params):
+        """The C reads exactly these sizes: anything else is refused, not read past its end."""
+        if array.shape != shape:
+            raise ValueError(f"an array of shape {array.shape}, expected {shape}")
+        if params.shape != (self.k,):
+            raise ValueError(f"{params.size} parameters, expected {self.k}")
+
     def _call(self, s, y, params, jac):
         s = np.ascontiguousarray(s, dtype=float)
         y = np.ascontiguousarray(y, dtype=float)
         params = np.ascontiguousarray(params, dtype=float)
         n, k, m = self.n, self.k, s.size
-        if y.shape != (n, m):
-            raise ValueError(f"states of shape {y.shape}, expected {(n, m)}")
+        self._check(y, (n, m), params)
         f = np.empty((n, m))
         ic, dc, zt, wt, nt = self._ptrs
         if jac:
@@ -173,8 +179,9 @@ class CompiledRHS:
         h = np.ascontiguousarray(h, dtype=float)
         p = np.ascontiguousarray(p, dtype=float)
         n, m = self.n, x.size
-        if y.shape != (n, m):
-            raise ValueError(f"states of shape {y.shape}, expected {(n, m)}")
+        self._check(y, (n, m), p)
+        if h.shape != (m - 1,):
+            raise ValueError(f"{h.size} mesh steps for {m} nodes")
         col_res, y_middle = np.empty((n, m - 1)), np.empty((n, m - 1))
         f, f_middle = np.empty((n, m)), np.empty((n, m - 1))
         scratch = np.empty(4 * m)
@@ -192,8 +199,7 @@ class CompiledRHS:
         x = np.ascontiguousarray(x, dtype=float)
         c = np.ascontiguousarray(c, dtype=float)
         params = np.ascontiguousarray(params, dtype=float)
-        if c.shape != (4, self.n, x.size - 1):
-            raise ValueError(f"a cubic of shape {c.shape} on {x.size} nodes")
+        self._check(c, (4, self.n, x.size - 1), params)
         ic, dc, zt, wt, nt = self._ptrs
         scratch = np.empty(4 * gx.size * (x.size - 1))
         return _LIB.membrane_stored_energy(ic, dc, x.size, x.ctypes.data, c.ctypes.data,
