@@ -1,12 +1,15 @@
 /* The right-hand side of the indentation BVP and its analytic Jacobian, node by node in C.
  *
- * This is membrane_cli/core/model.py's Problem.fun and Problem.jac (their numpy code is the
- * reference, and the tests hold the two to each other to rounding: tests/test_rhs_kernel.py):
+ * This is membrane_cli/core/model.py's Problem.fun and Problem.jac (membrane_rhs), with the
+ * free-region map (membrane_free_map: model._free_map), the stored energy's quadrature
+ * (membrane_stored_energy: measures.stored_energy) and solve_bvp's collocation residuals of this
+ * right-hand side (membrane_collocation: scipy's collocation_fun).  Their numpy code is the
+ * reference, and the tests hold the two to each other to rounding (tests/test_rhs_kernel.py):
  * the same formulas in the same order, one node at a time.  Why compiled: a numpy call costs a
  * fixed ~1 us whatever its length, and the model's right-hand side is ~150 such calls on the
  * 30-300 nodes of a solve, so 220 us a call went to overhead, not arithmetic; the failure maps
- * spend a third of their time there.  Loaded with ctypes (membrane_cli/core/kernel.py), so it
- * needs no Python headers and no import-time cost.
+ * spent a third of their time there.  Loaded with ctypes (membrane_cli/core/kernel.py), so it
+ * needs no Python headers and costs no import time to speak of.
  *
  * Arrays are C-ordered: y[(row) * m + node], J[(i * n + j) * m + node], P[(i * k + c) * m + node].
  * Equation numbers are the thesis's (model.py's module docstring has the regions).
@@ -17,7 +20,7 @@
 #define PI 3.14159265358979311599796346854
 #define KAPPA 4.0 /* model.KAPPA: weight of the uniform part of the free-region map */
 
-/* The integer configuration (model.Problem -> kernel.config) */
+/* The integer configuration (kernel.CompiledRHS.icfg, from model.Problem) */
 enum {
     I_MATERIAL, /* 0 Varga, 1 neo-Hookean */
     I_SHANK,
