@@ -42,7 +42,7 @@ long membrane_collocation_jac(int n, int m, int k, const double *h, const double
                               int nb, const int *blocks, long nnz_max, double *data, int *indices,
                               int *indptr, double *scratch) {
     long nz = 0;
-    int N = n * m + k, nbc = n + k;
+    int nbc = n + k;
     int col = 0;
     indptr[0] = 0;
 #define PUT(row, val)                     \
@@ -110,6 +110,5 @@ long membrane_collocation_jac(int n, int m, int k, const double *h, const double
         }
     }
 #undef PUT
-    (void)N;
     return nz;
 }

@@ -75,7 +75,6 @@ def _load():
 
 _LIB = _load()
 AVAILABLE = _LIB is not None
-_RHS = _LIB.membrane_rhs if AVAILABLE else None
 
 
 def cubic(c, x, xp, nu):
@@ -163,12 +162,13 @@ class CompiledRHS:
             J = np.empty((n, n, m))
             P = np.empty((n, k, m))
             scratch = np.empty(3 * m + (2 * n * m if self.wrinkled else 0))
-            _RHS(ic, dc, m, s.ctypes.data, y.ctypes.data, params.ctypes.data, zt, wt, nt,
-                 f.ctypes.data, J.ctypes.data, P.ctypes.data, scratch.ctypes.data)
+            _LIB.membrane_rhs(ic, dc, m, s.ctypes.data, y.ctypes.data, params.ctypes.data, zt,
+                              wt, nt, f.ctypes.data, J.ctypes.data, P.ctypes.data,
+                              scratch.ctypes.data)
             return J, P
         scratch = np.empty(3 * m)
-        _RHS(ic, dc, m, s.ctypes.data, y.ctypes.data, params.ctypes.data, zt, wt, nt,
-             f.ctypes.data, None, None, scratch.ctypes.data)
+        _LIB.membrane_rhs(ic, dc, m, s.ctypes.data, y.ctypes.data, params.ctypes.data, zt, wt,
+                          nt, f.ctypes.data, None, None, scratch.ctypes.data)
         return f
 
     def collocation(self, y, p, x, h):
@@ -216,7 +216,7 @@ class CompiledRHS:
 def compiled_rhs(problem, tables) -> CompiledRHS | None:
     """The compiled right-hand side of ``problem``, None where numpy must serve (no library,
     or a material the C does not know); ``tables``: the free-region map's ``(z, w)`` table."""
-    if _RHS is None:
+    if _LIB is None:
         return None
     material_id = MATERIAL_IDS.get(type(problem.material))
     if material_id is None:
